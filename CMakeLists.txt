@@ -1,0 +1,66 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled because PCL's CMake files (perception/registration) pull in VTK's MPI checks.
+project(stablegrasp VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# Never -march=native: Debian's PCL assumes 16-byte Eigen alignment (ARCHITECTURE.md).
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+option(STABLEGRASP_BUILD_TESTS "Build GoogleTest tests" ON)
+option(STABLEGRASP_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(assimp REQUIRED)
+find_package(Qhull REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+# Debian splits OpenCV into per-module -dev packages; only the meta package ships OpenCVConfig.cmake
+# (and pulls in VTK), so find the modules we use directly.
+find_path(OpenCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+foreach(module core imgproc imgcodecs)
+  find_library(OpenCV_${module}_LIBRARY opencv_${module} REQUIRED)
+  add_library(opencv::${module} UNKNOWN IMPORTED)
+  set_target_properties(opencv::${module} PROPERTIES IMPORTED_LOCATION ${OpenCV_${module}_LIBRARY}
+                                                     INTERFACE_INCLUDE_DIRECTORIES ${OpenCV_INCLUDE_DIR})
+endforeach()
+find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)
+find_library(GLPK_LIBRARY glpk REQUIRED)
+add_library(glpk_imported UNKNOWN IMPORTED)
+set_target_properties(glpk_imported PROPERTIES IMPORTED_LOCATION ${GLPK_LIBRARY}
+                                               INTERFACE_INCLUDE_DIRECTORIES ${GLPK_INCLUDE_DIR})
+
+# Warnings for our own targets only.
+function(stablegrasp_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+endfunction()
+
+# One static library per top-level folder; folder = library = namespace.
+function(stablegrasp_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  add_library(stablegrasp::${name} ALIAS ${name})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  stablegrasp_warnings(${name})
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(datasets)
+add_subdirectory(grasp)
+add_subdirectory(pipeline)
+
+if(STABLEGRASP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

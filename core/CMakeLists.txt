@@ -1,0 +1,1 @@
+stablegrasp_library(core SOURCES error.cc random.cc PUBLIC_DEPS Eigen3::Eigen)

@@ -1,0 +1,176 @@
+#include "datasets/mesh_io.h"
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <algorithm>
+#include <array>
+#include <assimp/Importer.hpp>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <unordered_map>
+#include <vector>
+
+#include "core/error.h"
+
+namespace stablegrasp::datasets {
+namespace {
+
+using core::InputError;
+
+struct FloatKey {
+  std::array<uint32_t, 3> bits;
+  bool operator==(const FloatKey&) const = default;
+};
+struct FloatKeyHash {
+  size_t operator()(const FloatKey& k) const {
+    uint64_t h = 1469598103934665603ull;
+    for (uint32_t b : k.bits) h = (h ^ b) * 1099511628211ull;
+    return static_cast<size_t>(h);
+  }
+};
+
+FloatKey KeyOf(const aiVector3D& v) {
+  FloatKey k{};
+  // +0.0f so that -0.0 and 0.0 weld together.
+  const float c[3] = {v.x + 0.0f, v.y + 0.0f, v.z + 0.0f};
+  std::memcpy(k.bits.data(), c, sizeof(c));
+  return k;
+}
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+}  // namespace
+
+LengthUnit ParseLengthUnit(const std::string& text) {
+  if (text == "mm") return LengthUnit::kMillimetre;
+  if (text == "m") return LengthUnit::kMetre;
+  throw InputError("unknown length unit '" + text + "': use mm or m");
+}
+
+double MetresPerUnit(LengthUnit unit) { return unit == LengthUnit::kMillimetre ? 1e-3 : 1.0; }
+
+core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError("mesh file '" + path + "' does not exist");
+  if (fs::is_directory(path, ec)) throw InputError("mesh path '" + path + "' is a directory");
+  if (fs::file_size(path, ec) == 0) throw InputError("mesh file '" + path + "' is empty");
+
+  Assimp::Importer importer;
+  // Keep only triangles; points and lines are removed from the scene.
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene =
+      importer.ReadFile(path, aiProcess_Triangulate | aiProcess_PreTransformVertices |
+                                  aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  if (scene == nullptr) {
+    throw InputError("cannot read mesh '" + path + "': " + importer.GetErrorString());
+  }
+  if ((scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0 || scene->mNumMeshes == 0) {
+    throw InputError("mesh file '" + path + "' holds no triangles");
+  }
+
+  const double scale = MetresPerUnit(unit);
+  std::unordered_map<FloatKey, int, FloatKeyHash> index_of;
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> faces;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* mesh = scene->mMeshes[m];
+    if ((mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) continue;
+    std::vector<int> remap(mesh->mNumVertices);
+    for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
+      const aiVector3D& p = mesh->mVertices[v];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        throw InputError("mesh file '" + path + "' has a non-finite coordinate at vertex " +
+                         std::to_string(v) + " of sub-mesh " + std::to_string(m));
+      }
+      auto [it, inserted] = index_of.try_emplace(KeyOf(p), static_cast<int>(vertices.size()));
+      if (inserted) vertices.emplace_back(scale * p.x, scale * p.y, scale * p.z);
+      remap[v] = it->second;
+    }
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      const Eigen::Vector3i tri(remap[face.mIndices[0]], remap[face.mIndices[1]],
+                                remap[face.mIndices[2]]);
+      if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;  // degenerate
+      faces.push_back(tri);
+    }
+  }
+  if (faces.empty()) throw InputError("mesh file '" + path + "' holds no triangles");
+
+  core::TriangleMesh out;
+  out.vertices.resize(3, static_cast<Eigen::Index>(vertices.size()));
+  for (size_t i = 0; i < vertices.size(); ++i) out.vertices.col(static_cast<Eigen::Index>(i)) = vertices[i];
+  out.faces.resize(3, static_cast<Eigen::Index>(faces.size()));
+  for (size_t i = 0; i < faces.size(); ++i) out.faces.col(static_cast<Eigen::Index>(i)) = faces[i];
+  return out;
+}
+
+void SaveMesh(const std::string& path, const core::TriangleMesh& mesh, LengthUnit unit) {
+  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  const double s = 1.0 / MetresPerUnit(unit);
+  const auto nv = mesh.vertices.cols();
+  const auto nf = mesh.faces.cols();
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw InputError("cannot write mesh file '" + path + "'");
+  out.precision(9);
+  if (ext == ".stl") {
+    char header[80] = "stablegrasp binary STL";
+    out.write(header, 80);
+    const uint32_t count = static_cast<uint32_t>(nf);
+    out.write(reinterpret_cast<const char*>(&count), 4);
+    for (Eigen::Index f = 0; f < nf; ++f) {
+      const Eigen::Vector3d a = mesh.vertices.col(mesh.faces(0, f));
+      const Eigen::Vector3d b = mesh.vertices.col(mesh.faces(1, f));
+      const Eigen::Vector3d c = mesh.vertices.col(mesh.faces(2, f));
+      const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+      float record[12];
+      for (int k = 0; k < 3; ++k) {
+        record[k] = static_cast<float>(n[k]);
+        record[3 + k] = static_cast<float>(s * a[k]);
+        record[6 + k] = static_cast<float>(s * b[k]);
+        record[9 + k] = static_cast<float>(s * c[k]);
+      }
+      out.write(reinterpret_cast<const char*>(record), sizeof(record));
+      const uint16_t attributes = 0;
+      out.write(reinterpret_cast<const char*>(&attributes), 2);
+    }
+  } else if (ext == ".ply") {
+    out << "ply\nformat ascii 1.0\ncomment stablegrasp\nelement vertex " << nv
+        << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << nf
+        << "\nproperty list uchar int vertex_indices\nend_header\n";
+    for (Eigen::Index v = 0; v < nv; ++v)
+      out << s * mesh.vertices(0, v) << ' ' << s * mesh.vertices(1, v) << ' '
+          << s * mesh.vertices(2, v) << '\n';
+    for (Eigen::Index f = 0; f < nf; ++f)
+      out << "3 " << mesh.faces(0, f) << ' ' << mesh.faces(1, f) << ' ' << mesh.faces(2, f) << '\n';
+  } else if (ext == ".obj") {
+    out << "# stablegrasp\n";
+    for (Eigen::Index v = 0; v < nv; ++v)
+      out << "v " << s * mesh.vertices(0, v) << ' ' << s * mesh.vertices(1, v) << ' '
+          << s * mesh.vertices(2, v) << '\n';
+    for (Eigen::Index f = 0; f < nf; ++f)
+      out << "f " << mesh.faces(0, f) + 1 << ' ' << mesh.faces(1, f) + 1 << ' '
+          << mesh.faces(2, f) + 1 << '\n';
+  } else if (ext == ".off") {
+    out << "OFF\n" << nv << ' ' << nf << " 0\n";
+    for (Eigen::Index v = 0; v < nv; ++v)
+      out << s * mesh.vertices(0, v) << ' ' << s * mesh.vertices(1, v) << ' '
+          << s * mesh.vertices(2, v) << '\n';
+    for (Eigen::Index f = 0; f < nf; ++f)
+      out << "3 " << mesh.faces(0, f) << ' ' << mesh.faces(1, f) << ' ' << mesh.faces(2, f) << '\n';
+  } else {
+    throw InputError("unknown mesh extension '" + ext + "' for '" + path +
+                     "': use .stl, .ply, .obj or .off");
+  }
+  if (!out) throw InputError("failed while writing mesh file '" + path + "'");
+}
+
+}  // namespace stablegrasp::datasets

@@ -1,0 +1,201 @@
+#include "datasets/products.h"
+
+#include <cmath>
+#include <map>
+#include <numbers>
+
+#include "core/error.h"
+#include "datasets/mass_properties.h"
+#include "core/random.h"
+
+namespace stablegrasp::datasets {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+core::TriangleMesh Assemble(const std::vector<Eigen::Vector3d>& v, const std::vector<Eigen::Vector3i>& f) {
+  core::TriangleMesh m;
+  m.vertices.resize(3, static_cast<Eigen::Index>(v.size()));
+  for (size_t i = 0; i < v.size(); ++i) m.vertices.col(static_cast<Eigen::Index>(i)) = v[i];
+  m.faces.resize(3, static_cast<Eigen::Index>(f.size()));
+  for (size_t i = 0; i < f.size(); ++i) m.faces.col(static_cast<Eigen::Index>(i)) = f[i];
+  return OrientOutward(std::move(m));
+}
+
+}  // namespace
+
+core::TriangleMesh MakeBox(const Eigen::Vector3d& size) {
+  std::vector<Eigen::Vector3d> v;
+  for (int i = 0; i < 8; ++i)
+    v.emplace_back((i & 1 ? 0.5 : -0.5) * size.x(), (i & 2 ? 0.5 : -0.5) * size.y(),
+                   (i & 4 ? 0.5 : -0.5) * size.z());
+  const std::vector<Eigen::Vector3i> f = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6},
+                                          {0, 1, 4}, {1, 5, 4}, {2, 6, 3}, {3, 6, 7},
+                                          {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  return Assemble(v, f);
+}
+
+core::TriangleMesh MakeRevolved(const std::vector<Eigen::Vector2d>& profile, int segments) {
+  core::ThrowInputErrorUnless(profile.size() >= 3 && profile.front().x() == 0 && profile.back().x() == 0,
+                              "a revolved profile needs >= 3 points starting and ending on the axis");
+  core::ThrowInputErrorUnless(segments >= 3, "a revolved profile needs >= 3 segments");
+  std::vector<Eigen::Vector3d> v;
+  std::vector<Eigen::Vector3i> f;
+  // Ring k: vertex index of (profile point k, segment j).
+  std::vector<int> ring_start;
+  for (const auto& p : profile) {
+    ring_start.push_back(static_cast<int>(v.size()));
+    if (p.x() == 0) {
+      v.emplace_back(0, 0, p.y());
+    } else {
+      for (int j = 0; j < segments; ++j) {
+        const double a = 2 * kPi * j / segments;
+        v.emplace_back(p.x() * std::cos(a), p.x() * std::sin(a), p.y());
+      }
+    }
+  }
+  auto at = [&](size_t k, int j) {
+    return profile[k].x() == 0 ? ring_start[k] : ring_start[k] + (j % segments);
+  };
+  for (size_t k = 0; k + 1 < profile.size(); ++k) {
+    for (int j = 0; j < segments; ++j) {
+      const int a = at(k, j), b = at(k, j + 1), c = at(k + 1, j + 1), d = at(k + 1, j);
+      if (a != b) f.emplace_back(a, b, c);
+      if (c != d) f.emplace_back(a, c, d);
+    }
+  }
+  return Assemble(v, f);
+}
+
+core::TriangleMesh MakeCylinder(double radius, double height, int segments) {
+  return MakeRevolved({{0, 0}, {radius, 0}, {radius, height}, {0, height}}, segments);
+}
+
+core::TriangleMesh MakeIcosphere(double radius, int subdivisions) {
+  const double t = (1 + std::sqrt(5.0)) / 2;
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                    {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                    {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                    {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (auto& p : v) p.normalize();
+  for (int s = 0; s < subdivisions; ++s) {
+    std::map<std::pair<int, int>, int> mid;
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      v.push_back((v[static_cast<size_t>(a)] + v[static_cast<size_t>(b)]).normalized());
+      return mid[key] = static_cast<int>(v.size()) - 1;
+    };
+    std::vector<Eigen::Vector3i> next;
+    for (const auto& tri : f) {
+      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
+      next.emplace_back(tri[0], a, c);
+      next.emplace_back(tri[1], b, a);
+      next.emplace_back(tri[2], c, b);
+      next.emplace_back(a, b, c);
+    }
+    f = std::move(next);
+  }
+  for (auto& p : v) p *= radius;
+  return Assemble(v, f);
+}
+
+core::TriangleMesh MakeExtrusion(const std::vector<Eigen::Vector2d>& polygon, double height) {
+  const int n = static_cast<int>(polygon.size());
+  core::ThrowInputErrorUnless(n >= 3 && height > 0, "an extrusion needs >= 3 outline points and a positive height");
+  std::vector<Eigen::Vector3d> v;
+  for (const auto& p : polygon) v.emplace_back(p.x(), p.y(), 0);
+  for (const auto& p : polygon) v.emplace_back(p.x(), p.y(), height);
+  const int bottom = static_cast<int>(v.size());
+  v.emplace_back(0, 0, 0);
+  v.emplace_back(0, 0, height);
+  std::vector<Eigen::Vector3i> f;
+  for (int i = 0; i < n; ++i) {
+    const int j = (i + 1) % n;
+    f.emplace_back(i, j, n + j);
+    f.emplace_back(i, n + j, n + i);
+    f.emplace_back(bottom, j, i);
+    f.emplace_back(bottom + 1, n + i, n + j);
+  }
+  return Assemble(v, f);
+}
+
+core::TriangleMesh MakeBottleClosure(const ClosureParams& p) {
+  const double r = p.diameter / 2, hr = p.head_diameter / 2, h = p.height, c = p.chamfer;
+  core::ThrowInputErrorUnless(r > 0 && h > 0 && hr > 0 && hr < r - c && c >= 0 && p.head_height >= 0,
+                              "bottle closure: need diameter > head diameter + 2 chamfer > 0");
+  std::vector<Eigen::Vector2d> profile = {{0, 0}, {r, 0}, {r, h - c}, {r - c, h}, {hr, h}};
+  if (p.head_height > 0) {
+    profile.push_back({hr, h + 0.7 * p.head_height});
+    profile.push_back({0.75 * hr, h + p.head_height});
+  }
+  profile.push_back({0, h + p.head_height});
+  if (p.facets == 0) return MakeRevolved(profile, p.segments);
+  core::ThrowInputErrorUnless(p.facets >= 5, "a faceted closure needs >= 5 facets");
+  // Revolving with `facets` segments gives flat sides (and a faceted head to match).
+  return MakeRevolved(profile, p.facets);
+}
+
+core::TriangleMesh MakeIrregularExtrusion(uint64_t seed, double size) {
+  core::Rng rng(seed);
+  const int n = 9 + rng.Index(6);
+  std::vector<Eigen::Vector2d> outline;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * kPi * (i + rng.Uniform(-0.3, 0.3)) / n;
+    const double radius = 0.5 * size * (i % 2 == 0 ? rng.Uniform(0.75, 1.0) : rng.Uniform(0.35, 0.7));
+    outline.emplace_back(radius * std::cos(a), radius * std::sin(a));
+  }
+  return MakeExtrusion(outline, size * rng.Uniform(0.35, 0.6));
+}
+
+core::TriangleMesh MakeSuperquadricBlob(uint64_t seed, double size) {
+  core::Rng rng(seed);
+  core::TriangleMesh m = MakeIcosphere(1.0, 4);
+  const double e = rng.Uniform(0.5, 1.4);  // superquadric exponent
+  const Eigen::Vector3d axes(rng.Uniform(0.7, 1.0), rng.Uniform(0.5, 0.8), rng.Uniform(0.35, 0.55));
+  Eigen::Vector3d bumps[3];
+  double phase[3];
+  for (int k = 0; k < 3; ++k) {
+    bumps[k] = Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized() * (2 + k);
+    phase[k] = rng.Uniform(0, 2 * kPi);
+  }
+  for (Eigen::Index i = 0; i < m.vertices.cols(); ++i) {
+    const Eigen::Vector3d d = m.vertices.col(i);
+    // Superquadric radius along d: (|x|^(2/e) + |y|^(2/e) + |z|^(2/e))^(-e/2) with scaled axes.
+    double s = 0;
+    for (int k = 0; k < 3; ++k) s += std::pow(std::abs(d[k]) / axes[k], 2.0 / e);
+    double radius = std::pow(s, -e / 2);
+    for (int k = 0; k < 3; ++k) radius *= 1 + 0.06 * std::sin(bumps[k].dot(d) + phase[k]);
+    m.vertices.col(i) = 0.5 * size * radius * d;
+  }
+  const double zmin = m.vertices.row(2).minCoeff();
+  m.vertices.row(2).array() -= zmin;
+  return OrientOutward(std::move(m));
+}
+
+std::vector<std::string> BuiltinProductNames() {
+  return {"closure", "faceted-closure", "irregular-1", "irregular-2", "box", "cylinder", "sphere"};
+}
+
+core::TriangleMesh MakeBuiltinProduct(const std::string& name) {
+  if (name == "closure") return MakeBottleClosure();
+  if (name == "faceted-closure") {
+    ClosureParams p;
+    p.facets = 8;
+    return MakeBottleClosure(p);
+  }
+  if (name == "irregular-1") return MakeIrregularExtrusion(11);
+  if (name == "irregular-2") return MakeSuperquadricBlob(12);
+  if (name == "box") return MakeBox({0.04, 0.03, 0.02});
+  if (name == "cylinder") return MakeCylinder(0.015, 0.03);
+  if (name == "sphere") return MakeIcosphere(0.02, 3);
+  std::string names;
+  for (const auto& n : BuiltinProductNames()) names += (names.empty() ? "" : ", ") + n;
+  throw core::InputError("unknown product '" + name + "': choose one of " + names);
+}
+
+}  // namespace stablegrasp::datasets

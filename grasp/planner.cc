@@ -1,0 +1,467 @@
+#include "grasp/planner.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "core/error.h"
+#include "core/random.h"
+#include "grasp/force_closure.h"
+#include "grasp/friction_cone.h"
+#include "grasp/support_polygon.h"
+
+namespace stablegrasp::grasp {
+namespace {
+
+constexpr int kMaxFingers = 5;
+using Nodes = std::array<int, kMaxFingers>;
+
+using core::Rng;
+
+/// Fitness, compared lexicographically: tier 2 = hand limits and closure hold, 1 = hand limits
+/// hold, 0 = neither; then SSM.
+struct Individual {
+  Nodes nodes{};  ///< Angular order around the projected centre of mass; unused slots are -1.
+  Nodes key{};    ///< Sorted node indices: the identity of the set.
+  int tier{0};
+  double ssm{-std::numeric_limits<double>::infinity()};
+  bool hand_ok{false};
+  bool closure{false};
+};
+
+/// Insertion sort of the first n (<= 5) entries: faster than std::sort at this size.
+template <typename Less>
+void SortSmall(Nodes& a, int n, Less less) {
+  for (int i = 1; i < n; ++i) {
+    const int v = a[static_cast<size_t>(i)];
+    int j = i - 1;
+    for (; j >= 0 && less(v, a[static_cast<size_t>(j)]); --j) a[static_cast<size_t>(j + 1)] = a[static_cast<size_t>(j)];
+    a[static_cast<size_t>(j + 1)] = v;
+  }
+}
+Nodes SortedKey(const Nodes& nodes, int n) {
+  Nodes k = nodes;
+  SortSmall(k, n, [](int x, int y) { return x < y; });
+  return k;
+}
+
+bool Better(int tier_a, double ssm_a, const Individual& b) {
+  return tier_a != b.tier ? tier_a > b.tier : ssm_a > b.ssm;
+}
+bool Better(const Individual& a, const Individual& b) { return Better(a.tier, a.ssm, b); }
+
+struct KeyHash {
+  size_t operator()(const Nodes& k) const {
+    uint64_t h = 1469598103934665603ull;
+    for (int v : k) h = (h ^ static_cast<uint64_t>(static_cast<uint32_t>(v))) * 1099511628211ull;
+    return static_cast<size_t>(h);
+  }
+};
+
+/// Evaluates configurations: SSM on every call, closure lazily and cached.
+class Evaluator {
+ public:
+  Evaluator(const GraspProblem& p, ClosureCriterion criterion)
+      : p_(p), n_(p.fingers), criterion_(criterion), torque_scale_(ResolveTorqueScale(p)) {
+    plane_ = PlaneProjection::OrthogonalTo(p.gravity);
+    com2_ = plane_.Project(p.center_of_mass);
+    const int count = p.nodes.size();
+    uv_.resize(static_cast<size_t>(count));
+    angle_.resize(static_cast<size_t>(count));
+    for (int i = 0; i < count; ++i) {
+      uv_[static_cast<size_t>(i)] = plane_.Project(p.nodes.positions.col(i));
+      const Eigen::Vector2d d = uv_[static_cast<size_t>(i)] - com2_;
+      angle_[static_cast<size_t>(i)] = std::atan2(d.y(), d.x());
+    }
+  }
+
+  int fingers() const { return n_; }
+  int node_count() const { return static_cast<int>(uv_.size()); }
+  double angle(int node) const { return angle_[static_cast<size_t>(node)]; }
+  double torque_scale() const { return torque_scale_; }
+  int64_t evaluations() const { return evaluations_; }
+  int64_t closure_tests() const { return closure_tests_; }
+
+  /// Sorts the nodes angularly, sets key, SSM and hand limits; tier is 0 or (provisionally) 1.
+  void Evaluate(Individual& ind) {
+    ++evaluations_;
+    SortSmall(ind.nodes, n_, [this](int a, int b) { return angle(a) < angle(b); });
+    ind.key = SortedKey(ind.nodes, n_);
+    std::array<Eigen::Vector2d, kMaxFingers> pts;
+    for (int i = 0; i < n_; ++i) pts[static_cast<size_t>(i)] = uv_[static_cast<size_t>(ind.nodes[i])];
+    ind.ssm = StaticStabilityMargin(std::span<const Eigen::Vector2d>(pts.data(), static_cast<size_t>(n_)), com2_);
+    ind.hand_ok = HandOk(ind.nodes);
+    ind.closure = false;
+    ind.tier = ind.hand_ok ? 1 : 0;
+  }
+
+  /// Runs (or recalls) the closure test and sets tier 2 when it holds.
+  void TestClosure(Individual& ind) {
+    auto it = cache_.find(ind.key);
+    if (it == cache_.end()) {
+      ++closure_tests_;
+      it = cache_.emplace(ind.key, Closure(ind.nodes)).first;
+    }
+    ind.closure = it->second;
+    if (ind.hand_ok && ind.closure) ind.tier = 2;
+  }
+
+  core::Points3 Gather(const Nodes& nodes, const core::Points3& from) const {
+    core::Points3 out(3, n_);
+    for (int i = 0; i < n_; ++i) out.col(i) = from.col(nodes[static_cast<size_t>(i)]);
+    return out;
+  }
+
+ private:
+  bool HandOk(const Nodes& nodes) const {
+    const double lo2 = p_.hand.min_spacing * p_.hand.min_spacing;
+    const double hi2 = p_.hand.max_span * p_.hand.max_span;
+    for (int i = 0; i < n_; ++i)
+      for (int j = i + 1; j < n_; ++j) {
+        const double d2 = (p_.nodes.positions.col(nodes[static_cast<size_t>(i)]) -
+                           p_.nodes.positions.col(nodes[static_cast<size_t>(j)]))
+                              .squaredNorm();
+        if (d2 < lo2 || d2 > hi2) return false;
+      }
+    return true;
+  }
+
+  bool Closure(const Nodes& nodes) const {
+    const core::Points3 pos = Gather(nodes, p_.nodes.positions);
+    const core::Points3 nrm = Gather(nodes, p_.nodes.normals);
+    if (criterion_ == ClosureCriterion::kProjectedCones)
+      return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity, p_.mu, p_.cone_edges);
+    return TestForceClosure(PrimitiveWrenches(pos, nrm, p_.center_of_mass, p_.mu, p_.cone_edges, torque_scale_))
+        .force_closure;
+  }
+
+  const GraspProblem& p_;
+  int n_;
+  ClosureCriterion criterion_;
+  double torque_scale_;
+  PlaneProjection plane_;
+  Eigen::Vector2d com2_;
+  std::vector<Eigen::Vector2d> uv_;
+  std::vector<double> angle_;
+  std::unordered_map<Nodes, bool, KeyHash> cache_;
+  int64_t evaluations_{0};
+  int64_t closure_tests_{0};
+};
+
+/// Draws `n` distinct nodes uniformly.
+Individual RandomIndividual(Rng& rng, int n, int count) {
+  Individual ind;
+  ind.nodes.fill(-1);
+  for (int i = 0; i < n; ++i) {
+    int v;
+    do v = rng.Index(count);
+    while (std::find(ind.nodes.begin(), ind.nodes.begin() + i, v) != ind.nodes.begin() + i);
+    ind.nodes[static_cast<size_t>(i)] = v;
+  }
+  return ind;
+}
+
+/// Up to `k` nearest nodes of every node, from a uniform grid (for local mutations).
+std::vector<std::vector<int>> NearbyNodes(const core::Points3& pts, int k) {
+  const int count = static_cast<int>(pts.cols());
+  const Eigen::Vector3d lo = pts.rowwise().minCoeff(), hi = pts.rowwise().maxCoeff();
+  const double extent = std::max((hi - lo).maxCoeff(), 1e-12);
+  // Surface nodes: about count * (h / extent)^2 per cell; aim for ~k in the 3x3x3 block.
+  const double h = std::max(extent * std::sqrt(static_cast<double>(k) / (3.0 * count)), extent * 1e-6);
+  auto cell = [&](const Eigen::Vector3d& x) {
+    return Eigen::Vector3i(((x - lo) / h).array().floor().cast<int>());
+  };
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  auto hash = [](const Eigen::Vector3i& c) {
+    return (static_cast<int64_t>(c.x()) * 73856093) ^ (static_cast<int64_t>(c.y()) * 19349663) ^
+           (static_cast<int64_t>(c.z()) * 83492791);
+  };
+  for (int i = 0; i < count; ++i) grid[hash(cell(pts.col(i)))].push_back(i);
+  std::vector<std::vector<int>> out(static_cast<size_t>(count));
+  std::vector<std::pair<double, int>> cand;
+  for (int i = 0; i < count; ++i) {
+    cand.clear();
+    const Eigen::Vector3i c = cell(pts.col(i));
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto it = grid.find(hash(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == grid.end()) continue;
+          for (int j : it->second)
+            if (j != i) cand.emplace_back((pts.col(j) - pts.col(i)).squaredNorm(), j);
+        }
+    const size_t keep = std::min(cand.size(), static_cast<size_t>(k));
+    std::partial_sort(cand.begin(), cand.begin() + static_cast<long>(keep), cand.end());
+    for (size_t j = 0; j < keep; ++j) out[static_cast<size_t>(i)].push_back(cand[j].second);
+  }
+  return out;
+}
+
+bool HasDuplicate(const Nodes& nodes, int n, int at) {
+  for (int i = 0; i < n; ++i)
+    if (i != at && nodes[static_cast<size_t>(i)] == nodes[static_cast<size_t>(at)]) return true;
+  return false;
+}
+
+class GeneticSearch {
+ public:
+  GeneticSearch(Evaluator& eval, const PlannerParams& params, Rng& rng, const core::Points3& positions)
+      : eval_(eval), params_(params), rng_(rng), n_(eval.fingers()) {
+    if (params.local_mutation > 0 && params.neighbours > 0)
+      nearby_ = NearbyNodes(positions, params.neighbours);
+  }
+
+  void Run(PlanResult& result, Individual& best_out, Individual& initial_out) {
+    const int pop_size = std::max(params_.population, 2);
+    const int count = eval_.node_count();
+    std::vector<Individual> pop;
+    for (int i = 0; i < pop_size && !BudgetSpent(); ++i) {
+      Individual ind = RandomIndividual(rng_, n_, count);
+      eval_.Evaluate(ind);
+      if (i == 0) initial_out = ind;
+      if (members_.count(ind.key) != 0) continue;
+      if (ind.hand_ok) eval_.TestClosure(ind);
+      members_.insert(ind.key);
+      pop.push_back(ind);
+    }
+    if (initial_out.hand_ok) eval_.TestClosure(initial_out);
+    std::sort(pop.begin(), pop.end(), [](const auto& a, const auto& b) { return Better(a, b); });
+
+    int stall = 0;
+    int generation = 0;
+    std::vector<Individual> children;
+    while (generation < params_.max_generations && stall < params_.stall_generations && !BudgetSpent()) {
+      ++generation;
+      const Individual before = pop.front();
+      const Individual& worst = pop.back();
+      const bool full = static_cast<int>(pop.size()) >= pop_size;
+      children.clear();
+      for (int c = 0; c < params_.offspring && !BudgetSpent(); ++c) {
+        const Individual& a = pop[Tournament(pop.size())];
+        const Individual& b = pop[Tournament(pop.size())];
+        Individual child = rng_.Uniform() < params_.crossover_rate ? Crossover(a, b) : a;
+        if (rng_.Uniform() < params_.mutation_rate || SameSet(child, a) || SameSet(child, b)) Mutate(child);
+        Repair(child, count);
+        if (members_.count(SortedKey(child.nodes, n_)) != 0) continue;  // already alive: no new information
+        eval_.Evaluate(child);
+        if (child.hand_ok) {
+          // Lazy closure: a child that cannot beat the worst member even if closed is dropped
+          // without the (expensive) test; the search is exactly the same.
+          if (full && !Better(2, child.ssm, worst)) continue;
+          eval_.TestClosure(child);
+        }
+        if (full && !Better(child, worst)) continue;
+        members_.insert(child.key);
+        children.push_back(child);
+      }
+      pop.insert(pop.end(), children.begin(), children.end());
+      std::stable_sort(pop.begin(), pop.end(), [](const auto& x, const auto& y) { return Better(x, y); });
+      while (static_cast<int>(pop.size()) > pop_size) {
+        members_.erase(pop.back().key);
+        pop.pop_back();
+      }
+      const Individual& best = pop.front();
+      const bool improved = best.tier > before.tier ||
+                            (best.tier == before.tier && best.ssm > before.ssm + params_.stall_tolerance);
+      stall = improved ? 0 : stall + 1;
+      result.best_ssm_history.push_back(best.tier == 2 ? best.ssm : std::numeric_limits<double>::quiet_NaN());
+    }
+    result.generations = generation;
+    best_out = pop.front();
+  }
+
+ private:
+  bool BudgetSpent() const {
+    return params_.max_evaluations > 0 && eval_.evaluations() >= params_.max_evaluations;
+  }
+  size_t Tournament(size_t size) {
+    const size_t i = static_cast<size_t>(rng_.Index(static_cast<int>(size)));
+    const size_t j = static_cast<size_t>(rng_.Index(static_cast<int>(size)));
+    return std::min(i, j);  // the population is sorted best first
+  }
+  bool SameSet(const Individual& x, const Individual& y) const {
+    return SortedKey(x.nodes, n_) == y.key;
+  }
+  /// One-point crossover in angular order, after rotating b's fingers to line up with a's.
+  Individual Crossover(const Individual& a, const Individual& b) {
+    int shift = 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (int s = 0; s < n_; ++s) {
+      double cost = 0;
+      for (int i = 0; i < n_; ++i) {
+        const double d = std::remainder(eval_.angle(a.nodes[static_cast<size_t>(i)]) -
+                                            eval_.angle(b.nodes[static_cast<size_t>((i + s) % n_)]),
+                                        2 * std::numbers::pi);
+        cost += std::abs(d);
+      }
+      if (cost < best) best = cost, shift = s;
+    }
+    Individual child = a;
+    const int cut = 1 + rng_.Index(n_ - 1);
+    for (int i = cut; i < n_; ++i) child.nodes[static_cast<size_t>(i)] = b.nodes[static_cast<size_t>((i + shift) % n_)];
+    return child;
+  }
+  void Mutate(Individual& child) {
+    const int f = rng_.Index(n_);
+    int& node = child.nodes[static_cast<size_t>(f)];
+    if (!nearby_.empty() && rng_.Uniform() < params_.local_mutation && !nearby_[static_cast<size_t>(node)].empty()) {
+      const auto& near = nearby_[static_cast<size_t>(node)];
+      node = near[static_cast<size_t>(rng_.Index(static_cast<int>(near.size())))];
+    } else {
+      node = rng_.Index(eval_.node_count());
+    }
+  }
+  void Repair(Individual& child, int count) {
+    for (int i = 0; i < n_; ++i)
+      while (HasDuplicate(child.nodes, n_, i)) child.nodes[static_cast<size_t>(i)] = rng_.Index(count);
+  }
+
+  Evaluator& eval_;
+  const PlannerParams& params_;
+  Rng& rng_;
+  int n_;
+  std::vector<std::vector<int>> nearby_;
+  std::unordered_set<Nodes, KeyHash> members_;
+};
+
+void RandomSearch(Evaluator& eval, const PlannerParams& params, Rng& rng, Individual& best, Individual& initial) {
+  for (int64_t e = 0; e < params.max_evaluations; ++e) {
+    Individual ind = RandomIndividual(rng, eval.fingers(), eval.node_count());
+    eval.Evaluate(ind);
+    if (ind.hand_ok && (e == 0 || Better(2, ind.ssm, best))) eval.TestClosure(ind);
+    if (e == 0) initial = ind;
+    if (e == 0 || Better(ind, best)) best = ind;
+  }
+}
+
+int64_t Binomial(int n, int k) {
+  long double r = 1;
+  for (int i = 1; i <= k; ++i) r = r * (n - k + i) / i;
+  return r > 9e18L ? std::numeric_limits<int64_t>::max() : static_cast<int64_t>(std::llround(r));
+}
+
+bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& best, Individual& initial) {
+  const int n = eval.fingers(), count = eval.node_count();
+  const int64_t total = Binomial(count, n);
+  if (total > params.exhaustive_limit) {
+    std::ostringstream msg;
+    msg << "exhaustive search over " << count << " nodes with " << n << " fingers means " << total
+        << " configurations (limit " << params.exhaustive_limit
+        << "): use --method ga, or fewer nodes (--spacing)";
+    throw core::InputError(msg.str());
+  }
+  std::array<int, kMaxFingers> c{};
+  for (int i = 0; i < n; ++i) c[static_cast<size_t>(i)] = i;
+  bool first = true;
+  while (true) {
+    if (params.max_evaluations > 0 && eval.evaluations() >= params.max_evaluations) return false;
+    Individual ind;
+    ind.nodes.fill(-1);
+    std::copy(c.begin(), c.begin() + n, ind.nodes.begin());
+    eval.Evaluate(ind);
+    if (ind.hand_ok && (first || Better(2, ind.ssm, best))) eval.TestClosure(ind);
+    if (first) initial = ind;
+    if (first || Better(ind, best)) best = ind;
+    first = false;
+    int i = n - 1;
+    while (i >= 0 && c[static_cast<size_t>(i)] == count - n + i) --i;
+    if (i < 0) return true;
+    ++c[static_cast<size_t>(i)];
+    for (int j = i + 1; j < n; ++j) c[static_cast<size_t>(j)] = c[static_cast<size_t>(j - 1)] + 1;
+  }
+}
+
+Configuration ToConfiguration(const Individual& ind, int n) {
+  Configuration c;
+  c.nodes.assign(ind.nodes.begin(), ind.nodes.begin() + n);
+  c.ssm = ind.ssm;
+  c.hand_ok = ind.hand_ok;
+  c.closure = ind.closure;
+  return c;
+}
+
+}  // namespace
+
+Method ParseMethod(const std::string& text) {
+  if (text == "ga") return Method::kGenetic;
+  if (text == "random") return Method::kRandom;
+  if (text == "exhaustive") return Method::kExhaustive;
+  throw core::InputError("unknown method '" + text + "': use ga, random or exhaustive");
+}
+
+std::string ToString(Method method) {
+  switch (method) {
+    case Method::kGenetic: return "ga";
+    case Method::kRandom: return "random";
+    case Method::kExhaustive: return "exhaustive";
+  }
+  return "?";
+}
+
+PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
+  const auto start = std::chrono::steady_clock::now();
+  ValidateProblem(problem);
+  core::ThrowInputErrorUnless(params.population >= 2 && params.offspring >= 1,
+                              "the GA needs a population >= 2 and >= 1 offspring per generation");
+  core::ThrowInputErrorUnless(params.max_evaluations >= 0, "the evaluation budget must be >= 0");
+  core::ThrowInputErrorUnless(params.method != Method::kRandom || params.max_evaluations > 0,
+                              "random search needs an evaluation budget (--evaluations N)");
+
+  Evaluator eval(problem, params.criterion);
+  Rng rng(params.seed);
+  PlanResult result;
+  result.torque_scale = eval.torque_scale();
+  Individual best, initial;
+  switch (params.method) {
+    case Method::kGenetic: {
+      GeneticSearch ga(eval, params, rng, problem.nodes.positions);
+      ga.Run(result, best, initial);
+      break;
+    }
+    case Method::kRandom:
+      RandomSearch(eval, params, rng, best, initial);
+      break;
+    case Method::kExhaustive:
+      result.complete = ExhaustiveSearch(eval, params, best, initial);
+      break;
+  }
+  const int n = problem.fingers;
+  result.best = ToConfiguration(best, n);
+  result.initial = ToConfiguration(initial, n);
+  result.evaluations = eval.evaluations();
+  result.closure_tests = eval.closure_tests();
+
+  // Liu's check of the returned grasp: the 6-D wrench hull.
+  const core::Points3 pos = eval.Gather(best.nodes, problem.nodes.positions);
+  const core::Points3 nrm = eval.Gather(best.nodes, problem.nodes.normals);
+  result.hull = AnalyzeWrenchHull(
+      PrimitiveWrenches(pos, nrm, problem.center_of_mass, problem.mu, problem.cone_edges, result.torque_scale));
+  result.force_closure = best.tier == 2 && result.hull.force_closure && result.hull.epsilon >= params.min_epsilon;
+  std::ostringstream why;
+  if (best.tier == 0) {
+    why << "no configuration found within the hand limits (span <= " << problem.hand.max_span
+        << " m, spacing >= " << problem.hand.min_spacing << " m)";
+  } else if (best.tier == 1) {
+    why << "no force-closure configuration found in " << result.evaluations << " evaluations (mu = "
+        << problem.mu << ", " << n << " fingers)";
+  } else if (!result.hull.force_closure) {
+    why << "the best configuration fails the wrench-hull check: " << result.hull.reason;
+  } else if (result.hull.epsilon < params.min_epsilon) {
+    why << "the best configuration is closed only marginally: epsilon " << result.hull.epsilon
+        << " is below the minimum " << params.min_epsilon;
+  }
+  result.reason = why.str();
+  if (problem.mass > 0)
+    result.forces = SolveFingerForces(pos, nrm, problem.center_of_mass, problem.gravity, problem.mu,
+                                      problem.cone_edges, problem.mass);
+  result.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace stablegrasp::grasp

@@ -1,0 +1,37 @@
+#pragma once
+/// @file The grasp-planning problem: surface nodes, centre of mass, gravity, friction, hand.
+
+#include "core/types.h"
+
+namespace stablegrasp::grasp {
+
+/// What a real hand imposes on a set of contacts.
+struct HandLimits {
+  double max_span{0.20};      ///< m, largest allowed distance between two fingertips.
+  double min_spacing{0.005};  ///< m, smallest allowed distance between two fingertips.
+};
+
+/// Choose `fingers` of the nodes as fingertip contacts.
+struct GraspProblem {
+  core::SurfaceNodes nodes;                             ///< m, outward unit normals.
+  Eigen::Vector3d center_of_mass{Eigen::Vector3d::Zero()};  ///< m, same frame as the nodes.
+  Eigen::Vector3d gravity{0, 0, -1};                    ///< Direction of gravity (normalised on use).
+  double mu{0.5};                                       ///< Coulomb friction coefficient, > 0.
+  int fingers{3};                                       ///< 3, 4 or 5.
+  int cone_edges{8};                                    ///< Edges of the linearised cones, >= 3.
+  HandLimits hand;
+  /// 1/m, scales torques in the wrench space; 0 means 1 / (largest node distance from the centre
+  /// of mass), which makes forces and torques commensurate.
+  double torque_scale{0};
+  double mass{0};  ///< kg, for finger forces; 0 means unknown (forces are not computed).
+};
+
+/// @throws core::InputError with the offending value for fingers outside 3..5, mu <= 0 or not
+///         finite, fewer than 3 cone edges, fewer nodes than fingers, non-finite nodes, a zero
+///         gravity vector, or negative hand limits.
+void ValidateProblem(const GraspProblem& problem);
+
+/// The torque scale the problem asks for (resolving 0 to the default).
+double ResolveTorqueScale(const GraspProblem& problem);
+
+}  // namespace stablegrasp::grasp

@@ -1,0 +1,8 @@
+stablegrasp_library(pipeline
+  SOURCES plan_job.cc grasp_json.cc figures.cc paper_table.cc
+  PUBLIC_DEPS stablegrasp::datasets stablegrasp::grasp nlohmann_json::nlohmann_json
+  PRIVATE_DEPS opencv::core opencv::imgproc opencv::imgcodecs)
+
+add_executable(stablegrasp cli/main.cc)
+target_link_libraries(stablegrasp PRIVATE stablegrasp::pipeline CLI11::CLI11)
+stablegrasp_warnings(stablegrasp)

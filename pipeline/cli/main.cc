@@ -1,0 +1,191 @@
+// The `stablegrasp` command line. Exit codes (also in --help):
+//   0 success; 1 finished, but no force-closure grasp was found (the result is still written);
+//   2 usage error; 3 unusable input (file, parameter); 4 internal error.
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include "core/error.h"
+#include "datasets/products.h"
+#include "pipeline/figures.h"
+#include "pipeline/grasp_json.h"
+#include "pipeline/paper_table.h"
+#include "pipeline/plan_job.h"
+
+namespace {
+
+namespace sg = stablegrasp;
+
+constexpr int kExitOk = 0, kExitNoGrasp = 1, kExitUsage = 2, kExitInput = 3, kExitInternal = 4;
+constexpr const char* kExitCodes =
+    "Exit codes: 0 success; 1 no force-closure grasp found (result still written); 2 usage error;\n"
+    "3 unusable input (missing/corrupt file, invalid parameter); 4 internal error.";
+
+struct PlanOptions {
+  std::string mesh, product, unit = "mm", nodes = "resample", method = "ga", closure = "wrench";
+  std::optional<double> spacing, mass;
+  double density = 1000;
+  int fingers = 3, cone_edges = 8, population = 300;
+  double mu = 0.5, max_span = 0.20, min_spacing = 0.005;
+  std::vector<double> gravity{0, 0, -1};
+  int64_t evaluations = 0;
+  uint64_t seed = 1;
+  std::string out, figure, wrench_figure;
+  bool quiet = false;
+};
+
+void WriteJson(const std::string& path, const nlohmann::json& j) {
+  if (path == "-") {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::ofstream f(path);
+  if (!f) throw sg::core::InputError("cannot write '" + path + "'");
+  f << j.dump(2) << "\n";
+  if (!f) throw sg::core::InputError("failed while writing '" + path + "'");
+}
+
+int RunPlan(const PlanOptions& o) {
+  sg::pipeline::PlanJobParams params;
+  params.mesh_path = o.mesh;
+  params.product = o.product;
+  params.unit = sg::datasets::ParseLengthUnit(o.unit);
+  const double metres = sg::datasets::MetresPerUnit(params.unit);
+  params.nodes.mode = o.nodes == "vertices" ? sg::datasets::NodeMode::kVertices : sg::datasets::NodeMode::kResample;
+  // --spacing is in the mesh unit; the default is 1.5 mm whatever the unit.
+  params.nodes.spacing = o.spacing ? *o.spacing * metres : 0.0015;
+  params.nodes.seed = o.seed;
+  params.problem.fingers = o.fingers;
+  params.problem.mu = o.mu;
+  params.problem.cone_edges = o.cone_edges;
+  params.problem.hand.max_span = o.max_span;
+  params.problem.hand.min_spacing = o.min_spacing;
+  params.problem.gravity = Eigen::Vector3d(o.gravity[0], o.gravity[1], o.gravity[2]);
+  params.mass = o.mass;
+  params.density = o.density;
+  params.planner.method = sg::grasp::ParseMethod(o.method);
+  params.planner.criterion =
+      o.closure == "eq2" ? sg::grasp::ClosureCriterion::kProjectedCones : sg::grasp::ClosureCriterion::kWrench;
+  params.planner.seed = o.seed;
+  params.planner.population = o.population;
+  params.planner.max_evaluations = o.evaluations;
+  if (params.planner.method == sg::grasp::Method::kRandom && o.evaluations == 0)
+    throw sg::core::InputError("--method random needs --evaluations N");
+
+  const sg::pipeline::PlanJobResult job = sg::pipeline::RunPlanJob(params);
+  for (const auto& w : job.warnings) std::cerr << "warning: " << w << "\n";
+  nlohmann::json j = sg::pipeline::GraspToJson(job.problem, job.plan, params.planner);
+  j["mesh"] = {{"source", o.product.empty() ? o.mesh : "product:" + o.product},
+               {"unit", o.unit},
+               {"topology", job.topology.Describe()},
+               {"volume", job.mass_properties.volume},
+               {"center_of_mass_source", job.center_of_mass_source},
+               {"node_mode", o.nodes},
+               {"node_spacing", params.nodes.mode == sg::datasets::NodeMode::kResample
+                                    ? nlohmann::json(params.nodes.spacing)
+                                    : nlohmann::json(nullptr)}};
+  j["warnings"] = job.warnings;
+  if (!o.out.empty()) WriteJson(o.out, j);
+  if (!o.figure.empty()) sg::pipeline::DrawTopView(job.problem, job.plan, o.figure);
+  if (!o.wrench_figure.empty()) sg::pipeline::DrawWrenchSpace(job.problem, job.plan, o.wrench_figure);
+  if (!o.quiet && o.out != "-") {
+    const auto& p = job.plan;
+    std::printf("%s: %d fingers on %d nodes, method %s, seed %llu\n",
+                o.product.empty() ? o.mesh.c_str() : o.product.c_str(), o.fingers, job.problem.nodes.size(),
+                o.method.c_str(), static_cast<unsigned long long>(o.seed));
+    std::printf("  SSM %.3f mm (initial random %.3f mm), epsilon %.5f, force closure %s\n", 1e3 * p.best.ssm,
+                1e3 * p.initial.ssm, p.hull.epsilon, p.force_closure ? "yes" : "NO");
+    if (p.forces.feasible)
+      std::printf("  mass %.4f kg, largest finger normal force %.3f N\n", job.problem.mass, p.forces.max_normal_force);
+    std::printf("  %lld evaluations, %d generations, %.1f ms\n", static_cast<long long>(p.evaluations), p.generations,
+                p.time_ms);
+    if (!p.force_closure) std::printf("  reason: %s\n", p.reason.c_str());
+    for (const auto* f : {&o.out, &o.figure, &o.wrench_figure})
+      if (!f->empty()) std::printf("  wrote %s\n", f->c_str());
+  }
+  return job.plan.force_closure ? kExitOk : kExitNoGrasp;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"stablegrasp: stable, force-closed fingertip grasps for pick and place"};
+  app.footer(kExitCodes);
+  app.set_version_flag("--version", "stablegrasp 0.1.0");
+  app.require_subcommand(1);
+
+  PlanOptions o;
+  auto* plan = app.add_subcommand("plan", "Plan a 3-5 finger grasp on a CAD mesh (paper's GA)");
+  plan->footer(kExitCodes);
+  auto* mesh_opt = plan->add_option("--mesh", o.mesh, "CAD file: STL, OBJ, PLY, OFF (anything Assimp reads)");
+  auto* product_opt = plan->add_option("--product", o.product, "Built-in product instead of a file")
+                          ->check(CLI::IsMember(sg::datasets::BuiltinProductNames()));
+  mesh_opt->excludes(product_opt);
+  plan->add_option("--unit", o.unit, "Length unit of the CAD file")->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  plan->add_option("--nodes", o.nodes, "Surface nodes: mesh vertices, or Poisson-disk resampling")
+      ->check(CLI::IsMember({"vertices", "resample"}))->capture_default_str();
+  plan->add_option("--spacing", o.spacing, "Resampling distance, in the mesh unit [default: 1.5 mm]");
+  plan->add_option("--fingers", o.fingers, "Number of fingertips")->check(CLI::Range(3, 5))->capture_default_str();
+  plan->add_option("--mu", o.mu, "Coulomb friction coefficient (> 0)")->capture_default_str();
+  plan->add_option("--cone-edges", o.cone_edges, "Edges of the linearised friction cones")->check(CLI::Range(3, 64))->capture_default_str();
+  plan->add_option("--method", o.method, "Search: the GA, random search, or exhaustive enumeration")
+      ->check(CLI::IsMember({"ga", "random", "exhaustive"}))->capture_default_str();
+  plan->add_option("--closure", o.closure, "Force-closure constraint of the search: Eq. 1 wrench test, or the paper's Eq. 2")
+      ->check(CLI::IsMember({"wrench", "eq2"}))->capture_default_str();
+  plan->add_option("--evaluations", o.evaluations, "Fitness-evaluation budget (0: until the GA converges)")->capture_default_str();
+  plan->add_option("--population", o.population, "GA population size")->capture_default_str();
+  plan->add_option("--seed", o.seed, "Random seed (node resampling and search)")->capture_default_str();
+  plan->add_option("--mass", o.mass, "Object mass in kg [default: volume x density]");
+  plan->add_option("--density", o.density, "Density in kg/m^3, when no --mass is given")->capture_default_str();
+  plan->add_option("--gravity", o.gravity, "Gravity direction in the mesh frame")->expected(3)->capture_default_str();
+  plan->add_option("--max-span", o.max_span, "Largest fingertip distance, m")->capture_default_str();
+  plan->add_option("--min-spacing", o.min_spacing, "Smallest fingertip distance, m")->capture_default_str();
+  plan->add_option("--out", o.out, "Grasp JSON to write ('-' for standard output)");
+  plan->add_option("--figure", o.figure, "Top-view PNG (paper Fig. 5)");
+  plan->add_option("--wrench-figure", o.wrench_figure, "Wrench-space PNG (paper Fig. 6)");
+  plan->add_flag("--quiet", o.quiet, "No summary on standard output");
+
+  uint64_t table_seed = 1;
+  double table_spacing = 1.5;
+  auto* table = app.add_subcommand("table1", "Reproduce the shape of the paper's Table I (initial vs final SSM)");
+  table->add_option("--seed", table_seed, "Random seed")->capture_default_str();
+  table->add_option("--spacing", table_spacing, "Node spacing in mm")->capture_default_str();
+
+  std::string export_name, export_out, export_unit = "mm";
+  auto* product = app.add_subcommand("product", "Write a built-in product mesh to a file");
+  product->add_option("--name", export_name, "Product name")->required()->check(CLI::IsMember(sg::datasets::BuiltinProductNames()));
+  product->add_option("--out", export_out, "Output mesh (.stl, .ply, .obj, .off)")->required();
+  product->add_option("--unit", export_unit, "Length unit to write")->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
+  }
+  try {
+    if (plan->parsed()) return RunPlan(o);
+    if (table->parsed()) {
+      const auto rows = sg::pipeline::MakePaperTable(table_seed, 1e-3 * table_spacing);
+      std::cout << sg::pipeline::FormatPaperTable(rows);
+      return kExitOk;
+    }
+    if (product->parsed()) {
+      sg::datasets::SaveMesh(export_out, sg::datasets::MakeBuiltinProduct(export_name),
+                             sg::datasets::ParseLengthUnit(export_unit));
+      std::cout << "wrote " << export_out << "\n";
+      return kExitOk;
+    }
+  } catch (const sg::core::InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInput;
+  } catch (const std::exception& e) {
+    std::cerr << "internal error: " << e.what() << "\n";
+    return kExitInternal;
+  }
+  return kExitUsage;
+}

@@ -1,0 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(stablegrasp_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE stablegrasp::pipeline Qhull::qhullcpp Qhull::qhull_r glpk_imported GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  stablegrasp_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "STABLEGRASP_BIN=$<TARGET_FILE:stablegrasp>")
+endfunction()
+
+stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties_test.cc datasets/surface_nodes_test.cc)
+stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_test.cc grasp/wrench_hull_test.cc
+                 grasp/finger_forces_test.cc grasp/planner_test.cc)
+stablegrasp_test(pipeline_test pipeline/grasp_json_test.cc pipeline/cli_test.cc)
+add_dependencies(pipeline_test stablegrasp)
+
+if(STABLEGRASP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

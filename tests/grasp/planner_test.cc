@@ -1,0 +1,156 @@
+#include "grasp/planner.h"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+#include "core/error.h"
+#include "grasp/support_polygon.h"
+#include "tests/grasp/fixtures.h"
+
+namespace stablegrasp::grasp {
+namespace {
+
+constexpr double kR = 0.02;
+
+// The paper's oracle: on a circle the best support polygon is the regular one, SSM = r cos(pi/n).
+class CylinderOptimum : public ::testing::TestWithParam<int> {};
+
+TEST_P(CylinderOptimum, GaReaches99PercentFromSeveralSeeds) {
+  const int fingers = GetParam();
+  const GraspProblem p = testing::CylinderRings(kR, 60, 5, 0.03, fingers);  // 6 degree steps fit 3, 4, 5
+  const double optimum = kR * std::cos(std::numbers::pi / fingers);
+  for (uint64_t seed : {1, 2, 3, 4, 5}) {
+    PlannerParams params;
+    params.seed = seed;
+    const PlanResult r = PlanGrasp(p, params);
+    EXPECT_TRUE(r.force_closure) << r.reason;
+    EXPECT_GE(r.best.ssm, 0.99 * optimum) << "seed " << seed;
+    EXPECT_LE(r.best.ssm, optimum + 1e-12);
+    EXPECT_GT(r.hull.epsilon, 0);
+    EXPECT_EQ(static_cast<int>(r.best.nodes.size()), fingers);
+  }
+}
+INSTANTIATE_TEST_SUITE_P(Fingers, CylinderOptimum, ::testing::Values(3, 4, 5));
+
+TEST(Planner, ExhaustiveFindsTheOptimumAndGaMatchesIt) {
+  const GraspProblem p = testing::CylinderRings(kR, 12, 2, 0.02, 3);  // 24 nodes: 2024 triples
+  PlannerParams ex;
+  ex.method = Method::kExhaustive;
+  const PlanResult best = PlanGrasp(p, ex);
+  EXPECT_EQ(best.evaluations, 2024);
+  EXPECT_TRUE(best.complete);
+  EXPECT_NEAR(best.best.ssm, kR / 2, 1e-12);
+  const PlanResult ga = PlanGrasp(p, {});
+  EXPECT_NEAR(ga.best.ssm, best.best.ssm, 1e-12);
+}
+
+TEST(Planner, GaBeatsRandomSearchAtTheSameBudget) {
+  const GraspProblem p = testing::CylinderRings(kR, 360, 4, 0.03, 5);
+  int wins = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    PlannerParams ga;
+    ga.seed = seed;
+    const PlanResult g = PlanGrasp(p, ga);
+    PlannerParams rs;
+    rs.method = Method::kRandom;
+    rs.seed = seed;
+    rs.max_evaluations = g.evaluations;
+    const PlanResult r = PlanGrasp(p, rs);
+    EXPECT_EQ(r.evaluations, g.evaluations);
+    wins += g.best.ssm > r.best.ssm ? 1 : 0;
+  }
+  EXPECT_EQ(wins, 5);
+}
+
+TEST(Planner, SameSeedSameGraspAndTheInitialIsKept) {
+  const GraspProblem p = testing::CylinderRings(kR, 90, 3, 0.03, 4);
+  PlannerParams params;
+  params.seed = 9;
+  const PlanResult a = PlanGrasp(p, params), b = PlanGrasp(p, params);
+  EXPECT_EQ(a.best.nodes, b.best.nodes);
+  EXPECT_EQ(a.initial.nodes, b.initial.nodes);
+  EXPECT_EQ(a.evaluations, b.evaluations);
+  EXPECT_LT(a.initial.ssm, a.best.ssm);
+  ASSERT_FALSE(a.best_ssm_history.empty());
+  EXPECT_DOUBLE_EQ(a.best_ssm_history.back(), a.best.ssm);
+}
+
+TEST(Planner, HandLimitsAreRespected) {
+  GraspProblem p = testing::CylinderRings(kR, 60, 3, 0.03, 3);
+  p.hand.max_span = 0.03;  // less than the 34.6 mm side of the inscribed equilateral triangle
+  const PlanResult r = PlanGrasp(p, {});
+  for (size_t i = 0; i < r.best.nodes.size(); ++i)
+    for (size_t j = i + 1; j < r.best.nodes.size(); ++j) {
+      const double d = (p.nodes.positions.col(r.best.nodes[i]) - p.nodes.positions.col(r.best.nodes[j])).norm();
+      EXPECT_LE(d, 0.03);
+      EXPECT_GE(d, p.hand.min_spacing);
+    }
+  EXPECT_LT(r.best.ssm, kR / 2 - 1e-4);
+}
+
+TEST(Planner, ThinSheetWithTinyFrictionHasNoForceClosure) {
+  // A 1 mm thick 40 mm square sheet, nodes on both faces; mu tiny: nothing resists sliding in-plane.
+  GraspProblem p;
+  std::vector<Eigen::Vector3d> pos, nrm;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j)
+      for (int s : {-1, 1}) {
+        pos.emplace_back(-0.02 + 0.04 * i / 7, -0.02 + 0.04 * j / 7, 0.0005 * s);
+        nrm.emplace_back(0, 0, s);
+      }
+  p = testing::Contacts(pos, nrm, 1e-4);
+  p.fingers = 3;
+  PlannerParams params;
+  params.max_generations = 150;
+  const PlanResult r = PlanGrasp(p, params);
+  EXPECT_FALSE(r.force_closure);
+  EXPECT_FALSE(r.reason.empty());
+  EXPECT_EQ(static_cast<int>(r.best.nodes.size()), 3);  // the best configuration is still returned
+}
+
+TEST(Planner, PaperEq2CriterionPlansAndIsVerifiedBy6DHull) {
+  PlannerParams params;
+  params.criterion = ClosureCriterion::kProjectedCones;
+  // One ring: the regular triangle satisfies Eq. 2 and is 6-D force closed.
+  const PlanResult flat = PlanGrasp(testing::CylinderRings(kR, 60, 1, 0, 3), params);
+  EXPECT_GE(flat.best.ssm, 0.99 * kR / 2);
+  EXPECT_TRUE(flat.best.closure);
+  EXPECT_TRUE(flat.force_closure) << flat.reason;
+  // Several rings: Eq. 2 only sees the top view and happily picks a steeply tilted triangle, whose
+  // internal (squeeze) forces must lie in its plane, outside the friction cones. The 6-D check
+  // catches it and says so; the default wrench criterion plans a closed one on the same nodes.
+  const GraspProblem rings = testing::CylinderRings(kR, 60, 5, 0.03, 3);
+  const PlanResult tilted = PlanGrasp(rings, params);
+  EXPECT_TRUE(tilted.best.closure);
+  if (!tilted.force_closure) {
+    EXPECT_NE(tilted.reason.find("wrench-hull"), std::string::npos) << tilted.reason;
+  }
+  EXPECT_TRUE(PlanGrasp(rings, {}).force_closure);
+}
+
+TEST(Planner, RejectsBadProblems) {
+  GraspProblem p = testing::CylinderRings(kR, 12, 1, 0, 3);
+  p.fingers = 6;
+  EXPECT_THROW(PlanGrasp(p), core::InputError);
+  p.fingers = 2;
+  EXPECT_THROW(PlanGrasp(p), core::InputError);
+  p.fingers = 3;
+  p.mu = 0;
+  EXPECT_THROW(PlanGrasp(p), core::InputError);
+  p.mu = 0.5;
+  p.nodes.positions(0, 0) = std::nan("");
+  EXPECT_THROW(PlanGrasp(p), core::InputError);
+  GraspProblem few = testing::CylinderRings(kR, 2, 1, 0, 3);
+  EXPECT_THROW(PlanGrasp(few), core::InputError);
+  PlannerParams rs;
+  rs.method = Method::kRandom;  // random search needs a budget
+  EXPECT_THROW(PlanGrasp(testing::CylinderRings(kR, 12, 1, 0, 3), rs), core::InputError);
+  PlannerParams ex;
+  ex.method = Method::kExhaustive;
+  ex.exhaustive_limit = 1000;
+  EXPECT_THROW(PlanGrasp(testing::CylinderRings(kR, 60, 5, 0.03, 5), ex), core::InputError);
+}
+
+}  // namespace
+}  // namespace stablegrasp::grasp

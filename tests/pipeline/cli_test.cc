@@ -1,0 +1,114 @@
+// Runs the stablegrasp binary as a user would (path from STABLEGRASP_BIN, set by CMake).
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "datasets/mesh_io.h"
+#include "datasets/products.h"
+#include "tests/test_util.h"
+
+namespace stablegrasp {
+namespace {
+
+struct CliRun {
+  int code;
+  std::string out;  // stdout and stderr
+};
+
+CliRun Cli(const std::string& args) {
+  const char* bin = std::getenv("STABLEGRASP_BIN");
+  EXPECT_NE(bin, nullptr);
+  const std::string cmd = std::string(bin ? bin : "stablegrasp") + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+int Lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+TEST(Cli, PlanWritesTheDocumentedJsonAndFigures) {
+  testing::TempDir dir;
+  datasets::SaveMesh(dir.File("closure.stl"), datasets::MakeBuiltinProduct("closure"));
+  const CliRun r = Cli("plan --mesh " + dir.File("closure.stl") + " --fingers 4 --seed 2 --out " + dir.File("g.json") +
+                    " --figure " + dir.File("top.png") + " --wrench-figure " + dir.File("w.png"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  nlohmann::json j;
+  std::ifstream(dir.File("g.json")) >> j;
+  for (const char* key : {"units", "fingers", "mu", "cone_edges", "gravity", "center_of_mass", "torque_scale", "contacts",
+                          "ssm", "epsilon", "force_closure", "initial", "method", "seed", "evaluations", "generations",
+                          "time_ms"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["fingers"], 4);
+  EXPECT_EQ(j["seed"], 2);
+  EXPECT_EQ(j["contacts"].size(), 4u);
+  for (const char* key : {"node", "position", "normal", "cone", "force"}) EXPECT_TRUE(j["contacts"][0].contains(key)) << key;
+  EXPECT_EQ(j["contacts"][0]["cone"].size(), 8u);
+  EXPECT_TRUE(j["contacts"][0]["force"].is_number());
+  EXPECT_TRUE(std::ifstream(dir.File("top.png")).good());
+  EXPECT_TRUE(std::ifstream(dir.File("w.png")).good());
+  // Same seed, same contacts.
+  ASSERT_EQ(Cli("plan --mesh " + dir.File("closure.stl") + " --fingers 4 --seed 2 --quiet --out " + dir.File("h.json")).code, 0);
+  nlohmann::json h;
+  std::ifstream(dir.File("h.json")) >> h;
+  EXPECT_EQ(h["contacts"], j["contacts"]);
+}
+
+TEST(Cli, BadMeshFilesGiveOneLineErrorsAndExitCode3) {
+  testing::TempDir dir;
+  std::string garbage(2000, 'x');
+  for (size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<char>((i * 131u) % 256u);
+  const std::string files[] = {dir.File("missing.stl"), dir.Write("empty.stl", ""), dir.Write("garbage.stl", garbage),
+                               dir.Write("truncated.off", "OFF\n8 12 0\n0 0 0\n1 0 0\n")};
+  for (const auto& f : files) {
+    const CliRun r = Cli("plan --mesh " + f);
+    EXPECT_EQ(r.code, 3) << f << ": " << r.out;
+    EXPECT_EQ(Lines(r.out), 1) << r.out;
+    EXPECT_EQ(r.out.rfind("error: ", 0), 0u) << r.out;
+  }
+}
+
+TEST(Cli, BadParametersAreUsageOrInputErrors) {
+  EXPECT_EQ(Cli("plan --product closure --fingers 6").code, 2);
+  EXPECT_EQ(Cli("plan --product closure --nodes fem").code, 2);
+  EXPECT_EQ(Cli("plan").code, 3);  // neither --mesh nor --product
+  EXPECT_EQ(Cli("plan --product closure --mu 0").code, 3);
+  EXPECT_EQ(Cli("plan --product closure --method random").code, 3);
+  EXPECT_EQ(Cli("plan --product closure --nodes vertices --method exhaustive --fingers 5").code, 3);
+  EXPECT_EQ(Cli("frobnicate").code, 2);
+  const CliRun help = Cli("plan --help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("--evaluations"), std::string::npos);
+  EXPECT_NE(help.out.find("Exit codes"), std::string::npos);
+}
+
+TEST(Cli, NoForceClosureIsAnExplicitResultWithExitCode1) {
+  testing::TempDir dir;
+  // A 0.2 mm sheet and tiny friction.
+  datasets::SaveMesh(dir.File("sheet.stl"), datasets::MakeBox({0.04, 0.04, 0.0002}));
+  const CliRun r = Cli("plan --mesh " + dir.File("sheet.stl") + " --mu 0.0001 --spacing 4 --out " + dir.File("g.json"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  nlohmann::json j;
+  std::ifstream(dir.File("g.json")) >> j;
+  EXPECT_FALSE(j["force_closure"].get<bool>());
+  EXPECT_FALSE(j["reason"].get<std::string>().empty());
+  EXPECT_EQ(j["contacts"].size(), 3u);
+}
+
+TEST(Cli, ExportsProductsAndPrintsTable1) {
+  testing::TempDir dir;
+  EXPECT_EQ(Cli("product --name irregular-1 --out " + dir.File("p.ply")).code, 0);
+  EXPECT_EQ(Cli("plan --mesh " + dir.File("p.ply") + " --quiet").code, 0);
+}
+
+}  // namespace
+}  // namespace stablegrasp
