@@ -26,9 +26,9 @@ const grasp::GraspProblem& Problem(const std::string& product, double spacing) {
   return cache[key];
 }
 
-// The closure at 0.6 mm spacing has about 5,000 nodes.
+// The closure at 0.66 mm spacing has about 5,000 nodes.
 void BM_PlanClosure(benchmark::State& state) {
-  grasp::GraspProblem p = Problem("closure", 0.0006);
+  grasp::GraspProblem p = Problem("closure", 0.00066);
   p.fingers = static_cast<int>(state.range(0));
   int64_t evaluations = 0;
   uint64_t seed = 1;
@@ -43,11 +43,7 @@ void BM_PlanClosure(benchmark::State& state) {
   state.counters["evals_per_s"] = benchmark::Counter(static_cast<double>(evaluations), benchmark::Counter::kIsRate);
   state.counters["evals_per_plan"] = static_cast<double>(evaluations) / static_cast<double>(state.iterations());
 }
-BENCHMARK(BM_PlanClosure)->Arg(3)->Arg(4)->Arg(5)->Unit(benchmark::kMillisecond)->ComputeStatistics("median", [](const std::vector<double>& v) {
-  std::vector<double> s = v;
-  std::nth_element(s.begin(), s.begin() + static_cast<long>(s.size() / 2), s.end());
-  return s[s.size() / 2];
-})->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_PlanClosure)->Arg(3)->Arg(4)->Arg(5)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 
 // Median over seeds of SSM(GA) / SSM(random search with the GA's evaluation count).
 void BM_GaVsRandom(benchmark::State& state) {
