@@ -9,6 +9,7 @@ function(stablegrasp_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "STABLEGRASP_BIN=$<TARGET_FILE:stablegrasp>")
 endfunction()
 
+stablegrasp_test(core_test core/polygon2d_test.cc)
 stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties_test.cc datasets/surface_nodes_test.cc)
 stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_test.cc grasp/wrench_hull_test.cc
                  grasp/finger_forces_test.cc grasp/planner_test.cc)
