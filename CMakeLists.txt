@@ -23,6 +23,8 @@ option(STABLEGRASP_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(assimp REQUIRED)
 find_package(Qhull REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(apriltag REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 # Debian splits OpenCV into per-module -dev packages; only the meta package ships OpenCVConfig.cmake

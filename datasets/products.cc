@@ -1,5 +1,6 @@
 #include "datasets/products.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -104,15 +105,16 @@ core::TriangleMesh MakeIcosphere(double radius, int subdivisions) {
   return Assemble(v, f);
 }
 
-core::TriangleMesh MakeExtrusion(const std::vector<Eigen::Vector2d>& polygon, double height) {
+core::TriangleMesh MakeExtrusion(const std::vector<Eigen::Vector2d>& polygon, double height,
+                                 const Eigen::Vector2d& center) {
   const int n = static_cast<int>(polygon.size());
   core::ThrowInputErrorUnless(n >= 3 && height > 0, "an extrusion needs >= 3 outline points and a positive height");
   std::vector<Eigen::Vector3d> v;
   for (const auto& p : polygon) v.emplace_back(p.x(), p.y(), 0);
   for (const auto& p : polygon) v.emplace_back(p.x(), p.y(), height);
   const int bottom = static_cast<int>(v.size());
-  v.emplace_back(0, 0, 0);
-  v.emplace_back(0, 0, height);
+  v.emplace_back(center.x(), center.y(), 0);
+  v.emplace_back(center.x(), center.y(), height);
   std::vector<Eigen::Vector3i> f;
   for (int i = 0; i < n; ++i) {
     const int j = (i + 1) % n;
@@ -134,10 +136,85 @@ core::TriangleMesh MakeBottleClosure(const ClosureParams& p) {
     profile.push_back({0.75 * hr, h + p.head_height});
   }
   profile.push_back({0, h + p.head_height});
-  if (p.facets == 0) return MakeRevolved(profile, p.segments);
-  core::ThrowInputErrorUnless(p.facets >= 5, "a faceted closure needs >= 5 facets");
-  // Revolving with `facets` segments gives flat sides (and a faceted head to match).
-  return MakeRevolved(profile, p.facets);
+  if (p.facets != 0) {
+    core::ThrowInputErrorUnless(p.facets >= 5, "a faceted closure needs >= 5 facets");
+    // Revolving with `facets` segments gives flat sides (and a faceted head to match).
+    return MakeRevolved(profile, p.facets);
+  }
+  if (p.ribs == 0) return MakeRevolved(profile, p.segments);
+  // Ribbed side: split the side into bands and cut grooves by modulating the radius with angle.
+  core::ThrowInputErrorUnless(p.rib_depth > 0 && p.rib_depth < 0.3 * r, "rib depth must be in (0, 0.3 radius)");
+  const int segments = std::max(p.segments, 6 * p.ribs);
+  core::TriangleMesh m = MakeRevolved(profile, segments);
+  for (Eigen::Index i = 0; i < m.vertices.cols(); ++i) {
+    Eigen::Vector3d x = m.vertices.col(i);
+    const double radius = x.head<2>().norm();
+    if (std::abs(radius - r) > 1e-9 || x.z() > h - c + 1e-9) continue;  // only the outer side
+    const double a = std::atan2(x.y(), x.x());
+    const double groove = 0.5 - 0.5 * std::cos(p.ribs * a);  // 0 on a rib, 1 in a groove
+    m.vertices.col(i).head<2>() *= (r - p.rib_depth * groove) / r;
+  }
+  return m;
+}
+
+core::TriangleMesh MakeBracket(bool tee, double arm, double t, double depth) {
+  std::vector<Eigen::Vector2d> outline;
+  Eigen::Vector2d center;
+  if (!tee) {  // L: vertical arm on the left, horizontal at the bottom; star-shaped about the corner
+    outline = {{0, 0}, {arm, 0}, {arm, t}, {t, t}, {t, arm}, {0, arm}};
+    center = {t / 2, t / 2};
+  } else {  // T: a bar on top of a stem
+    const double w = arm / 2;
+    outline = {{-t / 2, 0}, {t / 2, 0}, {t / 2, arm - t}, {w, arm - t}, {w, arm}, {-w, arm}, {-w, arm - t}, {-t / 2, arm - t}};
+    center = {0, arm - t / 2};
+  }
+  return MakeExtrusion(outline, depth, center);
+}
+
+std::vector<ProductModel> ProductCatalogue(const std::string& set) {
+  core::ThrowInputErrorUnless(set == "closures" || set == "random" || set == "all",
+                              "unknown product set '" + set + "': use closures, random or all");
+  std::vector<ProductModel> out;
+  auto rotation_z = [](double angle) {
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    m.topLeftCorner<3, 3>() = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    return m;
+  };
+  auto discrete_z = [&](int n) {
+    Symmetry s;
+    for (int k = 1; k < n; ++k) s.discrete.push_back(rotation_z(2 * kPi * k / n));
+    return s;
+  };
+  if (set != "random") {
+    ClosureParams round;  // 30 mm cap, 18 mm head
+    out.push_back({"closure-round-30", MakeBottleClosure(round), Symmetry{true, {}}});
+    ClosureParams small;
+    small.diameter = 0.022, small.height = 0.016, small.head_diameter = 0.012, small.head_height = 0.006, small.chamfer = 0.0015;
+    out.push_back({"closure-round-22", MakeBottleClosure(small), Symmetry{true, {}}});
+    ClosureParams tall;
+    tall.diameter = 0.045, tall.height = 0.028, tall.head_diameter = 0.030, tall.head_height = 0.030;
+    out.push_back({"closure-tall-head-45", MakeBottleClosure(tall), Symmetry{true, {}}});
+    ClosureParams faceted;
+    faceted.diameter = 0.036, faceted.facets = 8;
+    out.push_back({"closure-faceted-36", MakeBottleClosure(faceted), discrete_z(8)});
+    ClosureParams ribbed;
+    ribbed.diameter = 0.052, ribbed.height = 0.030, ribbed.head_diameter = 0.026, ribbed.head_height = 0.010, ribbed.ribs = 24;
+    ribbed.rib_depth = 0.0012;
+    out.push_back({"closure-ribbed-52", MakeBottleClosure(ribbed), discrete_z(24)});
+    ClosureParams knurled;
+    knurled.diameter = 0.060, knurled.height = 0.025, knurled.head_diameter = 0.040, knurled.head_height = 0.0, knurled.ribs = 60;
+    knurled.rib_depth = 0.0005;
+    out.push_back({"closure-knurled-60", MakeBottleClosure(knurled), discrete_z(60)});
+  }
+  if (set != "closures") {
+    out.push_back({"extrusion-a", MakeIrregularExtrusion(11), {}});
+    out.push_back({"extrusion-b", MakeIrregularExtrusion(21, 0.05), {}});
+    out.push_back({"blob-a", MakeSuperquadricBlob(12), {}});
+    out.push_back({"blob-b", MakeSuperquadricBlob(22, 0.035), {}});
+    out.push_back({"bracket-l", MakeBracket(false), {}});
+    out.push_back({"bracket-t", MakeBracket(true), {}});
+  }
+  return out;
 }
 
 core::TriangleMesh MakeIrregularExtrusion(uint64_t seed, double size) {

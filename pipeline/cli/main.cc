@@ -4,6 +4,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -13,6 +16,7 @@
 #include "core/error.h"
 #include "datasets/products.h"
 #include "pipeline/figures.h"
+#include "pipeline/generate.h"
 #include "pipeline/grasp_json.h"
 #include "pipeline/paper_table.h"
 #include "pipeline/plan_job.h"
@@ -111,6 +115,30 @@ int RunPlan(const PlanOptions& o) {
   return job.plan.force_closure ? kExitOk : kExitNoGrasp;
 }
 
+/// A progress bar on stderr: redrawn in place on a terminal, a line per 10 % otherwise.
+class ProgressBar {
+ public:
+  explicit ProgressBar(std::string what) : what_(std::move(what)), tty_(isatty(STDERR_FILENO) != 0),
+                                           start_(std::chrono::steady_clock::now()) {}
+  void operator()(int done, int total) {
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const int width = 30, filled = total > 0 ? width * done / total : width;
+    const int decile = total > 0 ? 10 * done / total : 10;
+    if (!tty_ && decile == last_decile_ && done != total) return;
+    last_decile_ = decile;
+    std::fprintf(stderr, "%s%s [%s%s] %d/%d, %.1f/s%s", tty_ ? "\r" : "", what_.c_str(), std::string(static_cast<size_t>(filled), '#').c_str(),
+                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total, secs > 0 ? done / secs : 0.0,
+                 tty_ && done != total ? "" : "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  std::string what_;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_;
+  int last_decile_{-1};
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -162,6 +190,24 @@ int main(int argc, char** argv) {
   product->add_option("--out", export_out, "Output mesh (.stl, .ply, .obj, .off)")->required();
   product->add_option("--unit", export_unit, "Length unit to write")->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
 
+  sg::pipeline::GenerateParams gen;
+  std::string noise = "kinect", objects = "1-6", gen_unit = "mm";
+  auto* generate = app.add_subcommand("generate", "Synthetic conveyor scans in the BOP layout (depth, grey, masks, ground truth)");
+  generate->footer(kExitCodes);
+  generate->add_option("--out", gen.out_dir, "Dataset folder to create (must not exist or be empty)")->required();
+  generate->add_option("--scenes", gen.scenes, "Number of scenes")->capture_default_str();
+  generate->add_option("--seed", gen.seed, "Random seed: the same arguments give byte-identical files")->capture_default_str();
+  generate->add_option("--products", gen.products, "closures, random, all, or CAD files (mixable)")->capture_default_str();
+  generate->add_option("--unit", gen_unit, "Length unit of CAD files given to --products")->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  generate->add_option("--objects", objects, "Products per scene, N or MIN-MAX (1..6 typical)")->capture_default_str();
+  generate->add_option("--clutter", gen.scene.clutter, "0..1: share of products pushed against another")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  generate->add_option("--noise", noise, "Depth sensor model")->check(CLI::IsMember({"kinect", "none"}))->capture_default_str();
+  generate->add_option("--camera", gen.scene.camera, "Camera preset")->check(CLI::IsMember({"640x480", "1280x720"}))->capture_default_str();
+  generate->add_option("--camera-height", gen.scene.min_height, "Lowest camera height above the belt, m")->capture_default_str();
+  generate->add_option("--camera-height-max", gen.scene.max_height, "Highest camera height above the belt, m")->capture_default_str();
+  generate->add_option("--tilt", gen.scene.max_tilt_deg, "Largest camera tilt from the vertical, degrees")->check(CLI::Range(0.0, 80.0))->capture_default_str();
+  generate->add_flag("--distortion", gen.scene.distortion, "Add mild lens distortion");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -172,6 +218,22 @@ int main(int argc, char** argv) {
     if (table->parsed()) {
       const auto rows = sg::pipeline::MakePaperTable(table_seed, 1e-3 * table_spacing);
       std::cout << sg::pipeline::FormatPaperTable(rows);
+      return kExitOk;
+    }
+    if (generate->parsed()) {
+      const auto dash = objects.find('-');
+      try {
+        gen.scene.min_objects = std::stoi(objects.substr(0, dash));
+        gen.scene.max_objects = dash == std::string::npos ? gen.scene.min_objects : std::stoi(objects.substr(dash + 1));
+      } catch (const std::exception&) {
+        throw sg::core::InputError("--objects takes N or MIN-MAX, got '" + objects + "'");
+      }
+      gen.noise.enabled = noise == "kinect";
+      gen.unit = sg::datasets::ParseLengthUnit(gen_unit);
+      ProgressBar bar("generate");
+      const auto r = sg::pipeline::GenerateDataset(gen, std::ref(bar));
+      std::printf("wrote %d scenes of %d models to %s in %.1f s (%.2f scenes/s)\n", r.scenes, r.models, gen.out_dir.c_str(),
+                  r.seconds, r.scenes / r.seconds);
       return kExitOk;
     }
     if (product->parsed()) {

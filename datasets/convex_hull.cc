@@ -1,0 +1,39 @@
+#include "datasets/convex_hull.h"
+
+#include <libqhullcpp/Qhull.h>
+#include <libqhullcpp/QhullError.h>
+#include <libqhullcpp/QhullFacetList.h>
+#include <libqhullcpp/QhullVertexSet.h>
+
+#include <sstream>
+
+namespace stablegrasp::datasets {
+
+std::vector<HullFacet> ConvexHullFacets(const core::Points3& points) {
+  std::vector<HullFacet> out;
+  std::vector<double> coords(points.data(), points.data() + points.size());
+  std::ostringstream messages;
+  try {
+    orgQhull::Qhull hull;
+    hull.setErrorStream(&messages);
+    hull.setOutputStream(&messages);
+    hull.runQhull("points", 3, static_cast<int>(points.cols()), coords.data(), "");  // merges coplanar facets
+    for (const orgQhull::QhullFacet& facet : hull.facetList()) {
+      if (!facet.isGood()) continue;
+      HullFacet f;
+      const orgQhull::QhullHyperplane plane = facet.hyperplane();
+      f.normal = Eigen::Vector3d(plane.coordinates()[0], plane.coordinates()[1], plane.coordinates()[2]);
+      f.offset = plane.offset();
+      for (const orgQhull::QhullVertex& v : facet.vertices()) {
+        const double* c = v.point().coordinates();
+        f.vertices.emplace_back(c[0], c[1], c[2]);
+      }
+      out.push_back(std::move(f));
+    }
+  } catch (const orgQhull::QhullError&) {
+    return {};
+  }
+  return out;
+}
+
+}  // namespace stablegrasp::datasets

@@ -1,0 +1,54 @@
+#pragma once
+/// @file Ray casting against triangle meshes placed in the cell (Embree, confined to raycaster.cc).
+
+#include <memory>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/image.h"
+#include "core/types.h"
+
+namespace stablegrasp::datasets {
+
+/// One ray-cast result. geometry < 0 means no hit.
+struct RayHit {
+  float distance{0};            ///< Along the (not necessarily unit) direction: p = o + distance * d.
+  int geometry{-1};             ///< Id returned by Raycaster::Add.
+  int triangle{-1};
+  Eigen::Vector3f normal{0, 0, 0};  ///< Unit geometric normal in the cell frame (either side).
+};
+
+/// Reusable, expensive state: an Embree scene of meshes in the cell frame, built once and then
+/// queried by const methods. Single-threaded (one Embree thread), so results are reproducible.
+class Raycaster {
+ public:
+  Raycaster();
+  ~Raycaster();
+  Raycaster(const Raycaster&) = delete;
+  Raycaster& operator=(const Raycaster&) = delete;
+
+  /// Adds `mesh` (object frame) posed at X_CO; returns its geometry id (0, 1, 2, ...).
+  int Add(const core::TriangleMesh& mesh, const core::Pose& X_CO);
+  /// Builds the acceleration structure; call after the last Add and before casting.
+  void Commit();
+
+  /// Casts rays (cell frame), `tnear` off the origin. `hits` is resized to `origins.cols()`.
+  void Cast(const Eigen::Matrix3Xf& origins, const Eigen::Matrix3Xf& directions, std::vector<RayHit>& hits,
+            float tnear = 0.0f) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// What a camera sees: z-depth and the geometry id per pixel, and the cosine of the incidence angle.
+struct RenderedView {
+  core::DepthImage depth;       ///< m along the optical axis; 0 where nothing is hit.
+  core::LabelImage labels;      ///< Geometry id per pixel, -1 for no hit.
+  core::Image<float> cos_incidence;  ///< |cos| between the pixel ray and the surface normal.
+};
+
+/// Renders the view of a camera at X_CK (pixel centres; distortion respected through Ray()).
+RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera, const core::Pose& X_CK);
+
+}  // namespace stablegrasp::datasets

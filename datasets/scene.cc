@@ -1,0 +1,261 @@
+#include "datasets/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/polygon2d.h"
+#include "datasets/mass_properties.h"
+#include "datasets/raycaster.h"
+
+namespace stablegrasp::datasets {
+namespace {
+
+constexpr int kBeltGeometries = 4;  // floor, belt, two rails
+
+core::TriangleMesh Translated(core::TriangleMesh m, const Eigen::Vector3d& t) {
+  m.vertices.colwise() += t;
+  return m;
+}
+
+/// Convex footprint (xy) of a posed mesh.
+std::vector<Eigen::Vector2d> Footprint(const core::TriangleMesh& mesh, const core::Pose& X_CO) {
+  std::vector<Eigen::Vector2d> pts;
+  for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i) pts.push_back((X_CO * mesh.vertices.col(i)).head<2>());
+  std::vector<Eigen::Vector2d> hull;
+  for (int i : core::ConvexHull2D(pts)) hull.push_back(pts[static_cast<size_t>(i)]);
+  return hull;
+}
+
+/// Separating-axis gap between two convex polygons: > 0 apart, <= 0 overlapping.
+double Gap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  double best = -std::numeric_limits<double>::infinity();
+  for (const auto* poly : {&a, &b}) {
+    const size_t n = poly->size();
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector2d e = (*poly)[(i + 1) % n] - (*poly)[i];
+      const Eigen::Vector2d axis = Eigen::Vector2d(e.y(), -e.x()).normalized();
+      double amin = 1e9, amax = -1e9, bmin = 1e9, bmax = -1e9;
+      for (const auto& p : a) amin = std::min(amin, axis.dot(p)), amax = std::max(amax, axis.dot(p));
+      for (const auto& p : b) bmin = std::min(bmin, axis.dot(p)), bmax = std::max(bmax, axis.dot(p));
+      best = std::max(best, std::max(bmin - amax, amin - bmax));
+    }
+  }
+  return best;
+}
+
+core::Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, double roll) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  Eigen::Vector3d x = Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitX().dot(z) * z;
+  x = Eigen::AngleAxisd(roll, z) * x.normalized();
+  core::Pose X_CK = core::Pose::Identity();
+  X_CK.linear() << x, z.cross(x), z;
+  X_CK.translation() = eye;
+  return X_CK;
+}
+
+bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC, const Eigen::Vector3d& p_C) {
+  const Eigen::Vector3d p = X_KC * p_C;
+  if (p.z() <= 0.05) return false;
+  const Eigen::Vector2d uv = k.Project(p);
+  return uv.x() >= 0 && uv.y() >= 0 && uv.x() <= k.width - 1 && uv.y() <= k.height - 1;
+}
+
+}  // namespace
+
+PreparedModel PrepareModel(ProductModel model) {
+  PreparedModel p;
+  p.center_of_mass = ComputeMassProperties(model.mesh).center_of_mass;
+  p.resting_poses = ComputeRestingPoses(model.mesh, p.center_of_mass);
+  core::ThrowInputErrorUnless(!p.resting_poses.empty(), "model '" + model.name + "' has no stable resting pose");
+  p.model = std::move(model);
+  return p;
+}
+
+std::vector<core::TriangleMesh> BeltMeshes(const Belt& b) {
+  std::vector<core::TriangleMesh> out;
+  const double thick = 0.01;
+  out.push_back(Translated(MakeBox({6.0, 6.0, 0.02}), {0, 0, -b.floor_depth - 0.01}));            // floor
+  out.push_back(Translated(MakeBox({b.length, b.width, thick}), {0, 0, -thick / 2}));              // belt top at z = 0
+  for (const double side : {1.0, -1.0})
+    out.push_back(Translated(MakeBox({b.length, b.rail_width, b.rail_height + thick}),
+                             {0, side * (b.width + b.rail_width) / 2, (b.rail_height - thick) / 2}));
+  return out;
+}
+
+Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& p, core::Rng& rng) {
+  core::ThrowInputErrorUnless(!models.empty(), "no product models to place");
+  core::ThrowInputErrorUnless(p.min_objects >= 1 && p.max_objects >= p.min_objects && p.max_objects <= 20,
+                              "objects per scene must be a range within 1..20");
+  core::ThrowInputErrorUnless(p.clutter >= 0 && p.clutter <= 1, "clutter must be in 0..1");
+  core::ThrowInputErrorUnless(p.min_height > 0.2 && p.max_height >= p.min_height, "camera heights must be > 0.2 m");
+  Scene scene;
+  scene.belt = p.belt;
+  scene.camera = core::CameraIntrinsics::Preset(p.camera);
+  if (p.distortion) scene.camera.distortion = {-0.05, 0.01, 0.0005, -0.0005, 0.0};
+  const double row = p.belt.width / 2 - 0.75 * p.tag_size;
+  scene.board = MakeBeltBoard(4, row, 0.21, p.tag_size);
+
+  // Products: inside the band between the tag rows, within the central part of the belt.
+  const double y_max = row - 0.75 * p.tag_size, x_max = 0.16;
+  const int count = p.min_objects + rng.Index(p.max_objects - p.min_objects + 1);
+  std::vector<std::vector<Eigen::Vector2d>> footprints;
+  for (int n = 0; n < count; ++n) {
+    bool placed = false;
+    for (int attempt = 0; attempt < p.max_tries && !placed; ++attempt) {
+      SceneObject obj;
+      obj.model = rng.Index(static_cast<int>(models.size()));
+      const PreparedModel& m = models[static_cast<size_t>(obj.model)];
+      // Resting pose by its quasi-static probability.
+      double u = rng.Uniform(), acc = 0;
+      obj.resting_pose = static_cast<int>(m.resting_poses.size()) - 1;
+      for (size_t r = 0; r < m.resting_poses.size(); ++r)
+        if ((acc += m.resting_poses[r].probability) >= u) {
+          obj.resting_pose = static_cast<int>(r);
+          break;
+        }
+      const RestingPose& rest = m.resting_poses[static_cast<size_t>(obj.resting_pose)];
+      const double yaw = rng.Uniform(-std::numbers::pi, std::numbers::pi);
+      obj.X_CO = PlaceOnPlane(rest, 0, 0, yaw);
+      // Centre the footprint on the sampled position.
+      std::vector<Eigen::Vector2d> fp = Footprint(m.model.mesh, obj.X_CO);
+      Eigen::Vector2d lo = fp.front(), hi = fp.front();
+      for (const auto& q : fp) lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+      const Eigen::Vector2d half = 0.5 * (hi - lo), mid = 0.5 * (hi + lo);
+      if (half.x() > x_max || half.y() > y_max) continue;
+      Eigen::Vector2d at(rng.Uniform(-x_max + half.x(), x_max - half.x()), rng.Uniform(-y_max + half.y(), y_max - half.y()));
+      const bool touch = !footprints.empty() && rng.Uniform() < p.clutter;
+      auto shifted = [&](const Eigen::Vector2d& c) {
+        std::vector<Eigen::Vector2d> s = fp;
+        for (auto& q : s) q += c - mid;
+        return s;
+      };
+      auto min_gap = [&](const std::vector<Eigen::Vector2d>& s) {
+        double g = std::numeric_limits<double>::infinity();
+        for (const auto& f : footprints) g = std::min(g, Gap(s, f));
+        return g;
+      };
+      if (touch) {
+        // Slide from `at` towards a random placed product until the footprints (nearly) touch.
+        const auto& target = footprints[static_cast<size_t>(rng.Index(static_cast<int>(footprints.size())))];
+        Eigen::Vector2d goal = Eigen::Vector2d::Zero();
+        for (const auto& q : target) goal += q / static_cast<double>(target.size());
+        if (min_gap(shifted(at)) <= 0) continue;
+        double lo_t = 0, hi_t = 1;  // fraction of the way from `at` to `goal`
+        for (int it = 0; it < 30; ++it) {
+          const double mid_t = 0.5 * (lo_t + hi_t);
+          (min_gap(shifted(at + mid_t * (goal - at))) > 0.0002 ? lo_t : hi_t) = mid_t;
+        }
+        at += lo_t * (goal - at);
+      }
+      const auto s = shifted(at);
+      const double gap = min_gap(s);
+      if (gap <= (touch ? 0.0 : p.min_gap)) continue;
+      bool inside = true;
+      for (const auto& q : s) inside = inside && std::abs(q.x()) <= x_max && std::abs(q.y()) <= y_max;
+      if (!inside) continue;
+      obj.X_CO.translation().head<2>() += at - mid;
+      footprints.push_back(s);
+      scene.objects.push_back(obj);
+      placed = true;
+    }
+    if (!placed) {
+      std::ostringstream msg;
+      msg << "cannot place product " << n + 1 << " of " << count << " on the belt after " << p.max_tries
+          << " tries: use fewer --objects or a lower --clutter";
+      throw core::InputError(msg.str());
+    }
+  }
+
+  // Camera: height, tilt and azimuth from the ranges; it must see the product band and the belt.
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    const double h = rng.Uniform(p.min_height, p.max_height);
+    const double tilt = rng.Uniform(0, p.max_tilt_deg) * std::numbers::pi / 180;
+    const double azimuth = rng.Uniform(-std::numbers::pi, std::numbers::pi);
+    const Eigen::Vector3d target(rng.Uniform(-0.02, 0.02), rng.Uniform(-0.02, 0.02), 0);
+    const Eigen::Vector3d eye = target + h * Eigen::Vector3d(std::tan(tilt) * std::cos(azimuth), std::tan(tilt) * std::sin(azimuth), 1);
+    const core::Pose X_CK = LookAt(eye, target, rng.Uniform(-0.1, 0.1));
+    const core::Pose X_KC = X_CK.inverse();
+    bool sees = true;
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0}) sees = sees && SeesPoint(scene.camera, X_KC, {sx * x_max, sy * (row + p.tag_size / 2), 0});
+    if (!sees) continue;
+    scene.X_CK = X_CK;
+    return scene;
+  }
+  throw core::InputError("no camera pose in the given height/tilt ranges sees the belt and the tag rows: lower the camera tilt or raise its height");
+}
+
+SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& models, const DepthNoiseParams& noise,
+                       core::Rng& rng) {
+  const core::CameraIntrinsics& k = scene.camera;
+  Raycaster caster;
+  const std::vector<core::TriangleMesh> belt = BeltMeshes(scene.belt);
+  for (const auto& m : belt) caster.Add(m, core::Pose::Identity());
+  for (const auto& o : scene.objects) caster.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
+  caster.Commit();
+
+  SceneFrame frame;
+  const RenderedView view = RenderView(caster, k, scene.X_CK);
+  frame.depth_true = view.depth;
+  frame.labels = core::LabelImage(k.width, k.height, -1);
+  for (size_t i = 0; i < view.labels.data.size(); ++i)
+    if (view.labels.data[i] >= kBeltGeometries) frame.labels.data[i] = view.labels.data[i] - kBeltGeometries;
+  frame.depth = ApplyDepthNoise(view, k, noise, rng);
+
+  // Objects alone: full-silhouette pixel counts and boxes (for visible fractions).
+  for (const auto& o : scene.objects) {
+    Raycaster alone;
+    alone.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
+    alone.Commit();
+    const RenderedView v = RenderView(alone, k, scene.X_CK);
+    int count = 0, x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
+    for (int y = 0; y < k.height; ++y)
+      for (int x = 0; x < k.width; ++x)
+        if (v.labels.at(x, y) >= 0) ++count, x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+    frame.px_count_all.push_back(count);
+    frame.bbox_obj.push_back(count > 0 ? std::array<int, 4>{x0, y0, x1 - x0 + 1, y1 - y0 + 1} : std::array<int, 4>{-1, -1, 0, 0});
+  }
+
+  // Grey image: 2 x 2 supersampling, Lambertian shading, the tag board on the belt.
+  const BoardTexture texture(scene.board);
+  const Eigen::Vector3f light = Eigen::Vector3f(0.3f, 0.2f, 1.0f).normalized();
+  const Eigen::Matrix3f R = scene.X_CK.linear().cast<float>();
+  const Eigen::Vector3f eye = scene.X_CK.translation().cast<float>();
+  const double gx = rng.Uniform(-1, 1), gy = rng.Uniform(-1, 1);  // direction of the light gradient
+  frame.gray = core::GrayImage(k.width, k.height);
+  const float offsets[4][2] = {{-0.25f, -0.25f}, {0.25f, -0.25f}, {-0.25f, 0.25f}, {0.25f, 0.25f}};
+  Eigen::Matrix3Xf o(3, 4 * k.width), d(3, 4 * k.width);
+  o.colwise() = eye;
+  std::vector<RayHit> hits;
+  for (int y = 0; y < k.height; ++y) {
+    for (int x = 0; x < k.width; ++x)
+      for (int s = 0; s < 4; ++s) d.col(4 * x + s) = R * k.Ray({x + offsets[s][0], y + offsets[s][1]}).cast<float>();
+    caster.Cast(o, d, hits);
+    for (int x = 0; x < k.width; ++x) {
+      double sum = 0;
+      for (int s = 0; s < 4; ++s) {
+        const RayHit& h = hits[static_cast<size_t>(4 * x + s)];
+        if (h.geometry < 0) continue;
+        float albedo = h.geometry == 0 ? 0.25f : h.geometry == 1 ? 0.42f : h.geometry < kBeltGeometries ? 0.6f : 0.78f;
+        if (h.geometry == 1) {
+          const Eigen::Vector3f p = eye + h.distance * d.col(4 * x + s);
+          const float t = texture.Sample(p.cast<double>());
+          if (t >= 0) albedo = 0.06f + 0.86f * t;
+        }
+        Eigen::Vector3f n = h.normal;
+        if (n.dot(d.col(4 * x + s)) > 0) n = -n;  // facing the camera
+        sum += albedo * (0.45f + 0.55f * std::max(0.0f, n.dot(light)));
+      }
+      const double u = (x - k.cx) / k.width, v = (y - k.cy) / k.height;
+      const double illumination = (1.0 - 0.35 * (u * u + v * v)) * (1.0 + 0.15 * (gx * u + gy * v));
+      const double value = 255.0 * illumination * sum / 4 + 2.0 * rng.Normal();
+      frame.gray.at(x, y) = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+    }
+  }
+  return frame;
+}
+
+}  // namespace stablegrasp::datasets

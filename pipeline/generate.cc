@@ -1,0 +1,100 @@
+#include "pipeline/generate.h"
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "datasets/bop.h"
+#include "datasets/mass_properties.h"
+#include "datasets/mesh_topology.h"
+#include "datasets/products.h"
+
+namespace stablegrasp::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Independent, well-mixed seed per scene (splitmix64), so scene k does not depend on the count.
+uint64_t SceneSeed(uint64_t seed, uint64_t scene) {
+  uint64_t z = seed * 0x9E3779B97F4A7C15ull + scene + 1;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+}  // namespace
+
+std::vector<datasets::PreparedModel> LoadProductModels(const std::vector<std::string>& products, datasets::LengthUnit unit) {
+  std::vector<datasets::PreparedModel> models;
+  core::ThrowInputErrorUnless(!products.empty(), "no products given");
+  for (const auto& p : products) {
+    if (p == "closures" || p == "random" || p == "all") {
+      for (auto& m : datasets::ProductCatalogue(p)) models.push_back(datasets::PrepareModel(std::move(m)));
+      continue;
+    }
+    if (!fs::exists(p))
+      throw core::InputError("unknown product '" + p + "': use closures, random, all, or an existing CAD file");
+    datasets::ProductModel m;
+    m.name = fs::path(p).stem().string();
+    m.mesh = datasets::OrientOutward(datasets::LoadMesh(p, unit));
+    const datasets::MeshTopology t = datasets::CheckTopology(m.mesh);
+    core::ThrowInputErrorUnless(t.closed(), "CAD file '" + p + "' is not a closed mesh (" + t.Describe() + ")");
+    models.push_back(datasets::PrepareModel(std::move(m)));
+  }
+  return models;
+}
+
+GenerateResult GenerateDataset(const GenerateParams& p, const std::function<void(int, int)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
+  core::ThrowInputErrorUnless(p.scenes >= 1 && p.scenes <= 100000, "--scenes must be in 1..100000");
+  const fs::path out = fs::absolute(p.out_dir);
+  std::error_code ec;
+  if (fs::exists(out) && !fs::is_empty(out, ec))
+    throw core::InputError("'" + p.out_dir + "' exists and is not empty: remove it or choose another --out");
+  const std::vector<datasets::PreparedModel> models = LoadProductModels(p.products, p.unit);
+  // Validate the scene parameters before writing anything.
+  {
+    core::Rng probe(SceneSeed(p.seed, 0));
+    datasets::ComposeScene(models, p.scene, probe);
+  }
+
+  const fs::path tmp = out.parent_path() / ("." + out.filename().string() + ".partial");
+  fs::remove_all(tmp, ec);
+  fs::create_directories(tmp);
+  try {
+    datasets::WriteBopModels(tmp.string(), models);
+    const core::CameraIntrinsics k = core::CameraIntrinsics::Preset(p.scene.camera);
+    nlohmann::json camera = {{"cx", k.cx}, {"cy", k.cy}, {"fx", k.fx}, {"fy", k.fy}, {"width", k.width},
+                             {"height", k.height}, {"depth_scale", 0.1}};
+    std::ofstream(tmp / "camera.json") << camera.dump(2) << "\n";
+    nlohmann::json info = {{"generator", "stablegrasp generate"}, {"seed", p.seed}, {"scenes", p.scenes},
+                           {"products", p.products}, {"objects", {p.scene.min_objects, p.scene.max_objects}},
+                           {"clutter", p.scene.clutter}, {"noise", p.noise.enabled ? "kinect" : "none"},
+                           {"camera", p.scene.camera}, {"split", p.split}};
+    std::ofstream(tmp / "dataset_info.json") << info.dump(2) << "\n";
+    for (int s = 0; s < p.scenes; ++s) {
+      core::Rng rng(SceneSeed(p.seed, static_cast<uint64_t>(s)));
+      const datasets::Scene scene = datasets::ComposeScene(models, p.scene, rng);
+      const datasets::SceneFrame frame = datasets::RenderScene(scene, models, p.noise, rng);
+      char name[16];
+      std::snprintf(name, sizeof(name), "%06d", s);
+      datasets::WriteBopScene((tmp / p.split / name).string(), scene, frame);
+      if (progress) progress(s + 1, p.scenes);
+    }
+    fs::remove_all(out, ec);  // empty by the check above
+    fs::rename(tmp, out);
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  GenerateResult r;
+  r.scenes = p.scenes;
+  r.models = static_cast<int>(models.size());
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+}  // namespace stablegrasp::pipeline
