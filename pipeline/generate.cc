@@ -61,7 +61,7 @@ GenerateResult GenerateDataset(const GenerateParams& p, const std::function<void
     datasets::ComposeScene(models, p.scene, probe);
   }
 
-  const fs::path tmp = out.parent_path() / ("." + out.filename().string() + ".partial");
+  const fs::path tmp = out.parent_path() / (out.filename().string() + ".partial");
   fs::remove_all(tmp, ec);
   fs::create_directories(tmp);
   try {

@@ -1,0 +1,91 @@
+// `stablegrasp generate` as a user runs it.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "datasets/mesh_io.h"
+#include "datasets/products.h"
+#include "tests/test_util.h"
+
+namespace stablegrasp {
+namespace {
+
+namespace fs = std::filesystem;
+
+int Cli(const std::string& args, std::string* out = nullptr) {
+  const std::string cmd = std::string(std::getenv("STABLEGRASP_BIN")) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string text;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) text.append(buf.data(), n);
+  const int status = pclose(pipe);
+  if (out != nullptr) *out = text;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string Contents(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+TEST(Generate, SameArgumentsGiveByteIdenticalDatasets) {
+  testing::TempDir dir;
+  const std::string args = " --scenes 2 --seed 4 --objects 2-4 --clutter 0.5";
+  ASSERT_EQ(Cli("generate --out " + dir.File("a") + args), 0);
+  ASSERT_EQ(Cli("generate --out " + dir.File("b") + args), 0);
+  int files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir.File("a"))) {
+    if (!e.is_regular_file()) continue;
+    const fs::path other = dir.File("b") / fs::relative(e.path(), dir.File("a"));
+    ASSERT_TRUE(fs::exists(other)) << other;
+    EXPECT_EQ(Contents(e.path()), Contents(other)) << e.path();
+    ++files;
+  }
+  EXPECT_GT(files, 20);
+  for (const char* f : {"models/models_info.json", "test/000000/scene_camera.json", "test/000000/scene_gt.json",
+                        "test/000000/scene_gt_info.json", "test/000000/scene_cell.json", "test/000000/depth/000000.png",
+                        "test/000000/gray/000000.png", "test/000001/mask_visib/000000_000000.png"})
+    EXPECT_TRUE(fs::exists(dir.File("a") + "/" + f)) << f;
+  ASSERT_EQ(Cli("generate --out " + dir.File("c") + " --scenes 2 --seed 5 --objects 2-4"), 0);
+  EXPECT_NE(Contents(dir.File("a") + "/test/000000/depth/000000.png"), Contents(dir.File("c") + "/test/000000/depth/000000.png"));
+}
+
+TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
+  testing::TempDir dir;
+  datasets::SaveMesh(dir.File("huge.stl"), datasets::MakeBox({0.3, 0.3, 0.05}), datasets::LengthUnit::kMetre);
+  datasets::SaveMesh(dir.File("big.stl"), datasets::MakeBox({0.1, 0.1, 0.03}), datasets::LengthUnit::kMetre);
+  dir.Write("broken.stl", "solid x\n facet normal 0 0 1\n outer loop\n vertex 0 0");
+  const std::string cases[] = {
+      "--products teapots",
+      "--products " + dir.File("broken.stl"),
+      "--products " + dir.File("huge.stl") + " --unit m",
+      "--objects 12 --products " + dir.File("big.stl") + " --unit m",  // about 6 fit
+      "--camera-height 0.25 --camera-height-max 0.25",
+      "--objects 3-x",
+  };
+  for (const auto& c : cases) {
+    std::string out;
+    EXPECT_EQ(Cli("generate --out " + dir.File("ds") + " --scenes 2 " + c, &out), 3) << c << ": " << out;
+    EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
+    EXPECT_EQ(out.rfind("error: ", 0), 0u) << out;
+    EXPECT_FALSE(fs::exists(dir.File("ds"))) << c;
+    EXPECT_FALSE(fs::exists(dir.File("ds.partial"))) << c;
+  }
+  fs::create_directories(dir.File("full"));
+  dir.Write("full/keep.txt", "x");
+  EXPECT_EQ(Cli("generate --out " + dir.File("full") + " --scenes 1"), 3);
+  EXPECT_TRUE(fs::exists(dir.File("full/keep.txt")));
+}
+
+}  // namespace
+}  // namespace stablegrasp
