@@ -17,12 +17,14 @@ class Rng {
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
   /// Uniform integer in [0, n), n > 0 (Lemire's unbiased method is overkill here: n << 2^64).
   int Index(int n) { return static_cast<int>(engine_() % static_cast<uint64_t>(n)); }
-  /// Standard normal by Box-Muller.
+  /// Standard normal by Box-Muller (both values of a pair are used).
   double Normal();
   uint64_t Next() { return engine_(); }
 
  private:
   std::mt19937_64 engine_;
+  double spare_{0};
+  bool has_spare_{false};
 };
 
 }  // namespace stablegrasp::core

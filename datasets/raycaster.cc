@@ -2,10 +2,12 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace stablegrasp::datasets {
 
@@ -86,29 +88,74 @@ void Raycaster::Cast(const Eigen::Matrix3Xf& o, const Eigen::Matrix3Xf& d, std::
   }
 }
 
+void Raycaster::CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<float, 3, 16>& d, int count,
+                             std::array<RayHit, 16>& hits) const {
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) int valid[16];
+  for (int i = 0; i < 16; ++i) {
+    valid[i] = i < count ? -1 : 0;
+    rh.ray.org_x[i] = origin.x(), rh.ray.org_y[i] = origin.y(), rh.ray.org_z[i] = origin.z();
+    rh.ray.dir_x[i] = d(0, i), rh.ray.dir_y[i] = d(1, i), rh.ray.dir_z[i] = d(2, i);
+    rh.ray.tnear[i] = 0.0f;
+    rh.ray.tfar[i] = std::numeric_limits<float>::infinity();
+    rh.ray.mask[i] = 0xFFFFFFFFu;
+    rh.ray.time[i] = 0;
+    rh.ray.flags[i] = 0;
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect16(valid, impl_->scene, &context, &rh);
+  for (int i = 0; i < 16; ++i) {
+    RayHit& h = hits[static_cast<size_t>(i)];
+    if (i >= count || rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+      h = RayHit{};
+      continue;
+    }
+    h.distance = rh.ray.tfar[i];
+    h.geometry = static_cast<int>(rh.hit.geomID[i]);
+    h.triangle = static_cast<int>(rh.hit.primID[i]);
+    h.normal = Eigen::Vector3f(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]).normalized();
+  }
+}
+
 RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& k, const core::Pose& X_CK) {
   RenderedView view;
-  view.depth = core::DepthImage(k.width, k.height, 0.0f);
-  view.labels = core::LabelImage(k.width, k.height, -1);
-  view.cos_incidence = core::Image<float>(k.width, k.height, 0.0f);
+  RenderView(scene, k, X_CK, view);
+  return view;
+}
+
+void RenderView(const Raycaster& scene, const core::CameraIntrinsics& k, const core::Pose& X_CK, RenderedView& view) {
+  const auto reshape = [&k](auto& image) {
+    if (image.width != k.width || image.height != k.height) image = std::decay_t<decltype(image)>(k.width, k.height);
+  };
+  reshape(view.depth), reshape(view.labels), reshape(view.cos_incidence);  // every pixel is written below
   const Eigen::Matrix3f R = X_CK.linear().cast<float>();
   const Eigen::Vector3f origin = X_CK.translation().cast<float>();
-  // One image row per batch: coherent, and small enough to stay in cache.
-  Eigen::Matrix3Xf o(3, k.width), d(3, k.width);
-  o.colwise() = origin;
-  std::vector<RayHit> hits;
-  for (int y = 0; y < k.height; ++y) {
-    for (int x = 0; x < k.width; ++x) d.col(x) = R * k.Ray({x, y}).cast<float>();  // z_K = 1: distance is depth
-    scene.Cast(o, d, hits);
-    for (int x = 0; x < k.width; ++x) {
-      const RayHit& h = hits[static_cast<size_t>(x)];
-      if (h.geometry < 0) continue;
-      view.depth.at(x, y) = h.distance;
-      view.labels.at(x, y) = h.geometry;
-      view.cos_incidence.at(x, y) = std::abs(h.normal.dot(d.col(x).normalized()));
+  // 4 x 4 pixel tiles as SIMD packets of 16 coherent rays.
+  Eigen::Matrix<float, 3, 16> d;
+  std::array<RayHit, 16> hits;
+  std::array<std::pair<int, int>, 16> pixel;
+  for (int ty = 0; ty < k.height; ty += 4)
+    for (int tx = 0; tx < k.width; tx += 4) {
+      int n = 0;
+      for (int y = ty; y < std::min(ty + 4, k.height); ++y)
+        for (int x = tx; x < std::min(tx + 4, k.width); ++x) {
+          d.col(n) = R * k.Ray({x, y}).cast<float>();  // z_K = 1: the hit distance is the depth
+          pixel[static_cast<size_t>(n++)] = {x, y};
+        }
+      scene.CastPacket16(origin, d, n, hits);
+      for (int i = 0; i < n; ++i) {
+        const RayHit& h = hits[static_cast<size_t>(i)];
+        const auto [x, y] = pixel[static_cast<size_t>(i)];
+        const bool hit = h.geometry >= 0;
+        view.depth.at(x, y) = hit ? h.distance : 0.0f;
+        view.labels.at(x, y) = h.geometry;
+        view.cos_incidence.at(x, y) = hit ? std::abs(h.normal.dot(d.col(i).normalized())) : 0.0f;
+      }
     }
-  }
-  return view;
 }
 
 }  // namespace stablegrasp::datasets

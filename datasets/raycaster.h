@@ -1,6 +1,7 @@
 #pragma once
 /// @file Ray casting against triangle meshes placed in the cell (Embree, confined to raycaster.cc).
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -36,6 +37,11 @@ class Raycaster {
   void Cast(const Eigen::Matrix3Xf& origins, const Eigen::Matrix3Xf& directions, std::vector<RayHit>& hits,
             float tnear = 0.0f) const;
 
+  /// Casts 16 rays sharing one origin as a SIMD packet (4 x 4 pixel tiles are coherent);
+  /// `count` <= 16 of them are valid.
+  void CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<float, 3, 16>& directions, int count,
+                    std::array<RayHit, 16>& hits) const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
@@ -50,5 +56,7 @@ struct RenderedView {
 
 /// Renders the view of a camera at X_CK (pixel centres; distortion respected through Ray()).
 RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera, const core::Pose& X_CK);
+/// The same into `view`, reusing its memory when the size matches (for repeated renders).
+void RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera, const core::Pose& X_CK, RenderedView& view);
 
 }  // namespace stablegrasp::datasets

@@ -15,6 +15,11 @@ namespace {
 
 constexpr int kBeltGeometries = 4;  // floor, belt, two rails
 
+/// A pixel rectangle [x0, x1) x [y0, y1).
+struct PixelBox {
+  int x0{0}, y0{0}, x1{0}, y1{0};
+};
+
 core::TriangleMesh Translated(core::TriangleMesh m, const Eigen::Vector3d& t) {
   m.vertices.colwise() += t;
   return m;
@@ -54,6 +59,29 @@ core::Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, dou
   X_CK.linear() << x, z.cross(x), z;
   X_CK.translation() = eye;
   return X_CK;
+}
+
+/// Separable Gaussian blur with clamped borders.
+core::Image<float> GaussianBlur(const core::Image<float>& in, double sigma) {
+  const int r = std::max(1, static_cast<int>(std::ceil(3 * sigma)));
+  std::vector<float> w(static_cast<size_t>(2 * r + 1));
+  float total = 0;
+  for (int i = -r; i <= r; ++i) total += w[static_cast<size_t>(i + r)] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (auto& v : w) v /= total;
+  core::Image<float> tmp(in.width, in.height), out(in.width, in.height);
+  for (int y = 0; y < in.height; ++y)
+    for (int x = 0; x < in.width; ++x) {
+      float acc = 0;
+      for (int i = -r; i <= r; ++i) acc += w[static_cast<size_t>(i + r)] * in.at(std::clamp(x + i, 0, in.width - 1), y);
+      tmp.at(x, y) = acc;
+    }
+  for (int y = 0; y < in.height; ++y)
+    for (int x = 0; x < in.width; ++x) {
+      float acc = 0;
+      for (int i = -r; i <= r; ++i) acc += w[static_cast<size_t>(i + r)] * tmp.at(x, std::clamp(y + i, 0, in.height - 1));
+      out.at(x, y) = acc;
+    }
+  return out;
 }
 
 bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC, const Eigen::Vector3d& p_C) {
@@ -189,7 +217,7 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
 }
 
 SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& models, const DepthNoiseParams& noise,
-                       core::Rng& rng) {
+                       core::Rng& rng, double gray_blur_px, double gray_noise) {
   const core::CameraIntrinsics& k = scene.camera;
   Raycaster caster;
   const std::vector<core::TriangleMesh> belt = BeltMeshes(scene.belt);
@@ -210,11 +238,37 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
     Raycaster alone;
     alone.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
     alone.Commit();
-    const RenderedView v = RenderView(alone, k, scene.X_CK);
+    // Only the box of the projected vertices (plus a margin for distortion) can be hit.
+    const core::TriangleMesh& mesh = models[static_cast<size_t>(o.model)].model.mesh;
+    PixelBox box{k.width, k.height, 0, 0};
+    const core::Pose X_KO = scene.X_CK.inverse() * o.X_CO;
+    for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i) {
+      const Eigen::Vector3d p = X_KO * mesh.vertices.col(i);
+      if (p.z() <= 0) {
+        box = {0, 0, k.width, k.height};
+        break;
+      }
+      const Eigen::Vector2d uv = k.Project(p);
+      box.x0 = std::min(box.x0, static_cast<int>(std::floor(uv.x())) - 3);
+      box.y0 = std::min(box.y0, static_cast<int>(std::floor(uv.y())) - 3);
+      box.x1 = std::max(box.x1, static_cast<int>(std::ceil(uv.x())) + 4);
+      box.y1 = std::max(box.y1, static_cast<int>(std::ceil(uv.y())) + 4);
+    }
+    box = {std::max(box.x0, 0), std::max(box.y0, 0), std::min(box.x1, k.width), std::min(box.y1, k.height)};
     int count = 0, x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
-    for (int y = 0; y < k.height; ++y)
-      for (int x = 0; x < k.width; ++x)
-        if (v.labels.at(x, y) >= 0) ++count, x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+    const int w = std::max(box.x1 - box.x0, 0);
+    Eigen::Matrix3Xf origins(3, w), dirs(3, w);
+    origins.colwise() = scene.X_CK.translation().cast<float>();
+    std::vector<RayHit> hits;
+    for (int y = box.y0; y < box.y1 && w > 0; ++y) {
+      for (int i = 0; i < w; ++i) dirs.col(i) = (scene.X_CK.linear() * k.Ray({box.x0 + i, y})).cast<float>();
+      alone.Cast(origins, dirs, hits);
+      for (int i = 0; i < w; ++i) {
+        if (hits[static_cast<size_t>(i)].geometry < 0) continue;
+        const int x = box.x0 + i;
+        ++count, x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+      }
+    }
     frame.px_count_all.push_back(count);
     frame.bbox_obj.push_back(count > 0 ? std::array<int, 4>{x0, y0, x1 - x0 + 1, y1 - y0 + 1} : std::array<int, 4>{-1, -1, 0, 0});
   }
@@ -225,7 +279,7 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
   const Eigen::Matrix3f R = scene.X_CK.linear().cast<float>();
   const Eigen::Vector3f eye = scene.X_CK.translation().cast<float>();
   const double gx = rng.Uniform(-1, 1), gy = rng.Uniform(-1, 1);  // direction of the light gradient
-  frame.gray = core::GrayImage(k.width, k.height);
+  core::Image<float> radiance(k.width, k.height, 0.0f);
   const float offsets[4][2] = {{-0.25f, -0.25f}, {0.25f, -0.25f}, {-0.25f, 0.25f}, {0.25f, 0.25f}};
   Eigen::Matrix3Xf o(3, 4 * k.width), d(3, 4 * k.width);
   o.colwise() = eye;
@@ -251,10 +305,13 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
       }
       const double u = (x - k.cx) / k.width, v = (y - k.cy) / k.height;
       const double illumination = (1.0 - 0.35 * (u * u + v * v)) * (1.0 + 0.15 * (gx * u + gy * v));
-      const double value = 255.0 * illumination * sum / 4 + 2.0 * rng.Normal();
-      frame.gray.at(x, y) = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+      radiance.at(x, y) = static_cast<float>(255.0 * illumination * sum / 4);
     }
   }
+  if (gray_blur_px > 0) radiance = GaussianBlur(radiance, gray_blur_px);
+  frame.gray = core::GrayImage(k.width, k.height);
+  for (size_t i = 0; i < radiance.data.size(); ++i)
+    frame.gray.data[i] = static_cast<uint8_t>(std::clamp(std::lround(radiance.data[i] + gray_noise * rng.Normal()), 0L, 255L));
   return frame;
 }
 

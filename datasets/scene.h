@@ -59,6 +59,8 @@ struct SceneParams {
   int max_tries{400};                       ///< Placement attempts per product.
   Belt belt;
   double tag_size{0.05};
+  double gray_blur_px{0.6};   ///< Gaussian optical blur of the grey image (sigma, pixels); 0 = none.
+  double gray_noise{2.0};     ///< Grey-level sensor noise (sigma, 0..255 scale).
 };
 
 /// Draws a scene. @throws core::InputError when the products cannot be placed after bounded
@@ -77,7 +79,7 @@ struct SceneFrame {
 
 /// Renders depth (Embree), the grey image (2 x 2 supersampled, uneven light, noise) and masks.
 SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& models, const DepthNoiseParams& noise,
-                       core::Rng& rng);
+                       core::Rng& rng, double gray_blur_px = 0.6, double gray_noise = 2.0);
 
 /// The belt, rails and floor as meshes in the cell frame (geometry ids 0..3 of RenderScene).
 std::vector<core::TriangleMesh> BeltMeshes(const Belt& belt);

@@ -78,7 +78,7 @@ GenerateResult GenerateDataset(const GenerateParams& p, const std::function<void
     for (int s = 0; s < p.scenes; ++s) {
       core::Rng rng(SceneSeed(p.seed, static_cast<uint64_t>(s)));
       const datasets::Scene scene = datasets::ComposeScene(models, p.scene, rng);
-      const datasets::SceneFrame frame = datasets::RenderScene(scene, models, p.noise, rng);
+      const datasets::SceneFrame frame = datasets::RenderScene(scene, models, p.noise, rng, p.scene.gray_blur_px, p.scene.gray_noise);
       char name[16];
       std::snprintf(name, sizeof(name), "%06d", s);
       datasets::WriteBopScene((tmp / p.split / name).string(), scene, frame);
