@@ -10,6 +10,7 @@ packages=(
   libeigen3-dev libassimp-dev libqhull-dev libglpk-dev
   nlohmann-json3-dev libcli11-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  libembree-dev libapriltag-dev
   libgtest-dev libbenchmark-dev
 )
 missing=()
