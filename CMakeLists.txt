@@ -27,10 +27,11 @@ find_package(embree 3 REQUIRED)
 find_package(apriltag REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
 # Debian splits OpenCV into per-module -dev packages; only the meta package ships OpenCVConfig.cmake
 # (and pulls in VTK), so find the modules we use directly.
 find_path(OpenCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
-foreach(module core imgproc imgcodecs)
+foreach(module core imgproc imgcodecs calib3d)
   find_library(OpenCV_${module}_LIBRARY opencv_${module} REQUIRED)
   add_library(opencv::${module} UNKNOWN IMPORTED)
   set_target_properties(opencv::${module} PROPERTIES IMPORTED_LOCATION ${OpenCV_${module}_LIBRARY}
@@ -59,6 +60,7 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(datasets)
+add_subdirectory(perception)
 add_subdirectory(grasp)
 add_subdirectory(pipeline)
 

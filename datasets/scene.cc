@@ -124,7 +124,7 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
   scene.camera = core::CameraIntrinsics::Preset(p.camera);
   if (p.distortion) scene.camera.distortion = {-0.05, 0.01, 0.0005, -0.0005, 0.0};
   const double row = p.belt.width / 2 - 0.75 * p.tag_size;
-  scene.board = MakeBeltBoard(4, row, 0.21, p.tag_size);
+  scene.board = MakeTagGrid(2, 4, p.tag_size, 0.14, 2 * row);
 
   // Products: inside the band between the tag rows, within the central part of the belt.
   const double y_max = row - 0.75 * p.tag_size, x_max = 0.16;

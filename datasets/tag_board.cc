@@ -6,6 +6,7 @@
 #include <apriltag/tag36h11.h>
 #include <apriltag/tagStandard41h12.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -46,23 +47,41 @@ std::array<Eigen::Vector3d, 4> TagCorners_T(double s) {
           Eigen::Vector3d(-s / 2, -s / 2, 0)};
 }
 
-TagBoard MakeBeltBoard(int per_row, double row_offset, double extent, double tag_size, const std::string& family,
-                       int first_id) {
+TagBoard MakeTagGrid(int rows, int cols, double tag_size, double pitch_x, double pitch_y, const std::string& family,
+                     int first_id) {
+  core::ThrowInputErrorUnless(rows >= 1 && cols >= 1, "a tag grid needs at least one row and one column");
   TagBoard board;
   board.family = family;
   board.tag_size = tag_size;
-  // Face up on the belt: x_T = x_C, y_T = -y_C, z_T = -z_C (z into the tag, i.e. into the belt).
+  // Face up: x_T = x_C, y_T = -y_C, z_T = -z_C (z into the tag, i.e. into the belt).
   const Eigen::Matrix3d R = Eigen::Vector3d(1, -1, -1).asDiagonal();
   int id = first_id;
-  for (const double y : {row_offset, -row_offset})
-    for (int i = 0; i < per_row; ++i) {
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
       BoardTag tag;
       tag.id = id++;
       tag.X_CT.linear() = R;
-      tag.X_CT.translation() = Eigen::Vector3d(per_row == 1 ? 0.0 : -extent + 2 * extent * i / (per_row - 1), y, 0);
+      tag.X_CT.translation() = Eigen::Vector3d((c - 0.5 * (cols - 1)) * pitch_x, (0.5 * (rows - 1) - r) * pitch_y, 0);
       board.tags.push_back(tag);
     }
+  ValidateBoard(board);
   return board;
+}
+
+void ValidateBoard(const TagBoard& board) {
+  core::ThrowInputErrorUnless(std::isfinite(board.tag_size) && board.tag_size > 0,
+                              "tag size must be positive, got " + std::to_string(board.tag_size));
+  core::ThrowInputErrorUnless(!board.tags.empty(), "the board has no tags");
+  FamilyPtr fam = CreateFamily(board.family);
+  std::vector<int> ids;
+  for (const auto& t : board.tags) {
+    core::ThrowInputErrorUnless(t.id >= 0 && static_cast<uint32_t>(t.id) < fam->ncodes,
+                                "tag id " + std::to_string(t.id) + " is not in " + board.family);
+    core::ThrowInputErrorUnless(std::find(ids.begin(), ids.end(), t.id) == ids.end(),
+                                "tag id " + std::to_string(t.id) + " appears twice on the board");
+    core::ThrowInputErrorUnless(t.X_CT.matrix().allFinite(), "tag " + std::to_string(t.id) + " has a non-finite pose");
+    ids.push_back(t.id);
+  }
 }
 
 BoardTexture::BoardTexture(const TagBoard& board) {

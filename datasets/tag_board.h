@@ -33,10 +33,15 @@ core::GrayImage TagBitmap(const std::string& family, int id, int* border_cells =
 /// (p[0] = (-s/2, +s/2), then counter-clockwise in the image: (+,+), (+,-), (-,-)).
 std::array<Eigen::Vector3d, 4> TagCorners_T(double tag_size);
 
-/// Tags printed face-up on the belt surface (z = 0) in two rows at y = +-row_offset, x from
-/// -extent to +extent, ids from `first_id`.
-TagBoard MakeBeltBoard(int tags_per_row, double row_offset, double extent, double tag_size,
-                       const std::string& family = "tag36h11", int first_id = 0);
+/// A rows x cols grid of tags printed face up on the plane z = 0 of the cell, centred on the
+/// origin, with centre-to-centre pitches along x and y; ids row-major from `first_id`, the first
+/// row at +y. The board defines the cell frame: x along the belt, y across, z up.
+TagBoard MakeTagGrid(int rows, int cols, double tag_size, double pitch_x, double pitch_y,
+                     const std::string& family = "tag36h11", int first_id = 0);
+
+/// @throws core::InputError for an unknown family, ids outside it or repeated, a non-positive or
+///         non-finite tag size, or no tags.
+void ValidateBoard(const TagBoard& board);
 
 /// Grey value of the board (0..1) at a point of the belt plane (cell frame), or -1 outside every
 /// tag (including its white border).

@@ -1,7 +1,7 @@
 stablegrasp_library(pipeline
-  SOURCES plan_job.cc grasp_json.cc figures.cc paper_table.cc generate.cc
-  PUBLIC_DEPS stablegrasp::datasets stablegrasp::grasp nlohmann_json::nlohmann_json
-  PRIVATE_DEPS opencv::core opencv::imgproc opencv::imgcodecs)
+  SOURCES plan_job.cc grasp_json.cc figures.cc paper_table.cc generate.cc calibration_io.cc calibration_eval.cc
+  PUBLIC_DEPS stablegrasp::datasets stablegrasp::perception stablegrasp::grasp nlohmann_json::nlohmann_json
+  PRIVATE_DEPS opencv::core opencv::imgproc opencv::imgcodecs ZLIB::ZLIB)
 
 add_executable(stablegrasp cli/main.cc)
 target_link_libraries(stablegrasp PRIVATE stablegrasp::pipeline CLI11::CLI11)

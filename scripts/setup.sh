@@ -8,8 +8,8 @@ build=${1:-$here/build}
 packages=(
   cmake ninja-build ccache g++ pkg-config
   libeigen3-dev libassimp-dev libqhull-dev libglpk-dev
-  nlohmann-json3-dev libcli11-dev
-  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  nlohmann-json3-dev libcli11-dev zlib1g-dev
+  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-calib3d-dev
   libembree-dev libapriltag-dev
   libgtest-dev libbenchmark-dev
 )

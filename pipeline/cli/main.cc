@@ -15,6 +15,9 @@
 
 #include "core/error.h"
 #include "datasets/products.h"
+#include "perception/intrinsics_calibration.h"
+#include "pipeline/calibration_eval.h"
+#include "pipeline/calibration_io.h"
 #include "pipeline/figures.h"
 #include "pipeline/generate.h"
 #include "pipeline/grasp_json.h"
@@ -24,6 +27,7 @@
 namespace {
 
 namespace sg = stablegrasp;
+namespace perception = stablegrasp::perception;
 
 constexpr int kExitOk = 0, kExitNoGrasp = 1, kExitUsage = 2, kExitInput = 3, kExitInternal = 4;
 constexpr const char* kExitCodes =
@@ -208,6 +212,59 @@ int main(int argc, char** argv) {
   generate->add_option("--tilt", gen.scene.max_tilt_deg, "Largest camera tilt from the vertical, degrees")->check(CLI::Range(0.0, 80.0))->capture_default_str();
   generate->add_flag("--distortion", gen.scene.distortion, "Add mild lens distortion");
 
+  // board
+  std::string board_png, board_json, board_pdf, board_family = "tag36h11";
+  int board_rows = 2, board_cols = 4, board_first = 0;
+  double board_size = 0.05, board_pitch_x = 0.14, board_pitch_y = 0.25, board_dpi = 300;
+  auto* board_cmd = app.add_subcommand("board", "Write a printable AprilTag board (PNG, optional PDF) and its JSON");
+  board_cmd->footer(kExitCodes);
+  board_cmd->add_option("--out", board_png, "Board image (PNG)")->required();
+  board_cmd->add_option("--json", board_json, "Board description to write")->required();
+  board_cmd->add_option("--pdf", board_pdf, "Also write a PDF at the physical size");
+  board_cmd->add_option("--family", board_family, "Tag family")->capture_default_str();
+  board_cmd->add_option("--rows", board_rows, "Rows of tags")->capture_default_str();
+  board_cmd->add_option("--cols", board_cols, "Columns of tags")->capture_default_str();
+  board_cmd->add_option("--tag-size", board_size, "Black-border square side, m")->capture_default_str();
+  board_cmd->add_option("--pitch-x", board_pitch_x, "Tag centre spacing along x (the belt), m")->capture_default_str();
+  board_cmd->add_option("--pitch-y", board_pitch_y, "Tag centre spacing along y, m")->capture_default_str();
+  board_cmd->add_option("--first-id", board_first, "Id of the first tag")->capture_default_str();
+  board_cmd->add_option("--dpi", board_dpi, "Print resolution")->capture_default_str();
+
+  // calibrate
+  std::string cal_image, cal_board, cal_intrinsics, cal_out, cal_cell;
+  perception::TagDetectorParams det_params;
+  bool cal_reject_weak = false;
+  auto* calibrate = app.add_subcommand("calibrate", "The camera's pose in the cell (X_CK) from one tag image");
+  calibrate->footer(kExitCodes);
+  calibrate->add_option("--image", cal_image, "Grey image of the board")->required();
+  calibrate->add_option("--board", cal_board, "board.json, or a generated scene_cell.json")->required();
+  calibrate->add_option("--intrinsics", cal_intrinsics, "camera.json, BOP scene_camera.json or calibration.json")->required();
+  calibrate->add_option("--out", cal_out, "calibration.json to write")->required();
+  calibrate->add_option("--cell", cal_cell, "Cell config JSON with the robot base X_RC (4x4)");
+  calibrate->add_option("--decimate", det_params.decimate, "Detector quad decimation (>= 1)")->capture_default_str();
+  calibrate->add_option("--blur", det_params.blur, "Detector Gaussian blur sigma, px")->capture_default_str();
+  calibrate->add_option("--threads", det_params.threads, "Detector threads")->capture_default_str();
+  calibrate->add_option("--refine-edges", det_params.refine_edges, "Detector edge refinement (true/false)")->capture_default_str();
+  calibrate->add_flag("--reject-weak", cal_reject_weak, "Reject detections with any corrected bit or decision margin < 40");
+
+  // calibrate-intrinsics
+  std::vector<std::string> intr_images;
+  std::string intr_board, intr_out;
+  bool intr_no_distortion = false;
+  auto* intrinsics_cmd = app.add_subcommand("calibrate-intrinsics", "Camera intrinsics from several board images");
+  intrinsics_cmd->footer(kExitCodes);
+  intrinsics_cmd->add_option("--images", intr_images, "Grey images of the board (3 or more)")->required();
+  intrinsics_cmd->add_option("--board", intr_board, "board.json or scene_cell.json")->required();
+  intrinsics_cmd->add_option("--out", intr_out, "camera.json to write")->required();
+  intrinsics_cmd->add_flag("--no-distortion", intr_no_distortion, "Fit a pinhole model without distortion");
+
+  // calibration-report
+  int report_scenes = 20;
+  uint64_t report_seed = 1;
+  auto* report = app.add_subcommand("calibration-report", "Calibration accuracy on generated images (README numbers)");
+  report->add_option("--scenes", report_scenes, "Scenes per setting")->capture_default_str();
+  report->add_option("--seed", report_seed, "Random seed")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -234,6 +291,87 @@ int main(int argc, char** argv) {
       const auto r = sg::pipeline::GenerateDataset(gen, std::ref(bar));
       std::printf("wrote %d scenes of %d models to %s in %.1f s (%.2f scenes/s)\n", r.scenes, r.models, gen.out_dir.c_str(),
                   r.seconds, r.scenes / r.seconds);
+      return kExitOk;
+    }
+    if (board_cmd->parsed()) {
+      const auto board = sg::datasets::MakeTagGrid(board_rows, board_cols, board_size, board_pitch_x, board_pitch_y,
+                                                   board_family, board_first);
+      const auto image = sg::pipeline::RenderBoardImage(board, board_dpi);
+      sg::pipeline::WritePng(board_png, image);
+      sg::pipeline::WriteBoard(board_json, board);
+      if (!board_pdf.empty()) sg::pipeline::WritePdf(board_pdf, image, board_dpi);
+      std::printf("wrote %s (%dx%d px at %.0f dpi = %.1f x %.1f mm) and %s\n", board_png.c_str(), image.width, image.height,
+                  board_dpi, image.width * 25.4 / board_dpi, image.height * 25.4 / board_dpi, board_json.c_str());
+      return kExitOk;
+    }
+    if (calibrate->parsed()) {
+      if (cal_reject_weak) det_params.max_hamming = 0, det_params.min_decision_margin = 40;
+      const auto board = sg::pipeline::ReadBoard(cal_board);
+      det_params.family = board.family;
+      const auto gray = sg::pipeline::ReadGrayImage(cal_image);
+      const auto camera = sg::pipeline::ReadIntrinsics(cal_intrinsics, Eigen::Vector2i(gray.width, gray.height));
+      std::optional<sg::core::Pose> X_RC;
+      if (!cal_cell.empty()) {
+        std::ifstream f(cal_cell);
+        nlohmann::json cell;
+        try {
+          f >> cell;
+          if (cell.contains("X_RC")) X_RC = sg::pipeline::PoseFromJson(cell["X_RC"]);
+        } catch (const std::exception& e) {
+          throw sg::core::InputError("cell config '" + cal_cell + "' is unreadable: " + e.what());
+        }
+      }
+      const sg::perception::TagDetector detector(det_params);
+      const auto detections = detector.Detect(gray);
+      const auto c = sg::perception::CalibrateCell(detections, board, camera);
+      nlohmann::json j = sg::pipeline::CalibrationToJson(c, X_RC);
+      j["detections"] = {{"accepted", detections.tags.size()}, {"rejected", detections.rejected}};
+      j["detector"] = {{"decimate", det_params.decimate}, {"blur", det_params.blur}, {"refine_edges", det_params.refine_edges},
+                       {"max_hamming", det_params.max_hamming}, {"min_decision_margin", det_params.min_decision_margin}};
+      WriteJson(cal_out, j);
+      if (!c.solved) {
+        std::printf("calibration failed: %s (wrote %s)\n", c.reason.c_str(), cal_out.c_str());
+        return kExitNoGrasp;
+      }
+      const Eigen::Vector3d t = c.X_CK.translation();
+      std::printf("camera at (%.4f, %.4f, %.4f) m in the cell, %zu tags, RMS %.3f px, sigma %.2f mm%s\n", t.x(), t.y(), t.z(),
+                  c.tags_used.size(), c.rms_px, 1e3 * c.position_sigma.norm(), c.reliable ? "" : " -- UNRELIABLE");
+      if (!c.reliable) std::printf("  reason: %s\n", c.reason.c_str());
+      std::printf("  wrote %s\n", cal_out.c_str());
+      return c.reliable ? kExitOk : kExitNoGrasp;
+    }
+    if (intrinsics_cmd->parsed()) {
+      const auto board = sg::pipeline::ReadBoard(intr_board);
+      sg::perception::TagDetectorParams p;
+      p.family = board.family;
+      const sg::perception::TagDetector detector(p);
+      std::vector<sg::perception::TagDetections> views;
+      int width = 0, height = 0;
+      for (const auto& path : intr_images) {
+        const auto gray = sg::pipeline::ReadGrayImage(path);
+        if (width == 0) width = gray.width, height = gray.height;
+        if (gray.width != width || gray.height != height)
+          throw sg::core::InputError("image '" + path + "' has another size than the first image");
+        views.push_back(detector.Detect(gray));
+      }
+      const auto r = sg::perception::CalibrateIntrinsics(views, board, width, height, !intr_no_distortion);
+      if (!r.solved) {
+        std::printf("intrinsics calibration failed: %s\n", r.reason.c_str());
+        return kExitNoGrasp;
+      }
+      nlohmann::json j = sg::pipeline::IntrinsicsToJson(r.camera);
+      j["rms_px"] = r.rms_px;
+      j["views_used"] = r.views_used;
+      WriteJson(intr_out, j);
+      std::printf("fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px from %d views; wrote %s\n", r.camera.fx, r.camera.fy,
+                  r.camera.cx, r.camera.cy, r.rms_px, r.views_used, intr_out.c_str());
+      return kExitOk;
+    }
+    if (report->parsed()) {
+      std::cout << sg::pipeline::FormatCalibrationEval(sg::pipeline::EvaluateCalibration(
+          report_scenes, report_seed, {"640x480", "1280x720"}, {1, 2, 4, 8}, {2.0}));
+      std::cout << sg::pipeline::FormatCalibrationEval(
+          sg::pipeline::EvaluateCalibration(report_scenes, report_seed, {"640x480"}, {8}, {0.0, 5.0, 10.0, 20.0}));
       return kExitOk;
     }
     if (product->parsed()) {
