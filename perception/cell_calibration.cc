@@ -166,6 +166,9 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
         << " < " << params.ambiguity_ratio << "); add tags or view the board more obliquely";
   } else if (out.rms_px > params.max_rms_px) {
     why << "reprojection RMS " << out.rms_px << " px exceeds " << params.max_rms_px << " px";
+  } else if (out.position_sigma.norm() > params.max_position_sigma) {
+    why << "camera position uncertain by " << 1e3 * out.position_sigma.norm() << " mm (1 sigma) with "
+        << out.tags_used.size() << " tag(s): add tags or bring them closer";
   }
   out.reason = why.str();
   out.reliable = out.reason.empty();

@@ -19,6 +19,9 @@ struct CellCalibrationParams {
   double distinct_shift{0.005};  ///< m, likewise.
   /// Above this overall reprojection RMS (px) the result is flagged unreliable.
   double max_rms_px{1.5};
+  /// Above this 1-sigma camera-position uncertainty (m) the result is flagged unreliable (a single
+  /// small or far tag gives centimetres).
+  double max_position_sigma{0.005};
 };
 
 struct TagResidual {

@@ -24,8 +24,7 @@ struct TagDetector::Impl {
 };
 
 TagDetector::TagDetector(const TagDetectorParams& p) : impl_(std::make_unique<Impl>()) {
-  core::ThrowInputErrorUnless(p.decimate >= 1.0, "tag decimation must be >= 1");
-  core::ThrowInputErrorUnless(p.blur >= 0.0, "tag blur must be >= 0");
+  core::ThrowInputErrorUnless(p.decimate == 0 || p.decimate >= 1.0, "tag decimation must be 0 (automatic) or >= 1");
   core::ThrowInputErrorUnless(p.threads >= 1, "tag detector threads must be >= 1");
   core::ThrowInputErrorUnless(p.max_hamming >= 0 && p.max_hamming <= 3, "max hamming must be in 0..3");
   impl_->params = p;
@@ -36,8 +35,6 @@ TagDetector::TagDetector(const TagDetectorParams& p) : impl_(std::make_unique<Im
   else throw core::InputError("unknown tag family '" + p.family + "'");
   impl_->detector = apriltag_detector_create();
   apriltag_detector_add_family_bits(impl_->detector, impl_->family, std::max(p.max_hamming, 1));
-  impl_->detector->quad_decimate = static_cast<float>(p.decimate);
-  impl_->detector->quad_sigma = static_cast<float>(p.blur);
   impl_->detector->nthreads = p.threads;
   impl_->detector->refine_edges = p.refine_edges;
 }
@@ -46,6 +43,10 @@ TagDetector::~TagDetector() = default;
 
 TagDetections TagDetector::Detect(const core::GrayImage& image) const {
   core::ThrowInputErrorUnless(!image.empty() && image.width > 0 && image.height > 0, "the grey image is empty");
+  const TagDetectorParams& p = impl_->params;
+  const double decimate = p.decimate > 0 ? p.decimate : (image.width >= 1000 ? 2.0 : 1.0);
+  impl_->detector->quad_decimate = static_cast<float>(decimate);
+  impl_->detector->quad_sigma = static_cast<float>(p.blur >= 0 ? p.blur : (decimate > 1 ? 0.8 : 0.0));
   image_u8_t im{image.width, image.height, image.width, const_cast<uint8_t*>(image.data.data())};
   zarray_t* found = apriltag_detector_detect(impl_->detector, &im);
   TagDetections out;

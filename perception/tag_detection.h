@@ -13,8 +13,12 @@ namespace stablegrasp::perception {
 
 struct TagDetectorParams {
   std::string family{"tag36h11"};
-  double decimate{1.0};       ///< quad_decimate: > 1 is faster, less precise.
-  double blur{0.0};           ///< quad_sigma: Gaussian blur before quad detection (px).
+  /// quad_decimate: > 1 is faster; 0 = automatic (2 from 1000 px wide, else 1), which measured
+  /// best for speed at equal accuracy on generated 640x480 and 1280x720 scans.
+  double decimate{0};
+  /// quad_sigma: Gaussian blur before quad detection (px); < 0 = automatic (0.8 when decimating,
+  /// which suppresses sensor-noise quads, else 0).
+  double blur{-1};
   int threads{1};
   bool refine_edges{true};
   int max_hamming{1};         ///< Reject detections with more corrected bits.

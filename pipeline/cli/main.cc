@@ -241,8 +241,8 @@ int main(int argc, char** argv) {
   calibrate->add_option("--intrinsics", cal_intrinsics, "camera.json, BOP scene_camera.json or calibration.json")->required();
   calibrate->add_option("--out", cal_out, "calibration.json to write")->required();
   calibrate->add_option("--cell", cal_cell, "Cell config JSON with the robot base X_RC (4x4)");
-  calibrate->add_option("--decimate", det_params.decimate, "Detector quad decimation (>= 1)")->capture_default_str();
-  calibrate->add_option("--blur", det_params.blur, "Detector Gaussian blur sigma, px")->capture_default_str();
+  calibrate->add_option("--decimate", det_params.decimate, "Detector quad decimation (>= 1; 0 = automatic by image size)")->capture_default_str();
+  calibrate->add_option("--blur", det_params.blur, "Detector Gaussian blur sigma, px (< 0 = automatic)")->capture_default_str();
   calibrate->add_option("--threads", det_params.threads, "Detector threads")->capture_default_str();
   calibrate->add_option("--refine-edges", det_params.refine_edges, "Detector edge refinement (true/false)")->capture_default_str();
   calibrate->add_flag("--reject-weak", cal_reject_weak, "Reject detections with any corrected bit or decision margin < 40");
