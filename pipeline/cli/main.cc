@@ -245,7 +245,9 @@ int main(int argc, char** argv) {
   calibrate->add_option("--blur", det_params.blur, "Detector Gaussian blur sigma, px (< 0 = automatic)")->capture_default_str();
   calibrate->add_option("--threads", det_params.threads, "Detector threads")->capture_default_str();
   calibrate->add_option("--refine-edges", det_params.refine_edges, "Detector edge refinement (true/false)")->capture_default_str();
-  calibrate->add_flag("--reject-weak", cal_reject_weak, "Reject detections with any corrected bit or decision margin < 40");
+  calibrate->add_option("--max-hamming", det_params.max_hamming, "Reject detections with more corrected bits")->check(CLI::Range(0, 3))->capture_default_str();
+  calibrate->add_option("--min-decision-margin", det_params.min_decision_margin, "Reject detections with a lower decision margin")->capture_default_str();
+  calibrate->add_flag("--reject-weak", cal_reject_weak, "Strict: no corrected bits and decision margin >= 40");
 
   // calibrate-intrinsics
   std::vector<std::string> intr_images;

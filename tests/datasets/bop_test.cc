@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <filesystem>
 
 #include "core/error.h"
 #include "tests/test_util.h"
@@ -74,6 +75,34 @@ TEST(Bop, BackProjectedDepthLiesOnTheModelAtTheGroundTruthPose) {
   ASSERT_GT(residuals.size(), 50u);
   std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
   EXPECT_LT(residuals[residuals.size() / 2], 0.5e-3);
+}
+
+TEST(Bop, ReadsAPublicBopSceneWithoutOurExtras) {
+  // As public BOP datasets lay out a scene: no size in scene_camera.json, rgb/ as jpg, no scene_cell.json.
+  testing::TempDir dir;
+  dir.Write("scene_camera.json", R"({"0": {"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": 1.0}})");
+  dir.Write("scene_gt.json", R"({"0": [{"cam_R_m2c": [1,0,0,0,1,0,0,0,1], "cam_t_m2c": [10, -20, 800], "obj_id": 5}]})");
+  std::filesystem::create_directories(dir.File("depth"));
+  std::filesystem::create_directories(dir.File("rgb"));
+  Scene scene;
+  scene.camera = core::CameraIntrinsics::Preset("640x480");
+  SceneFrame frame;
+  frame.depth = core::DepthImage(640, 480, 0.8f);
+  frame.gray = core::GrayImage(640, 480, 90);
+  frame.labels = core::LabelImage(640, 480, -1);
+  WriteBopScene(dir.File("ours"), scene, frame, 1.0);  // borrow our writer for the PNG, then move it
+  std::filesystem::rename(dir.File("ours/depth/000000.png"), dir.File("depth/000000.png"));
+  std::filesystem::copy_file(dir.File("ours/gray/000000.png"), dir.File("rgb/000000.jpg"));  // OpenCV reads by content
+  const SceneView v = ReadBopScene(dir.File(""));
+  EXPECT_EQ(v.camera.width, 640);
+  EXPECT_DOUBLE_EQ(v.camera.fx, 572.4);
+  EXPECT_NEAR(v.depth.at(10, 10), 0.8, 1e-3);
+  EXPECT_EQ(v.gray.width, 640);
+  ASSERT_EQ(v.ground_truth.size(), 1u);
+  EXPECT_EQ(v.ground_truth[0].obj_id, 5);
+  EXPECT_NEAR(v.ground_truth[0].X_KO.translation().z(), 0.8, 1e-12);
+  EXPECT_FALSE(v.cell.has_value());
+  EXPECT_FALSE(v.ground_truth[0].X_CO.has_value());
 }
 
 TEST(Bop, MissingAndCorruptFilesAreNamed) {
