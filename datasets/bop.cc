@@ -198,7 +198,7 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
   for (int y = 0; y < depth.rows; ++y)
     for (int x = 0; x < depth.cols; ++x)
       view.depth.at(x, y) = static_cast<float>(1e-3 * view.depth_scale * depth.at<uint16_t>(y, x));
-  for (const std::string image : {"gray/" + name, "rgb/" + name, "gray/" + Id6(im_id) + ".tif", "rgb/" + Id6(im_id) + ".jpg"}) {
+  for (const std::string& image : {"gray/" + name, "rgb/" + name, "gray/" + Id6(im_id) + ".tif", "rgb/" + Id6(im_id) + ".jpg"}) {
     const fs::path p = root / image;  // public BOP datasets use png, jpg (rgb) or tif (ITODD gray)
     if (!fs::exists(p)) continue;
     const cv::Mat g = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
