@@ -7,11 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "datasets/mass_properties.h"
+#include "datasets/json_io.h"
 #include "datasets/mesh_io.h"
 
 namespace stablegrasp::datasets {
@@ -26,17 +26,6 @@ std::string Id6(int id) {
   return buf;
 }
 
-json Mat4(const core::Pose& X) {
-  json rows = json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back({X.matrix()(r, 0), X.matrix()(r, 1), X.matrix()(r, 2), X.matrix()(r, 3)});
-  return rows;
-}
-core::Pose PoseFromMat4(const json& j) {
-  core::Pose X = core::Pose::Identity();
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) X.matrix()(r, c) = j.at(r).at(c).get<double>();
-  return X;
-}
 json R9(const Eigen::Matrix3d& R) {
   json a = json::array();
   for (int r = 0; r < 3; ++r)
@@ -53,20 +42,8 @@ core::Pose PoseFromBop(const json& R, const json& t) {
   return X;
 }
 
-void WriteJson(const fs::path& path, const json& j) {
-  std::ofstream f(path);
-  f << j.dump(2) << "\n";
-  if (!f) throw core::InputError("cannot write '" + path.string() + "'");
-}
-json ReadJson(const fs::path& path) {
-  std::ifstream f(path);
-  if (!f) throw core::InputError("missing file '" + path.string() + "'");
-  try {
-    return json::parse(f);
-  } catch (const json::exception& e) {
-    throw core::InputError("corrupt JSON '" + path.string() + "': " + e.what());
-  }
-}
+void WriteJson(const fs::path& path, const json& j) { WriteJsonFile(path.string(), j); }
+json ReadJson(const fs::path& path) { return ReadJsonFile(path.string()); }
 void WritePng(const fs::path& path, const cv::Mat& m) {
   fs::create_directories(path.parent_path());
   if (!cv::imwrite(path.string(), m)) throw core::InputError("cannot write '" + path.string() + "'");
@@ -137,7 +114,7 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
                     {"bbox_visib", visib > 0 ? json::array({x0, y0, x1 - x0 + 1, y1 - y0 + 1}) : json::array({-1, -1, 0, 0})},
                     {"px_count_all", all}, {"px_count_valid", valid}, {"px_count_visib", visib},
                     {"visib_fract", all > 0 ? static_cast<double>(visib) / all : 0.0}});
-    cell_objects.push_back({{"obj_id", o.model + 1}, {"resting_pose", o.resting_pose}, {"X_CO", Mat4(o.X_CO)}});
+    cell_objects.push_back({{"obj_id", o.model + 1}, {"resting_pose", o.resting_pose}, {"X_CO", PoseToJson(o.X_CO)}});
   }
   WriteJson(root / "scene_gt.json", {{"0", gt}});
   WriteJson(root / "scene_gt_info.json", {{"0", info}});
@@ -151,15 +128,13 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
   WritePng(root / "depth" / "000000.png", depth);
   WritePng(root / "gray" / "000000.png", cv::Mat(k.height, k.width, CV_8UC1, const_cast<uint8_t*>(frame.gray.data.data())));
 
-  json tags = json::array();
-  for (const auto& t : scene.board.tags) tags.push_back({{"id", t.id}, {"X_CT", Mat4(t.X_CT)}});
   const Belt& b = scene.belt;
   WriteJson(root / "scene_cell.json",
             {{"units", "m"},
-             {"board", {{"family", scene.board.family}, {"tag_size", scene.board.tag_size}, {"tags", tags}}},
+             {"board", BoardToJson(scene.board)},
              {"belt", {{"width", b.width}, {"length", b.length}, {"rail_height", b.rail_height}, {"rail_width", b.rail_width},
                        {"floor_depth", b.floor_depth}}},
-             {"X_CK", Mat4(scene.X_CK)},
+             {"X_CK", PoseToJson(scene.X_CK)},
              {"objects", cell_objects}});
 }
 
@@ -211,12 +186,10 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
     const json c = ReadJson(root / "scene_cell.json");
     try {
       CellInfo cell;
-      cell.board.family = c.at("board").at("family").get<std::string>();
-      cell.board.tag_size = c.at("board").at("tag_size").get<double>();
-      for (const auto& t : c.at("board").at("tags")) cell.board.tags.push_back({t.at("id").get<int>(), PoseFromMat4(t.at("X_CT"))});
+      cell.board = BoardFromJson(c.at("board"), "the board in '" + (root / "scene_cell.json").string() + "'");
       const json& b = c.at("belt");
       cell.belt = {b.at("width"), b.at("length"), b.at("rail_height"), b.at("rail_width"), b.at("floor_depth")};
-      cell.X_CK = PoseFromMat4(c.at("X_CK"));
+      cell.X_CK = PoseFromJson(c.at("X_CK"));
       view.cell = cell;
     } catch (const json::exception& e) {
       throw core::InputError("corrupt '" + (root / "scene_cell.json").string() + "': " + e.what());
@@ -233,7 +206,7 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
         truth.obj_id = g.at("obj_id").get<int>();
         truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
         if (infos.contains(key) && i < infos[key].size()) truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
-        if (cell.contains("objects") && i < cell["objects"].size()) truth.X_CO = PoseFromMat4(cell["objects"][i]["X_CO"]);
+        if (cell.contains("objects") && i < cell["objects"].size()) truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
         view.ground_truth.push_back(truth);
         ++i;
       }

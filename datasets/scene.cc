@@ -102,6 +102,12 @@ PreparedModel PrepareModel(ProductModel model) {
   return p;
 }
 
+std::vector<PreparedModel> PrepareCatalogue(const std::string& set) {
+  std::vector<PreparedModel> models;
+  for (auto& m : ProductCatalogue(set)) models.push_back(PrepareModel(std::move(m)));
+  return models;
+}
+
 std::vector<core::TriangleMesh> BeltMeshes(const Belt& b) {
   std::vector<core::TriangleMesh> out;
   const double thick = 0.01;

@@ -32,6 +32,8 @@ struct PreparedModel {
 };
 /// @throws core::InputError when a model has no stable resting pose (a flat or open mesh).
 PreparedModel PrepareModel(ProductModel model);
+/// ProductCatalogue(set), every model prepared.
+std::vector<PreparedModel> PrepareCatalogue(const std::string& set);
 
 struct SceneObject {
   int model{0};         ///< Index into the model list.

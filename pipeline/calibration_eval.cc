@@ -32,8 +32,7 @@ datasets::TagBoard Subset(const datasets::TagBoard& board, int count) {
 std::vector<CalibrationEvalRow> EvaluateCalibration(int scenes, uint64_t seed, const std::vector<std::string>& cameras,
                                                     const std::vector<int>& tag_counts,
                                                     const std::vector<double>& noise_levels) {
-  std::vector<datasets::PreparedModel> models;
-  for (auto& m : datasets::ProductCatalogue("closures")) models.push_back(datasets::PrepareModel(std::move(m)));
+  const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("closures");
   const perception::TagDetector detector;
   std::vector<CalibrationEvalRow> rows;
   for (const auto& camera : cameras)

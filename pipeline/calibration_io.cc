@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "datasets/json_io.h"
 
 namespace stablegrasp::pipeline {
 namespace {
@@ -17,60 +18,17 @@ namespace {
 using nlohmann::json;
 using core::InputError;
 
-json Load(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw InputError("cannot open '" + path + "'");
-  try {
-    return json::parse(f);
-  } catch (const json::exception& e) {
-    throw InputError("'" + path + "' is not valid JSON: " + std::string(e.what()));
-  }
-}
-
-void Save(const std::string& path, const json& j) {
-  std::ofstream f(path);
-  f << j.dump(2) << "\n";
-  if (!f) throw InputError("cannot write '" + path + "'");
-}
-
 }  // namespace
 
-json PoseToJson(const core::Pose& X) {
-  json rows = json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back({X.matrix()(r, 0), X.matrix()(r, 1), X.matrix()(r, 2), X.matrix()(r, 3)});
-  return rows;
-}
-
-core::Pose PoseFromJson(const json& j) {
-  core::Pose X = core::Pose::Identity();
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) X.matrix()(r, c) = j.at(r).at(c).get<double>();
-  return X;
-}
-
 datasets::TagBoard ReadBoard(const std::string& path) {
-  const json root = Load(path);
-  const json& b = root.contains("board") ? root["board"] : root;
-  datasets::TagBoard board;
-  try {
-    board.family = b.value("family", "tag36h11");
-    board.tag_size = b.at("tag_size").get<double>();
-    for (const auto& t : b.at("tags")) board.tags.push_back({t.at("id").get<int>(), PoseFromJson(t.at("X_CT"))});
-  } catch (const json::exception& e) {
-    throw InputError("board file '" + path + "' is malformed (needs tag_size and tags with id and X_CT): " + e.what());
-  }
-  try {
-    datasets::ValidateBoard(board);
-  } catch (const InputError& e) {
-    throw InputError("board file '" + path + "': " + e.what());
-  }
-  return board;
+  const json root = datasets::ReadJsonFile(path);
+  return datasets::BoardFromJson(root.contains("board") ? root["board"] : root, "board file '" + path + "'");
 }
 
 void WriteBoard(const std::string& path, const datasets::TagBoard& board) {
-  json tags = json::array();
-  for (const auto& t : board.tags) tags.push_back({{"id", t.id}, {"X_CT", PoseToJson(t.X_CT)}});
-  Save(path, {{"units", "m"}, {"family", board.family}, {"tag_size", board.tag_size}, {"tags", tags}});
+  json j = datasets::BoardToJson(board);
+  j["units"] = "m";
+  datasets::WriteJsonFile(path, j);
 }
 
 json IntrinsicsToJson(const core::CameraIntrinsics& k) {
@@ -79,7 +37,7 @@ json IntrinsicsToJson(const core::CameraIntrinsics& k) {
 }
 
 core::CameraIntrinsics ReadIntrinsics(const std::string& path, std::optional<Eigen::Vector2i> image_size, int im_id) {
-  const json root = Load(path);
+  const json root = datasets::ReadJsonFile(path);
   core::CameraIntrinsics k;
   try {
     const json* cam = &root;
@@ -126,7 +84,7 @@ json CalibrationToJson(const perception::CellCalibration& c, const std::optional
             {"solved", c.solved},
             {"reliable", c.reliable},
             {"reason", c.reason},
-            {"X_CK", PoseToJson(c.X_CK)},
+            {"X_CK", datasets::PoseToJson(c.X_CK)},
             {"intrinsics", IntrinsicsToJson(c.camera)},
             {"tags_used", c.tags_used},
             {"tags_ignored", c.tags_ignored},
@@ -138,19 +96,19 @@ json CalibrationToJson(const perception::CellCalibration& c, const std::optional
                {c.rotation_sigma.x() * 180 / M_PI, c.rotation_sigma.y() * 180 / M_PI, c.rotation_sigma.z() * 180 / M_PI}},
               {"covariance_rvec_tvec_KC", cov}}},
             {"ambiguity_ratio", std::isfinite(c.ambiguity) ? json(c.ambiguity) : json(nullptr)}};
-  if (c.alternative_X_CK) j["alternative_X_CK"] = PoseToJson(*c.alternative_X_CK);
+  if (c.alternative_X_CK) j["alternative_X_CK"] = datasets::PoseToJson(*c.alternative_X_CK);
   if (X_RC) {
-    j["X_RC"] = PoseToJson(*X_RC);
-    j["X_RK"] = PoseToJson(*X_RC * c.X_CK);
+    j["X_RC"] = datasets::PoseToJson(*X_RC);
+    j["X_RK"] = datasets::PoseToJson(*X_RC * c.X_CK);
   }
   return j;
 }
 
 perception::CellCalibration ReadCalibration(const std::string& path) {
-  const json j = Load(path);
+  const json j = datasets::ReadJsonFile(path);
   perception::CellCalibration c;
   try {
-    c.X_CK = PoseFromJson(j.at("X_CK"));
+    c.X_CK = datasets::PoseFromJson(j.at("X_CK"));
     c.solved = j.value("solved", true);
     c.reliable = j.value("reliable", true);
     c.reason = j.value("reason", "");

@@ -33,9 +33,6 @@ nlohmann::json CalibrationToJson(const perception::CellCalibration& calibration,
 /// X_CK and intrinsics back from calibration.json. @throws core::InputError.
 perception::CellCalibration ReadCalibration(const std::string& path);
 
-nlohmann::json PoseToJson(const core::Pose& X);
-core::Pose PoseFromJson(const nlohmann::json& j);  ///< A 4x4 row-major matrix.
-
 /// 8-bit grey image (any format OpenCV reads; colour is converted). @throws core::InputError.
 core::GrayImage ReadGrayImage(const std::string& path);
 

@@ -31,7 +31,7 @@ std::vector<datasets::PreparedModel> LoadProductModels(const std::vector<std::st
   core::ThrowInputErrorUnless(!products.empty(), "no products given");
   for (const auto& p : products) {
     if (p == "closures" || p == "random" || p == "all") {
-      for (auto& m : datasets::ProductCatalogue(p)) models.push_back(datasets::PrepareModel(std::move(m)));
+      for (auto& m : datasets::PrepareCatalogue(p)) models.push_back(std::move(m));
       continue;
     }
     if (!fs::exists(p))

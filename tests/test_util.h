@@ -1,8 +1,12 @@
 #pragma once
 // Helpers shared by the tests: temporary files.
 
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -28,5 +32,25 @@ class TempDir {
   std::filesystem::path path_;
   static inline int counter_ = 0;
 };
+
+/// What a run of the stablegrasp binary (path in STABLEGRASP_BIN, set by CMake) returned.
+struct CliResult {
+  int code{-1};
+  std::string out;  ///< Standard output and error together.
+};
+
+/// Runs `stablegrasp ARGS` through the shell, as a user would.
+inline CliResult RunCli(const std::string& args) {
+  const char* bin = std::getenv("STABLEGRASP_BIN");
+  const std::string cmd = std::string(bin != nullptr ? bin : "stablegrasp") + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  CliResult r;
+  if (pipe == nullptr) return r;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
 
 }  // namespace stablegrasp::testing

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "datasets/json_io.h"
 #include "datasets/products.h"
 #include "perception/intrinsics_calibration.h"
 #include "pipeline/calibration_eval.h"
@@ -46,17 +47,6 @@ struct PlanOptions {
   std::string out, figure, wrench_figure;
   bool quiet = false;
 };
-
-void WriteJson(const std::string& path, const nlohmann::json& j) {
-  if (path == "-") {
-    std::cout << j.dump(2) << "\n";
-    return;
-  }
-  std::ofstream f(path);
-  if (!f) throw sg::core::InputError("cannot write '" + path + "'");
-  f << j.dump(2) << "\n";
-  if (!f) throw sg::core::InputError("failed while writing '" + path + "'");
-}
 
 int RunPlan(const PlanOptions& o) {
   sg::pipeline::PlanJobParams params;
@@ -98,7 +88,7 @@ int RunPlan(const PlanOptions& o) {
                                     ? nlohmann::json(params.nodes.spacing)
                                     : nlohmann::json(nullptr)}};
   j["warnings"] = job.warnings;
-  if (!o.out.empty()) WriteJson(o.out, j);
+  if (!o.out.empty()) sg::datasets::WriteJsonFile(o.out, j);
   if (!o.figure.empty()) sg::pipeline::DrawTopView(job.problem, job.plan, o.figure);
   if (!o.wrench_figure.empty()) sg::pipeline::DrawWrenchSpace(job.problem, job.plan, o.wrench_figure);
   if (!o.quiet && o.out != "-") {
@@ -318,7 +308,7 @@ int main(int argc, char** argv) {
         nlohmann::json cell;
         try {
           f >> cell;
-          if (cell.contains("X_RC")) X_RC = sg::pipeline::PoseFromJson(cell["X_RC"]);
+          if (cell.contains("X_RC")) X_RC = sg::datasets::PoseFromJson(cell["X_RC"]);
         } catch (const std::exception& e) {
           throw sg::core::InputError("cell config '" + cal_cell + "' is unreadable: " + e.what());
         }
@@ -330,7 +320,7 @@ int main(int argc, char** argv) {
       j["detections"] = {{"accepted", detections.tags.size()}, {"rejected", detections.rejected}};
       j["detector"] = {{"decimate", det_params.decimate}, {"blur", det_params.blur}, {"refine_edges", det_params.refine_edges},
                        {"max_hamming", det_params.max_hamming}, {"min_decision_margin", det_params.min_decision_margin}};
-      WriteJson(cal_out, j);
+      sg::datasets::WriteJsonFile(cal_out, j);
       if (!c.solved) {
         std::printf("calibration failed: %s (wrote %s)\n", c.reason.c_str(), cal_out.c_str());
         return kExitNoGrasp;
@@ -364,7 +354,7 @@ int main(int argc, char** argv) {
       nlohmann::json j = sg::pipeline::IntrinsicsToJson(r.camera);
       j["rms_px"] = r.rms_px;
       j["views_used"] = r.views_used;
-      WriteJson(intr_out, j);
+      sg::datasets::WriteJsonFile(intr_out, j);
       std::printf("fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px from %d views; wrote %s\n", r.camera.fx, r.camera.fy,
                   r.camera.cx, r.camera.cy, r.rms_px, r.views_used, intr_out.c_str());
       return kExitOk;

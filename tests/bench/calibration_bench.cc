@@ -10,8 +10,7 @@ namespace {
 using namespace stablegrasp;
 
 void BM_DetectAndSolve(benchmark::State& state, const std::string& camera) {
-  std::vector<datasets::PreparedModel> models;
-  for (auto& m : datasets::ProductCatalogue("closures")) models.push_back(datasets::PrepareModel(std::move(m)));
+  const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("closures");
   std::vector<std::pair<datasets::Scene, core::GrayImage>> shots;
   for (uint64_t seed = 1; seed <= 8; ++seed) {
     datasets::SceneParams p;

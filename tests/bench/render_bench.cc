@@ -10,11 +10,7 @@ namespace {
 using namespace stablegrasp;
 
 const std::vector<datasets::PreparedModel>& Models() {
-  static const std::vector<datasets::PreparedModel> models = [] {
-    std::vector<datasets::PreparedModel> m;
-    for (auto& p : datasets::ProductCatalogue("all")) m.push_back(datasets::PrepareModel(std::move(p)));
-    return m;
-  }();
+  static const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("all");
   return models;
 }
 

@@ -33,8 +33,7 @@ double PointTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const E
 }
 
 TEST(Bop, BackProjectedDepthLiesOnTheModelAtTheGroundTruthPose) {
-  std::vector<PreparedModel> models;
-  for (auto& m : ProductCatalogue("all")) models.push_back(PrepareModel(std::move(m)));
+  const std::vector<PreparedModel> models = PrepareCatalogue("all");
   testing::TempDir dir;
   WriteBopModels(dir.File("ds"), models);
   SceneParams p;

@@ -149,8 +149,7 @@ double Winding(const core::TriangleMesh& m, const core::Pose& X, const Eigen::Ve
 }
 
 TEST(Scene, ProductsNeverInterpenetrateEvenWhenCluttered) {
-  std::vector<PreparedModel> models;
-  for (auto& m : ProductCatalogue("all")) models.push_back(PrepareModel(std::move(m)));
+  const std::vector<PreparedModel> models = PrepareCatalogue("all");
   SceneParams p;
   p.min_objects = p.max_objects = 6;
   p.clutter = 1.0;
@@ -189,8 +188,7 @@ TEST(Scene, BadRequestsFailClearly) {
 
 // Detection needs the real AprilTag library; corners are compared with their projections.
 TEST(Scene, RenderedTagsAreDetectedWithCornersWithinHalfAPixel) {
-  std::vector<PreparedModel> models;
-  for (auto& m : ProductCatalogue("closures")) models.push_back(PrepareModel(std::move(m)));
+  const std::vector<PreparedModel> models = PrepareCatalogue("closures");
   apriltag_family_t* family = tag36h11_create();
   apriltag_detector_t* detector = apriltag_detector_create();
   apriltag_detector_add_family(detector, family);

@@ -14,11 +14,7 @@ namespace stablegrasp::perception {
 namespace {
 
 const std::vector<datasets::PreparedModel>& Closures() {
-  static const std::vector<datasets::PreparedModel> models = [] {
-    std::vector<datasets::PreparedModel> m;
-    for (auto& p : datasets::ProductCatalogue("closures")) m.push_back(datasets::PrepareModel(std::move(p)));
-    return m;
-  }();
+  static const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("closures");
   return models;
 }
 

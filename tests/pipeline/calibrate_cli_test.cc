@@ -16,14 +16,9 @@ namespace stablegrasp {
 namespace {
 
 int Cli(const std::string& args, std::string* out = nullptr) {
-  const std::string cmd = std::string(std::getenv("STABLEGRASP_BIN")) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string text;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) text.append(buf.data(), n);
-  const int status = pclose(pipe);
-  if (out != nullptr) *out = text;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const testing::CliResult r = testing::RunCli(args);
+  if (out != nullptr) *out = r.out;
+  return r.code;
 }
 
 nlohmann::json Json(const std::string& path) {

@@ -17,22 +17,9 @@
 namespace stablegrasp {
 namespace {
 
-struct CliRun {
-  int code;
-  std::string out;  // stdout and stderr
-};
-
-CliRun Cli(const std::string& args) {
-  const char* bin = std::getenv("STABLEGRASP_BIN");
-  EXPECT_NE(bin, nullptr);
-  const std::string cmd = std::string(bin ? bin : "stablegrasp") + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using testing::RunCli;
+using CliRun = testing::CliResult;
+CliRun Cli(const std::string& args) { return RunCli(args); }
 
 int Lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
 

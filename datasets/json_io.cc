@@ -1,0 +1,68 @@
+#include "datasets/json_io.h"
+
+#include <fstream>
+#include <iostream>
+
+#include "core/error.h"
+
+namespace stablegrasp::datasets {
+
+using nlohmann::json;
+
+json ReadJsonFile(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw core::InputError("missing file '" + path + "'");
+  try {
+    return json::parse(f);
+  } catch (const json::exception& e) {
+    throw core::InputError("corrupt JSON '" + path + "': " + e.what());
+  }
+}
+
+void WriteJsonFile(const std::string& path, const json& j) {
+  if (path == "-") {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::ofstream f(path);
+  f << j.dump(2) << "\n";
+  if (!f) throw core::InputError("cannot write '" + path + "'");
+}
+
+json PoseToJson(const core::Pose& X) {
+  json rows = json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back({X.matrix()(r, 0), X.matrix()(r, 1), X.matrix()(r, 2), X.matrix()(r, 3)});
+  return rows;
+}
+
+core::Pose PoseFromJson(const json& j) {
+  core::Pose X = core::Pose::Identity();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) X.matrix()(r, c) = j.at(r).at(c).get<double>();
+  return X;
+}
+
+json BoardToJson(const TagBoard& board) {
+  json tags = json::array();
+  for (const auto& t : board.tags) tags.push_back({{"id", t.id}, {"X_CT", PoseToJson(t.X_CT)}});
+  return {{"family", board.family}, {"tag_size", board.tag_size}, {"tags", tags}};
+}
+
+TagBoard BoardFromJson(const json& b, const std::string& what) {
+  TagBoard board;
+  try {
+    board.family = b.value("family", "tag36h11");
+    board.tag_size = b.at("tag_size").get<double>();
+    for (const auto& t : b.at("tags")) board.tags.push_back({t.at("id").get<int>(), PoseFromJson(t.at("X_CT"))});
+  } catch (const json::exception& e) {
+    throw core::InputError(what + " is malformed (needs tag_size and tags with id and X_CT): " + e.what());
+  }
+  try {
+    ValidateBoard(board);
+  } catch (const core::InputError& e) {
+    throw core::InputError(what + ": " + e.what());
+  }
+  return board;
+}
+
+}  // namespace stablegrasp::datasets
