@@ -1,4 +1,7 @@
 stablegrasp_library(perception
-  SOURCES tag_detection.cc cell_calibration.cc intrinsics_calibration.cc
+  SOURCES tag_detection.cc cell_calibration.cc intrinsics_calibration.cc point_cloud.cc segmentation.cc
   PUBLIC_DEPS stablegrasp::datasets
-  PRIVATE_DEPS apriltag::apriltag apriltag::apriltag-utils opencv::core opencv::calib3d)
+  PRIVATE_DEPS apriltag::apriltag apriltag::apriltag-utils opencv::core opencv::calib3d
+               pcl_common pcl_search pcl_kdtree pcl_sample_consensus pcl_segmentation pcl_features)
+# PCL's headers are noisy under our warnings; they are third-party.
+target_include_directories(perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

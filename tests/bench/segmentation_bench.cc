@@ -1,0 +1,74 @@
+// Depth to cloud, belt plane, clustering and normals on generated 640x480 scans with Kinect noise.
+// Run: build/tests/bench/segmentation_bench. Also reports how often every visible product (>= 60
+// pixels) became exactly one cluster, for separated products (default 4 mm gaps).
+
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <map>
+
+#include "datasets/scene.h"
+#include "perception/segmentation.h"
+
+namespace {
+
+using namespace stablegrasp;
+
+struct Shot {
+  datasets::Scene scene;
+  datasets::SceneFrame frame;
+};
+
+const std::vector<Shot>& Shots() {
+  static const std::vector<Shot> shots = [] {
+    const auto models = datasets::PrepareCatalogue("all");
+    std::vector<Shot> out;
+    for (uint64_t seed = 1; seed <= 40; ++seed) {
+      datasets::SceneParams p;
+      core::Rng rng(seed);
+      datasets::Scene s = datasets::ComposeScene(models, p, rng);
+      datasets::SceneFrame f = datasets::RenderScene(s, models, datasets::DepthNoiseParams{}, rng);
+      out.push_back({std::move(s), std::move(f)});
+    }
+    return out;
+  }();
+  return shots;
+}
+
+void BM_Segment(benchmark::State& state) {
+  Shots();  // generate outside the timing
+  size_t i = 0;
+  int64_t objects = 0;
+  for (auto _ : state) {
+    const Shot& s = Shots()[i++ % Shots().size()];
+    const auto cloud = perception::Transform(perception::DepthToCloud(s.frame.depth, s.scene.camera), s.scene.X_CK);
+    const auto seg = perception::SegmentScene(cloud, s.scene.X_CK.translation());
+    objects += static_cast<int64_t>(seg.clusters.size());
+  }
+  state.counters["clusters_per_scene"] = static_cast<double>(objects) / static_cast<double>(state.iterations());
+  // Quality over the whole set, outside the timing.
+  int exact = 0;
+  for (const Shot& s : Shots()) {
+    const auto seg = perception::SegmentScene(
+        perception::Transform(perception::DepthToCloud(s.frame.depth, s.scene.camera), s.scene.X_CK), s.scene.X_CK.translation());
+    std::map<int, int> visible;
+    for (int l : s.frame.labels.data)
+      if (l >= 0) ++visible[l];
+    int expected = 0;
+    for (const auto& [label, count] : visible) expected += count >= 60 ? 1 : 0;
+    exact += static_cast<int>(seg.clusters.size()) == expected ? 1 : 0;
+    if (static_cast<int>(seg.clusters.size()) != expected) {
+      std::fprintf(stderr, "mismatch: %zu clusters for %d visible products (", seg.clusters.size(), expected);
+      for (const auto& [label, count] : visible) std::fprintf(stderr, " %d", count);
+      std::fprintf(stderr, " px; clusters");
+      for (const auto& c : seg.clusters) std::fprintf(stderr, " %d", c.size());
+      std::fprintf(stderr, ")\n");
+    }
+  }
+  state.counters["scenes_exact_share"] = static_cast<double>(exact) / static_cast<double>(Shots().size());
+}
+BENCHMARK(BM_Segment)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
