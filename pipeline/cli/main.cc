@@ -1,5 +1,6 @@
 // The `stablegrasp` command line. Exit codes (also in --help):
-//   0 success; 1 finished, but no force-closure grasp was found (the result is still written);
+//   0 success; 1 finished without a usable result (no force-closure grasp, no reliable calibration;
+//   the result is still written);
 //   2 usage error; 3 unusable input (file, parameter); 4 internal error.
 
 #include <CLI/CLI.hpp>
@@ -32,8 +33,9 @@ namespace perception = stablegrasp::perception;
 
 constexpr int kExitOk = 0, kExitNoGrasp = 1, kExitUsage = 2, kExitInput = 3, kExitInternal = 4;
 constexpr const char* kExitCodes =
-    "Exit codes: 0 success; 1 no force-closure grasp found (result still written); 2 usage error;\n"
-    "3 unusable input (missing/corrupt file, invalid parameter); 4 internal error.";
+    "Exit codes: 0 success; 1 finished without a usable result (no force-closure grasp, no reliable\n"
+    "calibration; the result file is still written, with the reason); 2 usage error; 3 unusable input\n"
+    "(missing/corrupt file, invalid parameter); 4 internal error.";
 
 struct PlanOptions {
   std::string mesh, product, unit = "mm", nodes = "resample", method = "ga", closure = "wrench";
