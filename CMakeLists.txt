@@ -64,6 +64,7 @@ endfunction()
 add_subdirectory(core)
 add_subdirectory(datasets)
 add_subdirectory(perception)
+add_subdirectory(registration)
 add_subdirectory(grasp)
 add_subdirectory(pipeline)
 

@@ -1,0 +1,51 @@
+#pragma once
+/// @file Models prepared for registration: surface samples with normals, resting poses and a
+/// nearest-neighbour grid, built once per model set.
+
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "core/types.h"
+#include "datasets/scene.h"
+
+namespace stablegrasp::registration {
+
+/// Nearest neighbour among points by a uniform hash grid (exact within `max_distance`).
+class NearestGrid {
+ public:
+  NearestGrid() = default;
+  NearestGrid(const core::Points3& points, double cell);
+  /// Index of the nearest point within `max_distance` (<= cell), or -1; squared distance out.
+  int Nearest(const Eigen::Vector3d& q, double max_distance, double* squared_distance) const;
+
+ private:
+  int64_t Key(int x, int y, int z) const;
+  const core::Points3* points_{nullptr};
+  double cell_{1};
+  std::unordered_map<int64_t, std::vector<int>> cells_;
+};
+
+struct LibraryModel {
+  int obj_id{0};  ///< BOP id (index + 1).
+  std::string name;
+  core::SurfaceNodes samples;  ///< Object frame, m.
+  std::vector<datasets::RestingPose> resting_poses;
+  double diameter{0};
+  NearestGrid grid;
+};
+
+class ModelLibrary {
+ public:
+  /// Samples every model at `spacing` (m).
+  explicit ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing = 0.0015);
+  ModelLibrary(const ModelLibrary&) = delete;
+  ModelLibrary& operator=(const ModelLibrary&) = delete;
+  int size() const { return static_cast<int>(models_.size()); }
+  const LibraryModel& model(int i) const { return models_[static_cast<size_t>(i)]; }
+
+ private:
+  std::vector<LibraryModel> models_;
+};
+
+}  // namespace stablegrasp::registration

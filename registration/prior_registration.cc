@@ -1,0 +1,142 @@
+#include "registration/prior_registration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace stablegrasp::registration {
+namespace {
+
+struct Hypothesis {
+  int rest{0};
+  core::Pose X_CO{core::Pose::Identity()};
+  double score{0};
+};
+
+/// Sum over points of max(0, 1 - d^2 / tau^2) with d the distance to the posed model.
+double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose& X_CO, double tau) {
+  const core::Pose X_OC = X_CO.inverse();
+  double s = 0, d2 = 0;
+  for (Eigen::Index i = 0; i < pts_C.cols(); ++i)
+    if (m.grid.Nearest(X_OC * pts_C.col(i), tau, &d2) >= 0) s += 1 - d2 / (tau * tau);
+  return s / static_cast<double>(pts_C.cols());
+}
+
+/// Point-to-plane ICP (model normals), 6 DoF, small-angle linearisation per step.
+core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau, int iterations) {
+  for (int it = 0; it < iterations; ++it) {
+    const core::Pose X_OC = X_CO.inverse();
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    int used = 0;
+    for (Eigen::Index i = 0; i < pts_C.cols(); ++i) {
+      double d2 = 0;
+      const int j = m.grid.Nearest(X_OC * pts_C.col(i), tau, &d2);
+      if (j < 0) continue;
+      const Eigen::Vector3d q = X_CO * m.samples.positions.col(j);  // model point in the cell
+      const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(j);
+      const Eigen::Vector3d p = pts_C.col(i);
+      // Minimise sum (n . (R p' + t - ...)); move the model: X <- dX * X with dX = (w, v) small.
+      Eigen::Matrix<double, 6, 1> J;
+      J << q.cross(n), n;
+      const double r = n.dot(p - q);
+      A += J * J.transpose();
+      b += J * r;
+      ++used;
+    }
+    if (used < 6) break;
+    const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
+    if (!x.allFinite()) break;
+    core::Pose dX = core::Pose::Identity();
+    const double angle = x.head<3>().norm();
+    if (angle > 0) dX.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
+    dX.translation() = x.tail<3>();
+    X_CO = dX * X_CO;
+    if (x.norm() < 1e-7) break;
+  }
+  return X_CO;
+}
+
+/// Share of the posed model's samples facing the camera (and above the belt) that the cluster explains.
+double Coverage(const LibraryModel& m, const core::Pose& X_CO, const NearestGrid& cluster_grid, const Eigen::Vector3d& camera,
+                double tau) {
+  int facing = 0, seen = 0;
+  double d2 = 0;
+  for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 2) {
+    const Eigen::Vector3d q = X_CO * m.samples.positions.col(i);
+    if (q.z() < 0.008) continue;  // below the segmentation's height cut
+    const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(i);
+    if (n.dot((camera - q).normalized()) < 0.3) continue;  // grazing or facing away
+    ++facing;
+    seen += cluster_grid.Nearest(q, tau, &d2) >= 0 ? 1 : 0;
+  }
+  return facing > 0 ? static_cast<double>(seen) / facing : 0.0;
+}
+
+}  // namespace
+
+PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, const ModelLibrary& library,
+                                           const Eigen::Vector3d& camera_C, const PriorRegistrationParams& p) {
+  PriorRegistration out;
+  if (cluster.size() < 10) {
+    out.reason = "cluster too small to register";
+    return out;
+  }
+  // Coarse-score subsample.
+  const int stride = std::max(1, cluster.size() / p.score_points);
+  core::Points3 sample(3, (cluster.size() + stride - 1) / stride);
+  for (int i = 0, j = 0; i < cluster.size(); i += stride) sample.col(j++) = cluster.points.col(i);
+  const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
+
+  const NearestGrid cluster_grid(cluster.points, 0.004);
+  std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
+  double best = -1;
+  for (int mi = 0; mi < library.size(); ++mi) {
+    const LibraryModel& m = library.model(mi);
+    std::vector<Hypothesis> hyps;
+    const int rests = std::min<int>(p.max_resting_poses, static_cast<int>(m.resting_poses.size()));
+    for (int r = 0; r < rests; ++r) {
+      const datasets::RestingPose& rest = m.resting_poses[static_cast<size_t>(r)];
+      for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
+        core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, yaw * std::numbers::pi / 180);
+        // Put the centroid of the model's upward-facing samples over the cluster's centroid.
+        Eigen::Vector2d visible = Eigen::Vector2d::Zero();
+        int count = 0;
+        for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 3)
+          if ((X.linear() * m.samples.normals.col(i)).z() > 0.3) visible += (X * m.samples.positions.col(i)).head<2>(), ++count;
+        if (count == 0) continue;
+        X.translation().head<2>() += centroid - visible / count;
+        hyps.push_back({r, X, Score(sample, m, X, p.inlier_distance)});
+      }
+    }
+    std::sort(hyps.begin(), hyps.end(), [](const auto& a, const auto& b) { return a.score > b.score; });
+    for (int h = 0; h < std::min<int>(p.refine_candidates, static_cast<int>(hyps.size())); ++h) {
+      const core::Pose X = Icp(cluster.points, m, hyps[static_cast<size_t>(h)].X_CO, p.inlier_distance, p.icp_iterations);
+      // Fitness and RMSE over the whole cluster.
+      const core::Pose X_OC = X.inverse();
+      int inliers = 0;
+      double sse = 0, d2 = 0;
+      for (int i = 0; i < cluster.size(); ++i)
+        if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0) ++inliers, sse += d2;
+      const double fitness = static_cast<double>(inliers) / cluster.size();
+      const double rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
+      const double coverage = Coverage(m, X, cluster_grid, camera_C, p.inlier_distance);
+      const double score = fitness * coverage;
+      best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], score);
+      if (score > best) {
+        best = score;
+        out.fitness = fitness, out.coverage = coverage, out.rmse = rmse, out.model = mi, out.X_CO = X;
+        out.resting_pose = hyps[static_cast<size_t>(h)].rest;
+      }
+    }
+  }
+  for (int mi = 0; mi < library.size(); ++mi)
+    if (mi != out.model) out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
+  out.found = out.model >= 0 && out.fitness >= p.min_fitness && out.coverage >= p.min_coverage && out.rmse <= p.max_rmse;
+  if (!out.found)
+    out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) + ", coverage " +
+                 std::to_string(out.coverage) + ", RMSE " + std::to_string(1e3 * out.rmse) + " mm";
+  return out;
+}
+
+}  // namespace stablegrasp::registration

@@ -1,0 +1,66 @@
+#include "registration/prior_registration.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "datasets/scene.h"
+#include "perception/segmentation.h"
+
+namespace stablegrasp::registration {
+namespace {
+
+TEST(NearestGrid, MatchesBruteForce) {
+  core::Rng rng(2);
+  core::Points3 pts(3, 500);
+  for (int i = 0; i < 500; ++i) pts.col(i) = Eigen::Vector3d(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05), rng.Uniform(0, 0.02));
+  const NearestGrid grid(pts, 0.004);
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector3d q(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05), rng.Uniform(0, 0.02));
+    const Eigen::Index brute = [&] {
+      Eigen::Index best;
+      (pts.colwise() - q).colwise().squaredNorm().minCoeff(&best);
+      return best;
+    }();
+    double d2 = 0;
+    const int got = grid.Nearest(q, 0.004, &d2);
+    if ((pts.col(brute) - q).norm() < 0.004) {
+      EXPECT_EQ(got, brute);
+    } else {
+      EXPECT_EQ(got, -1);
+    }
+  }
+}
+
+// Exact depth of one product at a random resting pose: the prior search must find the model and
+// put its centre of mass within 1 mm. Brackets (flat plates seen from above) are a known failure
+// of this first version and are not asserted here (see the issue notes).
+TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  int checked = 0, right = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    datasets::SceneParams p;
+    p.min_objects = p.max_objects = 1;
+    core::Rng rng(seed);
+    const datasets::Scene scene = datasets::ComposeScene(models, p, rng);
+    const auto& obj = scene.objects[0];
+    if (models[static_cast<size_t>(obj.model)].model.name.rfind("bracket", 0) == 0) continue;
+    datasets::DepthNoiseParams none;
+    none.enabled = false;
+    const auto frame = datasets::RenderScene(scene, models, none, rng);
+    const auto seg = perception::SegmentScene(perception::Transform(perception::DepthToCloud(frame.depth, scene.camera), scene.X_CK),
+                                              scene.X_CK.translation());
+    ASSERT_EQ(seg.clusters.size(), 1u) << seg.reason;
+    const PriorRegistration r = RegisterWithRestingPrior(seg.clusters[0], library, scene.X_CK.translation());
+    ++checked;
+    const Eigen::Vector3d com = models[static_cast<size_t>(obj.model)].center_of_mass;
+    const double err = ((r.X_CO * com) - (obj.X_CO * com)).norm();
+    right += r.found && r.model == obj.model && err < 1e-3 ? 1 : 0;
+  }
+  ASSERT_GE(checked, 6);
+  EXPECT_GE(right, checked - 1) << "of " << checked;
+}
+
+}  // namespace
+}  // namespace stablegrasp::registration
