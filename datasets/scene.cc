@@ -91,12 +91,32 @@ bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC, const Ei
   return uv.x() >= 0 && uv.y() >= 0 && uv.x() <= k.width - 1 && uv.y() <= k.height - 1;
 }
 
+/// Resting poses that a symmetry of the model maps onto each other rest the same way (up to yaw):
+/// keep the first of each class with the class's total probability.
+std::vector<RestingPose> MergeSymmetricRests(const std::vector<RestingPose>& rests, const Symmetry& sym) {
+  auto same = [&](const RestingPose& a, const RestingPose& b) {
+    if (std::abs(a.height - b.height) > 1e-6) return false;
+    if (sym.continuous_z) return std::abs(a.normal_O.z() - b.normal_O.z()) < 1e-4;
+    for (const auto& T : sym.discrete)
+      if ((T.topLeftCorner<3, 3>() * a.normal_O - b.normal_O).norm() < 1e-4) return true;
+    return false;
+  };
+  std::vector<RestingPose> out;
+  for (const auto& r : rests) {
+    auto it = std::find_if(out.begin(), out.end(), [&](const RestingPose& q) { return same(q, r); });
+    if (it == out.end()) out.push_back(r);
+    else it->probability += r.probability;
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.probability > b.probability; });
+  return out;
+}
+
 }  // namespace
 
 PreparedModel PrepareModel(ProductModel model) {
   PreparedModel p;
   p.center_of_mass = ComputeMassProperties(model.mesh).center_of_mass;
-  p.resting_poses = ComputeRestingPoses(model.mesh, p.center_of_mass);
+  p.resting_poses = MergeSymmetricRests(ComputeRestingPoses(model.mesh, p.center_of_mass), model.symmetry);
   core::ThrowInputErrorUnless(!p.resting_poses.empty(), "model '" + model.name + "' has no stable resting pose");
   p.model = std::move(model);
   return p;

@@ -24,7 +24,8 @@ struct Belt {
   double floor_depth{0.75};  ///< m, floor below the belt surface.
 };
 
-/// A product model prepared once: mesh, centre of mass, resting poses.
+/// A product model prepared once: mesh, centre of mass, resting poses (those equivalent under the
+/// model's symmetry merged into one, with their summed probability).
 struct PreparedModel {
   ProductModel model;
   Eigen::Vector3d center_of_mass{Eigen::Vector3d::Zero()};

@@ -20,7 +20,7 @@ struct SegmentationParams {
   double cluster_tolerance{0.0035};  ///< m, Euclidean clustering distance ...
   /// ... measured with heights scaled by this: products stand apart on the belt seen from above,
   /// while one product's faces at different heights (a cap and its head) stay one cluster.
-  double cluster_z_scale{0.25};
+  double cluster_z_scale{0.1};
   int min_cluster_points{30};
   int max_cluster_points{250000};
   double normal_radius{0.005};      ///< m, normal estimation radius (about a quarter of the smallest part).

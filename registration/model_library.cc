@@ -49,6 +49,9 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     const auto& v = models[i].model.mesh.vertices;
     m.diameter = (v.rowwise().maxCoeff() - v.rowwise().minCoeff()).norm();
     m.grid = NearestGrid(m.samples.positions, 0.004);
+    m.caster = std::make_unique<datasets::Raycaster>();
+    m.caster->Add(models[i].model.mesh, core::Pose::Identity());
+    m.caster->Commit();
   }
 }
 

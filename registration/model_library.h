@@ -2,11 +2,13 @@
 /// @file Models prepared for registration: surface samples with normals, resting poses and a
 /// nearest-neighbour grid, built once per model set.
 
+#include <memory>
 #include <string>
 #include <unordered_map>
 #include <vector>
 
 #include "core/types.h"
+#include "datasets/raycaster.h"
 #include "datasets/scene.h"
 
 namespace stablegrasp::registration {
@@ -31,8 +33,9 @@ struct LibraryModel {
   std::string name;
   core::SurfaceNodes samples;  ///< Object frame, m.
   std::vector<datasets::RestingPose> resting_poses;
-  double diameter{0};
+  double diameter{0};  ///< m, bounding-box diagonal (an upper bound of the BOP diameter).
   NearestGrid grid;
+  std::unique_ptr<datasets::Raycaster> caster;  ///< The mesh in its own frame, for verification renders.
 };
 
 class ModelLibrary {

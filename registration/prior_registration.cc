@@ -57,26 +57,50 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
   return X_CO;
 }
 
-/// Share of the posed model's samples facing the camera (and above the belt) that the cluster explains.
-double Coverage(const LibraryModel& m, const core::Pose& X_CO, const NearestGrid& cluster_grid, const Eigen::Vector3d& camera,
-                double tau) {
-  int facing = 0, seen = 0;
-  double d2 = 0;
-  for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 2) {
-    const Eigen::Vector3d q = X_CO * m.samples.positions.col(i);
-    if (q.z() < 0.008) continue;  // below the segmentation's height cut
-    const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(i);
-    if (n.dot((camera - q).normalized()) < 0.3) continue;  // grazing or facing away
-    ++facing;
-    seen += cluster_grid.Nearest(q, tau, &d2) >= 0 ? 1 : 0;
-  }
-  return facing > 0 ? static_cast<double>(seen) / facing : 0.0;
-}
-
 }  // namespace
 
+Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO, const Observation& obs,
+                               const std::vector<int>& pixels, double tol) {
+  Verification v;
+  const core::CameraIntrinsics& k = obs.camera;
+  int x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
+  for (int px : pixels) {
+    const int x = px % k.width, y = px / k.width;
+    x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+  }
+  const int margin = 6;
+  x0 = std::max(0, x0 - margin), y0 = std::max(0, y0 - margin);
+  x1 = std::min(k.width - 1, x1 + margin), y1 = std::min(k.height - 1, y1 + margin);
+  if (x1 < x0 || y1 < y0) return v;
+  // Rays in the model's frame: the model's Embree scene is built once, at identity.
+  const core::Pose pose_OK = X_CO.inverse() * obs.X_CK;  // X_OK: a macro of <unistd.h>
+  const int w = x1 - x0 + 1;
+  Eigen::Matrix3Xf o(3, w), d(3, w);
+  o.colwise() = pose_OK.translation().cast<float>();
+  std::vector<datasets::RayHit> hits;
+  int agree = 0, through = 0;
+  for (int y = y0; y <= y1; ++y) {
+    for (int i = 0; i < w; ++i) d.col(i) = (pose_OK.linear() * k.Ray({x0 + i, y})).cast<float>();
+    m.caster->Cast(o, d, hits);
+    for (int i = 0; i < w; ++i) {
+      if (hits[static_cast<size_t>(i)].geometry < 0) continue;
+      const double z_model = hits[static_cast<size_t>(i)].distance;  // d has z_K = 1: distance is depth
+      const double z_obs = obs.depth->at(x0 + i, y);
+      ++v.rendered;
+      if (z_obs <= 0) continue;  // no return: neither
+      if (std::abs(z_obs - z_model) <= tol) ++agree;
+      else if (z_obs > z_model + 2 * tol) ++through;
+    }
+  }
+  if (v.rendered > 0) {
+    v.explained = static_cast<double>(agree) / v.rendered;
+    v.contradicted = static_cast<double>(through) / v.rendered;
+  }
+  return v;
+}
+
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, const ModelLibrary& library,
-                                           const Eigen::Vector3d& camera_C, const PriorRegistrationParams& p) {
+                                           const Observation& obs, const PriorRegistrationParams& p) {
   PriorRegistration out;
   if (cluster.size() < 10) {
     out.reason = "cluster too small to register";
@@ -88,7 +112,6 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
   for (int i = 0, j = 0; i < cluster.size(); i += stride) sample.col(j++) = cluster.points.col(i);
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
 
-  const NearestGrid cluster_grid(cluster.points, 0.004);
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   double best = -1;
   for (int mi = 0; mi < library.size(); ++mi) {
@@ -109,7 +132,29 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
         hyps.push_back({r, X, Score(sample, m, X, p.inlier_distance)});
       }
     }
+    // Diversity: the best yaw of each resting pose, then the best of those; a shape's own
+    // near-symmetries otherwise fill the candidates with one resting pose.
     std::sort(hyps.begin(), hyps.end(), [](const auto& a, const auto& b) { return a.score > b.score; });
+    std::vector<Hypothesis> per_rest;
+    for (const auto& h : hyps)
+      if (std::none_of(per_rest.begin(), per_rest.end(), [&](const Hypothesis& q) { return q.rest == h.rest; }))
+        per_rest.push_back(h);
+    hyps = std::move(per_rest);
+    // The centroid placement is off along the axis of a lying part seen obliquely: search a small
+    // grid of shifts for each kept hypothesis before ICP.
+    const int keep = std::min<int>(p.refine_candidates, static_cast<int>(hyps.size()));
+    for (int h = 0; h < keep; ++h) {
+      Hypothesis& hyp = hyps[static_cast<size_t>(h)];
+      const core::Pose start = hyp.X_CO;
+      for (int ix = -p.shift_steps; ix <= p.shift_steps; ++ix)
+        for (int iy = -p.shift_steps; iy <= p.shift_steps; ++iy) {
+          if (ix == 0 && iy == 0) continue;
+          core::Pose X = start;
+          X.translation() += Eigen::Vector3d(ix * p.shift_step, iy * p.shift_step, 0);
+          const double score = Score(sample, m, X, p.inlier_distance);
+          if (score > hyp.score) hyp.score = score, hyp.X_CO = X;
+        }
+    }
     for (int h = 0; h < std::min<int>(p.refine_candidates, static_cast<int>(hyps.size())); ++h) {
       const core::Pose X = Icp(cluster.points, m, hyps[static_cast<size_t>(h)].X_CO, p.inlier_distance, p.icp_iterations);
       // Fitness and RMSE over the whole cluster.
@@ -120,22 +165,25 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
         if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0) ++inliers, sse += d2;
       const double fitness = static_cast<double>(inliers) / cluster.size();
       const double rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-      const double coverage = Coverage(m, X, cluster_grid, camera_C, p.inlier_distance);
-      const double score = fitness * coverage;
+      const Verification ver = VerifyByRendering(m, X, obs, cluster.pixels);
+      const double score = fitness * ver.explained * (1 - ver.contradicted);
       best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], score);
       if (score > best) {
         best = score;
-        out.fitness = fitness, out.coverage = coverage, out.rmse = rmse, out.model = mi, out.X_CO = X;
+        out.fitness = fitness, out.rmse = rmse, out.model = mi, out.X_CO = X, out.score = score;
+        out.explained = ver.explained, out.contradicted = ver.contradicted;
         out.resting_pose = hyps[static_cast<size_t>(h)].rest;
       }
     }
   }
   for (int mi = 0; mi < library.size(); ++mi)
     if (mi != out.model) out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
-  out.found = out.model >= 0 && out.fitness >= p.min_fitness && out.coverage >= p.min_coverage && out.rmse <= p.max_rmse;
+  out.found = out.model >= 0 && out.fitness >= p.min_fitness && out.explained >= p.min_explained &&
+              out.contradicted <= p.max_contradicted && out.rmse <= p.max_rmse;
   if (!out.found)
-    out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) + ", coverage " +
-                 std::to_string(out.coverage) + ", RMSE " + std::to_string(1e3 * out.rmse) + " mm";
+    out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) + ", render explains " +
+                 std::to_string(out.explained) + " and contradicts " + std::to_string(out.contradicted) + ", RMSE " +
+                 std::to_string(1e3 * out.rmse) + " mm";
   return out;
 }
 

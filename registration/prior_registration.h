@@ -14,12 +14,22 @@ struct PriorRegistrationParams {
   double yaw_step_deg{6};        ///< Yaw grid of the coarse search.
   int max_resting_poses{8};      ///< Most probable resting poses tried per model.
   int score_points{150};         ///< Cluster points used for the coarse score.
-  double inlier_distance{0.003};  ///< m, for scores and ICP correspondences.
+  double inlier_distance{0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
   int icp_iterations{25};
-  int refine_candidates{3};      ///< Best coarse hypotheses refined per model.
+  int refine_candidates{4};      ///< Resting poses (best yaw each) refined per model.
+  double shift_step{0.004};      ///< m, grid of xy shifts tried around the centroid placement ...
+  int shift_steps{3};            ///< ... this many steps each way.
   double min_fitness{0.8};       ///< Below this inlier share the cluster is "unknown" ...
-  double min_coverage{0.6};      ///< ... and below this share of the model's visible surface.
-  double max_rmse{0.0025};       ///< m, likewise for the inlier RMSE.
+  double min_explained{0.7};     ///< ... or the render explains less ...
+  double max_contradicted{0.1};  ///< ... or contradicts more.
+  double max_rmse{0.003};        ///< m, likewise for the inlier RMSE.
+};
+
+/// The scan the cluster came from, for verification by rendering.
+struct Observation {
+  const core::DepthImage* depth{nullptr};  ///< m, the camera's depth image.
+  core::CameraIntrinsics camera;
+  core::Pose X_CK{core::Pose::Identity()};
 };
 
 struct PriorRegistration {
@@ -29,15 +39,29 @@ struct PriorRegistration {
   int resting_pose{-1};
   core::Pose X_CO{core::Pose::Identity()};
   double fitness{0};   ///< Share of cluster points within inlier_distance of the posed model.
-  double coverage{0};  ///< Share of the model's camera-facing samples within inlier_distance of the cluster.
+  double explained{0};     ///< Of the verification render (VerifyByRendering).
+  double contradicted{0};  ///< Likewise.
   double rmse{0};      ///< m, of those inliers.
-  double runner_up_score{0};  ///< Best fitness x coverage of any other model (identification margin).
+  double score{0};
+  double runner_up_score{0};  ///< Best score of any other model (identification margin).
 };
 
 /// Registers `cluster_C` (cell frame, belt at z = 0) to every library model. A pose must explain
-/// the cluster (fitness) and the cluster must explain the posed model's surface facing the camera
-/// at `camera_C` (coverage); the score is their product.
+/// the cluster (fitness), and the rendered model must agree with the observed depth (explained)
+/// without being seen through (contradicted); the score is fitness x explained x (1 - contradicted).
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C, const ModelLibrary& library,
-                                           const Eigen::Vector3d& camera_C, const PriorRegistrationParams& params = {});
+                                           const Observation& observation, const PriorRegistrationParams& params = {});
+
+/// Renders the posed model from the camera over the pixels near the cluster and compares with the
+/// observed depth: `explained` is the share of rendered pixels whose observed depth agrees (within
+/// `tolerance`), `contradicted` the share where the camera sees through the model (observed depth
+/// farther by more than 2 x tolerance). Occluded pixels (observed nearer) count as neither.
+struct Verification {
+  double explained{0};
+  double contradicted{0};
+  int rendered{0};
+};
+Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO, const Observation& observation,
+                               const std::vector<int>& cluster_pixels, double tolerance = 0.006);
 
 }  // namespace stablegrasp::registration

@@ -52,7 +52,7 @@ TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
     const auto seg = perception::SegmentScene(perception::Transform(perception::DepthToCloud(frame.depth, scene.camera), scene.X_CK),
                                               scene.X_CK.translation());
     ASSERT_EQ(seg.clusters.size(), 1u) << seg.reason;
-    const PriorRegistration r = RegisterWithRestingPrior(seg.clusters[0], library, scene.X_CK.translation());
+    const PriorRegistration r = RegisterWithRestingPrior(seg.clusters[0], library, {&frame.depth, scene.camera, scene.X_CK});
     ++checked;
     const Eigen::Vector3d com = models[static_cast<size_t>(obj.model)].center_of_mass;
     const double err = ((r.X_CO * com) - (obj.X_CO * com)).norm();
