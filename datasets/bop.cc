@@ -138,6 +138,30 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
              {"objects", cell_objects}});
 }
 
+std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
+  const fs::path root(dir);
+  const std::string key = std::to_string(im_id);
+  std::vector<GroundTruth> out;
+  if (fs::exists(root / "scene_gt.json")) {
+    const json gts = ReadJson(root / "scene_gt.json");
+    const json infos = fs::exists(root / "scene_gt_info.json") ? ReadJson(root / "scene_gt_info.json") : json::object();
+    const json cell = fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
+    if (gts.contains(key)) {
+      size_t i = 0;
+      for (const auto& g : gts[key]) {
+        GroundTruth truth;
+        truth.obj_id = g.at("obj_id").get<int>();
+        truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
+        if (infos.contains(key) && i < infos[key].size()) truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
+        if (cell.contains("objects") && i < cell["objects"].size()) truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
+        out.push_back(truth);
+        ++i;
+      }
+    }
+  }
+  return out;
+}
+
 SceneView ReadBopScene(const std::string& dir, int im_id) {
   const fs::path root(dir);
   SceneView view;
@@ -195,23 +219,7 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
       throw core::InputError("corrupt '" + (root / "scene_cell.json").string() + "': " + e.what());
     }
   }
-  if (fs::exists(root / "scene_gt.json")) {
-    const json gts = ReadJson(root / "scene_gt.json");
-    const json infos = fs::exists(root / "scene_gt_info.json") ? ReadJson(root / "scene_gt_info.json") : json::object();
-    const json cell = fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
-    if (gts.contains(key)) {
-      size_t i = 0;
-      for (const auto& g : gts[key]) {
-        GroundTruth truth;
-        truth.obj_id = g.at("obj_id").get<int>();
-        truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
-        if (infos.contains(key) && i < infos[key].size()) truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
-        if (cell.contains("objects") && i < cell["objects"].size()) truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
-        view.ground_truth.push_back(truth);
-        ++i;
-      }
-    }
-  }
+  view.ground_truth = ReadBopGroundTruth(dir, im_id);
   return view;
 }
 
@@ -233,6 +241,41 @@ std::map<int, std::string> ListBopModels(const std::string& dir) {
     const std::string n = e.path().filename().string();
     if (n.rfind("obj_", 0) == 0 && e.path().extension() == ".ply") out[std::stoi(n.substr(4, 6))] = e.path().string();
   }
+  return out;
+}
+
+std::map<int, ProductModel> ReadBopModels(const std::string& models_dir) {
+  std::map<int, ProductModel> out;
+  std::error_code ec;
+  const json info = fs::exists(fs::path(models_dir) / "models_info.json") ? ReadJson(fs::path(models_dir) / "models_info.json")
+                                                                           : json::object();
+  for (const auto& e : fs::directory_iterator(models_dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind("obj_", 0) != 0 || e.path().extension() != ".ply") continue;
+    const int id = std::stoi(n.substr(4, 6));
+    ProductModel m;
+    m.name = "obj_" + Id6(id);
+    m.mesh = LoadMesh(e.path().string(), LengthUnit::kMillimetre);
+    const std::string key = std::to_string(id);
+    if (info.contains(key)) {
+      const json& i = info[key];
+      m.name = i.value("name", m.name);
+      if (i.contains("symmetries_continuous"))
+        for (const auto& c : i["symmetries_continuous"]) {
+          const auto axis = c.at("axis").get<std::vector<double>>();
+          if (axis.size() == 3 && std::abs(axis[2]) > 0.999) m.symmetry.continuous_z = true;
+        }
+      if (i.contains("symmetries_discrete"))
+        for (const auto& d : i["symmetries_discrete"]) {
+          Eigen::Matrix4d T;
+          for (int r = 0; r < 4; ++r)
+            for (int c = 0; c < 4; ++c) T(r, c) = d.at(4 * r + c).get<double>() * (c == 3 && r < 3 ? 1e-3 : 1.0);
+          m.symmetry.discrete.push_back(T);
+        }
+    }
+    out[id] = std::move(m);
+  }
+  if (out.empty()) throw core::InputError("no models (obj_NNNNNN.ply) in '" + models_dir + "'");
   return out;
 }
 

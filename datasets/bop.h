@@ -51,6 +51,10 @@ struct SceneView {
   std::optional<CellInfo> cell;
 };
 
+/// The ground truth of view `im_id` (scene_gt.json, scene_gt_info.json, scene_cell.json objects);
+/// empty when the scene has no scene_gt.json. Needs no image.
+std::vector<GroundTruth> ReadBopGroundTruth(const std::string& scene_dir, int im_id = 0);
+
 /// Reads view `im_id` of a scene folder (ours or a public BOP dataset's).
 /// @throws core::InputError for missing or corrupt files, naming the file.
 SceneView ReadBopScene(const std::string& scene_dir, int im_id = 0);
@@ -60,5 +64,10 @@ std::vector<std::string> ListBopScenes(const std::string& dataset_dir, const std
 
 /// Model files by obj_id from models/ (obj_NNNNNN.ply).
 std::map<int, std::string> ListBopModels(const std::string& dataset_dir);
+
+/// The models of a BOP models folder (obj_NNNNNN.ply in mm, models_info.json for names and
+/// symmetries: a continuous one about z, discrete ones), by obj_id.
+/// @throws core::InputError for a folder without models or a model that fails to load.
+std::map<int, ProductModel> ReadBopModels(const std::string& models_dir);
 
 }  // namespace stablegrasp::datasets

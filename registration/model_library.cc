@@ -36,11 +36,12 @@ int NearestGrid::Nearest(const Eigen::Vector3d& q, double max_distance, double* 
   return best;
 }
 
-ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing) {
+ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing,
+                           const std::vector<int>& obj_ids) {
   models_.resize(models.size());
   for (size_t i = 0; i < models.size(); ++i) {
     LibraryModel& m = models_[i];
-    m.obj_id = static_cast<int>(i) + 1;
+    m.obj_id = i < obj_ids.size() ? obj_ids[i] : static_cast<int>(i) + 1;
     m.name = models[i].model.name;
     datasets::NodeParams p;
     p.spacing = spacing;

@@ -40,8 +40,9 @@ struct LibraryModel {
 
 class ModelLibrary {
  public:
-  /// Samples every model at `spacing` (m).
-  explicit ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing = 0.0015);
+  /// Samples every model at `spacing` (m); `obj_ids` (default 1, 2, ...) name them.
+  explicit ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing = 0.0015,
+                        const std::vector<int>& obj_ids = {});
   ModelLibrary(const ModelLibrary&) = delete;
   ModelLibrary& operator=(const ModelLibrary&) = delete;
   int size() const { return static_cast<int>(models_.size()); }

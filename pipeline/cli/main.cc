@@ -23,6 +23,7 @@
 #include "pipeline/figures.h"
 #include "pipeline/generate.h"
 #include "pipeline/grasp_json.h"
+#include "pipeline/localize.h"
 #include "pipeline/paper_table.h"
 #include "pipeline/plan_job.h"
 
@@ -259,6 +260,21 @@ int main(int argc, char** argv) {
   report->add_option("--scenes", report_scenes, "Scenes per setting")->capture_default_str();
   report->add_option("--seed", report_seed, "Random seed")->capture_default_str();
 
+  // localize / evaluate
+  sg::pipeline::LocalizeParams loc;
+  auto* localize = app.add_subcommand("localize", "Find, identify and pose the products in every scan of a dataset");
+  localize->footer(kExitCodes);
+  localize->add_option("--dataset", loc.dataset_dir, "BOP-layout dataset")->required();
+  localize->add_option("--models", loc.models_dir, "Models folder [default: DATASET/models]");
+  localize->add_option("--calibration", loc.calibration, "calibration.json [default: each scene's scene_cell.json]");
+  localize->add_option("--out", loc.out_dir, "Output folder")->required();
+  localize->add_option("--split", loc.split, "Dataset split")->capture_default_str();
+  std::string eval_dataset, eval_results;
+  auto* evaluate = app.add_subcommand("evaluate", "Pose metrics (ADD, ADD-S, MSSD, recall, identification) against ground truth");
+  evaluate->footer(kExitCodes);
+  evaluate->add_option("--dataset", eval_dataset, "Dataset with ground truth")->required();
+  evaluate->add_option("--results", eval_results, "Output folder of localize")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -366,6 +382,17 @@ int main(int argc, char** argv) {
           report_scenes, report_seed, {"640x480", "1280x720"}, {1, 2, 4, 8}, {2.0}));
       std::cout << sg::pipeline::FormatCalibrationEval(
           sg::pipeline::EvaluateCalibration(report_scenes, report_seed, {"640x480"}, {8}, {0.0, 5.0, 10.0, 20.0}));
+      return kExitOk;
+    }
+    if (localize->parsed()) {
+      ProgressBar bar("localize");
+      const auto r = sg::pipeline::LocalizeDataset(loc, std::ref(bar));
+      std::printf("%d scenes (%d failed), %d clusters, %d identified and posed, %.1f s; wrote %s/poses_bop19.csv\n", r.scenes,
+                  r.scenes_failed, r.objects, r.objects_found, r.seconds, loc.out_dir.c_str());
+      return r.scenes_failed == 0 ? kExitOk : kExitNoGrasp;
+    }
+    if (evaluate->parsed()) {
+      std::cout << sg::pipeline::EvaluatePoses(eval_dataset, eval_results).table;
       return kExitOk;
     }
     if (product->parsed()) {

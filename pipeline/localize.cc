@@ -1,0 +1,247 @@
+#include "pipeline/localize.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "core/error.h"
+#include "datasets/bop.h"
+#include "datasets/json_io.h"
+#include "pipeline/calibration_io.h"
+
+namespace stablegrasp::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point since) { return std::chrono::duration<double, std::milli>(Clock::now() - since).count(); }
+
+struct LoadedModels {
+  std::vector<datasets::PreparedModel> prepared;
+  std::vector<int> ids;
+};
+
+LoadedModels LoadModels(const std::string& dir) {
+  LoadedModels out;
+  for (auto& [id, model] : datasets::ReadBopModels(dir)) {
+    try {
+      out.prepared.push_back(datasets::PrepareModel(std::move(model)));
+      out.ids.push_back(id);
+    } catch (const core::InputError& e) {
+      std::fprintf(stderr, "warning: model %d skipped: %s\n", id, e.what());
+    }
+  }
+  core::ThrowInputErrorUnless(!out.prepared.empty(), "no usable model in '" + dir + "'");
+  return out;
+}
+
+std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X_KO, double seconds) {
+  std::ostringstream s;
+  s.precision(9);
+  s << scene << "," << im << "," << obj << "," << score << ",";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) s << (r || c ? " " : "") << X_KO.linear()(r, c);
+  s << "," << 1e3 * X_KO.translation().x() << " " << 1e3 * X_KO.translation().y() << " " << 1e3 * X_KO.translation().z()
+    << "," << seconds;
+  return s.str();
+}
+
+}  // namespace
+
+LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<void(int, int)>& progress) {
+  const auto start = Clock::now();
+  core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
+  const std::vector<std::string> scenes = datasets::ListBopScenes(p.dataset_dir, p.split);
+  const LoadedModels models = LoadModels(p.models_dir.empty() ? (fs::path(p.dataset_dir) / "models").string() : p.models_dir);
+  const registration::ModelLibrary library(models.prepared, 0.0015, models.ids);
+  std::optional<perception::CellCalibration> calibration;
+  if (!p.calibration.empty()) calibration = ReadCalibration(p.calibration);
+
+  fs::create_directories(fs::path(p.out_dir) / "scenes");
+  std::ofstream csv(fs::path(p.out_dir) / "poses_bop19.csv");
+  if (!csv) throw core::InputError("cannot write into '" + p.out_dir + "'");
+  csv << "scene_id,im_id,obj_id,score,R,t,time\n";
+  LocalizeSummary summary;
+  for (size_t s = 0; s < scenes.size(); ++s) {
+    const auto scene_start = Clock::now();
+    json j = {{"scene_dir", scenes[s]}, {"ok", false}};
+    try {
+      const datasets::SceneView view = datasets::ReadBopScene(scenes[s]);
+      j["scene_id"] = view.scene_id;
+      j["im_id"] = view.im_id;
+      core::Pose X_CK;
+      if (calibration) {
+        core::ThrowInputErrorUnless(calibration->camera.width == view.camera.width && calibration->camera.height == view.camera.height,
+                                    "the calibration is for another camera (image size differs)");
+        X_CK = calibration->X_CK;
+        j["cell_frame"] = "calibration";
+      } else {
+        core::ThrowInputErrorUnless(view.cell.has_value(), "no cell frame: pass --calibration or give the scene a scene_cell.json");
+        X_CK = view.cell->X_CK;
+        j["cell_frame"] = "scene_cell.json";
+      }
+      const double load_ms = Ms(scene_start);
+      const auto seg_start = Clock::now();
+      perception::SegmentationParams sp = p.segmentation;
+      if (view.cell) sp.belt_half_width = view.cell->belt.width / 2 - 0.005, sp.belt_half_length = view.cell->belt.length / 2;
+      const perception::Segmentation seg =
+          perception::SegmentScene(perception::Transform(perception::DepthToCloud(view.depth, view.camera), X_CK), X_CK.translation(), sp);
+      const double seg_ms = Ms(seg_start);
+      j["belt"] = {{"found", seg.belt_found}, {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}},
+                   {"inliers", seg.plane_inliers}};
+      if (!seg.reason.empty()) j["segmentation"] = seg.reason;
+      json objects = json::array();
+      const registration::Observation obs{&view.depth, view.camera, X_CK};
+      const auto reg_start = Clock::now();
+      std::vector<std::string> rows;
+      for (size_t c = 0; c < seg.clusters.size(); ++c) {
+        const auto t0 = Clock::now();
+        const registration::PriorRegistration r = registration::RegisterWithRestingPrior(seg.clusters[c], library, obs, p.registration);
+        json o = {{"cluster", c}, {"points", seg.clusters[c].size()}, {"found", r.found}, {"fitness", r.fitness},
+                  {"inlier_rmse", r.rmse}, {"verification", {{"explained", r.explained}, {"contradicted", r.contradicted}}},
+                  {"score", r.score}, {"runner_up_score", r.runner_up_score}, {"time_ms", Ms(t0)}};
+        if (r.model >= 0) {
+          const registration::LibraryModel& m = library.model(r.model);
+          const core::Pose X_KO = X_CK.inverse() * r.X_CO;
+          o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);
+          o["best_model"] = m.name;
+          o["X_CO"] = datasets::PoseToJson(r.X_CO);
+          o["X_KO"] = datasets::PoseToJson(X_KO);
+          if (r.found) rows.push_back(BopRow(view.scene_id, view.im_id, m.obj_id, r.score, X_KO, 0));
+        }
+        if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
+        summary.objects++;
+        summary.objects_found += r.found ? 1 : 0;
+        objects.push_back(o);
+      }
+      const double reg_ms = Ms(reg_start);
+      const double seconds = Ms(scene_start) / 1e3;
+      for (auto row : rows) csv << row.substr(0, row.rfind(',') + 1) << seconds << "\n";
+      j["objects"] = objects;
+      j["timings_ms"] = {{"load", load_ms}, {"segment", seg_ms}, {"register", reg_ms}, {"total", 1e3 * seconds}};
+      j["ok"] = seg.belt_found;
+      if (!seg.belt_found) j["error"] = seg.reason;
+    } catch (const core::InputError& e) {
+      j["error"] = e.what();
+    }
+    if (!j["ok"].get<bool>()) summary.scenes_failed++;
+    summary.scenes++;
+    datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (fs::path(scenes[s]).filename().string() + ".json")).string(), j);
+    if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(scenes.size()));
+  }
+  summary.seconds = Ms(start) / 1e3;
+  datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
+                          {{"scenes", summary.scenes}, {"scenes_failed", summary.scenes_failed}, {"clusters", summary.objects},
+                           {"found", summary.objects_found}, {"seconds", summary.seconds}});
+  return summary;
+}
+
+namespace {
+
+std::vector<Eigen::Matrix4d> SymmetryTransforms(const datasets::Symmetry& s) {
+  std::vector<Eigen::Matrix4d> out{Eigen::Matrix4d::Identity()};
+  if (s.continuous_z)
+    for (int k = 1; k < 72; ++k) {
+      Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+      T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(2 * std::numbers::pi * k / 72, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      out.push_back(T);
+    }
+  for (const auto& T : s.discrete) out.push_back(T);
+  return out;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir, const std::string& split) {
+  const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
+  PoseEvaluation ev;
+  std::vector<double> rot, trans, add, adds, mssd;
+  for (const std::string& scene_dir : datasets::ListBopScenes(dataset_dir, split)) {
+    const std::vector<datasets::GroundTruth> truth = datasets::ReadBopGroundTruth(scene_dir);
+    const fs::path result = fs::path(results_dir) / "scenes" / (fs::path(scene_dir).filename().string() + ".json");
+    std::vector<std::pair<int, core::Pose>> estimates;
+    if (fs::exists(result)) {
+      const json r = datasets::ReadJsonFile(result.string());
+      if (r.contains("objects"))
+        for (const auto& o : r["objects"])
+          if (o.value("found", false)) estimates.emplace_back(o["obj_id"].get<int>(), datasets::PoseFromJson(o["X_KO"]));
+    }
+    for (const auto& gt : truth) {
+      ev.objects++;
+      const auto it = models.find(gt.obj_id);
+      if (it == models.end()) continue;
+      const core::TriangleMesh& mesh = it->second.mesh;
+      const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
+      core::Points3 pts(3, (mesh.vertices.cols() + step - 1) / step);
+      for (Eigen::Index i = 0, j = 0; i < mesh.vertices.cols(); i += step) pts.col(j++) = mesh.vertices.col(i);
+      double diameter = 0;
+      for (Eigen::Index i = 0; i < pts.cols(); ++i) diameter = std::max(diameter, (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
+      // The estimate nearest to the object (by position), if within half a diameter.
+      int best = -1;
+      double best_d = 0.5 * diameter;
+      for (size_t e = 0; e < estimates.size(); ++e) {
+        const double d = (estimates[e].second.translation() - gt.X_KO.translation()).norm();
+        if (d < best_d) best_d = d, best = static_cast<int>(e);
+      }
+      if (best < 0 || estimates[static_cast<size_t>(best)].first != gt.obj_id) continue;
+      ev.identified++;
+      const core::Pose& X_e = estimates[static_cast<size_t>(best)].second;
+      const core::Points3 pe = X_e * pts, pg = gt.X_KO * pts;
+      add.push_back(1e3 * (pe - pg).colwise().norm().mean());
+      double s = 0;
+      for (Eigen::Index i = 0; i < pe.cols(); ++i) s += (pg.colwise() - pe.col(i)).colwise().norm().minCoeff();
+      adds.push_back(1e3 * s / pe.cols());
+      double m = std::numeric_limits<double>::infinity(), r = m;
+      for (const auto& T : SymmetryTransforms(it->second.symmetry)) {
+        core::Pose S = core::Pose::Identity();
+        S.matrix() = T;
+        const core::Pose X_gs = gt.X_KO * S;
+        m = std::min(m, (pe - X_gs * pts).colwise().norm().maxCoeff());
+        r = std::min(r, Eigen::AngleAxisd(X_e.linear().transpose() * X_gs.linear()).angle());
+      }
+      mssd.push_back(1e3 * m);
+      rot.push_back(r * 180 / std::numbers::pi);
+      trans.push_back(1e3 * (X_e.translation() - gt.X_KO.translation()).norm());
+      ev.recalled += m < 0.1 * diameter ? 1 : 0;
+    }
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? std::nan("") : s / v.size();
+  };
+  ev.median_rotation_deg = Median(rot);
+  ev.median_translation_mm = Median(trans);
+  ev.mean_add_mm = mean(add), ev.mean_adds_mm = mean(adds), ev.mean_mssd_mm = mean(mssd);
+  char buf[600];
+  std::snprintf(buf, sizeof(buf),
+                "objects %d | identified %d (%.1f %%) | recall MSSD < 0.1 d: %d (%.1f %%)\n"
+                "median error: rotation %.3f deg (symmetry-aware), translation %.3f mm\n"
+                "mean ADD %.2f mm, ADD-S %.2f mm, MSSD %.2f mm (identified objects)\n",
+                ev.objects, ev.identified, 100.0 * ev.identified / std::max(ev.objects, 1), ev.recalled,
+                100.0 * ev.recalled / std::max(ev.objects, 1), ev.median_rotation_deg, ev.median_translation_mm, ev.mean_add_mm,
+                ev.mean_adds_mm, ev.mean_mssd_mm);
+  ev.table = buf;
+  datasets::WriteJsonFile((fs::path(results_dir) / "evaluation.json").string(),
+                          {{"objects", ev.objects}, {"identified", ev.identified}, {"recalled_mssd_0.1d", ev.recalled},
+                           {"identification_accuracy", static_cast<double>(ev.identified) / std::max(ev.objects, 1)},
+                           {"recall", static_cast<double>(ev.recalled) / std::max(ev.objects, 1)},
+                           {"median_rotation_deg", ev.median_rotation_deg}, {"median_translation_mm", ev.median_translation_mm},
+                           {"mean_add_mm", ev.mean_add_mm}, {"mean_adds_mm", ev.mean_adds_mm}, {"mean_mssd_mm", ev.mean_mssd_mm}});
+  return ev;
+}
+
+}  // namespace stablegrasp::pipeline
