@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 namespace stablegrasp::testing {
@@ -32,6 +33,12 @@ class TempDir {
   std::filesystem::path path_;
   static inline int counter_ = 0;
 };
+
+/// A JSON file's contents (null when missing or invalid, so the assertions that follow fail).
+inline nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f, nullptr, false);
+}
 
 /// What a run of the stablegrasp binary (path in STABLEGRASP_BIN, set by CMake) returned.
 struct CliResult {

@@ -21,11 +21,7 @@ int Cli(const std::string& args, std::string* out = nullptr) {
   return r.code;
 }
 
-nlohmann::json Json(const std::string& path) {
-  nlohmann::json j;
-  std::ifstream(path) >> j;
-  return j;
-}
+nlohmann::json Json(const std::string& path) { return testing::ReadJson(path); }
 
 TEST(CalibrateCli, GeneratedSceneGivesTheTrueCameraPose) {
   testing::TempDir dir;

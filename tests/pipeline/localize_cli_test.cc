@@ -13,11 +13,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json Json(const std::string& path) {
-  nlohmann::json j;
-  std::ifstream(path) >> j;
-  return j;
-}
+nlohmann::json Json(const std::string& path) { return testing::ReadJson(path); }
 
 TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   testing::TempDir dir;
