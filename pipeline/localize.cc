@@ -103,23 +103,29 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<voi
       std::vector<std::string> rows;
       for (size_t c = 0; c < seg.clusters.size(); ++c) {
         const auto t0 = Clock::now();
-        const registration::PriorRegistration r = registration::RegisterWithRestingPrior(seg.clusters[c], library, obs, p.registration);
-        json o = {{"cluster", c}, {"points", seg.clusters[c].size()}, {"found", r.found}, {"fitness", r.fitness},
-                  {"inlier_rmse", r.rmse}, {"verification", {{"explained", r.explained}, {"contradicted", r.contradicted}}},
-                  {"score", r.score}, {"runner_up_score", r.runner_up_score}, {"time_ms", Ms(t0)}};
-        if (r.model >= 0) {
-          const registration::LibraryModel& m = library.model(r.model);
-          const core::Pose X_KO = X_CK.inverse() * r.X_CO;
-          o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);
-          o["best_model"] = m.name;
-          o["X_CO"] = datasets::PoseToJson(r.X_CO);
-          o["X_KO"] = datasets::PoseToJson(X_KO);
-          if (r.found) rows.push_back(BopRow(view.scene_id, view.im_id, m.obj_id, r.score, X_KO, 0));
+        const std::vector<registration::PriorRegistration> results =
+            registration::RegisterTouching(seg.clusters[c], library, obs, p.registration);
+        const double ms = Ms(t0) / static_cast<double>(results.size());
+        for (size_t part = 0; part < results.size(); ++part) {
+          const registration::PriorRegistration& r = results[part];
+          json o = {{"cluster", c}, {"part", part}, {"parts", results.size()}, {"points", seg.clusters[c].size()},
+                    {"found", r.found}, {"fitness", r.fitness}, {"inlier_rmse", r.rmse},
+                    {"verification", {{"explained", r.explained}, {"contradicted", r.contradicted}}}, {"score", r.score},
+                    {"runner_up_score", r.runner_up_score}, {"time_ms", ms}};
+          if (r.model >= 0) {
+            const registration::LibraryModel& m = library.model(r.model);
+            const core::Pose X_KO = X_CK.inverse() * r.X_CO;
+            o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);
+            o["best_model"] = m.name;
+            o["X_CO"] = datasets::PoseToJson(r.X_CO);
+            o["X_KO"] = datasets::PoseToJson(X_KO);
+            if (r.found) rows.push_back(BopRow(view.scene_id, view.im_id, m.obj_id, r.score, X_KO, 0));
+          }
+          if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
+          summary.objects++;
+          summary.objects_found += r.found ? 1 : 0;
+          objects.push_back(o);
         }
-        if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
-        summary.objects++;
-        summary.objects_found += r.found ? 1 : 0;
-        objects.push_back(o);
       }
       const double reg_ms = Ms(reg_start);
       const double seconds = Ms(scene_start) / 1e3;

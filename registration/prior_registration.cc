@@ -187,4 +187,65 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
   return out;
 }
 
+namespace {
+
+/// k-means on the xy coordinates, seeded by farthest points (deterministic).
+std::vector<std::vector<int>> SplitTopView(const perception::Cloud& c, int k) {
+  const int n = c.size();
+  std::vector<Eigen::Vector2d> centres{c.points.col(0).head<2>()};
+  while (static_cast<int>(centres.size()) < k) {
+    int far = 0;
+    double best = -1;
+    for (int i = 0; i < n; ++i) {
+      double d = 1e9;
+      for (const auto& m : centres) d = std::min(d, (c.points.col(i).head<2>() - m).squaredNorm());
+      if (d > best) best = d, far = i;
+    }
+    centres.push_back(c.points.col(far).head<2>());
+  }
+  std::vector<int> label(static_cast<size_t>(n), 0);
+  for (int it = 0; it < 20; ++it) {
+    for (int i = 0; i < n; ++i) {
+      double best = 1e9;
+      for (int j = 0; j < k; ++j) {
+        const double d = (c.points.col(i).head<2>() - centres[static_cast<size_t>(j)]).squaredNorm();
+        if (d < best) best = d, label[static_cast<size_t>(i)] = j;
+      }
+    }
+    std::vector<Eigen::Vector2d> sum(static_cast<size_t>(k), Eigen::Vector2d::Zero());
+    std::vector<int> count(static_cast<size_t>(k), 0);
+    for (int i = 0; i < n; ++i) sum[static_cast<size_t>(label[static_cast<size_t>(i)])] += c.points.col(i).head<2>(), ++count[static_cast<size_t>(label[static_cast<size_t>(i)])];
+    for (int j = 0; j < k; ++j)
+      if (count[static_cast<size_t>(j)] > 0) centres[static_cast<size_t>(j)] = sum[static_cast<size_t>(j)] / count[static_cast<size_t>(j)];
+  }
+  std::vector<std::vector<int>> parts(static_cast<size_t>(k));
+  for (int i = 0; i < n; ++i) parts[static_cast<size_t>(label[static_cast<size_t>(i)])].push_back(i);
+  return parts;
+}
+
+}  // namespace
+
+std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster, const ModelLibrary& library,
+                                                const Observation& obs, const PriorRegistrationParams& p, int max_parts) {
+  PriorRegistration whole = RegisterWithRestingPrior(cluster, library, obs, p);
+  if (whole.found) return {whole};
+  std::vector<PriorRegistration> best_split;
+  double best_score = whole.score;
+  for (int k = 2; k <= max_parts; ++k) {
+    if (cluster.size() < 2 * k * 30) break;
+    std::vector<PriorRegistration> parts;
+    double total = 0;
+    bool all_found = true;
+    for (const auto& idx : SplitTopView(cluster, k)) {
+      parts.push_back(RegisterWithRestingPrior(perception::Subset(cluster, idx), library, obs, p));
+      all_found = all_found && parts.back().found;
+      total += parts.back().score * static_cast<double>(idx.size()) / cluster.size();
+      if (!all_found) break;
+    }
+    if (all_found && total > best_score) best_score = total, best_split = parts;
+  }
+  if (!best_split.empty()) return best_split;
+  return {whole};
+}
+
 }  // namespace stablegrasp::registration

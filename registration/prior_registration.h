@@ -52,6 +52,14 @@ struct PriorRegistration {
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C, const ModelLibrary& library,
                                            const Observation& observation, const PriorRegistrationParams& params = {});
 
+/// Registers a cluster that may hold several touching products: the whole cluster first; when no
+/// model explains it, it is split in the top view (k-means, k = 2 .. max_parts, farthest-point
+/// seeds) and the split whose parts are all found with the best total score is kept. Returns one
+/// result per product (a single not-found result when nothing fits).
+std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster_C, const ModelLibrary& library,
+                                                const Observation& observation, const PriorRegistrationParams& params = {},
+                                                int max_parts = 3);
+
 /// Renders the posed model from the camera over the pixels near the cluster and compares with the
 /// observed depth: `explained` is the share of rendered pixels whose observed depth agrees (within
 /// `tolerance`), `contradicted` the share where the camera sees through the model (observed depth
