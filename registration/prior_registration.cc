@@ -68,7 +68,17 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO, co
     const int x = px % k.width, y = px / k.width;
     x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
   }
-  const int margin = 6;
+  // The render must cover the whole posed model, not only the cluster: a model larger than the
+  // product it is placed on is contradicted where the belt is seen around that product.
+  const core::Pose X_KC = obs.X_CK.inverse();
+  for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 4) {
+    const Eigen::Vector3d q = X_KC * (X_CO * m.samples.positions.col(i));
+    if (q.z() <= 0) continue;
+    const Eigen::Vector2d uv = k.Project(q);
+    x0 = std::min(x0, static_cast<int>(uv.x())), y0 = std::min(y0, static_cast<int>(uv.y()));
+    x1 = std::max(x1, static_cast<int>(uv.x()) + 1), y1 = std::max(y1, static_cast<int>(uv.y()) + 1);
+  }
+  const int margin = 3;
   x0 = std::max(0, x0 - margin), y0 = std::max(0, y0 - margin);
   x1 = std::min(k.width - 1, x1 + margin), y1 = std::min(k.height - 1, y1 + margin);
   if (x1 < x0 || y1 < y0) return v;
@@ -89,7 +99,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO, co
       ++v.rendered;
       if (z_obs <= 0) continue;  // no return: neither
       if (std::abs(z_obs - z_model) <= tol) ++agree;
-      else if (z_obs > z_model + 2 * tol) ++through;
+      else if (z_obs > z_model + tol) ++through;
     }
   }
   if (v.rendered > 0) {

@@ -63,7 +63,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
 /// Renders the posed model from the camera over the pixels near the cluster and compares with the
 /// observed depth: `explained` is the share of rendered pixels whose observed depth agrees (within
 /// `tolerance`), `contradicted` the share where the camera sees through the model (observed depth
-/// farther by more than 2 x tolerance). Occluded pixels (observed nearer) count as neither.
+/// farther by more than the tolerance). Occluded pixels (observed nearer) count as neither.
 struct Verification {
   double explained{0};
   double contradicted{0};
