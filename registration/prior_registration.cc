@@ -121,6 +121,10 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
   core::Points3 sample(3, (cluster.size() + stride - 1) / stride);
   for (int i = 0, j = 0; i < cluster.size(); i += stride) sample.col(j++) = cluster.points.col(i);
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
+  std::vector<double> heights(static_cast<size_t>(cluster.size()));
+  for (int i = 0; i < cluster.size(); ++i) heights[static_cast<size_t>(i)] = cluster.points(2, i);
+  std::nth_element(heights.begin(), heights.begin() + static_cast<long>(0.98 * (heights.size() - 1)), heights.end());
+  const double cluster_top = heights[static_cast<size_t>(0.98 * (heights.size() - 1))];  // robust to outliers
 
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   double best = -1;
@@ -130,6 +134,9 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
     const int rests = std::min<int>(p.max_resting_poses, static_cast<int>(m.resting_poses.size()));
     for (int r = 0; r < rests; ++r) {
       const datasets::RestingPose& rest = m.resting_poses[static_cast<size_t>(r)];
+      // Height prior: the part's top in this resting pose must match the cluster's top.
+      const double top = (rest.R_CO * m.samples.positions).row(2).maxCoeff() + rest.height;
+      if (std::abs(top - cluster_top) > p.max_height_difference) continue;
       for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
         core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, yaw * std::numbers::pi / 180);
         // Put the centroid of the model's upward-facing samples over the cluster's centroid.

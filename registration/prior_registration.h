@@ -13,6 +13,9 @@ namespace stablegrasp::registration {
 struct PriorRegistrationParams {
   double yaw_step_deg{6};        ///< Yaw grid of the coarse search.
   int max_resting_poses{8};      ///< Most probable resting poses tried per model.
+  /// m: a resting pose whose top differs from the cluster's (98th percentile) top by more is not
+  /// tried (it cannot be the product; a partly occluded top only lowers the cluster's).
+  double max_height_difference{0.008};
   int score_points{150};         ///< Cluster points used for the coarse score.
   double inlier_distance{0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
   int icp_iterations{25};
