@@ -37,16 +37,20 @@ Eigen::Vector3d CameraIntrinsics::Ray(const Eigen::Vector2d& pixel) const {
   const Eigen::Vector2d xd((pixel.x() - cx) / fx, (pixel.y() - cy) / fy);
   Eigen::Vector2d x = xd;
   if (distorted()) {
-    for (int i = 0; i < 20; ++i) x -= Distort(distortion, x) - xd;  // fixed point, converges for mild distortion
+    for (int i = 0; i < 20; ++i)
+      x -= Distort(distortion, x) - xd;  // fixed point, converges for mild distortion
   }
   return {x.x(), x.y(), 1.0};
 }
 
 void CameraIntrinsics::Validate() const {
   ThrowInputErrorUnless(width > 0 && height > 0, "camera size must be positive");
-  ThrowInputErrorUnless(std::isfinite(fx) && std::isfinite(fy) && fx > 0 && fy > 0, "camera focal lengths must be positive");
-  ThrowInputErrorUnless(std::isfinite(cx) && std::isfinite(cy), "camera principal point must be finite");
-  for (double d : distortion) ThrowInputErrorUnless(std::isfinite(d), "camera distortion must be finite");
+  ThrowInputErrorUnless(std::isfinite(fx) && std::isfinite(fy) && fx > 0 && fy > 0,
+                        "camera focal lengths must be positive");
+  ThrowInputErrorUnless(std::isfinite(cx) && std::isfinite(cy),
+                        "camera principal point must be finite");
+  for (double d : distortion)
+    ThrowInputErrorUnless(std::isfinite(d), "camera distortion must be finite");
 }
 
 CameraIntrinsics CameraIntrinsics::Preset(const std::string& name) {

@@ -2,10 +2,9 @@
 /// @file Pinhole camera intrinsics with optional Brown-Conrady distortion (OpenCV's model and
 /// convention: x right, y down, z forward; pixel centres at integer coordinates).
 
+#include <Eigen/Core>
 #include <array>
 #include <string>
-
-#include <Eigen/Core>
 
 namespace stablegrasp::core {
 

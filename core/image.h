@@ -19,7 +19,7 @@ struct Image {
   bool empty() const { return data.empty(); }
 };
 
-using DepthImage = Image<float>;   ///< Metres along the optical axis (z), 0 = no return.
+using DepthImage = Image<float>;  ///< Metres along the optical axis (z), 0 = no return.
 using GrayImage = Image<uint8_t>;
 using LabelImage = Image<int32_t>;  ///< -1 = background.
 

@@ -13,7 +13,8 @@ double Cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Ve
   return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
 }
 
-double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                         const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
   const double len2 = ab.squaredNorm();
   const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
@@ -44,7 +45,8 @@ std::vector<int> ConvexHull2D(std::span<const Eigen::Vector2d> pts) {
   return hull;
 }
 
-double StaticStabilityMargin(std::span<const Eigen::Vector2d> contacts, const Eigen::Vector2d& com) {
+double StaticStabilityMargin(std::span<const Eigen::Vector2d> contacts,
+                             const Eigen::Vector2d& com) {
   const std::vector<int> hull = ConvexHull2D(contacts);
   const int h = static_cast<int>(hull.size());
   if (h == 0) return -std::numeric_limits<double>::infinity();

@@ -3,10 +3,9 @@
 /// Shared by the grasp planner (support polygon of fingertips) and resting poses (support polygon
 /// of a hull face).
 
+#include <Eigen/Core>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace stablegrasp::core {
 
@@ -16,6 +15,7 @@ std::vector<int> ConvexHull2D(std::span<const Eigen::Vector2d> points);
 
 /// Signed Static Stability Margin: inside the convex hull of `support`, the smallest distance from
 /// `point` to its edges; outside (or on a degenerate hull), minus the distance to the hull.
-double StaticStabilityMargin(std::span<const Eigen::Vector2d> support, const Eigen::Vector2d& point);
+double StaticStabilityMargin(std::span<const Eigen::Vector2d> support,
+                             const Eigen::Vector2d& point);
 
 }  // namespace stablegrasp::core

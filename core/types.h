@@ -11,8 +11,8 @@ using Points3 = Eigen::Matrix3Xd;
 
 /// A triangle mesh. Units are whatever the producer says (SI metres after import).
 struct TriangleMesh {
-  Points3 vertices;          ///< 3 x V vertex positions.
-  Eigen::Matrix3Xi faces;    ///< 3 x F vertex indices, counter-clockwise seen from outside.
+  Points3 vertices;        ///< 3 x V vertex positions.
+  Eigen::Matrix3Xi faces;  ///< 3 x F vertex indices, counter-clockwise seen from outside.
 };
 
 /// Oriented points on a surface: the paper's surface nodes.

@@ -1,17 +1,16 @@
 #include "datasets/bop.h"
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
-#include "datasets/mass_properties.h"
 #include "datasets/json_io.h"
+#include "datasets/mass_properties.h"
 #include "datasets/mesh_io.h"
 
 namespace stablegrasp::datasets {
@@ -46,7 +45,8 @@ void WriteJson(const fs::path& path, const json& j) { WriteJsonFile(path.string(
 json ReadJson(const fs::path& path) { return ReadJsonFile(path.string()); }
 void WritePng(const fs::path& path, const cv::Mat& m) {
   fs::create_directories(path.parent_path());
-  if (!cv::imwrite(path.string(), m)) throw core::InputError("cannot write '" + path.string() + "'");
+  if (!cv::imwrite(path.string(), m))
+    throw core::InputError("cannot write '" + path.string() + "'");
 }
 
 }  // namespace
@@ -59,15 +59,19 @@ void WriteBopModels(const std::string& dir, const std::vector<PreparedModel>& mo
     const int id = static_cast<int>(i) + 1;
     const core::TriangleMesh& m = models[i].model.mesh;
     SaveMesh((root / ("obj_" + Id6(id) + ".ply")).string(), m, LengthUnit::kMillimetre);
-    const Eigen::Vector3d lo = m.vertices.rowwise().minCoeff(), hi = m.vertices.rowwise().maxCoeff();
+    const Eigen::Vector3d lo = m.vertices.rowwise().minCoeff(),
+                          hi = m.vertices.rowwise().maxCoeff();
     double diameter = 0;
     for (Eigen::Index a = 0; a < m.vertices.cols(); ++a)
-      diameter = std::max(diameter, (m.vertices.colwise() - m.vertices.col(a)).colwise().norm().maxCoeff());
-    json entry = {{"diameter", 1e3 * diameter}, {"min_x", 1e3 * lo.x()}, {"min_y", 1e3 * lo.y()}, {"min_z", 1e3 * lo.z()},
-                  {"size_x", 1e3 * (hi - lo).x()}, {"size_y", 1e3 * (hi - lo).y()}, {"size_z", 1e3 * (hi - lo).z()},
-                  {"name", models[i].model.name}};
+      diameter = std::max(diameter,
+                          (m.vertices.colwise() - m.vertices.col(a)).colwise().norm().maxCoeff());
+    json entry = {{"diameter", 1e3 * diameter},    {"min_x", 1e3 * lo.x()},
+                  {"min_y", 1e3 * lo.y()},         {"min_z", 1e3 * lo.z()},
+                  {"size_x", 1e3 * (hi - lo).x()}, {"size_y", 1e3 * (hi - lo).y()},
+                  {"size_z", 1e3 * (hi - lo).z()}, {"name", models[i].model.name}};
     const Symmetry& s = models[i].model.symmetry;
-    if (s.continuous_z) entry["symmetries_continuous"] = json::array({{{"axis", {0, 0, 1}}, {"offset", {0, 0, 0}}}});
+    if (s.continuous_z)
+      entry["symmetries_continuous"] = json::array({{{"axis", {0, 0, 1}}, {"offset", {0, 0, 0}}}});
     if (!s.discrete.empty()) {
       json d = json::array();
       for (const auto& T : s.discrete) {
@@ -83,13 +87,18 @@ void WriteBopModels(const std::string& dir, const std::vector<PreparedModel>& mo
   WriteJson(root / "models_info.json", info);
 }
 
-void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame& frame, double depth_scale) {
+void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame& frame,
+                   double depth_scale) {
   const fs::path root(dir);
   fs::create_directories(root);
   const core::CameraIntrinsics& k = scene.camera;
   const core::Pose X_KC = scene.X_CK.inverse();
-  json cam = {{"cam_K", R9(k.K())}, {"depth_scale", depth_scale}, {"cam_R_w2c", R9(X_KC.linear())},
-              {"cam_t_w2c", T3mm(X_KC.translation())}, {"width", k.width}, {"height", k.height}};
+  json cam = {{"cam_K", R9(k.K())},
+              {"depth_scale", depth_scale},
+              {"cam_R_w2c", R9(X_KC.linear())},
+              {"cam_t_w2c", T3mm(X_KC.translation())},
+              {"width", k.width},
+              {"height", k.height}};
   if (k.distorted()) cam["cam_dist"] = k.distortion;
   WriteJson(root / "scene_camera.json", {{"0", cam}});
 
@@ -97,7 +106,9 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
   for (size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& o = scene.objects[i];
     const core::Pose X_KO = X_KC * o.X_CO;
-    gt.push_back({{"cam_R_m2c", R9(X_KO.linear())}, {"cam_t_m2c", T3mm(X_KO.translation())}, {"obj_id", o.model + 1}});
+    gt.push_back({{"cam_R_m2c", R9(X_KO.linear())},
+                  {"cam_t_m2c", T3mm(X_KO.translation())},
+                  {"obj_id", o.model + 1}});
     cv::Mat mask(k.height, k.width, CV_8UC1, cv::Scalar(0));
     int visib = 0, valid = 0, x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
     for (int y = 0; y < k.height; ++y)
@@ -111,10 +122,14 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
     WritePng(root / "mask_visib" / ("000000_" + Id6(static_cast<int>(i)) + ".png"), mask);
     const int all = frame.px_count_all[i];
     info.push_back({{"bbox_obj", frame.bbox_obj[i]},
-                    {"bbox_visib", visib > 0 ? json::array({x0, y0, x1 - x0 + 1, y1 - y0 + 1}) : json::array({-1, -1, 0, 0})},
-                    {"px_count_all", all}, {"px_count_valid", valid}, {"px_count_visib", visib},
+                    {"bbox_visib", visib > 0 ? json::array({x0, y0, x1 - x0 + 1, y1 - y0 + 1})
+                                             : json::array({-1, -1, 0, 0})},
+                    {"px_count_all", all},
+                    {"px_count_valid", valid},
+                    {"px_count_visib", visib},
                     {"visib_fract", all > 0 ? static_cast<double>(visib) / all : 0.0}});
-    cell_objects.push_back({{"obj_id", o.model + 1}, {"resting_pose", o.resting_pose}, {"X_CO", PoseToJson(o.X_CO)}});
+    cell_objects.push_back(
+        {{"obj_id", o.model + 1}, {"resting_pose", o.resting_pose}, {"X_CO", PoseToJson(o.X_CO)}});
   }
   WriteJson(root / "scene_gt.json", {{"0", gt}});
   WriteJson(root / "scene_gt_info.json", {{"0", info}});
@@ -126,16 +141,20 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
       depth.at<uint16_t>(y, x) = static_cast<uint16_t>(std::clamp(units, 0.0, 65535.0));
     }
   WritePng(root / "depth" / "000000.png", depth);
-  WritePng(root / "gray" / "000000.png", cv::Mat(k.height, k.width, CV_8UC1, const_cast<uint8_t*>(frame.gray.data.data())));
+  WritePng(root / "gray" / "000000.png",
+           cv::Mat(k.height, k.width, CV_8UC1, const_cast<uint8_t*>(frame.gray.data.data())));
 
   const Belt& b = scene.belt;
-  WriteJson(root / "scene_cell.json",
-            {{"units", "m"},
-             {"board", BoardToJson(scene.board)},
-             {"belt", {{"width", b.width}, {"length", b.length}, {"rail_height", b.rail_height}, {"rail_width", b.rail_width},
-                       {"floor_depth", b.floor_depth}}},
-             {"X_CK", PoseToJson(scene.X_CK)},
-             {"objects", cell_objects}});
+  WriteJson(root / "scene_cell.json", {{"units", "m"},
+                                       {"board", BoardToJson(scene.board)},
+                                       {"belt",
+                                        {{"width", b.width},
+                                         {"length", b.length},
+                                         {"rail_height", b.rail_height},
+                                         {"rail_width", b.rail_width},
+                                         {"floor_depth", b.floor_depth}}},
+                                       {"X_CK", PoseToJson(scene.X_CK)},
+                                       {"objects", cell_objects}});
 }
 
 std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
@@ -144,16 +163,21 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
   std::vector<GroundTruth> out;
   if (fs::exists(root / "scene_gt.json")) {
     const json gts = ReadJson(root / "scene_gt.json");
-    const json infos = fs::exists(root / "scene_gt_info.json") ? ReadJson(root / "scene_gt_info.json") : json::object();
-    const json cell = fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
+    const json infos = fs::exists(root / "scene_gt_info.json")
+                           ? ReadJson(root / "scene_gt_info.json")
+                           : json::object();
+    const json cell =
+        fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
     if (gts.contains(key)) {
       size_t i = 0;
       for (const auto& g : gts[key]) {
         GroundTruth truth;
         truth.obj_id = g.at("obj_id").get<int>();
         truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
-        if (infos.contains(key) && i < infos[key].size()) truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
-        if (cell.contains("objects") && i < cell["objects"].size()) truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
+        if (infos.contains(key) && i < infos[key].size())
+          truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
+        if (cell.contains("objects") && i < cell["objects"].size())
+          truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
         out.push_back(truth);
         ++i;
       }
@@ -174,21 +198,25 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
   }
   const std::string key = std::to_string(im_id);
   const json cams = ReadJson(root / "scene_camera.json");
-  if (!cams.contains(key)) throw core::InputError("scene_camera.json in '" + dir + "' has no image " + key);
+  if (!cams.contains(key))
+    throw core::InputError("scene_camera.json in '" + dir + "' has no image " + key);
   const json& cam = cams[key];
   try {
     const auto K = cam.at("cam_K");
     view.camera.fx = K.at(0).get<double>(), view.camera.cx = K.at(2).get<double>();
     view.camera.fy = K.at(4).get<double>(), view.camera.cy = K.at(5).get<double>();
     view.depth_scale = cam.value("depth_scale", 1.0);
-    if (cam.contains("cam_dist")) view.camera.distortion = cam["cam_dist"].get<std::array<double, 5>>();
+    if (cam.contains("cam_dist"))
+      view.camera.distortion = cam["cam_dist"].get<std::array<double, 5>>();
   } catch (const json::exception& e) {
-    throw core::InputError("corrupt camera entry in '" + (root / "scene_camera.json").string() + "': " + e.what());
+    throw core::InputError("corrupt camera entry in '" + (root / "scene_camera.json").string() +
+                           "': " + e.what());
   }
   const std::string name = Id6(im_id) + ".png";
   const cv::Mat depth = cv::imread((root / "depth" / name).string(), cv::IMREAD_ANYDEPTH);
   if (depth.empty() || depth.type() != CV_16UC1)
-    throw core::InputError("missing or unreadable 16-bit depth image '" + (root / "depth" / name).string() + "'");
+    throw core::InputError("missing or unreadable 16-bit depth image '" +
+                           (root / "depth" / name).string() + "'");
   view.camera.width = depth.cols, view.camera.height = depth.rows;
   if (cam.contains("width") && (cam["width"] != depth.cols || cam["height"] != depth.rows))
     throw core::InputError("depth image size does not match the intrinsics in '" + dir + "'");
@@ -197,22 +225,26 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
   for (int y = 0; y < depth.rows; ++y)
     for (int x = 0; x < depth.cols; ++x)
       view.depth.at(x, y) = static_cast<float>(1e-3 * view.depth_scale * depth.at<uint16_t>(y, x));
-  for (const std::string& image : {"gray/" + name, "rgb/" + name, "gray/" + Id6(im_id) + ".tif", "rgb/" + Id6(im_id) + ".jpg"}) {
+  for (const std::string& image : {"gray/" + name, "rgb/" + name, "gray/" + Id6(im_id) + ".tif",
+                                   "rgb/" + Id6(im_id) + ".jpg"}) {
     const fs::path p = root / image;  // public BOP datasets use png, jpg (rgb) or tif (ITODD gray)
     if (!fs::exists(p)) continue;
     const cv::Mat g = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
     if (g.empty()) throw core::InputError("unreadable image '" + p.string() + "'");
     view.gray = core::GrayImage(g.cols, g.rows);
-    for (int y = 0; y < g.rows; ++y) std::copy(g.ptr<uint8_t>(y), g.ptr<uint8_t>(y) + g.cols, &view.gray.at(0, y));
+    for (int y = 0; y < g.rows; ++y)
+      std::copy(g.ptr<uint8_t>(y), g.ptr<uint8_t>(y) + g.cols, &view.gray.at(0, y));
     break;
   }
   if (fs::exists(root / "scene_cell.json")) {
     const json c = ReadJson(root / "scene_cell.json");
     try {
       CellInfo cell;
-      cell.board = BoardFromJson(c.at("board"), "the board in '" + (root / "scene_cell.json").string() + "'");
+      cell.board = BoardFromJson(c.at("board"),
+                                 "the board in '" + (root / "scene_cell.json").string() + "'");
       const json& b = c.at("belt");
-      cell.belt = {b.at("width"), b.at("length"), b.at("rail_height"), b.at("rail_width"), b.at("floor_depth")};
+      cell.belt = {b.at("width"), b.at("length"), b.at("rail_height"), b.at("rail_width"),
+                   b.at("floor_depth")};
       cell.X_CK = PoseFromJson(c.at("X_CK"));
       view.cell = cell;
     } catch (const json::exception& e) {
@@ -228,7 +260,8 @@ std::vector<std::string> ListBopScenes(const std::string& dir, const std::string
   std::vector<std::string> scenes;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(root, ec))
-    if (e.is_directory() && fs::exists(e.path() / "scene_camera.json")) scenes.push_back(e.path().string());
+    if (e.is_directory() && fs::exists(e.path() / "scene_camera.json"))
+      scenes.push_back(e.path().string());
   if (scenes.empty()) throw core::InputError("no scenes under '" + root.string() + "'");
   std::sort(scenes.begin(), scenes.end());
   return scenes;
@@ -239,7 +272,8 @@ std::map<int, std::string> ListBopModels(const std::string& dir) {
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(fs::path(dir) / "models", ec)) {
     const std::string n = e.path().filename().string();
-    if (n.rfind("obj_", 0) == 0 && e.path().extension() == ".ply") out[std::stoi(n.substr(4, 6))] = e.path().string();
+    if (n.rfind("obj_", 0) == 0 && e.path().extension() == ".ply")
+      out[std::stoi(n.substr(4, 6))] = e.path().string();
   }
   return out;
 }
@@ -247,8 +281,9 @@ std::map<int, std::string> ListBopModels(const std::string& dir) {
 std::map<int, ProductModel> ReadBopModels(const std::string& models_dir) {
   std::map<int, ProductModel> out;
   std::error_code ec;
-  const json info = fs::exists(fs::path(models_dir) / "models_info.json") ? ReadJson(fs::path(models_dir) / "models_info.json")
-                                                                           : json::object();
+  const json info = fs::exists(fs::path(models_dir) / "models_info.json")
+                        ? ReadJson(fs::path(models_dir) / "models_info.json")
+                        : json::object();
   for (const auto& e : fs::directory_iterator(models_dir, ec)) {
     const std::string n = e.path().filename().string();
     if (n.rfind("obj_", 0) != 0 || e.path().extension() != ".ply") continue;
@@ -269,7 +304,8 @@ std::map<int, ProductModel> ReadBopModels(const std::string& models_dir) {
         for (const auto& d : i["symmetries_discrete"]) {
           Eigen::Matrix4d T;
           for (int r = 0; r < 4; ++r)
-            for (int c = 0; c < 4; ++c) T(r, c) = d.at(4 * r + c).get<double>() * (c == 3 && r < 3 ? 1e-3 : 1.0);
+            for (int c = 0; c < 4; ++c)
+              T(r, c) = d.at(4 * r + c).get<double>() * (c == 3 && r < 3 ? 1e-3 : 1.0);
           m.symmetry.discrete.push_back(T);
         }
     }

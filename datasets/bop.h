@@ -21,13 +21,14 @@ void WriteBopModels(const std::string& dataset_dir, const std::vector<PreparedMo
 /// Writes one scene (a single view, im_id 0) under `scene_dir`: scene_camera.json, scene_gt.json,
 /// scene_gt_info.json, depth/000000.png (uint16, depth_scale mm per unit), gray/000000.png,
 /// mask_visib/000000_NNNNNN.png and scene_cell.json.
-void WriteBopScene(const std::string& scene_dir, const Scene& scene, const SceneFrame& frame, double depth_scale = 0.1);
+void WriteBopScene(const std::string& scene_dir, const Scene& scene, const SceneFrame& frame,
+                   double depth_scale = 0.1);
 
 /// One object's ground truth as read back.
 struct GroundTruth {
   int obj_id{0};
   core::Pose X_KO{core::Pose::Identity()};  ///< m.
-  std::optional<core::Pose> X_CO;            ///< From scene_cell.json when present.
+  std::optional<core::Pose> X_CO;           ///< From scene_cell.json when present.
   double visib_fract{-1};
 };
 
@@ -44,10 +45,10 @@ struct SceneView {
   int scene_id{0};
   int im_id{0};
   core::CameraIntrinsics camera;
-  double depth_scale{1.0};                  ///< mm per depth unit.
-  core::DepthImage depth;                   ///< m.
-  core::GrayImage gray;                     ///< From gray/ (or rgb/ converted); empty when absent.
-  std::vector<GroundTruth> ground_truth;    ///< Empty when scene_gt.json is absent.
+  double depth_scale{1.0};                ///< mm per depth unit.
+  core::DepthImage depth;                 ///< m.
+  core::GrayImage gray;                   ///< From gray/ (or rgb/ converted); empty when absent.
+  std::vector<GroundTruth> ground_truth;  ///< Empty when scene_gt.json is absent.
   std::optional<CellInfo> cell;
 };
 
@@ -60,7 +61,8 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& scene_dir, int im
 SceneView ReadBopScene(const std::string& scene_dir, int im_id = 0);
 
 /// The scene folders of a dataset split, sorted. @throws core::InputError if there are none.
-std::vector<std::string> ListBopScenes(const std::string& dataset_dir, const std::string& split = "test");
+std::vector<std::string> ListBopScenes(const std::string& dataset_dir,
+                                       const std::string& split = "test");
 
 /// Model files by obj_id from models/ (obj_NNNNNN.ply).
 std::map<int, std::string> ListBopModels(const std::string& dataset_dir);

@@ -17,12 +17,14 @@ std::vector<HullFacet> ConvexHullFacets(const core::Points3& points) {
     orgQhull::Qhull hull;
     hull.setErrorStream(&messages);
     hull.setOutputStream(&messages);
-    hull.runQhull("points", 3, static_cast<int>(points.cols()), coords.data(), "");  // merges coplanar facets
+    hull.runQhull("points", 3, static_cast<int>(points.cols()), coords.data(),
+                  "");  // merges coplanar facets
     for (const orgQhull::QhullFacet& facet : hull.facetList()) {
       if (!facet.isGood()) continue;
       HullFacet f;
       const orgQhull::QhullHyperplane plane = facet.hyperplane();
-      f.normal = Eigen::Vector3d(plane.coordinates()[0], plane.coordinates()[1], plane.coordinates()[2]);
+      f.normal =
+          Eigen::Vector3d(plane.coordinates()[0], plane.coordinates()[1], plane.coordinates()[2]);
       f.offset = plane.offset();
       for (const orgQhull::QhullVertex& v : facet.vertices()) {
         const double* c = v.point().coordinates();

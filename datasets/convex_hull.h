@@ -8,8 +8,8 @@
 namespace stablegrasp::datasets {
 
 struct HullFacet {
-  Eigen::Vector3d normal{0, 0, 1};  ///< Outward unit normal.
-  double offset{0};                 ///< normal . x + offset = 0 on the facet.
+  Eigen::Vector3d normal{0, 0, 1};        ///< Outward unit normal.
+  double offset{0};                       ///< normal . x + offset = 0 on the facet.
   std::vector<Eigen::Vector3d> vertices;  ///< Unordered.
 };
 

@@ -31,7 +31,8 @@ void WriteJsonFile(const std::string& path, const json& j) {
 
 json PoseToJson(const core::Pose& X) {
   json rows = json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back({X.matrix()(r, 0), X.matrix()(r, 1), X.matrix()(r, 2), X.matrix()(r, 3)});
+  for (int r = 0; r < 4; ++r)
+    rows.push_back({X.matrix()(r, 0), X.matrix()(r, 1), X.matrix()(r, 2), X.matrix()(r, 3)});
   return rows;
 }
 
@@ -53,9 +54,11 @@ TagBoard BoardFromJson(const json& b, const std::string& what) {
   try {
     board.family = b.value("family", "tag36h11");
     board.tag_size = b.at("tag_size").get<double>();
-    for (const auto& t : b.at("tags")) board.tags.push_back({t.at("id").get<int>(), PoseFromJson(t.at("X_CT"))});
+    for (const auto& t : b.at("tags"))
+      board.tags.push_back({t.at("id").get<int>(), PoseFromJson(t.at("X_CT"))});
   } catch (const json::exception& e) {
-    throw core::InputError(what + " is malformed (needs tag_size and tags with id and X_CT): " + e.what());
+    throw core::InputError(what +
+                           " is malformed (needs tag_size and tags with id and X_CT): " + e.what());
   }
   try {
     ValidateBoard(board);

@@ -1,9 +1,8 @@
 #pragma once
 /// @file JSON files and the JSON forms of poses and tag boards, shared by every reader and writer.
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "core/types.h"
 #include "datasets/tag_board.h"

@@ -18,14 +18,16 @@ MassProperties ComputeMassProperties(const core::TriangleMesh& mesh) {
     const Eigen::Vector3d s = a + b + c;
     volume += v;
     first += v * s / 4.0;
-    second += v / 20.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
+    second +=
+        v / 20.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
     const double tri_area = 0.5 * (b - a).cross(c - a).norm();
     area += tri_area;
     area_moment += tri_area * s / 3.0;
   }
   mp.volume = volume;
   mp.surface_area = area;
-  mp.surface_centroid = origin + (area > 0 ? Eigen::Vector3d(area_moment / area) : Eigen::Vector3d::Zero());
+  mp.surface_centroid =
+      origin + (area > 0 ? Eigen::Vector3d(area_moment / area) : Eigen::Vector3d::Zero());
   if (volume != 0) {
     const Eigen::Vector3d com = first / volume;
     mp.center_of_mass = origin + com;

@@ -7,8 +7,8 @@ namespace stablegrasp::datasets {
 
 /// Rigid-body properties of a homogeneous solid bounded by a closed mesh.
 struct MassProperties {
-  double volume{0};                 ///< m^3, positive for an outward-oriented mesh.
-  double surface_area{0};           ///< m^2.
+  double volume{0};        ///< m^3, positive for an outward-oriented mesh.
+  double surface_area{0};  ///< m^2.
   Eigen::Vector3d center_of_mass{Eigen::Vector3d::Zero()};  ///< m, mesh frame.
   /// Inertia about the centre of mass per unit density (m^5); multiply by kg/m^3 for kg m^2.
   Eigen::Matrix3d unit_inertia{Eigen::Matrix3d::Zero()};

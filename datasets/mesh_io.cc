@@ -65,7 +65,8 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
 
   Assimp::Importer importer;
   // Keep only triangles; points and lines are removed from the scene.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene =
       importer.ReadFile(path, aiProcess_Triangulate | aiProcess_PreTransformVertices |
                                   aiProcess_SortByPType | aiProcess_ValidateDataStructure);
@@ -107,7 +108,8 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
 
   core::TriangleMesh out;
   out.vertices.resize(3, static_cast<Eigen::Index>(vertices.size()));
-  for (size_t i = 0; i < vertices.size(); ++i) out.vertices.col(static_cast<Eigen::Index>(i)) = vertices[i];
+  for (size_t i = 0; i < vertices.size(); ++i)
+    out.vertices.col(static_cast<Eigen::Index>(i)) = vertices[i];
   out.faces.resize(3, static_cast<Eigen::Index>(faces.size()));
   for (size_t i = 0; i < faces.size(); ++i) out.faces.col(static_cast<Eigen::Index>(i)) = faces[i];
   return out;

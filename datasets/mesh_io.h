@@ -23,7 +23,8 @@ double MetresPerUnit(LengthUnit unit);
 core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit = LengthUnit::kMillimetre);
 
 /// Writes `mesh` (metres) in `unit`; the format follows the extension: .stl (binary), .ply (ascii),
-/// .obj or .off. @throws core::InputError if the file cannot be written or the extension is unknown.
+/// .obj or .off. @throws core::InputError if the file cannot be written or the extension is
+/// unknown.
 void SaveMesh(const std::string& path, const core::TriangleMesh& mesh,
               LengthUnit unit = LengthUnit::kMillimetre);
 

@@ -11,8 +11,10 @@ std::string MeshTopology::Describe() const {
   auto add = [&s](const std::string& part) { s += (s.empty() ? "" : ", ") + part; };
   if (closed() && oriented()) return "closed, manifold, oriented";
   if (boundary_edges > 0) add("open: " + std::to_string(boundary_edges) + " boundary edges");
-  if (nonmanifold_edges > 0) add("non-manifold: " + std::to_string(nonmanifold_edges) + " edges in 3+ faces");
-  if (misoriented_edges > 0) add("inconsistent orientation: " + std::to_string(misoriented_edges) + " edges");
+  if (nonmanifold_edges > 0)
+    add("non-manifold: " + std::to_string(nonmanifold_edges) + " edges in 3+ faces");
+  if (misoriented_edges > 0)
+    add("inconsistent orientation: " + std::to_string(misoriented_edges) + " edges");
   return s;
 }
 
@@ -45,9 +47,12 @@ MeshTopology CheckTopology(const core::TriangleMesh& mesh) {
     while (j < half.size() && half[j].key == half[i].key) forward += half[j++].forward ? 1 : 0;
     const size_t count = j - i;
     ++t.edges;
-    if (count == 1) ++t.boundary_edges;
-    else if (count > 2) ++t.nonmanifold_edges;
-    else if (forward != 1) ++t.misoriented_edges;
+    if (count == 1)
+      ++t.boundary_edges;
+    else if (count > 2)
+      ++t.nonmanifold_edges;
+    else if (forward != 1)
+      ++t.misoriented_edges;
     i = j;
   }
   t.unreferenced_vertices = static_cast<int>(std::count(used.begin(), used.end(), 0));

@@ -12,10 +12,10 @@ namespace stablegrasp::datasets {
 struct MeshTopology {
   int vertices{0};
   int faces{0};
-  int edges{0};               ///< Distinct undirected edges.
-  int boundary_edges{0};      ///< Edges in one face only (holes).
-  int nonmanifold_edges{0};   ///< Edges in three or more faces.
-  int misoriented_edges{0};   ///< Two-face edges traversed twice in the same direction.
+  int edges{0};              ///< Distinct undirected edges.
+  int boundary_edges{0};     ///< Edges in one face only (holes).
+  int nonmanifold_edges{0};  ///< Edges in three or more faces.
+  int misoriented_edges{0};  ///< Two-face edges traversed twice in the same direction.
   int unreferenced_vertices{0};
   bool closed() const { return boundary_edges == 0 && nonmanifold_edges == 0; }
   bool manifold() const { return nonmanifold_edges == 0; }

@@ -6,15 +6,16 @@
 #include <numbers>
 
 #include "core/error.h"
-#include "datasets/mass_properties.h"
 #include "core/random.h"
+#include "datasets/mass_properties.h"
 
 namespace stablegrasp::datasets {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-core::TriangleMesh Assemble(const std::vector<Eigen::Vector3d>& v, const std::vector<Eigen::Vector3i>& f) {
+core::TriangleMesh Assemble(const std::vector<Eigen::Vector3d>& v,
+                            const std::vector<Eigen::Vector3i>& f) {
   core::TriangleMesh m;
   m.vertices.resize(3, static_cast<Eigen::Index>(v.size()));
   for (size_t i = 0; i < v.size(); ++i) m.vertices.col(static_cast<Eigen::Index>(i)) = v[i];
@@ -37,8 +38,9 @@ core::TriangleMesh MakeBox(const Eigen::Vector3d& size) {
 }
 
 core::TriangleMesh MakeRevolved(const std::vector<Eigen::Vector2d>& profile, int segments) {
-  core::ThrowInputErrorUnless(profile.size() >= 3 && profile.front().x() == 0 && profile.back().x() == 0,
-                              "a revolved profile needs >= 3 points starting and ending on the axis");
+  core::ThrowInputErrorUnless(
+      profile.size() >= 3 && profile.front().x() == 0 && profile.back().x() == 0,
+      "a revolved profile needs >= 3 points starting and ending on the axis");
   core::ThrowInputErrorUnless(segments >= 3, "a revolved profile needs >= 3 segments");
   std::vector<Eigen::Vector3d> v;
   std::vector<Eigen::Vector3i> f;
@@ -93,7 +95,8 @@ core::TriangleMesh MakeIcosphere(double radius, int subdivisions) {
     };
     std::vector<Eigen::Vector3i> next;
     for (const auto& tri : f) {
-      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
+      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]),
+                c = midpoint(tri[2], tri[0]);
       next.emplace_back(tri[0], a, c);
       next.emplace_back(tri[1], b, a);
       next.emplace_back(tri[2], c, b);
@@ -108,7 +111,8 @@ core::TriangleMesh MakeIcosphere(double radius, int subdivisions) {
 core::TriangleMesh MakeExtrusion(const std::vector<Eigen::Vector2d>& polygon, double height,
                                  const Eigen::Vector2d& center) {
   const int n = static_cast<int>(polygon.size());
-  core::ThrowInputErrorUnless(n >= 3 && height > 0, "an extrusion needs >= 3 outline points and a positive height");
+  core::ThrowInputErrorUnless(n >= 3 && height > 0,
+                              "an extrusion needs >= 3 outline points and a positive height");
   std::vector<Eigen::Vector3d> v;
   for (const auto& p : polygon) v.emplace_back(p.x(), p.y(), 0);
   for (const auto& p : polygon) v.emplace_back(p.x(), p.y(), height);
@@ -128,8 +132,9 @@ core::TriangleMesh MakeExtrusion(const std::vector<Eigen::Vector2d>& polygon, do
 
 core::TriangleMesh MakeBottleClosure(const ClosureParams& p) {
   const double r = p.diameter / 2, hr = p.head_diameter / 2, h = p.height, c = p.chamfer;
-  core::ThrowInputErrorUnless(r > 0 && h > 0 && hr > 0 && hr < r - c && c >= 0 && p.head_height >= 0,
-                              "bottle closure: need diameter > head diameter + 2 chamfer > 0");
+  core::ThrowInputErrorUnless(
+      r > 0 && h > 0 && hr > 0 && hr < r - c && c >= 0 && p.head_height >= 0,
+      "bottle closure: need diameter > head diameter + 2 chamfer > 0");
   std::vector<Eigen::Vector2d> profile = {{0, 0}, {r, 0}, {r, h - c}, {r - c, h}, {hr, h}};
   if (p.head_height > 0) {
     profile.push_back({hr, h + 0.7 * p.head_height});
@@ -143,7 +148,8 @@ core::TriangleMesh MakeBottleClosure(const ClosureParams& p) {
   }
   if (p.ribs == 0) return MakeRevolved(profile, p.segments);
   // Ribbed side: split the side into bands and cut grooves by modulating the radius with angle.
-  core::ThrowInputErrorUnless(p.rib_depth > 0 && p.rib_depth < 0.3 * r, "rib depth must be in (0, 0.3 radius)");
+  core::ThrowInputErrorUnless(p.rib_depth > 0 && p.rib_depth < 0.3 * r,
+                              "rib depth must be in (0, 0.3 radius)");
   const int segments = std::max(p.segments, 6 * p.ribs);
   core::TriangleMesh m = MakeRevolved(profile, segments);
   for (Eigen::Index i = 0; i < m.vertices.cols(); ++i) {
@@ -160,12 +166,14 @@ core::TriangleMesh MakeBottleClosure(const ClosureParams& p) {
 core::TriangleMesh MakeBracket(bool tee, double arm, double t, double depth) {
   std::vector<Eigen::Vector2d> outline;
   Eigen::Vector2d center;
-  if (!tee) {  // L: vertical arm on the left, horizontal at the bottom; star-shaped about the corner
+  if (!tee) {  // L: vertical arm on the left, horizontal at the bottom; star-shaped about the
+               // corner
     outline = {{0, 0}, {arm, 0}, {arm, t}, {t, t}, {t, arm}, {0, arm}};
     center = {t / 2, t / 2};
   } else {  // T: a bar on top of a stem
     const double w = arm / 2;
-    outline = {{-t / 2, 0}, {t / 2, 0}, {t / 2, arm - t}, {w, arm - t}, {w, arm}, {-w, arm}, {-w, arm - t}, {-t / 2, arm - t}};
+    outline = {{-t / 2, 0}, {t / 2, 0}, {t / 2, arm - t}, {w, arm - t},
+               {w, arm},    {-w, arm},  {-w, arm - t},    {-t / 2, arm - t}};
     center = {0, arm - t / 2};
   }
   return MakeExtrusion(outline, depth, center);
@@ -189,20 +197,24 @@ std::vector<ProductModel> ProductCatalogue(const std::string& set) {
     ClosureParams round;  // 30 mm cap, 18 mm head
     out.push_back({"closure-round-30", MakeBottleClosure(round), Symmetry{true, {}}});
     ClosureParams small;
-    small.diameter = 0.022, small.height = 0.016, small.head_diameter = 0.012, small.head_height = 0.006, small.chamfer = 0.0015;
+    small.diameter = 0.022, small.height = 0.016, small.head_diameter = 0.012,
+    small.head_height = 0.006, small.chamfer = 0.0015;
     out.push_back({"closure-round-22", MakeBottleClosure(small), Symmetry{true, {}}});
     ClosureParams tall;
-    tall.diameter = 0.045, tall.height = 0.028, tall.head_diameter = 0.030, tall.head_height = 0.030;
+    tall.diameter = 0.045, tall.height = 0.028, tall.head_diameter = 0.030,
+    tall.head_height = 0.030;
     out.push_back({"closure-tall-head-45", MakeBottleClosure(tall), Symmetry{true, {}}});
     ClosureParams faceted;
     faceted.diameter = 0.036, faceted.facets = 8;
     out.push_back({"closure-faceted-36", MakeBottleClosure(faceted), discrete_z(8)});
     ClosureParams ribbed;
-    ribbed.diameter = 0.052, ribbed.height = 0.030, ribbed.head_diameter = 0.026, ribbed.head_height = 0.010, ribbed.ribs = 24;
+    ribbed.diameter = 0.052, ribbed.height = 0.030, ribbed.head_diameter = 0.026,
+    ribbed.head_height = 0.010, ribbed.ribs = 24;
     ribbed.rib_depth = 0.0012;
     out.push_back({"closure-ribbed-52", MakeBottleClosure(ribbed), discrete_z(24)});
     ClosureParams knurled;
-    knurled.diameter = 0.060, knurled.height = 0.025, knurled.head_diameter = 0.040, knurled.head_height = 0.0, knurled.ribs = 60;
+    knurled.diameter = 0.060, knurled.height = 0.025, knurled.head_diameter = 0.040,
+    knurled.head_height = 0.0, knurled.ribs = 60;
     knurled.rib_depth = 0.0005;
     out.push_back({"closure-knurled-60", MakeBottleClosure(knurled), discrete_z(60)});
   }
@@ -223,7 +235,8 @@ core::TriangleMesh MakeIrregularExtrusion(uint64_t seed, double size) {
   std::vector<Eigen::Vector2d> outline;
   for (int i = 0; i < n; ++i) {
     const double a = 2 * kPi * (i + rng.Uniform(-0.3, 0.3)) / n;
-    const double radius = 0.5 * size * (i % 2 == 0 ? rng.Uniform(0.75, 1.0) : rng.Uniform(0.35, 0.7));
+    const double radius =
+        0.5 * size * (i % 2 == 0 ? rng.Uniform(0.75, 1.0) : rng.Uniform(0.35, 0.7));
     outline.emplace_back(radius * std::cos(a), radius * std::sin(a));
   }
   return MakeExtrusion(outline, size * rng.Uniform(0.35, 0.6));

@@ -48,11 +48,12 @@ core::TriangleMesh MakeSuperquadricBlob(uint64_t seed, double size = 0.04);
 
 /// An L (`tee` false) or T bracket: a plate profile of the given arm length, width and thickness,
 /// extruded by `depth` (m).
-core::TriangleMesh MakeBracket(bool tee, double arm = 0.04, double thickness = 0.008, double depth = 0.02);
+core::TriangleMesh MakeBracket(bool tee, double arm = 0.04, double thickness = 0.008,
+                               double depth = 0.02);
 
 /// A model's symmetries in the BOP sense (models_info.json).
 struct Symmetry {
-  bool continuous_z{false};           ///< Rotation about the z axis through the origin.
+  bool continuous_z{false};               ///< Rotation about the z axis through the origin.
   std::vector<Eigen::Matrix4d> discrete;  ///< Transforms (metres), identity excluded.
 };
 

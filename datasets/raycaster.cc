@@ -34,16 +34,18 @@ int Raycaster::Add(const core::TriangleMesh& mesh, const core::Pose& X_CO) {
   RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
   const auto nv = static_cast<size_t>(mesh.vertices.cols());
   const auto nf = static_cast<size_t>(mesh.faces.cols());
-  auto* v = static_cast<float*>(
-      rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
-  auto* f = static_cast<unsigned*>(
-      rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), nf));
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                        RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+  auto* f = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), nf));
   for (size_t i = 0; i < nv; ++i) {
     const Eigen::Vector3d p = X_CO * mesh.vertices.col(static_cast<Eigen::Index>(i));
     for (int k = 0; k < 3; ++k) v[3 * i + static_cast<size_t>(k)] = static_cast<float>(p[k]);
   }
   for (size_t i = 0; i < nf; ++i)
-    for (int k = 0; k < 3; ++k) f[3 * i + static_cast<size_t>(k)] = static_cast<unsigned>(mesh.faces(k, static_cast<Eigen::Index>(i)));
+    for (int k = 0; k < 3; ++k)
+      f[3 * i + static_cast<size_t>(k)] =
+          static_cast<unsigned>(mesh.faces(k, static_cast<Eigen::Index>(i)));
   rtcCommitGeometry(geom);
   rtcAttachGeometryByID(impl_->scene, geom, static_cast<unsigned>(impl_->count));
   rtcReleaseGeometry(geom);
@@ -52,7 +54,8 @@ int Raycaster::Add(const core::TriangleMesh& mesh, const core::Pose& X_CO) {
 
 void Raycaster::Commit() { rtcCommitScene(impl_->scene); }
 
-void Raycaster::Cast(const Eigen::Matrix3Xf& o, const Eigen::Matrix3Xf& d, std::vector<RayHit>& hits, float tnear) const {
+void Raycaster::Cast(const Eigen::Matrix3Xf& o, const Eigen::Matrix3Xf& d,
+                     std::vector<RayHit>& hits, float tnear) const {
   const auto n = static_cast<size_t>(o.cols());
   hits.assign(n, RayHit{});
   RTCIntersectContext context;
@@ -88,8 +91,8 @@ void Raycaster::Cast(const Eigen::Matrix3Xf& o, const Eigen::Matrix3Xf& d, std::
   }
 }
 
-void Raycaster::CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<float, 3, 16>& d, int count,
-                             std::array<RayHit, 16>& hits) const {
+void Raycaster::CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<float, 3, 16>& d,
+                             int count, std::array<RayHit, 16>& hits) const {
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   for (int i = 0; i < 16; ++i) {
@@ -121,17 +124,21 @@ void Raycaster::CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<
   }
 }
 
-RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& k, const core::Pose& X_CK) {
+RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& k,
+                        const core::Pose& X_CK) {
   RenderedView view;
   RenderView(scene, k, X_CK, view);
   return view;
 }
 
-void RenderView(const Raycaster& scene, const core::CameraIntrinsics& k, const core::Pose& X_CK, RenderedView& view) {
+void RenderView(const Raycaster& scene, const core::CameraIntrinsics& k, const core::Pose& X_CK,
+                RenderedView& view) {
   const auto reshape = [&k](auto& image) {
-    if (image.width != k.width || image.height != k.height) image = std::decay_t<decltype(image)>(k.width, k.height);
+    if (image.width != k.width || image.height != k.height)
+      image = std::decay_t<decltype(image)>(k.width, k.height);
   };
-  reshape(view.depth), reshape(view.labels), reshape(view.cos_incidence);  // every pixel is written below
+  reshape(view.depth), reshape(view.labels),
+      reshape(view.cos_incidence);  // every pixel is written below
   const Eigen::Matrix3f R = X_CK.linear().cast<float>();
   const Eigen::Vector3f origin = X_CK.translation().cast<float>();
   // 4 x 4 pixel tiles as SIMD packets of 16 coherent rays.

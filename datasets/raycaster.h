@@ -13,8 +13,8 @@ namespace stablegrasp::datasets {
 
 /// One ray-cast result. geometry < 0 means no hit.
 struct RayHit {
-  float distance{0};            ///< Along the (not necessarily unit) direction: p = o + distance * d.
-  int geometry{-1};             ///< Id returned by Raycaster::Add.
+  float distance{0};  ///< Along the (not necessarily unit) direction: p = o + distance * d.
+  int geometry{-1};   ///< Id returned by Raycaster::Add.
   int triangle{-1};
   Eigen::Vector3f normal{0, 0, 0};  ///< Unit geometric normal in the cell frame (either side).
 };
@@ -34,29 +34,32 @@ class Raycaster {
   void Commit();
 
   /// Casts rays (cell frame), `tnear` off the origin. `hits` is resized to `origins.cols()`.
-  void Cast(const Eigen::Matrix3Xf& origins, const Eigen::Matrix3Xf& directions, std::vector<RayHit>& hits,
-            float tnear = 0.0f) const;
+  void Cast(const Eigen::Matrix3Xf& origins, const Eigen::Matrix3Xf& directions,
+            std::vector<RayHit>& hits, float tnear = 0.0f) const;
 
   /// Casts 16 rays sharing one origin as a SIMD packet (4 x 4 pixel tiles are coherent);
   /// `count` <= 16 of them are valid.
-  void CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<float, 3, 16>& directions, int count,
-                    std::array<RayHit, 16>& hits) const;
+  void CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<float, 3, 16>& directions,
+                    int count, std::array<RayHit, 16>& hits) const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
-/// What a camera sees: z-depth and the geometry id per pixel, and the cosine of the incidence angle.
+/// What a camera sees: z-depth and the geometry id per pixel, and the cosine of the incidence
+/// angle.
 struct RenderedView {
-  core::DepthImage depth;       ///< m along the optical axis; 0 where nothing is hit.
-  core::LabelImage labels;      ///< Geometry id per pixel, -1 for no hit.
+  core::DepthImage depth;            ///< m along the optical axis; 0 where nothing is hit.
+  core::LabelImage labels;           ///< Geometry id per pixel, -1 for no hit.
   core::Image<float> cos_incidence;  ///< |cos| between the pixel ray and the surface normal.
 };
 
 /// Renders the view of a camera at X_CK (pixel centres; distortion respected through Ray()).
-RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera, const core::Pose& X_CK);
+RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera,
+                        const core::Pose& X_CK);
 /// The same into `view`, reusing its memory when the size matches (for repeated renders).
-void RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera, const core::Pose& X_CK, RenderedView& view);
+void RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera,
+                const core::Pose& X_CK, RenderedView& view);
 
 }  // namespace stablegrasp::datasets

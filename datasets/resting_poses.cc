@@ -20,8 +20,8 @@ double SolidAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eige
 
 }  // namespace
 
-std::vector<RestingPose> ComputeRestingPoses(const core::TriangleMesh& mesh, const Eigen::Vector3d& com,
-                                             double min_margin) {
+std::vector<RestingPose> ComputeRestingPoses(const core::TriangleMesh& mesh,
+                                             const Eigen::Vector3d& com, double min_margin) {
   std::vector<RestingPose> poses, marginal;
   for (const HullFacet& facet : ConvexHullFacets(mesh.vertices)) {
     const Eigen::Vector3d& n = facet.normal;
@@ -35,8 +35,9 @@ std::vector<RestingPose> ComputeRestingPoses(const core::TriangleMesh& mesh, con
     double omega = 0;
     const auto& P = facet.vertices;
     for (size_t i = 1; i + 1 < order.size(); ++i)
-      omega += SolidAngle(P[static_cast<size_t>(order[0])] - com, P[static_cast<size_t>(order[i])] - com,
-                          P[static_cast<size_t>(order[i + 1])] - com);
+      omega +=
+          SolidAngle(P[static_cast<size_t>(order[0])] - com, P[static_cast<size_t>(order[i])] - com,
+                     P[static_cast<size_t>(order[i + 1])] - com);
     RestingPose pose;
     pose.normal_O = n;
     pose.margin = margin;
@@ -50,7 +51,8 @@ std::vector<RestingPose> ComputeRestingPoses(const core::TriangleMesh& mesh, con
   double total = 0;
   for (const auto& p : poses) total += p.probability;
   for (auto& p : poses) p.probability /= total;
-  std::sort(poses.begin(), poses.end(), [](const auto& a, const auto& b) { return a.probability > b.probability; });
+  std::sort(poses.begin(), poses.end(),
+            [](const auto& a, const auto& b) { return a.probability > b.probability; });
   return poses;
 }
 

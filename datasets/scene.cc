@@ -28,7 +28,8 @@ core::TriangleMesh Translated(core::TriangleMesh m, const Eigen::Vector3d& t) {
 /// Convex footprint (xy) of a posed mesh.
 std::vector<Eigen::Vector2d> Footprint(const core::TriangleMesh& mesh, const core::Pose& X_CO) {
   std::vector<Eigen::Vector2d> pts;
-  for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i) pts.push_back((X_CO * mesh.vertices.col(i)).head<2>());
+  for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i)
+    pts.push_back((X_CO * mesh.vertices.col(i)).head<2>());
   std::vector<Eigen::Vector2d> hull;
   for (int i : core::ConvexHull2D(pts)) hull.push_back(pts[static_cast<size_t>(i)]);
   return hull;
@@ -43,8 +44,10 @@ double Gap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vecto
       const Eigen::Vector2d e = (*poly)[(i + 1) % n] - (*poly)[i];
       const Eigen::Vector2d axis = Eigen::Vector2d(e.y(), -e.x()).normalized();
       double amin = 1e9, amax = -1e9, bmin = 1e9, bmax = -1e9;
-      for (const auto& p : a) amin = std::min(amin, axis.dot(p)), amax = std::max(amax, axis.dot(p));
-      for (const auto& p : b) bmin = std::min(bmin, axis.dot(p)), bmax = std::max(bmax, axis.dot(p));
+      for (const auto& p : a)
+        amin = std::min(amin, axis.dot(p)), amax = std::max(amax, axis.dot(p));
+      for (const auto& p : b)
+        bmin = std::min(bmin, axis.dot(p)), bmax = std::max(bmax, axis.dot(p));
       best = std::max(best, std::max(bmin - amax, amin - bmax));
     }
   }
@@ -66,25 +69,30 @@ core::Image<float> GaussianBlur(const core::Image<float>& in, double sigma) {
   const int r = std::max(1, static_cast<int>(std::ceil(3 * sigma)));
   std::vector<float> w(static_cast<size_t>(2 * r + 1));
   float total = 0;
-  for (int i = -r; i <= r; ++i) total += w[static_cast<size_t>(i + r)] = static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (int i = -r; i <= r; ++i)
+    total += w[static_cast<size_t>(i + r)] =
+        static_cast<float>(std::exp(-0.5 * i * i / (sigma * sigma)));
   for (auto& v : w) v /= total;
   core::Image<float> tmp(in.width, in.height), out(in.width, in.height);
   for (int y = 0; y < in.height; ++y)
     for (int x = 0; x < in.width; ++x) {
       float acc = 0;
-      for (int i = -r; i <= r; ++i) acc += w[static_cast<size_t>(i + r)] * in.at(std::clamp(x + i, 0, in.width - 1), y);
+      for (int i = -r; i <= r; ++i)
+        acc += w[static_cast<size_t>(i + r)] * in.at(std::clamp(x + i, 0, in.width - 1), y);
       tmp.at(x, y) = acc;
     }
   for (int y = 0; y < in.height; ++y)
     for (int x = 0; x < in.width; ++x) {
       float acc = 0;
-      for (int i = -r; i <= r; ++i) acc += w[static_cast<size_t>(i + r)] * tmp.at(x, std::clamp(y + i, 0, in.height - 1));
+      for (int i = -r; i <= r; ++i)
+        acc += w[static_cast<size_t>(i + r)] * tmp.at(x, std::clamp(y + i, 0, in.height - 1));
       out.at(x, y) = acc;
     }
   return out;
 }
 
-bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC, const Eigen::Vector3d& p_C) {
+bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC,
+               const Eigen::Vector3d& p_C) {
   const Eigen::Vector3d p = X_KC * p_C;
   if (p.z() <= 0.05) return false;
   const Eigen::Vector2d uv = k.Project(p);
@@ -93,7 +101,8 @@ bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC, const Ei
 
 /// Resting poses that a symmetry of the model maps onto each other rest the same way (up to yaw):
 /// keep the first of each class with the class's total probability.
-std::vector<RestingPose> MergeSymmetricRests(const std::vector<RestingPose>& rests, const Symmetry& sym) {
+std::vector<RestingPose> MergeSymmetricRests(const std::vector<RestingPose>& rests,
+                                             const Symmetry& sym) {
   auto same = [&](const RestingPose& a, const RestingPose& b) {
     if (std::abs(a.height - b.height) > 1e-6) return false;
     if (sym.continuous_z) return std::abs(a.normal_O.z() - b.normal_O.z()) < 1e-4;
@@ -103,11 +112,15 @@ std::vector<RestingPose> MergeSymmetricRests(const std::vector<RestingPose>& res
   };
   std::vector<RestingPose> out;
   for (const auto& r : rests) {
-    auto it = std::find_if(out.begin(), out.end(), [&](const RestingPose& q) { return same(q, r); });
-    if (it == out.end()) out.push_back(r);
-    else it->probability += r.probability;
+    auto it =
+        std::find_if(out.begin(), out.end(), [&](const RestingPose& q) { return same(q, r); });
+    if (it == out.end())
+      out.push_back(r);
+    else
+      it->probability += r.probability;
   }
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.probability > b.probability; });
+  std::sort(out.begin(), out.end(),
+            [](const auto& a, const auto& b) { return a.probability > b.probability; });
   return out;
 }
 
@@ -116,8 +129,10 @@ std::vector<RestingPose> MergeSymmetricRests(const std::vector<RestingPose>& res
 PreparedModel PrepareModel(ProductModel model) {
   PreparedModel p;
   p.center_of_mass = ComputeMassProperties(model.mesh).center_of_mass;
-  p.resting_poses = MergeSymmetricRests(ComputeRestingPoses(model.mesh, p.center_of_mass), model.symmetry);
-  core::ThrowInputErrorUnless(!p.resting_poses.empty(), "model '" + model.name + "' has no stable resting pose");
+  p.resting_poses =
+      MergeSymmetricRests(ComputeRestingPoses(model.mesh, p.center_of_mass), model.symmetry);
+  core::ThrowInputErrorUnless(!p.resting_poses.empty(),
+                              "model '" + model.name + "' has no stable resting pose");
   p.model = std::move(model);
   return p;
 }
@@ -131,20 +146,24 @@ std::vector<PreparedModel> PrepareCatalogue(const std::string& set) {
 std::vector<core::TriangleMesh> BeltMeshes(const Belt& b) {
   std::vector<core::TriangleMesh> out;
   const double thick = 0.01;
-  out.push_back(Translated(MakeBox({6.0, 6.0, 0.02}), {0, 0, -b.floor_depth - 0.01}));            // floor
-  out.push_back(Translated(MakeBox({b.length, b.width, thick}), {0, 0, -thick / 2}));              // belt top at z = 0
+  out.push_back(Translated(MakeBox({6.0, 6.0, 0.02}), {0, 0, -b.floor_depth - 0.01}));  // floor
+  out.push_back(
+      Translated(MakeBox({b.length, b.width, thick}), {0, 0, -thick / 2}));  // belt top at z = 0
   for (const double side : {1.0, -1.0})
-    out.push_back(Translated(MakeBox({b.length, b.rail_width, b.rail_height + thick}),
-                             {0, side * (b.width + b.rail_width) / 2, (b.rail_height - thick) / 2}));
+    out.push_back(
+        Translated(MakeBox({b.length, b.rail_width, b.rail_height + thick}),
+                   {0, side * (b.width + b.rail_width) / 2, (b.rail_height - thick) / 2}));
   return out;
 }
 
 Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& p, core::Rng& rng) {
   core::ThrowInputErrorUnless(!models.empty(), "no product models to place");
-  core::ThrowInputErrorUnless(p.min_objects >= 1 && p.max_objects >= p.min_objects && p.max_objects <= 20,
-                              "objects per scene must be a range within 1..20");
+  core::ThrowInputErrorUnless(
+      p.min_objects >= 1 && p.max_objects >= p.min_objects && p.max_objects <= 20,
+      "objects per scene must be a range within 1..20");
   core::ThrowInputErrorUnless(p.clutter >= 0 && p.clutter <= 1, "clutter must be in 0..1");
-  core::ThrowInputErrorUnless(p.min_height > 0.2 && p.max_height >= p.min_height, "camera heights must be > 0.2 m");
+  core::ThrowInputErrorUnless(p.min_height > 0.2 && p.max_height >= p.min_height,
+                              "camera heights must be > 0.2 m");
   Scene scene;
   scene.belt = p.belt;
   scene.camera = core::CameraIntrinsics::Preset(p.camera);
@@ -179,7 +198,8 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
       for (const auto& q : fp) lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
       const Eigen::Vector2d half = 0.5 * (hi - lo), mid = 0.5 * (hi + lo);
       if (half.x() > x_max || half.y() > y_max) continue;
-      Eigen::Vector2d at(rng.Uniform(-x_max + half.x(), x_max - half.x()), rng.Uniform(-y_max + half.y(), y_max - half.y()));
+      Eigen::Vector2d at(rng.Uniform(-x_max + half.x(), x_max - half.x()),
+                         rng.Uniform(-y_max + half.y(), y_max - half.y()));
       const bool touch = !footprints.empty() && rng.Uniform() < p.clutter;
       auto shifted = [&](const Eigen::Vector2d& c) {
         std::vector<Eigen::Vector2d> s = fp;
@@ -193,7 +213,8 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
       };
       if (touch) {
         // Slide from `at` towards a random placed product until the footprints (nearly) touch.
-        const auto& target = footprints[static_cast<size_t>(rng.Index(static_cast<int>(footprints.size())))];
+        const auto& target =
+            footprints[static_cast<size_t>(rng.Index(static_cast<int>(footprints.size())))];
         Eigen::Vector2d goal = Eigen::Vector2d::Zero();
         for (const auto& q : target) goal += q / static_cast<double>(target.size());
         if (min_gap(shifted(at)) <= 0) continue;
@@ -208,7 +229,8 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
       const double gap = min_gap(s);
       if (gap <= (touch ? 0.0 : p.min_gap)) continue;
       bool inside = true;
-      for (const auto& q : s) inside = inside && std::abs(q.x()) <= x_max && std::abs(q.y()) <= y_max;
+      for (const auto& q : s)
+        inside = inside && std::abs(q.x()) <= x_max && std::abs(q.y()) <= y_max;
       if (!inside) continue;
       obj.X_CO.translation().head<2>() += at - mid;
       footprints.push_back(s);
@@ -217,8 +239,8 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
     }
     if (!placed) {
       std::ostringstream msg;
-      msg << "cannot place product " << n + 1 << " of " << count << " on the belt after " << p.max_tries
-          << " tries: use fewer --objects or a lower --clutter";
+      msg << "cannot place product " << n + 1 << " of " << count << " on the belt after "
+          << p.max_tries << " tries: use fewer --objects or a lower --clutter";
       throw core::InputError(msg.str());
     }
   }
@@ -229,26 +251,32 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
     const double tilt = rng.Uniform(0, p.max_tilt_deg) * std::numbers::pi / 180;
     const double azimuth = rng.Uniform(-std::numbers::pi, std::numbers::pi);
     const Eigen::Vector3d target(rng.Uniform(-0.02, 0.02), rng.Uniform(-0.02, 0.02), 0);
-    const Eigen::Vector3d eye = target + h * Eigen::Vector3d(std::tan(tilt) * std::cos(azimuth), std::tan(tilt) * std::sin(azimuth), 1);
+    const Eigen::Vector3d eye = target + h * Eigen::Vector3d(std::tan(tilt) * std::cos(azimuth),
+                                                             std::tan(tilt) * std::sin(azimuth), 1);
     const core::Pose X_CK = LookAt(eye, target, rng.Uniform(-0.1, 0.1));
     const core::Pose X_KC = X_CK.inverse();
     bool sees = true;
     for (const double sx : {-1.0, 1.0})
-      for (const double sy : {-1.0, 1.0}) sees = sees && SeesPoint(scene.camera, X_KC, {sx * x_max, sy * (row + p.tag_size / 2), 0});
+      for (const double sy : {-1.0, 1.0})
+        sees = sees && SeesPoint(scene.camera, X_KC, {sx * x_max, sy * (row + p.tag_size / 2), 0});
     if (!sees) continue;
     scene.X_CK = X_CK;
     return scene;
   }
-  throw core::InputError("no camera pose in the given height/tilt ranges sees the belt and the tag rows: lower the camera tilt or raise its height");
+  throw core::InputError(
+      "no camera pose in the given height/tilt ranges sees the belt and the tag rows: lower the "
+      "camera tilt or raise its height");
 }
 
-SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& models, const DepthNoiseParams& noise,
-                       core::Rng& rng, double gray_blur_px, double gray_noise) {
+SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& models,
+                       const DepthNoiseParams& noise, core::Rng& rng, double gray_blur_px,
+                       double gray_noise) {
   const core::CameraIntrinsics& k = scene.camera;
   Raycaster caster;
   const std::vector<core::TriangleMesh> belt = BeltMeshes(scene.belt);
   for (const auto& m : belt) caster.Add(m, core::Pose::Identity());
-  for (const auto& o : scene.objects) caster.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
+  for (const auto& o : scene.objects)
+    caster.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
   caster.Commit();
 
   SceneFrame frame;
@@ -256,7 +284,8 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
   frame.depth_true = view.depth;
   frame.labels = core::LabelImage(k.width, k.height, -1);
   for (size_t i = 0; i < view.labels.data.size(); ++i)
-    if (view.labels.data[i] >= kBeltGeometries) frame.labels.data[i] = view.labels.data[i] - kBeltGeometries;
+    if (view.labels.data[i] >= kBeltGeometries)
+      frame.labels.data[i] = view.labels.data[i] - kBeltGeometries;
   frame.depth = ApplyDepthNoise(view, k, noise, rng);
 
   // Objects alone: full-silhouette pixel counts and boxes (for visible fractions).
@@ -280,23 +309,27 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
       box.x1 = std::max(box.x1, static_cast<int>(std::ceil(uv.x())) + 4);
       box.y1 = std::max(box.y1, static_cast<int>(std::ceil(uv.y())) + 4);
     }
-    box = {std::max(box.x0, 0), std::max(box.y0, 0), std::min(box.x1, k.width), std::min(box.y1, k.height)};
+    box = {std::max(box.x0, 0), std::max(box.y0, 0), std::min(box.x1, k.width),
+           std::min(box.y1, k.height)};
     int count = 0, x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
     const int w = std::max(box.x1 - box.x0, 0);
     Eigen::Matrix3Xf origins(3, w), dirs(3, w);
     origins.colwise() = scene.X_CK.translation().cast<float>();
     std::vector<RayHit> hits;
     for (int y = box.y0; y < box.y1 && w > 0; ++y) {
-      for (int i = 0; i < w; ++i) dirs.col(i) = (scene.X_CK.linear() * k.Ray({box.x0 + i, y})).cast<float>();
+      for (int i = 0; i < w; ++i)
+        dirs.col(i) = (scene.X_CK.linear() * k.Ray({box.x0 + i, y})).cast<float>();
       alone.Cast(origins, dirs, hits);
       for (int i = 0; i < w; ++i) {
         if (hits[static_cast<size_t>(i)].geometry < 0) continue;
         const int x = box.x0 + i;
-        ++count, x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+        ++count, x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x),
+                 y1 = std::max(y1, y);
       }
     }
     frame.px_count_all.push_back(count);
-    frame.bbox_obj.push_back(count > 0 ? std::array<int, 4>{x0, y0, x1 - x0 + 1, y1 - y0 + 1} : std::array<int, 4>{-1, -1, 0, 0});
+    frame.bbox_obj.push_back(count > 0 ? std::array<int, 4>{x0, y0, x1 - x0 + 1, y1 - y0 + 1}
+                                       : std::array<int, 4>{-1, -1, 0, 0});
   }
 
   // Grey image: 2 x 2 supersampling, Lambertian shading, the tag board on the belt.
@@ -312,14 +345,18 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
   std::vector<RayHit> hits;
   for (int y = 0; y < k.height; ++y) {
     for (int x = 0; x < k.width; ++x)
-      for (int s = 0; s < 4; ++s) d.col(4 * x + s) = R * k.Ray({x + offsets[s][0], y + offsets[s][1]}).cast<float>();
+      for (int s = 0; s < 4; ++s)
+        d.col(4 * x + s) = R * k.Ray({x + offsets[s][0], y + offsets[s][1]}).cast<float>();
     caster.Cast(o, d, hits);
     for (int x = 0; x < k.width; ++x) {
       double sum = 0;
       for (int s = 0; s < 4; ++s) {
         const RayHit& h = hits[static_cast<size_t>(4 * x + s)];
         if (h.geometry < 0) continue;
-        float albedo = h.geometry == 0 ? 0.25f : h.geometry == 1 ? 0.42f : h.geometry < kBeltGeometries ? 0.6f : 0.78f;
+        float albedo = h.geometry == 0                ? 0.25f
+                       : h.geometry == 1              ? 0.42f
+                       : h.geometry < kBeltGeometries ? 0.6f
+                                                      : 0.78f;
         if (h.geometry == 1) {
           const Eigen::Vector3f p = eye + h.distance * d.col(4 * x + s);
           const float t = texture.Sample(p.cast<double>());
@@ -337,7 +374,8 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
   if (gray_blur_px > 0) radiance = GaussianBlur(radiance, gray_blur_px);
   frame.gray = core::GrayImage(k.width, k.height);
   for (size_t i = 0; i < radiance.data.size(); ++i)
-    frame.gray.data[i] = static_cast<uint8_t>(std::clamp(std::lround(radiance.data[i] + gray_noise * rng.Normal()), 0L, 255L));
+    frame.gray.data[i] = static_cast<uint8_t>(
+        std::clamp(std::lround(radiance.data[i] + gray_noise * rng.Normal()), 0L, 255L));
   return frame;
 }
 

@@ -70,9 +70,9 @@ core::SurfaceNodes PoissonNodes(const core::TriangleMesh& mesh, const NodeParams
   std::vector<Eigen::Vector3d> pos, nrm;
   for (long i = 0; i < candidates; ++i) {
     const double t = rng.Uniform() * total;
-    const auto f = static_cast<Eigen::Index>(
-        std::min<size_t>(std::upper_bound(cumulative.begin(), cumulative.end(), t) - cumulative.begin(),
-                         cumulative.size() - 1));
+    const auto f = static_cast<Eigen::Index>(std::min<size_t>(
+        std::upper_bound(cumulative.begin(), cumulative.end(), t) - cumulative.begin(),
+        cumulative.size() - 1));
     double u = rng.Uniform(), v = rng.Uniform();
     if (u + v > 1) u = 1 - u, v = 1 - v;
     const Eigen::Vector3d a = mesh.vertices.col(mesh.faces(0, f));
@@ -111,8 +111,9 @@ core::SurfaceNodes PoissonNodes(const core::TriangleMesh& mesh, const NodeParams
 
 core::SurfaceNodes SampleSurfaceNodes(const core::TriangleMesh& mesh, const NodeParams& params) {
   if (params.mode == NodeMode::kVertices) return VertexNodes(mesh);
-  core::ThrowInputErrorUnless(std::isfinite(params.spacing) && params.spacing > 0,
-                              "node spacing must be positive, got " + std::to_string(params.spacing));
+  core::ThrowInputErrorUnless(
+      std::isfinite(params.spacing) && params.spacing > 0,
+      "node spacing must be positive, got " + std::to_string(params.spacing));
   return PoissonNodes(mesh, params);
 }
 

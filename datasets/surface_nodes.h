@@ -15,13 +15,14 @@ enum class NodeMode {
 
 struct NodeParams {
   NodeMode mode{NodeMode::kResample};
-  double spacing{0.0015};     ///< m, minimum distance between resampled nodes.
-  uint64_t seed{1};           ///< Seed of the resampling.
-  int max_nodes{200000};      ///< Refuse a spacing that would give more nodes than this.
+  double spacing{0.0015};  ///< m, minimum distance between resampled nodes.
+  uint64_t seed{1};        ///< Seed of the resampling.
+  int max_nodes{200000};   ///< Refuse a spacing that would give more nodes than this.
 };
 
 /// Samples nodes on `mesh` (metres, outward faces).
 /// @throws core::InputError for a non-positive spacing or one that would exceed max_nodes.
-core::SurfaceNodes SampleSurfaceNodes(const core::TriangleMesh& mesh, const NodeParams& params = {});
+core::SurfaceNodes SampleSurfaceNodes(const core::TriangleMesh& mesh,
+                                      const NodeParams& params = {});
 
 }  // namespace stablegrasp::datasets

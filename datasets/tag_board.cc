@@ -22,8 +22,10 @@ FamilyPtr CreateFamily(const std::string& name) {
   if (name == "tag36h11") return FamilyPtr(tag36h11_create(), tag36h11_destroy);
   if (name == "tag25h9") return FamilyPtr(tag25h9_create(), tag25h9_destroy);
   if (name == "tag16h5") return FamilyPtr(tag16h5_create(), tag16h5_destroy);
-  if (name == "tagStandard41h12") return FamilyPtr(tagStandard41h12_create(), tagStandard41h12_destroy);
-  throw core::InputError("unknown tag family '" + name + "': use tag36h11, tag25h9, tag16h5 or tagStandard41h12");
+  if (name == "tagStandard41h12")
+    return FamilyPtr(tagStandard41h12_create(), tagStandard41h12_destroy);
+  throw core::InputError("unknown tag family '" + name +
+                         "': use tag36h11, tag25h9, tag16h5 or tagStandard41h12");
 }
 
 }  // namespace
@@ -43,13 +45,14 @@ core::GrayImage TagBitmap(const std::string& family, int id, int* border_cells) 
 }
 
 std::array<Eigen::Vector3d, 4> TagCorners_T(double s) {
-  return {Eigen::Vector3d(-s / 2, s / 2, 0), Eigen::Vector3d(s / 2, s / 2, 0), Eigen::Vector3d(s / 2, -s / 2, 0),
-          Eigen::Vector3d(-s / 2, -s / 2, 0)};
+  return {Eigen::Vector3d(-s / 2, s / 2, 0), Eigen::Vector3d(s / 2, s / 2, 0),
+          Eigen::Vector3d(s / 2, -s / 2, 0), Eigen::Vector3d(-s / 2, -s / 2, 0)};
 }
 
-TagBoard MakeTagGrid(int rows, int cols, double tag_size, double pitch_x, double pitch_y, const std::string& family,
-                     int first_id) {
-  core::ThrowInputErrorUnless(rows >= 1 && cols >= 1, "a tag grid needs at least one row and one column");
+TagBoard MakeTagGrid(int rows, int cols, double tag_size, double pitch_x, double pitch_y,
+                     const std::string& family, int first_id) {
+  core::ThrowInputErrorUnless(rows >= 1 && cols >= 1,
+                              "a tag grid needs at least one row and one column");
   TagBoard board;
   board.family = family;
   board.tag_size = tag_size;
@@ -61,7 +64,8 @@ TagBoard MakeTagGrid(int rows, int cols, double tag_size, double pitch_x, double
       BoardTag tag;
       tag.id = id++;
       tag.X_CT.linear() = R;
-      tag.X_CT.translation() = Eigen::Vector3d((c - 0.5 * (cols - 1)) * pitch_x, (0.5 * (rows - 1) - r) * pitch_y, 0);
+      tag.X_CT.translation() =
+          Eigen::Vector3d((c - 0.5 * (cols - 1)) * pitch_x, (0.5 * (rows - 1) - r) * pitch_y, 0);
       board.tags.push_back(tag);
     }
   ValidateBoard(board);
@@ -79,7 +83,8 @@ void ValidateBoard(const TagBoard& board) {
                                 "tag id " + std::to_string(t.id) + " is not in " + board.family);
     core::ThrowInputErrorUnless(std::find(ids.begin(), ids.end(), t.id) == ids.end(),
                                 "tag id " + std::to_string(t.id) + " appears twice on the board");
-    core::ThrowInputErrorUnless(t.X_CT.matrix().allFinite(), "tag " + std::to_string(t.id) + " has a non-finite pose");
+    core::ThrowInputErrorUnless(t.X_CT.matrix().allFinite(),
+                                "tag " + std::to_string(t.id) + " has a non-finite pose");
     ids.push_back(t.id);
   }
 }
@@ -102,7 +107,8 @@ float BoardTexture::Sample(const Eigen::Vector3d& p_C) const {
     if (std::abs(p.x()) >= half || std::abs(p.y()) >= half) continue;
     const int col = static_cast<int>(std::floor((p.x() + half) / t.cell));
     const int row = static_cast<int>(std::floor((p.y() + half) / t.cell));
-    return t.bitmap.at(std::min(col, t.bitmap.width - 1), std::min(row, t.bitmap.height - 1)) / 255.0f;
+    return t.bitmap.at(std::min(col, t.bitmap.width - 1), std::min(row, t.bitmap.height - 1)) /
+           255.0f;
   }
   return -1.0f;
 }

@@ -10,15 +10,16 @@
 namespace stablegrasp::grasp {
 
 FingerForces SolveFingerForces(const core::Points3& positions, const core::Points3& normals,
-                               const Eigen::Vector3d& com, const Eigen::Vector3d& gravity, double mu,
-                               int edges, double mass, double g) {
+                               const Eigen::Vector3d& com, const Eigen::Vector3d& gravity,
+                               double mu, int edges, double mass, double g) {
   FingerForces out;
   const int n = static_cast<int>(positions.cols());
   const int k = n * edges;
   // Torques scaled by 1 / (largest lever arm) for conditioning; a zero torque stays zero.
   const double arm = (positions.colwise() - com).colwise().norm().maxCoeff();
   Wrenches w = PrimitiveWrenches(positions, normals, com, mu, edges, arm > 0 ? 1.0 / arm : 1.0);
-  w = w.unaryExpr([](double v) { return std::abs(v) < 1e-12 ? 0.0 : v; });  // rounding noise upsets scaling
+  w = w.unaryExpr(
+      [](double v) { return std::abs(v) < 1e-12 ? 0.0 : v; });  // rounding noise upsets scaling
   const Eigen::Vector3d weight = mass * g * gravity.normalized();
   const double normal_per_unit = 1.0 / std::sqrt(1.0 + mu * mu);  // inward component of an edge
 
@@ -42,7 +43,8 @@ FingerForces SolveFingerForces(const core::Points3& positions, const core::Point
   }
   for (int i = 0; i < n; ++i) {  // normal_i - s <= 0
     glp_set_row_bnds(lp.get(), 7 + i, GLP_UP, 0.0, 0.0);
-    for (int e = 0; e < edges; ++e) ia.push_back(7 + i), ja.push_back(i * edges + e + 1), ar.push_back(normal_per_unit);
+    for (int e = 0; e < edges; ++e)
+      ia.push_back(7 + i), ja.push_back(i * edges + e + 1), ar.push_back(normal_per_unit);
     ia.push_back(7 + i), ja.push_back(k + 1), ar.push_back(-1.0);
   }
   glp_load_matrix(lp.get(), static_cast<int>(ia.size()) - 1, ia.data(), ja.data(), ar.data());

@@ -59,7 +59,8 @@ class Tableau {
         const double a = at(i, enter);
         if (a <= 1e-11) continue;
         const double q = rhs(i) / a;
-        if (leave < 0 || q < ratio - 1e-14 || (std::abs(q - ratio) <= 1e-14 && basis(i) < basis(leave))) {
+        if (leave < 0 || q < ratio - 1e-14 ||
+            (std::abs(q - ratio) <= 1e-14 && basis(i) < basis(leave))) {
           leave = i;
           ratio = q;
         }

@@ -6,7 +6,8 @@
 namespace stablegrasp::grasp {
 
 Eigen::Vector3d TangentOf(const Eigen::Vector3d& n) {
-  const Eigen::Vector3d seed = std::abs(n.x()) < 0.6 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d seed =
+      std::abs(n.x()) < 0.6 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   return (seed - seed.dot(n) * n).normalized();
 }
 

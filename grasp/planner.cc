@@ -41,7 +41,8 @@ void SortSmall(Nodes& a, int n, Less less) {
   for (int i = 1; i < n; ++i) {
     const int v = a[static_cast<size_t>(i)];
     int j = i - 1;
-    for (; j >= 0 && less(v, a[static_cast<size_t>(j)]); --j) a[static_cast<size_t>(j + 1)] = a[static_cast<size_t>(j)];
+    for (; j >= 0 && less(v, a[static_cast<size_t>(j)]); --j)
+      a[static_cast<size_t>(j + 1)] = a[static_cast<size_t>(j)];
     a[static_cast<size_t>(j + 1)] = v;
   }
 }
@@ -94,8 +95,10 @@ class Evaluator {
     SortSmall(ind.nodes, n_, [this](int a, int b) { return angle(a) < angle(b); });
     ind.key = SortedKey(ind.nodes, n_);
     std::array<Eigen::Vector2d, kMaxFingers> pts;
-    for (int i = 0; i < n_; ++i) pts[static_cast<size_t>(i)] = uv_[static_cast<size_t>(ind.nodes[i])];
-    ind.ssm = StaticStabilityMargin(std::span<const Eigen::Vector2d>(pts.data(), static_cast<size_t>(n_)), com2_);
+    for (int i = 0; i < n_; ++i)
+      pts[static_cast<size_t>(i)] = uv_[static_cast<size_t>(ind.nodes[i])];
+    ind.ssm = StaticStabilityMargin(
+        std::span<const Eigen::Vector2d>(pts.data(), static_cast<size_t>(n_)), com2_);
     ind.hand_ok = HandOk(ind.nodes);
     ind.closure = false;
     ind.tier = ind.hand_ok ? 1 : 0;
@@ -137,7 +140,8 @@ class Evaluator {
     const core::Points3 nrm = Gather(nodes, p_.nodes.normals);
     if (criterion_ == ClosureCriterion::kProjectedCones)
       return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity, p_.mu, p_.cone_edges);
-    return TestForceClosure(PrimitiveWrenches(pos, nrm, p_.center_of_mass, p_.mu, p_.cone_edges, torque_scale_))
+    return TestForceClosure(
+               PrimitiveWrenches(pos, nrm, p_.center_of_mass, p_.mu, p_.cone_edges, torque_scale_))
         .force_closure;
   }
 
@@ -173,7 +177,8 @@ std::vector<std::vector<int>> NearbyNodes(const core::Points3& pts, int k) {
   const Eigen::Vector3d lo = pts.rowwise().minCoeff(), hi = pts.rowwise().maxCoeff();
   const double extent = std::max((hi - lo).maxCoeff(), 1e-12);
   // Surface nodes: about count * (h / extent)^2 per cell; aim for ~k in the 3x3x3 block.
-  const double h = std::max(extent * std::sqrt(static_cast<double>(k) / (3.0 * count)), extent * 1e-6);
+  const double h =
+      std::max(extent * std::sqrt(static_cast<double>(k) / (3.0 * count)), extent * 1e-6);
   auto cell = [&](const Eigen::Vector3d& x) {
     return Eigen::Vector3i(((x - lo) / h).array().floor().cast<int>());
   };
@@ -211,7 +216,8 @@ bool HasDuplicate(const Nodes& nodes, int n, int at) {
 
 class GeneticSearch {
  public:
-  GeneticSearch(Evaluator& eval, const PlannerParams& params, Rng& rng, const core::Points3& positions)
+  GeneticSearch(Evaluator& eval, const PlannerParams& params, Rng& rng,
+                const core::Points3& positions)
       : eval_(eval), params_(params), rng_(rng), n_(eval.fingers()) {
     if (params.local_mutation > 0 && params.neighbours > 0)
       nearby_ = NearbyNodes(positions, params.neighbours);
@@ -236,7 +242,8 @@ class GeneticSearch {
     int stall = 0;
     int generation = 0;
     std::vector<Individual> children;
-    while (generation < params_.max_generations && stall < params_.stall_generations && !BudgetSpent()) {
+    while (generation < params_.max_generations && stall < params_.stall_generations &&
+           !BudgetSpent()) {
       ++generation;
       const Individual before = pop.front();
       const Individual& worst = pop.back();
@@ -246,9 +253,11 @@ class GeneticSearch {
         const Individual& a = pop[Tournament(pop.size())];
         const Individual& b = pop[Tournament(pop.size())];
         Individual child = rng_.Uniform() < params_.crossover_rate ? Crossover(a, b) : a;
-        if (rng_.Uniform() < params_.mutation_rate || SameSet(child, a) || SameSet(child, b)) Mutate(child);
+        if (rng_.Uniform() < params_.mutation_rate || SameSet(child, a) || SameSet(child, b))
+          Mutate(child);
         Repair(child, count);
-        if (members_.count(SortedKey(child.nodes, n_)) != 0) continue;  // already alive: no new information
+        if (members_.count(SortedKey(child.nodes, n_)) != 0)
+          continue;  // already alive: no new information
         eval_.Evaluate(child);
         if (child.hand_ok) {
           // Lazy closure: a child that cannot beat the worst member even if closed is dropped
@@ -261,16 +270,19 @@ class GeneticSearch {
         children.push_back(child);
       }
       pop.insert(pop.end(), children.begin(), children.end());
-      std::stable_sort(pop.begin(), pop.end(), [](const auto& x, const auto& y) { return Better(x, y); });
+      std::stable_sort(pop.begin(), pop.end(),
+                       [](const auto& x, const auto& y) { return Better(x, y); });
       while (static_cast<int>(pop.size()) > pop_size) {
         members_.erase(pop.back().key);
         pop.pop_back();
       }
       const Individual& best = pop.front();
-      const bool improved = best.tier > before.tier ||
-                            (best.tier == before.tier && best.ssm > before.ssm + params_.stall_tolerance);
+      const bool improved =
+          best.tier > before.tier ||
+          (best.tier == before.tier && best.ssm > before.ssm + params_.stall_tolerance);
       stall = improved ? 0 : stall + 1;
-      result.best_ssm_history.push_back(best.tier == 2 ? best.ssm : std::numeric_limits<double>::quiet_NaN());
+      result.best_ssm_history.push_back(best.tier == 2 ? best.ssm
+                                                       : std::numeric_limits<double>::quiet_NaN());
     }
     result.generations = generation;
     best_out = pop.front();
@@ -304,13 +316,15 @@ class GeneticSearch {
     }
     Individual child = a;
     const int cut = 1 + rng_.Index(n_ - 1);
-    for (int i = cut; i < n_; ++i) child.nodes[static_cast<size_t>(i)] = b.nodes[static_cast<size_t>((i + shift) % n_)];
+    for (int i = cut; i < n_; ++i)
+      child.nodes[static_cast<size_t>(i)] = b.nodes[static_cast<size_t>((i + shift) % n_)];
     return child;
   }
   void Mutate(Individual& child) {
     const int f = rng_.Index(n_);
     int& node = child.nodes[static_cast<size_t>(f)];
-    if (!nearby_.empty() && rng_.Uniform() < params_.local_mutation && !nearby_[static_cast<size_t>(node)].empty()) {
+    if (!nearby_.empty() && rng_.Uniform() < params_.local_mutation &&
+        !nearby_[static_cast<size_t>(node)].empty()) {
       const auto& near = nearby_[static_cast<size_t>(node)];
       node = near[static_cast<size_t>(rng_.Index(static_cast<int>(near.size())))];
     } else {
@@ -319,7 +333,8 @@ class GeneticSearch {
   }
   void Repair(Individual& child, int count) {
     for (int i = 0; i < n_; ++i)
-      while (HasDuplicate(child.nodes, n_, i)) child.nodes[static_cast<size_t>(i)] = rng_.Index(count);
+      while (HasDuplicate(child.nodes, n_, i))
+        child.nodes[static_cast<size_t>(i)] = rng_.Index(count);
   }
 
   Evaluator& eval_;
@@ -330,7 +345,8 @@ class GeneticSearch {
   std::unordered_set<Nodes, KeyHash> members_;
 };
 
-void RandomSearch(Evaluator& eval, const PlannerParams& params, Rng& rng, Individual& best, Individual& initial) {
+void RandomSearch(Evaluator& eval, const PlannerParams& params, Rng& rng, Individual& best,
+                  Individual& initial) {
   for (int64_t e = 0; e < params.max_evaluations; ++e) {
     Individual ind = RandomIndividual(rng, eval.fingers(), eval.node_count());
     eval.Evaluate(ind);
@@ -346,7 +362,8 @@ int64_t Binomial(int n, int k) {
   return r > 9e18L ? std::numeric_limits<int64_t>::max() : static_cast<int64_t>(std::llround(r));
 }
 
-bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& best, Individual& initial) {
+bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& best,
+                      Individual& initial) {
   const int n = eval.fingers(), count = eval.node_count();
   const int64_t total = Binomial(count, n);
   if (total > params.exhaustive_limit) {
@@ -397,9 +414,12 @@ Method ParseMethod(const std::string& text) {
 
 std::string ToString(Method method) {
   switch (method) {
-    case Method::kGenetic: return "ga";
-    case Method::kRandom: return "random";
-    case Method::kExhaustive: return "exhaustive";
+    case Method::kGenetic:
+      return "ga";
+    case Method::kRandom:
+      return "random";
+    case Method::kExhaustive:
+      return "exhaustive";
   }
   return "?";
 }
@@ -440,16 +460,17 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
   // Liu's check of the returned grasp: the 6-D wrench hull.
   const core::Points3 pos = eval.Gather(best.nodes, problem.nodes.positions);
   const core::Points3 nrm = eval.Gather(best.nodes, problem.nodes.normals);
-  result.hull = AnalyzeWrenchHull(
-      PrimitiveWrenches(pos, nrm, problem.center_of_mass, problem.mu, problem.cone_edges, result.torque_scale));
-  result.force_closure = best.tier == 2 && result.hull.force_closure && result.hull.epsilon >= params.min_epsilon;
+  result.hull = AnalyzeWrenchHull(PrimitiveWrenches(pos, nrm, problem.center_of_mass, problem.mu,
+                                                    problem.cone_edges, result.torque_scale));
+  result.force_closure =
+      best.tier == 2 && result.hull.force_closure && result.hull.epsilon >= params.min_epsilon;
   std::ostringstream why;
   if (best.tier == 0) {
     why << "no configuration found within the hand limits (span <= " << problem.hand.max_span
         << " m, spacing >= " << problem.hand.min_spacing << " m)";
   } else if (best.tier == 1) {
-    why << "no force-closure configuration found in " << result.evaluations << " evaluations (mu = "
-        << problem.mu << ", " << n << " fingers)";
+    why << "no force-closure configuration found in " << result.evaluations
+        << " evaluations (mu = " << problem.mu << ", " << n << " fingers)";
   } else if (!result.hull.force_closure) {
     why << "the best configuration fails the wrench-hull check: " << result.hull.reason;
   } else if (result.hull.epsilon < params.min_epsilon) {
@@ -460,7 +481,8 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
   if (problem.mass > 0)
     result.forces = SolveFingerForces(pos, nrm, problem.center_of_mass, problem.gravity, problem.mu,
                                       problem.cone_edges, problem.mass);
-  result.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  result.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 

@@ -28,15 +28,15 @@ struct PlannerParams {
   Method method{Method::kGenetic};
   ClosureCriterion criterion{ClosureCriterion::kWrench};
   uint64_t seed{1};
-  int population{300};          ///< Initial random configurations (paper: 300-500).
-  int offspring{100};           ///< Children per generation (crossover, then mutation).
-  double crossover_rate{0.9};   ///< Probability a child mixes two parents.
-  double mutation_rate{0.6};    ///< Probability a child has one contact replaced.
-  double local_mutation{0.7};   ///< Share of mutations that move to a nearby node.
-  int neighbours{12};           ///< Nearby nodes considered by a local mutation.
-  int stall_generations{100};   ///< Stop when the best SSM has not improved for this many.
-  double stall_tolerance{1e-7}; ///< m, an improvement smaller than this does not count.
-  int max_generations{3000};    ///< Hard cap on generations.
+  int population{300};           ///< Initial random configurations (paper: 300-500).
+  int offspring{100};            ///< Children per generation (crossover, then mutation).
+  double crossover_rate{0.9};    ///< Probability a child mixes two parents.
+  double mutation_rate{0.6};     ///< Probability a child has one contact replaced.
+  double local_mutation{0.7};    ///< Share of mutations that move to a nearby node.
+  int neighbours{12};            ///< Nearby nodes considered by a local mutation.
+  int stall_generations{100};    ///< Stop when the best SSM has not improved for this many.
+  double stall_tolerance{1e-7};  ///< m, an improvement smaller than this does not count.
+  int max_generations{3000};     ///< Hard cap on generations.
   /// Fitness-evaluation budget; 0 means unlimited for the GA and is invalid for random search.
   /// Exhaustive search stops at the budget and reports itself incomplete.
   int64_t max_evaluations{0};
@@ -65,10 +65,10 @@ struct PlanResult {
   int64_t evaluations{0};     ///< Fitness evaluations (SSM of a configuration).
   int64_t closure_tests{0};   ///< Closure tests actually run (lazily, see planner.cc).
   int generations{0};
-  bool complete{true};        ///< False when exhaustive search stopped at the budget.
-  double time_ms{0};          ///< Wall time of PlanGrasp, final checks included.
+  bool complete{true};                   ///< False when exhaustive search stopped at the budget.
+  double time_ms{0};                     ///< Wall time of PlanGrasp, final checks included.
   std::vector<double> best_ssm_history;  ///< Best feasible SSM per generation (GA).
-  std::string reason;         ///< Why the grasp is not force closure, empty otherwise.
+  std::string reason;                    ///< Why the grasp is not force closure, empty otherwise.
 };
 
 /// Plans a grasp. Expected failures (no force-closure configuration) come back as

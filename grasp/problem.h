@@ -13,12 +13,12 @@ struct HandLimits {
 
 /// Choose `fingers` of the nodes as fingertip contacts.
 struct GraspProblem {
-  core::SurfaceNodes nodes;                             ///< m, outward unit normals.
+  core::SurfaceNodes nodes;                                 ///< m, outward unit normals.
   Eigen::Vector3d center_of_mass{Eigen::Vector3d::Zero()};  ///< m, same frame as the nodes.
-  Eigen::Vector3d gravity{0, 0, -1};                    ///< Direction of gravity (normalised on use).
-  double mu{0.5};                                       ///< Coulomb friction coefficient, > 0.
-  int fingers{3};                                       ///< 3, 4 or 5.
-  int cone_edges{8};                                    ///< Edges of the linearised cones, >= 3.
+  Eigen::Vector3d gravity{0, 0, -1};  ///< Direction of gravity (normalised on use).
+  double mu{0.5};                     ///< Coulomb friction coefficient, > 0.
+  int fingers{3};                     ///< 3, 4 or 5.
+  int cone_edges{8};                  ///< Edges of the linearised cones, >= 3.
   HandLimits hand;
   /// 1/m, scales torques in the wrench space; 0 means 1 / (largest node distance from the centre
   /// of mass), which makes forces and torques commensurate.

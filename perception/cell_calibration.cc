@@ -1,10 +1,9 @@
 #include "perception/cell_calibration.h"
 
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core.hpp>
-
 #include <cmath>
 #include <map>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
 #include <sstream>
 
 #include "core/error.h"
@@ -30,7 +29,8 @@ core::Pose FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
 }  // namespace
 
 CellCalibration CalibrateCell(const TagDetections& detections, const datasets::TagBoard& board,
-                              const core::CameraIntrinsics& camera, const CellCalibrationParams& params) {
+                              const core::CameraIntrinsics& camera,
+                              const CellCalibrationParams& params) {
   datasets::ValidateBoard(board);
   camera.Validate();
   CellCalibration out;
@@ -58,7 +58,8 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
     }
     std::vector<cv::Point2d> px;
     for (const auto& c : d.corners) px.emplace_back(c.x(), c.y());
-    if (camera.distorted()) cv::undistortPoints(std::vector<cv::Point2d>(px), px, K, dist, cv::noArray(), K);
+    if (camera.distorted())
+      cv::undistortPoints(std::vector<cv::Point2d>(px), px, K, dist, cv::noArray(), K);
     for (int c = 0; c < 4; ++c) {
       const Eigen::Vector3d p = it->second->X_CT * corners_T[static_cast<size_t>(c)];
       object.emplace_back(p.x(), p.y(), p.z());
@@ -78,8 +79,9 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
   // IPPE gives both solutions of the planar problem; their error ratio measures the ambiguity.
   std::vector<cv::Mat> rvecs, tvecs;
   cv::Mat errors;
-  const int solutions = cv::solvePnPGeneric(object, image, K, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE,
-                                            cv::noArray(), cv::noArray(), errors);
+  const int solutions =
+      cv::solvePnPGeneric(object, image, K, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE,
+                          cv::noArray(), cv::noArray(), errors);
   if (solutions < 1) {
     out.reason = "PnP found no pose";
     return out;
@@ -111,7 +113,8 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
         out.X_CK = FromRvecTvec(rvec, tvec).inverse();
         out.ambiguity = 1 / out.ambiguity;
       }
-      if (out.ambiguity < params.ambiguity_ratio) out.alternative_X_CK = FromRvecTvec(rv, tv).inverse();
+      if (out.ambiguity < params.ambiguity_ratio)
+        out.alternative_X_CK = FromRvecTvec(rv, tv).inverse();
     }
   }
 
@@ -141,7 +144,8 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
   Eigen::Matrix<double, 6, 1> x0;
   for (int i = 0; i < 3; ++i) x0[i] = rvec.at<double>(i), x0[3 + i] = tvec.at<double>(i);
   auto camera_state = [](const Eigen::Matrix<double, 6, 1>& x) {
-    cv::Mat rv = (cv::Mat_<double>(3, 1) << x[0], x[1], x[2]), tv = (cv::Mat_<double>(3, 1) << x[3], x[4], x[5]);
+    cv::Mat rv = (cv::Mat_<double>(3, 1) << x[0], x[1], x[2]),
+            tv = (cv::Mat_<double>(3, 1) << x[3], x[4], x[5]);
     return FromRvecTvec(rv, tv).inverse();
   };
   const core::Pose X0 = camera_state(x0);
@@ -162,13 +166,15 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
 
   std::ostringstream why;
   if (out.alternative_X_CK) {
-    why << "ambiguous pose: the two planar solutions fit almost equally well (error ratio " << out.ambiguity
-        << " < " << params.ambiguity_ratio << "); add tags or view the board more obliquely";
+    why << "ambiguous pose: the two planar solutions fit almost equally well (error ratio "
+        << out.ambiguity << " < " << params.ambiguity_ratio
+        << "); add tags or view the board more obliquely";
   } else if (out.rms_px > params.max_rms_px) {
     why << "reprojection RMS " << out.rms_px << " px exceeds " << params.max_rms_px << " px";
   } else if (out.position_sigma.norm() > params.max_position_sigma) {
-    why << "camera position uncertain by " << 1e3 * out.position_sigma.norm() << " mm (1 sigma) with "
-        << out.tags_used.size() << " tag(s): add tags or bring them closer";
+    why << "camera position uncertain by " << 1e3 * out.position_sigma.norm()
+        << " mm (1 sigma) with " << out.tags_used.size()
+        << " tag(s): add tags or bring them closer";
   }
   out.reason = why.str();
   out.reliable = out.reason.empty();

@@ -15,7 +15,8 @@ struct CellCalibrationParams {
   /// A pose is ambiguous (the planar two-fold ambiguity) when the second-best IPPE solution's
   /// reprojection error is less than this many times the best one's.
   double ambiguity_ratio{4.0};
-  double distinct_angle{0.02};   ///< rad: closer planar solutions are the same pose, not an ambiguity.
+  double distinct_angle{
+      0.02};  ///< rad: closer planar solutions are the same pose, not an ambiguity.
   double distinct_shift{0.005};  ///< m, likewise.
   /// Above this overall reprojection RMS (px) the result is flagged unreliable.
   double max_rms_px{1.5};
@@ -43,7 +44,8 @@ struct CellCalibration {
   /// about the cell axes), from the Gauss-Newton covariance s^2 (J^T J)^-1.
   Eigen::Vector3d position_sigma{Eigen::Vector3d::Zero()};
   Eigen::Vector3d rotation_sigma{Eigen::Vector3d::Zero()};
-  Eigen::Matrix<double, 6, 6> covariance{Eigen::Matrix<double, 6, 6>::Zero()};  ///< (rvec, tvec) of X_KC.
+  Eigen::Matrix<double, 6, 6> covariance{
+      Eigen::Matrix<double, 6, 6>::Zero()};  ///< (rvec, tvec) of X_KC.
   /// Error ratio of the two distinct planar solutions (infinite when there is only one).
   double ambiguity{0};
   std::optional<core::Pose> alternative_X_CK;  ///< The other solution when ambiguous.
@@ -54,6 +56,7 @@ struct CellCalibration {
 /// corners first. Expected failures (no tags, no board tags) are values with a reason.
 /// @throws core::InputError for an invalid board or intrinsics.
 CellCalibration CalibrateCell(const TagDetections& detections, const datasets::TagBoard& board,
-                              const core::CameraIntrinsics& camera, const CellCalibrationParams& params = {});
+                              const core::CameraIntrinsics& camera,
+                              const CellCalibrationParams& params = {});
 
 }  // namespace stablegrasp::perception

@@ -20,7 +20,8 @@ struct IntrinsicsCalibration {
 
 /// Calibrates fx, fy, cx, cy and (when `distortion`) k1, k2, p1, p2, k3 from the board tags seen in
 /// each view; views with fewer than 2 board tags are skipped. Needs >= 3 views.
-IntrinsicsCalibration CalibrateIntrinsics(const std::vector<TagDetections>& views, const datasets::TagBoard& board,
-                                          int width, int height, bool distortion = true);
+IntrinsicsCalibration CalibrateIntrinsics(const std::vector<TagDetections>& views,
+                                          const datasets::TagBoard& board, int width, int height,
+                                          bool distortion = true);
 
 }  // namespace stablegrasp::perception

@@ -9,8 +9,9 @@ namespace stablegrasp::perception {
 Cloud DepthToCloud(const core::DepthImage& depth, const core::CameraIntrinsics& k) {
   k.Validate();
   core::ThrowInputErrorUnless(depth.width == k.width && depth.height == k.height,
-                              "depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
-                                  " but the intrinsics are for " + std::to_string(k.width) + "x" + std::to_string(k.height));
+                              "depth image is " + std::to_string(depth.width) + "x" +
+                                  std::to_string(depth.height) + " but the intrinsics are for " +
+                                  std::to_string(k.width) + "x" + std::to_string(k.height));
   std::vector<int> pixels;
   for (int i = 0; i < static_cast<int>(depth.data.size()); ++i) {
     const float z = depth.data[static_cast<size_t>(i)];
@@ -21,7 +22,8 @@ Cloud DepthToCloud(const core::DepthImage& depth, const core::CameraIntrinsics& 
   c.points.resize(3, static_cast<Eigen::Index>(pixels.size()));
   for (size_t j = 0; j < pixels.size(); ++j) {
     const int x = pixels[j] % k.width, y = pixels[j] / k.width;
-    c.points.col(static_cast<Eigen::Index>(j)) = static_cast<double>(depth.data[static_cast<size_t>(pixels[j])]) * k.Ray({x, y});
+    c.points.col(static_cast<Eigen::Index>(j)) =
+        static_cast<double>(depth.data[static_cast<size_t>(pixels[j])]) * k.Ray({x, y});
   }
   return c;
 }

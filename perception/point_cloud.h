@@ -11,8 +11,8 @@ namespace stablegrasp::perception {
 
 /// Points with optional normals, each remembering the depth pixel it came from.
 struct Cloud {
-  core::Points3 points;   ///< 3 x N, metres, in the frame the name of the variable says.
-  core::Points3 normals;  ///< 3 x N unit normals, or empty.
+  core::Points3 points;     ///< 3 x N, metres, in the frame the name of the variable says.
+  core::Points3 normals;    ///< 3 x N unit normals, or empty.
   std::vector<int> pixels;  ///< y * width + x of each point.
   int size() const { return static_cast<int>(points.cols()); }
 };

@@ -19,13 +19,15 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const core::Points3& pts) {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   cloud->reserve(static_cast<size_t>(pts.cols()));
   for (Eigen::Index i = 0; i < pts.cols(); ++i)
-    cloud->push_back(pcl::PointXYZ(static_cast<float>(pts(0, i)), static_cast<float>(pts(1, i)), static_cast<float>(pts(2, i))));
+    cloud->push_back(pcl::PointXYZ(static_cast<float>(pts(0, i)), static_cast<float>(pts(1, i)),
+                                   static_cast<float>(pts(2, i))));
   return cloud;
 }
 
 }  // namespace
 
-Segmentation SegmentScene(const Cloud& cloud_C, const Eigen::Vector3d& camera_C, const SegmentationParams& p) {
+Segmentation SegmentScene(const Cloud& cloud_C, const Eigen::Vector3d& camera_C,
+                          const SegmentationParams& p) {
   Segmentation out;
   if (cloud_C.size() < 3) {
     out.reason = "no valid depth pixels";
@@ -39,7 +41,8 @@ Segmentation SegmentScene(const Cloud& cloud_C, const Eigen::Vector3d& camera_C,
   const auto all = ToPcl(sample);
 
   // The belt: the dominant plane whose normal is within max_plane_tilt of the cell's z.
-  pcl::SACSegmentation<pcl::PointXYZ> sac;  // deterministic: PCL seeds its generator with a constant
+  pcl::SACSegmentation<pcl::PointXYZ>
+      sac;  // deterministic: PCL seeds its generator with a constant
   sac.setOptimizeCoefficients(true);
   sac.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
   sac.setAxis(Eigen::Vector3f::UnitZ());
@@ -51,18 +54,22 @@ Segmentation SegmentScene(const Cloud& cloud_C, const Eigen::Vector3d& camera_C,
   pcl::ModelCoefficients coefficients;
   pcl::PointIndices inliers;
   sac.segment(inliers, coefficients);
-  if (inliers.indices.size() < static_cast<size_t>(std::max(30, static_cast<int>(sample.cols()) / 20)) ||
+  if (inliers.indices.size() <
+          static_cast<size_t>(std::max(30, static_cast<int>(sample.cols()) / 20)) ||
       coefficients.values.size() != 4) {
     out.reason = "no belt plane in view (no near-horizontal plane with enough support)";
     return out;
   }
-  Eigen::Vector4d plane(coefficients.values[0], coefficients.values[1], coefficients.values[2], coefficients.values[3]);
+  Eigen::Vector4d plane(coefficients.values[0], coefficients.values[1], coefficients.values[2],
+                        coefficients.values[3]);
   plane /= plane.head<3>().norm();
   if (plane.z() < 0) plane = -plane;
   out.plane = plane;
   out.plane_inliers = 0;
   for (int i = 0; i < cloud_C.size(); ++i)
-    out.plane_inliers += std::abs(plane.head<3>().dot(cloud_C.points.col(i)) + plane.w()) <= p.plane_distance ? 1 : 0;
+    out.plane_inliers +=
+        std::abs(plane.head<3>().dot(cloud_C.points.col(i)) + plane.w()) <= p.plane_distance ? 1
+                                                                                             : 0;
   out.belt_found = true;
 
   // Above the belt and inside it.
@@ -106,14 +113,16 @@ Segmentation SegmentScene(const Cloud& cloud_C, const Eigen::Vector3d& camera_C,
   ne.setInputCloud(above_pcl);
   ne.setSearchMethod(tree);
   ne.setRadiusSearch(p.normal_radius);
-  ne.setViewPoint(static_cast<float>(camera_C.x()), static_cast<float>(camera_C.y()), static_cast<float>(camera_C.z()));
+  ne.setViewPoint(static_cast<float>(camera_C.x()), static_cast<float>(camera_C.y()),
+                  static_cast<float>(camera_C.z()));
   pcl::PointCloud<pcl::Normal> normals;
   ne.compute(normals);
   above.normals.resize(3, above.size());
   for (int i = 0; i < above.size(); ++i) {
     const auto& n = normals[static_cast<size_t>(i)];
     Eigen::Vector3d v(n.normal_x, n.normal_y, n.normal_z);
-    if (!v.allFinite() || v.norm() < 0.5) v = (camera_C - above.points.col(i)).normalized();  // too few neighbours
+    if (!v.allFinite() || v.norm() < 0.5)
+      v = (camera_C - above.points.col(i)).normalized();  // too few neighbours
     above.normals.col(i) = v.normalized();
   }
   for (const auto& c : clusters) out.clusters.push_back(Subset(above, c.indices));

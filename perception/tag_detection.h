@@ -21,7 +21,7 @@ struct TagDetectorParams {
   double blur{-1};
   int threads{1};
   bool refine_edges{true};
-  int max_hamming{1};         ///< Reject detections with more corrected bits.
+  int max_hamming{1};                ///< Reject detections with more corrected bits.
   double min_decision_margin{20.0};  ///< Reject weaker detections (AprilTag's decision margin).
 };
 

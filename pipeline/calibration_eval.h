@@ -9,8 +9,8 @@ namespace stablegrasp::pipeline {
 
 struct CalibrationEvalRow {
   std::string camera;
-  int tags{0};             ///< Board tags the solver may use.
-  double gray_noise{0};    ///< Sigma of the grey-level noise.
+  int tags{0};           ///< Board tags the solver may use.
+  double gray_noise{0};  ///< Sigma of the grey-level noise.
   int scenes{0};
   int solved{0};
   int reliable{0};
@@ -22,7 +22,8 @@ struct CalibrationEvalRow {
 
 /// For each camera preset, count of usable tags and grey noise level: `scenes` generated scenes
 /// (camera 0.6-1.0 m, blur on), calibrated and compared with the truth.
-std::vector<CalibrationEvalRow> EvaluateCalibration(int scenes, uint64_t seed, const std::vector<std::string>& cameras,
+std::vector<CalibrationEvalRow> EvaluateCalibration(int scenes, uint64_t seed,
+                                                    const std::vector<std::string>& cameras,
                                                     const std::vector<int>& tag_counts,
                                                     const std::vector<double>& noise_levels);
 

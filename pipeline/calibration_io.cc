@@ -1,12 +1,12 @@
 #include "pipeline/calibration_io.h"
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <zlib.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "core/error.h"
@@ -15,14 +15,15 @@
 namespace stablegrasp::pipeline {
 namespace {
 
-using nlohmann::json;
 using core::InputError;
+using nlohmann::json;
 
 }  // namespace
 
 datasets::TagBoard ReadBoard(const std::string& path) {
   const json root = datasets::ReadJsonFile(path);
-  return datasets::BoardFromJson(root.contains("board") ? root["board"] : root, "board file '" + path + "'");
+  return datasets::BoardFromJson(root.contains("board") ? root["board"] : root,
+                                 "board file '" + path + "'");
 }
 
 void WriteBoard(const std::string& path, const datasets::TagBoard& board) {
@@ -32,24 +33,29 @@ void WriteBoard(const std::string& path, const datasets::TagBoard& board) {
 }
 
 json IntrinsicsToJson(const core::CameraIntrinsics& k) {
-  return {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy},
-          {"distortion", k.distortion}};
+  return {{"width", k.width}, {"height", k.height},        {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx},
+          {"cy", k.cy},       {"distortion", k.distortion}};
 }
 
-core::CameraIntrinsics ReadIntrinsics(const std::string& path, std::optional<Eigen::Vector2i> image_size, int im_id) {
+core::CameraIntrinsics ReadIntrinsics(const std::string& path,
+                                      std::optional<Eigen::Vector2i> image_size, int im_id) {
   const json root = datasets::ReadJsonFile(path);
   core::CameraIntrinsics k;
   try {
     const json* cam = &root;
-    if (root.contains("intrinsics")) cam = &root["intrinsics"];
-    else if (root.contains(std::to_string(im_id)) && root[std::to_string(im_id)].contains("cam_K")) cam = &root[std::to_string(im_id)];
+    if (root.contains("intrinsics"))
+      cam = &root["intrinsics"];
+    else if (root.contains(std::to_string(im_id)) && root[std::to_string(im_id)].contains("cam_K"))
+      cam = &root[std::to_string(im_id)];
     if (cam->contains("cam_K")) {
       const auto& K = cam->at("cam_K");
       k.fx = K.at(0), k.cx = K.at(2), k.fy = K.at(4), k.cy = K.at(5);
-      if (cam->contains("cam_dist")) k.distortion = cam->at("cam_dist").get<std::array<double, 5>>();
+      if (cam->contains("cam_dist"))
+        k.distortion = cam->at("cam_dist").get<std::array<double, 5>>();
     } else {
       k.fx = cam->at("fx"), k.fy = cam->at("fy"), k.cx = cam->at("cx"), k.cy = cam->at("cy");
-      if (cam->contains("distortion")) k.distortion = cam->at("distortion").get<std::array<double, 5>>();
+      if (cam->contains("distortion"))
+        k.distortion = cam->at("distortion").get<std::array<double, 5>>();
     }
     if (cam->contains("width")) {
       k.width = cam->at("width"), k.height = cam->at("height");
@@ -59,19 +65,21 @@ core::CameraIntrinsics ReadIntrinsics(const std::string& path, std::optional<Eig
       throw InputError("intrinsics file '" + path + "' gives no image size");
     }
   } catch (const json::exception& e) {
-    throw InputError("intrinsics file '" + path + "' is malformed (needs fx, fy, cx, cy or cam_K): " + e.what());
+    throw InputError("intrinsics file '" + path +
+                     "' is malformed (needs fx, fy, cx, cy or cam_K): " + e.what());
   }
   k.Validate();
   if (image_size && (k.width != image_size->x() || k.height != image_size->y())) {
     std::ostringstream msg;
-    msg << "intrinsics in '" << path << "' are for " << k.width << "x" << k.height << " but the image is " << image_size->x()
-        << "x" << image_size->y();
+    msg << "intrinsics in '" << path << "' are for " << k.width << "x" << k.height
+        << " but the image is " << image_size->x() << "x" << image_size->y();
     throw InputError(msg.str());
   }
   return k;
 }
 
-json CalibrationToJson(const perception::CellCalibration& c, const std::optional<core::Pose>& X_RC) {
+json CalibrationToJson(const perception::CellCalibration& c,
+                       const std::optional<core::Pose>& X_RC) {
   json per_tag = json::array();
   for (const auto& t : c.per_tag) per_tag.push_back({{"id", t.id}, {"rms_px", t.rms_px}});
   json cov = json::array();
@@ -80,22 +88,24 @@ json CalibrationToJson(const perception::CellCalibration& c, const std::optional
     for (int k = 0; k < 6; ++k) row.push_back(c.covariance(r, k));
     cov.push_back(row);
   }
-  json j = {{"units", "m"},
-            {"solved", c.solved},
-            {"reliable", c.reliable},
-            {"reason", c.reason},
-            {"X_CK", datasets::PoseToJson(c.X_CK)},
-            {"intrinsics", IntrinsicsToJson(c.camera)},
-            {"tags_used", c.tags_used},
-            {"tags_ignored", c.tags_ignored},
-            {"per_tag", per_tag},
-            {"rms_px", c.rms_px},
-            {"uncertainty",
-             {{"position_sigma_m", {c.position_sigma.x(), c.position_sigma.y(), c.position_sigma.z()}},
-              {"rotation_sigma_deg",
-               {c.rotation_sigma.x() * 180 / M_PI, c.rotation_sigma.y() * 180 / M_PI, c.rotation_sigma.z() * 180 / M_PI}},
-              {"covariance_rvec_tvec_KC", cov}}},
-            {"ambiguity_ratio", std::isfinite(c.ambiguity) ? json(c.ambiguity) : json(nullptr)}};
+  json j = {
+      {"units", "m"},
+      {"solved", c.solved},
+      {"reliable", c.reliable},
+      {"reason", c.reason},
+      {"X_CK", datasets::PoseToJson(c.X_CK)},
+      {"intrinsics", IntrinsicsToJson(c.camera)},
+      {"tags_used", c.tags_used},
+      {"tags_ignored", c.tags_ignored},
+      {"per_tag", per_tag},
+      {"rms_px", c.rms_px},
+      {"uncertainty",
+       {{"position_sigma_m", {c.position_sigma.x(), c.position_sigma.y(), c.position_sigma.z()}},
+        {"rotation_sigma_deg",
+         {c.rotation_sigma.x() * 180 / M_PI, c.rotation_sigma.y() * 180 / M_PI,
+          c.rotation_sigma.z() * 180 / M_PI}},
+        {"covariance_rvec_tvec_KC", cov}}},
+      {"ambiguity_ratio", std::isfinite(c.ambiguity) ? json(c.ambiguity) : json(nullptr)}};
   if (c.alternative_X_CK) j["alternative_X_CK"] = datasets::PoseToJson(*c.alternative_X_CK);
   if (X_RC) {
     j["X_RC"] = datasets::PoseToJson(*X_RC);
@@ -129,7 +139,8 @@ core::GrayImage ReadGrayImage(const std::string& path) {
   }
   if (m.empty()) throw InputError("image '" + path + "' is unreadable or corrupt");
   core::GrayImage g(m.cols, m.rows);
-  for (int y = 0; y < m.rows; ++y) std::copy(m.ptr<uint8_t>(y), m.ptr<uint8_t>(y) + m.cols, &g.at(0, y));
+  for (int y = 0; y < m.rows; ++y)
+    std::copy(m.ptr<uint8_t>(y), m.ptr<uint8_t>(y) + m.cols, &g.at(0, y));
   return g;
 }
 
@@ -149,7 +160,8 @@ core::GrayImage RenderBoardImage(const datasets::TagBoard& board, double dpi, do
   const double px_per_m = dpi / 0.0254;
   const int w = static_cast<int>(std::ceil((hi.x() - lo.x()) * px_per_m));
   const int h = static_cast<int>(std::ceil((hi.y() - lo.y()) * px_per_m));
-  core::ThrowInputErrorUnless(static_cast<double>(w) * h < 4e8, "the board print would be too large: lower the dpi");
+  core::ThrowInputErrorUnless(static_cast<double>(w) * h < 4e8,
+                              "the board print would be too large: lower the dpi");
   core::GrayImage img(w, h, 255);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
@@ -183,17 +195,19 @@ void WritePdf(const std::string& path, const core::GrayImage& image, double dpi)
   page << "<< /Type /Page /Parent 2 0 R /MediaBox [0 0 " << wpt << " " << hpt
        << "] /Resources << /XObject << /Im0 5 0 R >> >> /Contents 4 0 R >>";
   objects.push_back(page.str());
-  objects.push_back("<< /Length " + std::to_string(stream.size()) + " >>\nstream\n" + stream + "endstream");
+  objects.push_back("<< /Length " + std::to_string(stream.size()) + " >>\nstream\n" + stream +
+                    "endstream");
   uLongf packed_size = compressBound(static_cast<uLong>(image.data.size()));
   std::string pixels(packed_size, '\0');
-  if (compress2(reinterpret_cast<Bytef*>(pixels.data()), &packed_size, image.data.data(), static_cast<uLong>(image.data.size()),
-                Z_BEST_COMPRESSION) != Z_OK)
+  if (compress2(reinterpret_cast<Bytef*>(pixels.data()), &packed_size, image.data.data(),
+                static_cast<uLong>(image.data.size()), Z_BEST_COMPRESSION) != Z_OK)
     throw InputError("cannot compress the board image for '" + path + "'");
   pixels.resize(packed_size);
   std::ostringstream img;
   img << "<< /Type /XObject /Subtype /Image /Width " << image.width << " /Height " << image.height
-      << " /ColorSpace /DeviceGray /BitsPerComponent 8 /Filter /FlateDecode /Length " << pixels.size()
-      << " >>\nstream\n" << pixels << "\nendstream";
+      << " /ColorSpace /DeviceGray /BitsPerComponent 8 /Filter /FlateDecode /Length "
+      << pixels.size() << " >>\nstream\n"
+      << pixels << "\nendstream";
   objects.push_back(img.str());
   std::ofstream f(path, std::ios::binary);
   if (!f) throw InputError("cannot write '" + path + "'");
@@ -210,8 +224,8 @@ void WritePdf(const std::string& path, const core::GrayImage& image, double dpi)
     std::snprintf(line, sizeof(line), "%010zu 00000 n \n", o);
     out += line;
   }
-  out += "trailer\n<< /Size " + std::to_string(objects.size() + 1) + " /Root 1 0 R >>\nstartxref\n" + std::to_string(xref) +
-         "\n%%EOF\n";
+  out += "trailer\n<< /Size " + std::to_string(objects.size() + 1) +
+         " /Root 1 0 R >>\nstartxref\n" + std::to_string(xref) + "\n%%EOF\n";
   f << out;
   if (!f) throw InputError("failed while writing '" + path + "'");
 }

@@ -2,10 +2,9 @@
 /// @file Files of the cell calibration: board descriptions, intrinsics, calibration.json, board
 /// prints, grey images.
 
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "core/camera.h"
 #include "core/image.h"
@@ -22,7 +21,8 @@ void WriteBoard(const std::string& path, const datasets::TagBoard& board);
 /// Reads intrinsics from camera.json ({fx, fy, cx, cy, width, height[, distortion]}), a BOP
 /// scene_camera.json (cam_K of image `im_id`) or a calibration.json ("intrinsics"). BOP files carry
 /// no size: width/height then come from `image_size` when given.
-core::CameraIntrinsics ReadIntrinsics(const std::string& path, std::optional<Eigen::Vector2i> image_size = {},
+core::CameraIntrinsics ReadIntrinsics(const std::string& path,
+                                      std::optional<Eigen::Vector2i> image_size = {},
                                       int im_id = 0);
 nlohmann::json IntrinsicsToJson(const core::CameraIntrinsics& camera);
 

@@ -1,10 +1,9 @@
 #include "pipeline/figures.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cstdio>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "core/error.h"
@@ -22,13 +21,15 @@ struct Viewport {
   Eigen::Vector2d lo, hi;
   cv::Rect panel;
   cv::Point operator()(const Eigen::Vector2d& p) const {
-    const double s = std::min((panel.width - 60) / (hi.x() - lo.x()), (panel.height - 90) / (hi.y() - lo.y()));
+    const double s =
+        std::min((panel.width - 60) / (hi.x() - lo.x()), (panel.height - 90) / (hi.y() - lo.y()));
     const Eigen::Vector2d c = 0.5 * (lo + hi);
     return {static_cast<int>(panel.x + panel.width / 2 + s * (p.x() - c.x())),
             static_cast<int>(panel.y + 20 + (panel.height - 20) / 2 - s * (p.y() - c.y()))};
   }
   double Scale() const {
-    return std::min((panel.width - 60) / (hi.x() - lo.x()), (panel.height - 90) / (hi.y() - lo.y()));
+    return std::min((panel.width - 60) / (hi.x() - lo.x()),
+                    (panel.height - 90) / (hi.y() - lo.y()));
   }
 };
 
@@ -40,7 +41,8 @@ Viewport Fit(const std::vector<Eigen::Vector2d>& pts, cv::Rect panel) {
   return v;
 }
 
-void DrawPolygon(cv::Mat& img, const Viewport& view, const std::vector<Eigen::Vector2d>& pts, const cv::Scalar& color) {
+void DrawPolygon(cv::Mat& img, const Viewport& view, const std::vector<Eigen::Vector2d>& pts,
+                 const cv::Scalar& color) {
   const std::vector<int> hull = grasp::ConvexHull2D(pts);
   std::vector<cv::Point> poly;
   for (int i : hull) poly.push_back(view(pts[static_cast<size_t>(i)]));
@@ -66,7 +68,8 @@ std::string Mm(double metres) {
 
 }  // namespace
 
-void DrawTopView(const grasp::GraspProblem& p, const grasp::PlanResult& plan, const std::string& path) {
+void DrawTopView(const grasp::GraspProblem& p, const grasp::PlanResult& plan,
+                 const std::string& path) {
   const auto plane = grasp::PlaneProjection::OrthogonalTo(p.gravity);
   std::vector<Eigen::Vector2d> nodes;
   for (int i = 0; i < p.nodes.size(); ++i) nodes.push_back(plane.Project(p.nodes.positions.col(i)));
@@ -84,7 +87,8 @@ void DrawTopView(const grasp::GraspProblem& p, const grasp::PlanResult& plan, co
   // Friction cones of the final contacts, projected, drawn at a fixed length.
   const double length = 0.12 * (view.hi - view.lo).maxCoeff();
   for (size_t i = 0; i < plan.best.nodes.size(); ++i) {
-    const Eigen::Matrix3Xd cone = grasp::FrictionConeEdges(p.nodes.normals.col(plan.best.nodes[i]), p.mu, p.cone_edges);
+    const Eigen::Matrix3Xd cone =
+        grasp::FrictionConeEdges(p.nodes.normals.col(plan.best.nodes[i]), p.mu, p.cone_edges);
     for (int j = 0; j < cone.cols(); ++j) {
       const Eigen::Vector2d d = plane.Project(cone.col(j));
       cv::line(img, view(final_pts[i]), view(final_pts[i] + length * d), kGreen, 1, cv::LINE_AA);
@@ -94,26 +98,30 @@ void DrawTopView(const grasp::GraspProblem& p, const grasp::PlanResult& plan, co
   if (plan.best.ssm > 0)
     cv::circle(img, com, static_cast<int>(plan.best.ssm * view.Scale()), kBlue, 1, cv::LINE_AA);
   cv::drawMarker(img, com, kBlack, cv::MARKER_CROSS, 18, 2);
-  const std::string title = std::to_string(p.fingers) + " fingers, SSM initial " + Mm(plan.initial.ssm) +
-                            " -> final " + Mm(plan.best.ssm) + (plan.force_closure ? ", force closure" : ", NOT force closure");
+  const std::string title = std::to_string(p.fingers) + " fingers, SSM initial " +
+                            Mm(plan.initial.ssm) + " -> final " + Mm(plan.best.ssm) +
+                            (plan.force_closure ? ", force closure" : ", NOT force closure");
   cv::putText(img, title, {15, 28}, cv::FONT_HERSHEY_SIMPLEX, 0.62, kBlack, 1, cv::LINE_AA);
   cv::putText(img, "red: initial random   blue: final   green: friction cones   +: centre of mass",
               {15, img.rows - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, kBlack, 1, cv::LINE_AA);
   Write(path, img);
 }
 
-void DrawWrenchSpace(const grasp::GraspProblem& p, const grasp::PlanResult& plan, const std::string& path) {
+void DrawWrenchSpace(const grasp::GraspProblem& p, const grasp::PlanResult& plan,
+                     const std::string& path) {
   core::Points3 pos(3, static_cast<Eigen::Index>(plan.best.nodes.size())), nrm = pos;
   for (size_t i = 0; i < plan.best.nodes.size(); ++i) {
     pos.col(static_cast<Eigen::Index>(i)) = p.nodes.positions.col(plan.best.nodes[i]);
     nrm.col(static_cast<Eigen::Index>(i)) = p.nodes.normals.col(plan.best.nodes[i]);
   }
-  const grasp::Wrenches w = grasp::PrimitiveWrenches(pos, nrm, p.center_of_mass, p.mu, p.cone_edges, plan.torque_scale);
+  const grasp::Wrenches w =
+      grasp::PrimitiveWrenches(pos, nrm, p.center_of_mass, p.mu, p.cone_edges, plan.torque_scale);
   cv::Mat img(520, 1000, CV_8UC3, cv::Scalar(255, 255, 255));
   const char* names[2] = {"forces fx-fy", "scaled torques tx-ty"};
   for (int panel = 0; panel < 2; ++panel) {
     std::vector<Eigen::Vector2d> pts{Eigen::Vector2d::Zero()};
-    for (Eigen::Index j = 0; j < w.cols(); ++j) pts.emplace_back(w(3 * panel, j), w(3 * panel + 1, j));
+    for (Eigen::Index j = 0; j < w.cols(); ++j)
+      pts.emplace_back(w(3 * panel, j), w(3 * panel + 1, j));
     const Viewport view = Fit(pts, cv::Rect(500 * panel, 0, 500, 520));
     pts.erase(pts.begin());
     const std::vector<int> hull = grasp::ConvexHull2D(pts);
@@ -126,12 +134,15 @@ void DrawWrenchSpace(const grasp::GraspProblem& p, const grasp::PlanResult& plan
       cv::circle(img, view(pts[j]), 4, color, cv::FILLED, cv::LINE_AA);
     }
     cv::drawMarker(img, view(Eigen::Vector2d::Zero()), kBlack, cv::MARKER_CROSS, 16, 2);
-    cv::putText(img, names[panel], {500 * panel + 15, 28}, cv::FONT_HERSHEY_SIMPLEX, 0.6, kBlack, 1, cv::LINE_AA);
+    cv::putText(img, names[panel], {500 * panel + 15, 28}, cv::FONT_HERSHEY_SIMPLEX, 0.6, kBlack, 1,
+                cv::LINE_AA);
   }
   char caption[160];
-  std::snprintf(caption, sizeof(caption), "epsilon %.4f (6-D hull, %d facets), torque scale %.1f 1/m",
-                plan.hull.epsilon, plan.hull.facets, plan.torque_scale);
-  cv::putText(img, caption, {15, img.rows - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.55, kBlack, 1, cv::LINE_AA);
+  std::snprintf(caption, sizeof(caption),
+                "epsilon %.4f (6-D hull, %d facets), torque scale %.1f 1/m", plan.hull.epsilon,
+                plan.hull.facets, plan.torque_scale);
+  cv::putText(img, caption, {15, img.rows - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.55, kBlack, 1,
+              cv::LINE_AA);
   Write(path, img);
 }
 

@@ -26,7 +26,8 @@ uint64_t SceneSeed(uint64_t seed, uint64_t scene) {
 
 }  // namespace
 
-std::vector<datasets::PreparedModel> LoadProductModels(const std::vector<std::string>& products, datasets::LengthUnit unit) {
+std::vector<datasets::PreparedModel> LoadProductModels(const std::vector<std::string>& products,
+                                                       datasets::LengthUnit unit) {
   std::vector<datasets::PreparedModel> models;
   core::ThrowInputErrorUnless(!products.empty(), "no products given");
   for (const auto& p : products) {
@@ -35,25 +36,29 @@ std::vector<datasets::PreparedModel> LoadProductModels(const std::vector<std::st
       continue;
     }
     if (!fs::exists(p))
-      throw core::InputError("unknown product '" + p + "': use closures, random, all, or an existing CAD file");
+      throw core::InputError("unknown product '" + p +
+                             "': use closures, random, all, or an existing CAD file");
     datasets::ProductModel m;
     m.name = fs::path(p).stem().string();
     m.mesh = datasets::OrientOutward(datasets::LoadMesh(p, unit));
     const datasets::MeshTopology t = datasets::CheckTopology(m.mesh);
-    core::ThrowInputErrorUnless(t.closed(), "CAD file '" + p + "' is not a closed mesh (" + t.Describe() + ")");
+    core::ThrowInputErrorUnless(t.closed(),
+                                "CAD file '" + p + "' is not a closed mesh (" + t.Describe() + ")");
     models.push_back(datasets::PrepareModel(std::move(m)));
   }
   return models;
 }
 
-GenerateResult GenerateDataset(const GenerateParams& p, const std::function<void(int, int)>& progress) {
+GenerateResult GenerateDataset(const GenerateParams& p,
+                               const std::function<void(int, int)>& progress) {
   const auto start = std::chrono::steady_clock::now();
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
   core::ThrowInputErrorUnless(p.scenes >= 1 && p.scenes <= 100000, "--scenes must be in 1..100000");
   const fs::path out = fs::absolute(p.out_dir);
   std::error_code ec;
   if (fs::exists(out) && !fs::is_empty(out, ec))
-    throw core::InputError("'" + p.out_dir + "' exists and is not empty: remove it or choose another --out");
+    throw core::InputError("'" + p.out_dir +
+                           "' exists and is not empty: remove it or choose another --out");
   const std::vector<datasets::PreparedModel> models = LoadProductModels(p.products, p.unit);
   // Validate the scene parameters before writing anything.
   {
@@ -67,18 +72,25 @@ GenerateResult GenerateDataset(const GenerateParams& p, const std::function<void
   try {
     datasets::WriteBopModels(tmp.string(), models);
     const core::CameraIntrinsics k = core::CameraIntrinsics::Preset(p.scene.camera);
-    nlohmann::json camera = {{"cx", k.cx}, {"cy", k.cy}, {"fx", k.fx}, {"fy", k.fy}, {"width", k.width},
-                             {"height", k.height}, {"depth_scale", 0.1}};
+    nlohmann::json camera = {{"cx", k.cx},        {"cy", k.cy},       {"fx", k.fx},
+                             {"fy", k.fy},        {"width", k.width}, {"height", k.height},
+                             {"depth_scale", 0.1}};
     std::ofstream(tmp / "camera.json") << camera.dump(2) << "\n";
-    nlohmann::json info = {{"generator", "stablegrasp generate"}, {"seed", p.seed}, {"scenes", p.scenes},
-                           {"products", p.products}, {"objects", {p.scene.min_objects, p.scene.max_objects}},
-                           {"clutter", p.scene.clutter}, {"noise", p.noise.enabled ? "kinect" : "none"},
-                           {"camera", p.scene.camera}, {"split", p.split}};
+    nlohmann::json info = {{"generator", "stablegrasp generate"},
+                           {"seed", p.seed},
+                           {"scenes", p.scenes},
+                           {"products", p.products},
+                           {"objects", {p.scene.min_objects, p.scene.max_objects}},
+                           {"clutter", p.scene.clutter},
+                           {"noise", p.noise.enabled ? "kinect" : "none"},
+                           {"camera", p.scene.camera},
+                           {"split", p.split}};
     std::ofstream(tmp / "dataset_info.json") << info.dump(2) << "\n";
     for (int s = 0; s < p.scenes; ++s) {
       core::Rng rng(SceneSeed(p.seed, static_cast<uint64_t>(s)));
       const datasets::Scene scene = datasets::ComposeScene(models, p.scene, rng);
-      const datasets::SceneFrame frame = datasets::RenderScene(scene, models, p.noise, rng, p.scene.gray_blur_px, p.scene.gray_noise);
+      const datasets::SceneFrame frame = datasets::RenderScene(
+          scene, models, p.noise, rng, p.scene.gray_blur_px, p.scene.gray_noise);
       char name[16];
       std::snprintf(name, sizeof(name), "%06d", s);
       datasets::WriteBopScene((tmp / p.split / name).string(), scene, frame);

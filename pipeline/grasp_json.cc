@@ -11,7 +11,8 @@ using nlohmann::json;
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-json Contacts(const grasp::GraspProblem& p, const grasp::Configuration& c, const grasp::FingerForces* forces) {
+json Contacts(const grasp::GraspProblem& p, const grasp::Configuration& c,
+              const grasp::FingerForces* forces) {
   json out = json::array();
   for (size_t i = 0; i < c.nodes.size(); ++i) {
     const int node = c.nodes[i];
@@ -41,32 +42,35 @@ std::string CriterionName(grasp::ClosureCriterion c) {
 
 }  // namespace
 
-json GraspToJson(const grasp::GraspProblem& p, const grasp::PlanResult& plan, const grasp::PlannerParams& params) {
+json GraspToJson(const grasp::GraspProblem& p, const grasp::PlanResult& plan,
+                 const grasp::PlannerParams& params) {
   const bool have_forces = p.mass > 0 && plan.forces.feasible;
-  json j = {{"units", "m"},
-            {"fingers", p.fingers},
-            {"mu", p.mu},
-            {"cone_edges", p.cone_edges},
-            {"gravity", Vec(p.gravity.normalized())},
-            {"center_of_mass", Vec(p.center_of_mass)},
-            {"torque_scale", plan.torque_scale},
-            {"contacts", Contacts(p, plan.best, have_forces ? &plan.forces : nullptr)},
-            {"ssm", plan.best.ssm},
-            {"epsilon", plan.hull.epsilon},
-            {"force_closure", plan.force_closure},
-            {"reason", plan.reason},
-            {"initial", {{"ssm", plan.initial.ssm}, {"contacts", Contacts(p, plan.initial, nullptr)}}},
-            {"method", grasp::ToString(params.method)},
-            {"seed", params.seed},
-            {"evaluations", plan.evaluations},
-            {"generations", plan.generations},
-            {"time_ms", plan.time_ms},
-            {"closure_criterion", CriterionName(params.criterion)},
-            {"closure_tests", plan.closure_tests},
-            {"complete", plan.complete},
-            {"nodes", p.nodes.size()},
-            {"hand", {{"max_span", p.hand.max_span}, {"min_spacing", p.hand.min_spacing}}},
-            {"wrench_hull", {{"facets", plan.hull.facets}, {"signed_distance", plan.hull.signed_distance}}}};
+  json j = {
+      {"units", "m"},
+      {"fingers", p.fingers},
+      {"mu", p.mu},
+      {"cone_edges", p.cone_edges},
+      {"gravity", Vec(p.gravity.normalized())},
+      {"center_of_mass", Vec(p.center_of_mass)},
+      {"torque_scale", plan.torque_scale},
+      {"contacts", Contacts(p, plan.best, have_forces ? &plan.forces : nullptr)},
+      {"ssm", plan.best.ssm},
+      {"epsilon", plan.hull.epsilon},
+      {"force_closure", plan.force_closure},
+      {"reason", plan.reason},
+      {"initial", {{"ssm", plan.initial.ssm}, {"contacts", Contacts(p, plan.initial, nullptr)}}},
+      {"method", grasp::ToString(params.method)},
+      {"seed", params.seed},
+      {"evaluations", plan.evaluations},
+      {"generations", plan.generations},
+      {"time_ms", plan.time_ms},
+      {"closure_criterion", CriterionName(params.criterion)},
+      {"closure_tests", plan.closure_tests},
+      {"complete", plan.complete},
+      {"nodes", p.nodes.size()},
+      {"hand", {{"max_span", p.hand.max_span}, {"min_spacing", p.hand.min_spacing}}},
+      {"wrench_hull",
+       {{"facets", plan.hull.facets}, {"signed_distance", plan.hull.signed_distance}}}};
   j["mass"] = p.mass > 0 ? json(p.mass) : json(nullptr);
   j["max_normal_force"] = have_forces ? json(plan.forces.max_normal_force) : json(nullptr);
   if (p.mass > 0 && !plan.forces.feasible) j["forces_reason"] = plan.forces.reason;

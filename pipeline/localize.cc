@@ -21,7 +21,9 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-double Ms(Clock::time_point since) { return std::chrono::duration<double, std::milli>(Clock::now() - since).count(); }
+double Ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
 
 struct LoadedModels {
   std::vector<datasets::PreparedModel> prepared;
@@ -42,24 +44,27 @@ LoadedModels LoadModels(const std::string& dir) {
   return out;
 }
 
-std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X_KO, double seconds) {
+std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X_KO,
+                   double seconds) {
   std::ostringstream s;
   s.precision(9);
   s << scene << "," << im << "," << obj << "," << score << ",";
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) s << (r || c ? " " : "") << X_KO.linear()(r, c);
-  s << "," << 1e3 * X_KO.translation().x() << " " << 1e3 * X_KO.translation().y() << " " << 1e3 * X_KO.translation().z()
-    << "," << seconds;
+  s << "," << 1e3 * X_KO.translation().x() << " " << 1e3 * X_KO.translation().y() << " "
+    << 1e3 * X_KO.translation().z() << "," << seconds;
   return s.str();
 }
 
 }  // namespace
 
-LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<void(int, int)>& progress) {
+LocalizeSummary LocalizeDataset(const LocalizeParams& p,
+                                const std::function<void(int, int)>& progress) {
   const auto start = Clock::now();
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
   const std::vector<std::string> scenes = datasets::ListBopScenes(p.dataset_dir, p.split);
-  const LoadedModels models = LoadModels(p.models_dir.empty() ? (fs::path(p.dataset_dir) / "models").string() : p.models_dir);
+  const LoadedModels models = LoadModels(
+      p.models_dir.empty() ? (fs::path(p.dataset_dir) / "models").string() : p.models_dir);
   const registration::ModelLibrary library(models.prepared, 0.0015, models.ids);
   std::optional<perception::CellCalibration> calibration;
   if (!p.calibration.empty()) calibration = ReadCalibration(p.calibration);
@@ -78,23 +83,30 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<voi
       j["im_id"] = view.im_id;
       core::Pose X_CK;
       if (calibration) {
-        core::ThrowInputErrorUnless(calibration->camera.width == view.camera.width && calibration->camera.height == view.camera.height,
+        core::ThrowInputErrorUnless(calibration->camera.width == view.camera.width &&
+                                        calibration->camera.height == view.camera.height,
                                     "the calibration is for another camera (image size differs)");
         X_CK = calibration->X_CK;
         j["cell_frame"] = "calibration";
       } else {
-        core::ThrowInputErrorUnless(view.cell.has_value(), "no cell frame: pass --calibration or give the scene a scene_cell.json");
+        core::ThrowInputErrorUnless(
+            view.cell.has_value(),
+            "no cell frame: pass --calibration or give the scene a scene_cell.json");
         X_CK = view.cell->X_CK;
         j["cell_frame"] = "scene_cell.json";
       }
       const double load_ms = Ms(scene_start);
       const auto seg_start = Clock::now();
       perception::SegmentationParams sp = p.segmentation;
-      if (view.cell) sp.belt_half_width = view.cell->belt.width / 2 - 0.005, sp.belt_half_length = view.cell->belt.length / 2;
-      const perception::Segmentation seg =
-          perception::SegmentScene(perception::Transform(perception::DepthToCloud(view.depth, view.camera), X_CK), X_CK.translation(), sp);
+      if (view.cell)
+        sp.belt_half_width = view.cell->belt.width / 2 - 0.005,
+        sp.belt_half_length = view.cell->belt.length / 2;
+      const perception::Segmentation seg = perception::SegmentScene(
+          perception::Transform(perception::DepthToCloud(view.depth, view.camera), X_CK),
+          X_CK.translation(), sp);
       const double seg_ms = Ms(seg_start);
-      j["belt"] = {{"found", seg.belt_found}, {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}},
+      j["belt"] = {{"found", seg.belt_found},
+                   {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}},
                    {"inliers", seg.plane_inliers}};
       if (!seg.reason.empty()) j["segmentation"] = seg.reason;
       json objects = json::array();
@@ -108,10 +120,18 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<voi
         const double ms = Ms(t0) / static_cast<double>(results.size());
         for (size_t part = 0; part < results.size(); ++part) {
           const registration::PriorRegistration& r = results[part];
-          json o = {{"cluster", c}, {"part", part}, {"parts", results.size()}, {"points", seg.clusters[c].size()},
-                    {"found", r.found}, {"fitness", r.fitness}, {"inlier_rmse", r.rmse},
-                    {"verification", {{"explained", r.explained}, {"contradicted", r.contradicted}}}, {"score", r.score},
-                    {"runner_up_score", r.runner_up_score}, {"time_ms", ms}};
+          json o = {
+              {"cluster", c},
+              {"part", part},
+              {"parts", results.size()},
+              {"points", seg.clusters[c].size()},
+              {"found", r.found},
+              {"fitness", r.fitness},
+              {"inlier_rmse", r.rmse},
+              {"verification", {{"explained", r.explained}, {"contradicted", r.contradicted}}},
+              {"score", r.score},
+              {"runner_up_score", r.runner_up_score},
+              {"time_ms", ms}};
           if (r.model >= 0) {
             const registration::LibraryModel& m = library.model(r.model);
             const core::Pose X_KO = X_CK.inverse() * r.X_CO;
@@ -119,7 +139,8 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<voi
             o["best_model"] = m.name;
             o["X_CO"] = datasets::PoseToJson(r.X_CO);
             o["X_KO"] = datasets::PoseToJson(X_KO);
-            if (r.found) rows.push_back(BopRow(view.scene_id, view.im_id, m.obj_id, r.score, X_KO, 0));
+            if (r.found)
+              rows.push_back(BopRow(view.scene_id, view.im_id, m.obj_id, r.score, X_KO, 0));
           }
           if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
           summary.objects++;
@@ -131,7 +152,8 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<voi
       const double seconds = Ms(scene_start) / 1e3;
       for (auto row : rows) csv << row.substr(0, row.rfind(',') + 1) << seconds << "\n";
       j["objects"] = objects;
-      j["timings_ms"] = {{"load", load_ms}, {"segment", seg_ms}, {"register", reg_ms}, {"total", 1e3 * seconds}};
+      j["timings_ms"] = {
+          {"load", load_ms}, {"segment", seg_ms}, {"register", reg_ms}, {"total", 1e3 * seconds}};
       j["ok"] = seg.belt_found;
       if (!seg.belt_found) j["error"] = seg.reason;
     } catch (const core::InputError& e) {
@@ -139,13 +161,19 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const std::function<voi
     }
     if (!j["ok"].get<bool>()) summary.scenes_failed++;
     summary.scenes++;
-    datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (fs::path(scenes[s]).filename().string() + ".json")).string(), j);
+    datasets::WriteJsonFile(
+        (fs::path(p.out_dir) / "scenes" / (fs::path(scenes[s]).filename().string() + ".json"))
+            .string(),
+        j);
     if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(scenes.size()));
   }
   summary.seconds = Ms(start) / 1e3;
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
-                          {{"scenes", summary.scenes}, {"scenes_failed", summary.scenes_failed}, {"clusters", summary.objects},
-                           {"found", summary.objects_found}, {"seconds", summary.seconds}});
+                          {{"scenes", summary.scenes},
+                           {"scenes_failed", summary.scenes_failed},
+                           {"clusters", summary.objects},
+                           {"found", summary.objects_found},
+                           {"seconds", summary.seconds}});
   return summary;
 }
 
@@ -156,7 +184,9 @@ std::vector<Eigen::Matrix4d> SymmetryTransforms(const datasets::Symmetry& s) {
   if (s.continuous_z)
     for (int k = 1; k < 72; ++k) {
       Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-      T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(2 * std::numbers::pi * k / 72, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      T.topLeftCorner<3, 3>() =
+          Eigen::AngleAxisd(2 * std::numbers::pi * k / 72, Eigen::Vector3d::UnitZ())
+              .toRotationMatrix();
       out.push_back(T);
     }
   for (const auto& T : s.discrete) out.push_back(T);
@@ -171,19 +201,22 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
-PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir, const std::string& split) {
+PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir,
+                             const std::string& split) {
   const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
   PoseEvaluation ev;
   std::vector<double> rot, trans, add, adds, mssd;
   for (const std::string& scene_dir : datasets::ListBopScenes(dataset_dir, split)) {
     const std::vector<datasets::GroundTruth> truth = datasets::ReadBopGroundTruth(scene_dir);
-    const fs::path result = fs::path(results_dir) / "scenes" / (fs::path(scene_dir).filename().string() + ".json");
+    const fs::path result =
+        fs::path(results_dir) / "scenes" / (fs::path(scene_dir).filename().string() + ".json");
     std::vector<std::pair<int, core::Pose>> estimates;
     if (fs::exists(result)) {
       const json r = datasets::ReadJsonFile(result.string());
       if (r.contains("objects"))
         for (const auto& o : r["objects"])
-          if (o.value("found", false)) estimates.emplace_back(o["obj_id"].get<int>(), datasets::PoseFromJson(o["X_KO"]));
+          if (o.value("found", false))
+            estimates.emplace_back(o["obj_id"].get<int>(), datasets::PoseFromJson(o["X_KO"]));
     }
     for (const auto& gt : truth) {
       ev.objects++;
@@ -192,9 +225,11 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       const core::TriangleMesh& mesh = it->second.mesh;
       const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
       core::Points3 pts(3, (mesh.vertices.cols() + step - 1) / step);
-      for (Eigen::Index i = 0, j = 0; i < mesh.vertices.cols(); i += step) pts.col(j++) = mesh.vertices.col(i);
+      for (Eigen::Index i = 0, j = 0; i < mesh.vertices.cols(); i += step)
+        pts.col(j++) = mesh.vertices.col(i);
       double diameter = 0;
-      for (Eigen::Index i = 0; i < pts.cols(); ++i) diameter = std::max(diameter, (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
+      for (Eigen::Index i = 0; i < pts.cols(); ++i)
+        diameter = std::max(diameter, (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
       // The estimate nearest to the object (by position), if within half a diameter.
       int best = -1;
       double best_d = 0.5 * diameter;
@@ -208,7 +243,8 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       const core::Points3 pe = X_e * pts, pg = gt.X_KO * pts;
       add.push_back(1e3 * (pe - pg).colwise().norm().mean());
       double s = 0;
-      for (Eigen::Index i = 0; i < pe.cols(); ++i) s += (pg.colwise() - pe.col(i)).colwise().norm().minCoeff();
+      for (Eigen::Index i = 0; i < pe.cols(); ++i)
+        s += (pg.colwise() - pe.col(i)).colwise().norm().minCoeff();
       adds.push_back(1e3 * s / pe.cols());
       double m = std::numeric_limits<double>::infinity(), r = m;
       for (const auto& T : SymmetryTransforms(it->second.symmetry)) {
@@ -237,16 +273,22 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
                 "objects %d | identified %d (%.1f %%) | recall MSSD < 0.1 d: %d (%.1f %%)\n"
                 "median error: rotation %.3f deg (symmetry-aware), translation %.3f mm\n"
                 "mean ADD %.2f mm, ADD-S %.2f mm, MSSD %.2f mm (identified objects)\n",
-                ev.objects, ev.identified, 100.0 * ev.identified / std::max(ev.objects, 1), ev.recalled,
-                100.0 * ev.recalled / std::max(ev.objects, 1), ev.median_rotation_deg, ev.median_translation_mm, ev.mean_add_mm,
-                ev.mean_adds_mm, ev.mean_mssd_mm);
+                ev.objects, ev.identified, 100.0 * ev.identified / std::max(ev.objects, 1),
+                ev.recalled, 100.0 * ev.recalled / std::max(ev.objects, 1), ev.median_rotation_deg,
+                ev.median_translation_mm, ev.mean_add_mm, ev.mean_adds_mm, ev.mean_mssd_mm);
   ev.table = buf;
-  datasets::WriteJsonFile((fs::path(results_dir) / "evaluation.json").string(),
-                          {{"objects", ev.objects}, {"identified", ev.identified}, {"recalled_mssd_0.1d", ev.recalled},
-                           {"identification_accuracy", static_cast<double>(ev.identified) / std::max(ev.objects, 1)},
-                           {"recall", static_cast<double>(ev.recalled) / std::max(ev.objects, 1)},
-                           {"median_rotation_deg", ev.median_rotation_deg}, {"median_translation_mm", ev.median_translation_mm},
-                           {"mean_add_mm", ev.mean_add_mm}, {"mean_adds_mm", ev.mean_adds_mm}, {"mean_mssd_mm", ev.mean_mssd_mm}});
+  datasets::WriteJsonFile(
+      (fs::path(results_dir) / "evaluation.json").string(),
+      {{"objects", ev.objects},
+       {"identified", ev.identified},
+       {"recalled_mssd_0.1d", ev.recalled},
+       {"identification_accuracy", static_cast<double>(ev.identified) / std::max(ev.objects, 1)},
+       {"recall", static_cast<double>(ev.recalled) / std::max(ev.objects, 1)},
+       {"median_rotation_deg", ev.median_rotation_deg},
+       {"median_translation_mm", ev.median_translation_mm},
+       {"mean_add_mm", ev.mean_add_mm},
+       {"mean_adds_mm", ev.mean_adds_mm},
+       {"mean_mssd_mm", ev.mean_mssd_mm}});
   return ev;
 }
 

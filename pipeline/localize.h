@@ -33,16 +33,17 @@ struct LocalizeSummary {
 /// (scene_id,im_id,obj_id,score,R,t,time in BOP's units: mm, s) and out_dir/summary.json. A scene
 /// that fails (missing files, no belt, no cell frame) is reported in its JSON and the others go on.
 /// @throws core::InputError for an unreadable dataset or models folder.
-LocalizeSummary LocalizeDataset(const LocalizeParams& params, const std::function<void(int, int)>& progress = {});
+LocalizeSummary LocalizeDataset(const LocalizeParams& params,
+                                const std::function<void(int, int)>& progress = {});
 
 struct PoseEvaluation {
-  int objects{0};             ///< Ground-truth objects.
-  int identified{0};          ///< Matched by an estimate of the right model.
-  int recalled{0};            ///< ... with MSSD < 0.1 diameter.
-  double median_rotation_deg{0};    ///< Symmetry-aware, over identified objects.
+  int objects{0};                 ///< Ground-truth objects.
+  int identified{0};              ///< Matched by an estimate of the right model.
+  int recalled{0};                ///< ... with MSSD < 0.1 diameter.
+  double median_rotation_deg{0};  ///< Symmetry-aware, over identified objects.
   double median_translation_mm{0};
   double mean_add_mm{0}, mean_adds_mm{0}, mean_mssd_mm{0};
-  std::string table;          ///< For the screen.
+  std::string table;  ///< For the screen.
 };
 
 /// Compares out_dir/scenes/*.json with the dataset's ground truth (BOP definitions of ADD, ADD-S,

@@ -27,12 +27,14 @@ std::vector<PaperTableRow> MakePaperTable(uint64_t seed, double spacing) {
 }
 
 std::string FormatPaperTable(const std::vector<PaperTableRow>& rows) {
-  std::string out = "product       fingers  nodes  initial SSM [mm]  final SSM [mm]  epsilon  closure  time [ms]\n";
+  std::string out =
+      "product       fingers  nodes  initial SSM [mm]  final SSM [mm]  epsilon  closure  time "
+      "[ms]\n";
   char line[200];
   for (const auto& r : rows) {
-    std::snprintf(line, sizeof(line), "%-12s  %7d  %5d  %16.2f  %14.2f  %7.4f  %-7s  %9.1f\n", r.product.c_str(),
-                  r.fingers, r.nodes, 1e3 * r.initial_ssm, 1e3 * r.final_ssm, r.epsilon,
-                  r.force_closure ? "yes" : "NO", r.time_ms);
+    std::snprintf(line, sizeof(line), "%-12s  %7d  %5d  %16.2f  %14.2f  %7.4f  %-7s  %9.1f\n",
+                  r.product.c_str(), r.fingers, r.nodes, 1e3 * r.initial_ssm, 1e3 * r.final_ssm,
+                  r.epsilon, r.force_closure ? "yes" : "NO", r.time_ms);
     out += line;
   }
   return out;

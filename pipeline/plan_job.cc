@@ -10,7 +10,8 @@ PlanJobResult PreparePlanJob(core::TriangleMesh mesh, const PlanJobParams& param
   out.topology = datasets::CheckTopology(mesh);
   out.mesh = datasets::OrientOutward(std::move(mesh));
   out.mass_properties = datasets::ComputeMassProperties(out.mesh);
-  const bool solid = out.topology.closed() && out.topology.oriented() && out.mass_properties.volume > 0;
+  const bool solid =
+      out.topology.closed() && out.topology.oriented() && out.mass_properties.volume > 0;
   if (!solid) {
     out.warnings.push_back("mesh is not a closed oriented solid (" + out.topology.Describe() +
                            "): centre of mass taken as the surface centroid");
@@ -18,7 +19,8 @@ PlanJobResult PreparePlanJob(core::TriangleMesh mesh, const PlanJobParams& param
   out.center_of_mass_source = solid ? "volume" : "surface";
   out.problem = params.problem;
   out.problem.nodes = datasets::SampleSurfaceNodes(out.mesh, params.nodes);
-  out.problem.center_of_mass = solid ? out.mass_properties.center_of_mass : out.mass_properties.surface_centroid;
+  out.problem.center_of_mass =
+      solid ? out.mass_properties.center_of_mass : out.mass_properties.surface_centroid;
   if (params.mass) {
     core::ThrowInputErrorUnless(*params.mass > 0, "--mass must be positive");
     out.problem.mass = *params.mass;
@@ -35,8 +37,9 @@ PlanJobResult PreparePlanJob(core::TriangleMesh mesh, const PlanJobParams& param
 PlanJobResult RunPlanJob(const PlanJobParams& params) {
   core::ThrowInputErrorUnless(params.mesh_path.empty() != params.product.empty(),
                               "give exactly one of --mesh FILE or --product NAME");
-  core::TriangleMesh mesh = params.product.empty() ? datasets::LoadMesh(params.mesh_path, params.unit)
-                                                   : datasets::MakeBuiltinProduct(params.product);
+  core::TriangleMesh mesh = params.product.empty()
+                                ? datasets::LoadMesh(params.mesh_path, params.unit)
+                                : datasets::MakeBuiltinProduct(params.product);
   PlanJobResult out = PreparePlanJob(std::move(mesh), params);
   out.plan = grasp::PlanGrasp(out.problem, params.planner);
   return out;

@@ -35,7 +35,8 @@ struct LibraryModel {
   std::vector<datasets::RestingPose> resting_poses;
   double diameter{0};  ///< m, bounding-box diagonal (an upper bound of the BOP diameter).
   NearestGrid grid;
-  std::unique_ptr<datasets::Raycaster> caster;  ///< The mesh in its own frame, for verification renders.
+  std::unique_ptr<datasets::Raycaster>
+      caster;  ///< The mesh in its own frame, for verification renders.
 };
 
 class ModelLibrary {

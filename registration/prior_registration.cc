@@ -14,7 +14,8 @@ struct Hypothesis {
 };
 
 /// Sum over points of max(0, 1 - d^2 / tau^2) with d the distance to the posed model.
-double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose& X_CO, double tau) {
+double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose& X_CO,
+             double tau) {
   const core::Pose X_OC = X_CO.inverse();
   double s = 0, d2 = 0;
   for (Eigen::Index i = 0; i < pts_C.cols(); ++i)
@@ -23,7 +24,8 @@ double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose
 }
 
 /// Point-to-plane ICP (model normals), 6 DoF, small-angle linearisation per step.
-core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau, int iterations) {
+core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau,
+               int iterations) {
   for (int it = 0; it < iterations; ++it) {
     const core::Pose X_OC = X_CO.inverse();
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
@@ -59,8 +61,8 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
 
 }  // namespace
 
-Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO, const Observation& obs,
-                               const std::vector<int>& pixels, double tol) {
+Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
+                               const Observation& obs, const std::vector<int>& pixels, double tol) {
   Verification v;
   const core::CameraIntrinsics& k = obs.camera;
   int x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
@@ -76,7 +78,8 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO, co
     if (q.z() <= 0) continue;
     const Eigen::Vector2d uv = k.Project(q);
     x0 = std::min(x0, static_cast<int>(uv.x())), y0 = std::min(y0, static_cast<int>(uv.y()));
-    x1 = std::max(x1, static_cast<int>(uv.x()) + 1), y1 = std::max(y1, static_cast<int>(uv.y()) + 1);
+    x1 = std::max(x1, static_cast<int>(uv.x()) + 1),
+    y1 = std::max(y1, static_cast<int>(uv.y()) + 1);
   }
   const int margin = 3;
   x0 = std::max(0, x0 - margin), y0 = std::max(0, y0 - margin);
@@ -94,12 +97,15 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO, co
     m.caster->Cast(o, d, hits);
     for (int i = 0; i < w; ++i) {
       if (hits[static_cast<size_t>(i)].geometry < 0) continue;
-      const double z_model = hits[static_cast<size_t>(i)].distance;  // d has z_K = 1: distance is depth
+      const double z_model =
+          hits[static_cast<size_t>(i)].distance;  // d has z_K = 1: distance is depth
       const double z_obs = obs.depth->at(x0 + i, y);
       ++v.rendered;
       if (z_obs <= 0) continue;  // no return: neither
-      if (std::abs(z_obs - z_model) <= tol) ++agree;
-      else if (z_obs > z_model + tol) ++through;
+      if (std::abs(z_obs - z_model) <= tol)
+        ++agree;
+      else if (z_obs > z_model + tol)
+        ++through;
     }
   }
   if (v.rendered > 0) {
@@ -109,8 +115,9 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO, co
   return v;
 }
 
-PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, const ModelLibrary& library,
-                                           const Observation& obs, const PriorRegistrationParams& p) {
+PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
+                                           const ModelLibrary& library, const Observation& obs,
+                                           const PriorRegistrationParams& p) {
   PriorRegistration out;
   if (cluster.size() < 10) {
     out.reason = "cluster too small to register";
@@ -123,8 +130,10 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
   std::vector<double> heights(static_cast<size_t>(cluster.size()));
   for (int i = 0; i < cluster.size(); ++i) heights[static_cast<size_t>(i)] = cluster.points(2, i);
-  std::nth_element(heights.begin(), heights.begin() + static_cast<long>(0.98 * (heights.size() - 1)), heights.end());
-  const double cluster_top = heights[static_cast<size_t>(0.98 * (heights.size() - 1))];  // robust to outliers
+  std::nth_element(heights.begin(),
+                   heights.begin() + static_cast<long>(0.98 * (heights.size() - 1)), heights.end());
+  const double cluster_top =
+      heights[static_cast<size_t>(0.98 * (heights.size() - 1))];  // robust to outliers
 
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   double best = -1;
@@ -143,7 +152,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
         Eigen::Vector2d visible = Eigen::Vector2d::Zero();
         int count = 0;
         for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 3)
-          if ((X.linear() * m.samples.normals.col(i)).z() > 0.3) visible += (X * m.samples.positions.col(i)).head<2>(), ++count;
+          if ((X.linear() * m.samples.normals.col(i)).z() > 0.3)
+            visible += (X * m.samples.positions.col(i)).head<2>(), ++count;
         if (count == 0) continue;
         X.translation().head<2>() += centroid - visible / count;
         hyps.push_back({r, X, Score(sample, m, X, p.inlier_distance)});
@@ -151,10 +161,12 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
     }
     // Diversity: the best yaw of each resting pose, then the best of those; a shape's own
     // near-symmetries otherwise fill the candidates with one resting pose.
-    std::sort(hyps.begin(), hyps.end(), [](const auto& a, const auto& b) { return a.score > b.score; });
+    std::sort(hyps.begin(), hyps.end(),
+              [](const auto& a, const auto& b) { return a.score > b.score; });
     std::vector<Hypothesis> per_rest;
     for (const auto& h : hyps)
-      if (std::none_of(per_rest.begin(), per_rest.end(), [&](const Hypothesis& q) { return q.rest == h.rest; }))
+      if (std::none_of(per_rest.begin(), per_rest.end(),
+                       [&](const Hypothesis& q) { return q.rest == h.rest; }))
         per_rest.push_back(h);
     hyps = std::move(per_rest);
     // The centroid placement is off along the axis of a lying part seen obliquely: search a small
@@ -173,13 +185,15 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
         }
     }
     for (int h = 0; h < std::min<int>(p.refine_candidates, static_cast<int>(hyps.size())); ++h) {
-      const core::Pose X = Icp(cluster.points, m, hyps[static_cast<size_t>(h)].X_CO, p.inlier_distance, p.icp_iterations);
+      const core::Pose X = Icp(cluster.points, m, hyps[static_cast<size_t>(h)].X_CO,
+                               p.inlier_distance, p.icp_iterations);
       // Fitness and RMSE over the whole cluster.
       const core::Pose X_OC = X.inverse();
       int inliers = 0;
       double sse = 0, d2 = 0;
       for (int i = 0; i < cluster.size(); ++i)
-        if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0) ++inliers, sse += d2;
+        if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0)
+          ++inliers, sse += d2;
       const double fitness = static_cast<double>(inliers) / cluster.size();
       const double rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
       const Verification ver = VerifyByRendering(m, X, obs, cluster.pixels);
@@ -194,13 +208,15 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster, con
     }
   }
   for (int mi = 0; mi < library.size(); ++mi)
-    if (mi != out.model) out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
+    if (mi != out.model)
+      out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
   out.found = out.model >= 0 && out.fitness >= p.min_fitness && out.explained >= p.min_explained &&
               out.contradicted <= p.max_contradicted && out.rmse <= p.max_rmse;
   if (!out.found)
-    out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) + ", render explains " +
-                 std::to_string(out.explained) + " and contradicts " + std::to_string(out.contradicted) + ", RMSE " +
-                 std::to_string(1e3 * out.rmse) + " mm";
+    out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) +
+                 ", render explains " + std::to_string(out.explained) + " and contradicts " +
+                 std::to_string(out.contradicted) + ", RMSE " + std::to_string(1e3 * out.rmse) +
+                 " mm";
   return out;
 }
 
@@ -225,25 +241,32 @@ std::vector<std::vector<int>> SplitTopView(const perception::Cloud& c, int k) {
     for (int i = 0; i < n; ++i) {
       double best = 1e9;
       for (int j = 0; j < k; ++j) {
-        const double d = (c.points.col(i).head<2>() - centres[static_cast<size_t>(j)]).squaredNorm();
+        const double d =
+            (c.points.col(i).head<2>() - centres[static_cast<size_t>(j)]).squaredNorm();
         if (d < best) best = d, label[static_cast<size_t>(i)] = j;
       }
     }
     std::vector<Eigen::Vector2d> sum(static_cast<size_t>(k), Eigen::Vector2d::Zero());
     std::vector<int> count(static_cast<size_t>(k), 0);
-    for (int i = 0; i < n; ++i) sum[static_cast<size_t>(label[static_cast<size_t>(i)])] += c.points.col(i).head<2>(), ++count[static_cast<size_t>(label[static_cast<size_t>(i)])];
+    for (int i = 0; i < n; ++i)
+      sum[static_cast<size_t>(label[static_cast<size_t>(i)])] += c.points.col(i).head<2>(),
+          ++count[static_cast<size_t>(label[static_cast<size_t>(i)])];
     for (int j = 0; j < k; ++j)
-      if (count[static_cast<size_t>(j)] > 0) centres[static_cast<size_t>(j)] = sum[static_cast<size_t>(j)] / count[static_cast<size_t>(j)];
+      if (count[static_cast<size_t>(j)] > 0)
+        centres[static_cast<size_t>(j)] =
+            sum[static_cast<size_t>(j)] / count[static_cast<size_t>(j)];
   }
   std::vector<std::vector<int>> parts(static_cast<size_t>(k));
-  for (int i = 0; i < n; ++i) parts[static_cast<size_t>(label[static_cast<size_t>(i)])].push_back(i);
+  for (int i = 0; i < n; ++i)
+    parts[static_cast<size_t>(label[static_cast<size_t>(i)])].push_back(i);
   return parts;
 }
 
 }  // namespace
 
-std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster, const ModelLibrary& library,
-                                                const Observation& obs, const PriorRegistrationParams& p, int max_parts) {
+std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster,
+                                                const ModelLibrary& library, const Observation& obs,
+                                                const PriorRegistrationParams& p, int max_parts) {
   PriorRegistration whole = RegisterWithRestingPrior(cluster, library, obs, p);
   if (whole.found) return {whole};
   std::vector<PriorRegistration> best_split;

@@ -11,13 +11,14 @@
 namespace stablegrasp::registration {
 
 struct PriorRegistrationParams {
-  double yaw_step_deg{6};        ///< Yaw grid of the coarse search.
-  int max_resting_poses{8};      ///< Most probable resting poses tried per model.
+  double yaw_step_deg{6};    ///< Yaw grid of the coarse search.
+  int max_resting_poses{8};  ///< Most probable resting poses tried per model.
   /// m: a resting pose whose top differs from the cluster's (98th percentile) top by more is not
   /// tried (it cannot be the product; a partly occluded top only lowers the cluster's).
   double max_height_difference{0.008};
-  int score_points{150};         ///< Cluster points used for the coarse score.
-  double inlier_distance{0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
+  int score_points{150};  ///< Cluster points used for the coarse score.
+  double inlier_distance{
+      0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
   int icp_iterations{25};
   int refine_candidates{4};      ///< Resting poses (best yaw each) refined per model.
   double shift_step{0.004};      ///< m, grid of xy shifts tried around the centroid placement ...
@@ -41,26 +42,31 @@ struct PriorRegistration {
   int model{-1};       ///< Index into the library.
   int resting_pose{-1};
   core::Pose X_CO{core::Pose::Identity()};
-  double fitness{0};   ///< Share of cluster points within inlier_distance of the posed model.
+  double fitness{0};       ///< Share of cluster points within inlier_distance of the posed model.
   double explained{0};     ///< Of the verification render (VerifyByRendering).
   double contradicted{0};  ///< Likewise.
-  double rmse{0};      ///< m, of those inliers.
+  double rmse{0};          ///< m, of those inliers.
   double score{0};
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
 };
 
 /// Registers `cluster_C` (cell frame, belt at z = 0) to every library model. A pose must explain
 /// the cluster (fitness), and the rendered model must agree with the observed depth (explained)
-/// without being seen through (contradicted); the score is fitness x explained x (1 - contradicted).
-PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C, const ModelLibrary& library,
-                                           const Observation& observation, const PriorRegistrationParams& params = {});
+/// without being seen through (contradicted); the score is fitness x explained x (1 -
+/// contradicted).
+PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C,
+                                           const ModelLibrary& library,
+                                           const Observation& observation,
+                                           const PriorRegistrationParams& params = {});
 
 /// Registers a cluster that may hold several touching products: the whole cluster first; when no
 /// model explains it, it is split in the top view (k-means, k = 2 .. max_parts, farthest-point
 /// seeds) and the split whose parts are all found with the best total score is kept. Returns one
 /// result per product (a single not-found result when nothing fits).
-std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster_C, const ModelLibrary& library,
-                                                const Observation& observation, const PriorRegistrationParams& params = {},
+std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster_C,
+                                                const ModelLibrary& library,
+                                                const Observation& observation,
+                                                const PriorRegistrationParams& params = {},
                                                 int max_parts = 3);
 
 /// Renders the posed model from the camera over the pixels near the cluster and compares with the
@@ -72,7 +78,8 @@ struct Verification {
   double contradicted{0};
   int rendered{0};
 };
-Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO, const Observation& observation,
+Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO,
+                               const Observation& observation,
                                const std::vector<int>& cluster_pixels, double tolerance = 0.006);
 
 }  // namespace stablegrasp::registration

@@ -3,10 +3,9 @@
 //   the result is still written);
 //   2 usage error; 3 unusable input (file, parameter); 4 internal error.
 
-#include <CLI/CLI.hpp>
-
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -34,8 +33,10 @@ namespace perception = stablegrasp::perception;
 
 constexpr int kExitOk = 0, kExitNoGrasp = 1, kExitUsage = 2, kExitInput = 3, kExitInternal = 4;
 constexpr const char* kExitCodes =
-    "Exit codes: 0 success; 1 finished without a usable result (no force-closure grasp, no reliable\n"
-    "calibration; the result file is still written, with the reason); 2 usage error; 3 unusable input\n"
+    "Exit codes: 0 success; 1 finished without a usable result (no force-closure grasp, no "
+    "reliable\n"
+    "calibration; the result file is still written, with the reason); 2 usage error; 3 unusable "
+    "input\n"
     "(missing/corrupt file, invalid parameter); 4 internal error.";
 
 struct PlanOptions {
@@ -57,7 +58,8 @@ int RunPlan(const PlanOptions& o) {
   params.product = o.product;
   params.unit = sg::datasets::ParseLengthUnit(o.unit);
   const double metres = sg::datasets::MetresPerUnit(params.unit);
-  params.nodes.mode = o.nodes == "vertices" ? sg::datasets::NodeMode::kVertices : sg::datasets::NodeMode::kResample;
+  params.nodes.mode =
+      o.nodes == "vertices" ? sg::datasets::NodeMode::kVertices : sg::datasets::NodeMode::kResample;
   // --spacing is in the mesh unit; the default is 1.5 mm whatever the unit.
   params.nodes.spacing = o.spacing ? *o.spacing * metres : 0.0015;
   params.nodes.seed = o.seed;
@@ -70,8 +72,8 @@ int RunPlan(const PlanOptions& o) {
   params.mass = o.mass;
   params.density = o.density;
   params.planner.method = sg::grasp::ParseMethod(o.method);
-  params.planner.criterion =
-      o.closure == "eq2" ? sg::grasp::ClosureCriterion::kProjectedCones : sg::grasp::ClosureCriterion::kWrench;
+  params.planner.criterion = o.closure == "eq2" ? sg::grasp::ClosureCriterion::kProjectedCones
+                                                : sg::grasp::ClosureCriterion::kWrench;
   params.planner.seed = o.seed;
   params.planner.population = o.population;
   params.planner.max_evaluations = o.evaluations;
@@ -93,18 +95,22 @@ int RunPlan(const PlanOptions& o) {
   j["warnings"] = job.warnings;
   if (!o.out.empty()) sg::datasets::WriteJsonFile(o.out, j);
   if (!o.figure.empty()) sg::pipeline::DrawTopView(job.problem, job.plan, o.figure);
-  if (!o.wrench_figure.empty()) sg::pipeline::DrawWrenchSpace(job.problem, job.plan, o.wrench_figure);
+  if (!o.wrench_figure.empty())
+    sg::pipeline::DrawWrenchSpace(job.problem, job.plan, o.wrench_figure);
   if (!o.quiet && o.out != "-") {
     const auto& p = job.plan;
     std::printf("%s: %d fingers on %d nodes, method %s, seed %llu\n",
-                o.product.empty() ? o.mesh.c_str() : o.product.c_str(), o.fingers, job.problem.nodes.size(),
-                o.method.c_str(), static_cast<unsigned long long>(o.seed));
-    std::printf("  SSM %.3f mm (initial random %.3f mm), epsilon %.5f, force closure %s\n", 1e3 * p.best.ssm,
-                1e3 * p.initial.ssm, p.hull.epsilon, p.force_closure ? "yes" : "NO");
+                o.product.empty() ? o.mesh.c_str() : o.product.c_str(), o.fingers,
+                job.problem.nodes.size(), o.method.c_str(),
+                static_cast<unsigned long long>(o.seed));
+    std::printf("  SSM %.3f mm (initial random %.3f mm), epsilon %.5f, force closure %s\n",
+                1e3 * p.best.ssm, 1e3 * p.initial.ssm, p.hull.epsilon,
+                p.force_closure ? "yes" : "NO");
     if (p.forces.feasible)
-      std::printf("  mass %.4f kg, largest finger normal force %.3f N\n", job.problem.mass, p.forces.max_normal_force);
-    std::printf("  %lld evaluations, %d generations, %.1f ms\n", static_cast<long long>(p.evaluations), p.generations,
-                p.time_ms);
+      std::printf("  mass %.4f kg, largest finger normal force %.3f N\n", job.problem.mass,
+                  p.forces.max_normal_force);
+    std::printf("  %lld evaluations, %d generations, %.1f ms\n",
+                static_cast<long long>(p.evaluations), p.generations, p.time_ms);
     if (!p.force_closure) std::printf("  reason: %s\n", p.reason.c_str());
     for (const auto* f : {&o.out, &o.figure, &o.wrench_figure})
       if (!f->empty()) std::printf("  wrote %s\n", f->c_str());
@@ -115,17 +121,21 @@ int RunPlan(const PlanOptions& o) {
 /// A progress bar on stderr: redrawn in place on a terminal, a line per 10 % otherwise.
 class ProgressBar {
  public:
-  explicit ProgressBar(std::string what) : what_(std::move(what)), tty_(isatty(STDERR_FILENO) != 0),
-                                           start_(std::chrono::steady_clock::now()) {}
+  explicit ProgressBar(std::string what)
+      : what_(std::move(what)),
+        tty_(isatty(STDERR_FILENO) != 0),
+        start_(std::chrono::steady_clock::now()) {}
   void operator()(int done, int total) {
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     const int width = 30, filled = total > 0 ? width * done / total : width;
     const int decile = total > 0 ? 10 * done / total : 10;
     if (!tty_ && decile == last_decile_ && done != total) return;
     last_decile_ = decile;
-    std::fprintf(stderr, "%s%s [%s%s] %d/%d, %.1f/s%s", tty_ ? "\r" : "", what_.c_str(), std::string(static_cast<size_t>(filled), '#').c_str(),
-                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total, secs > 0 ? done / secs : 0.0,
-                 tty_ && done != total ? "" : "\n");
+    std::fprintf(stderr, "%s%s [%s%s] %d/%d, %.1f/s%s", tty_ ? "\r" : "", what_.c_str(),
+                 std::string(static_cast<size_t>(filled), '#').c_str(),
+                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total,
+                 secs > 0 ? done / secs : 0.0, tty_ && done != total ? "" : "\n");
     std::fflush(stderr);
   }
 
@@ -147,29 +157,50 @@ int main(int argc, char** argv) {
   PlanOptions o;
   auto* plan = app.add_subcommand("plan", "Plan a 3-5 finger grasp on a CAD mesh (paper's GA)");
   plan->footer(kExitCodes);
-  auto* mesh_opt = plan->add_option("--mesh", o.mesh, "CAD file: STL, OBJ, PLY, OFF (anything Assimp reads)");
+  auto* mesh_opt =
+      plan->add_option("--mesh", o.mesh, "CAD file: STL, OBJ, PLY, OFF (anything Assimp reads)");
   auto* product_opt = plan->add_option("--product", o.product, "Built-in product instead of a file")
                           ->check(CLI::IsMember(sg::datasets::BuiltinProductNames()));
   mesh_opt->excludes(product_opt);
-  plan->add_option("--unit", o.unit, "Length unit of the CAD file")->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  plan->add_option("--unit", o.unit, "Length unit of the CAD file")
+      ->check(CLI::IsMember({"mm", "m"}))
+      ->capture_default_str();
   plan->add_option("--nodes", o.nodes, "Surface nodes: mesh vertices, or Poisson-disk resampling")
-      ->check(CLI::IsMember({"vertices", "resample"}))->capture_default_str();
-  plan->add_option("--spacing", o.spacing, "Resampling distance, in the mesh unit [default: 1.5 mm]");
-  plan->add_option("--fingers", o.fingers, "Number of fingertips")->check(CLI::Range(3, 5))->capture_default_str();
+      ->check(CLI::IsMember({"vertices", "resample"}))
+      ->capture_default_str();
+  plan->add_option("--spacing", o.spacing,
+                   "Resampling distance, in the mesh unit [default: 1.5 mm]");
+  plan->add_option("--fingers", o.fingers, "Number of fingertips")
+      ->check(CLI::Range(3, 5))
+      ->capture_default_str();
   plan->add_option("--mu", o.mu, "Coulomb friction coefficient (> 0)")->capture_default_str();
-  plan->add_option("--cone-edges", o.cone_edges, "Edges of the linearised friction cones")->check(CLI::Range(3, 64))->capture_default_str();
+  plan->add_option("--cone-edges", o.cone_edges, "Edges of the linearised friction cones")
+      ->check(CLI::Range(3, 64))
+      ->capture_default_str();
   plan->add_option("--method", o.method, "Search: the GA, random search, or exhaustive enumeration")
-      ->check(CLI::IsMember({"ga", "random", "exhaustive"}))->capture_default_str();
-  plan->add_option("--closure", o.closure, "Force-closure constraint of the search: Eq. 1 wrench test, or the paper's Eq. 2")
-      ->check(CLI::IsMember({"wrench", "eq2"}))->capture_default_str();
-  plan->add_option("--evaluations", o.evaluations, "Fitness-evaluation budget (0: until the GA converges)")->capture_default_str();
+      ->check(CLI::IsMember({"ga", "random", "exhaustive"}))
+      ->capture_default_str();
+  plan->add_option(
+          "--closure", o.closure,
+          "Force-closure constraint of the search: Eq. 1 wrench test, or the paper's Eq. 2")
+      ->check(CLI::IsMember({"wrench", "eq2"}))
+      ->capture_default_str();
+  plan->add_option("--evaluations", o.evaluations,
+                   "Fitness-evaluation budget (0: until the GA converges)")
+      ->capture_default_str();
   plan->add_option("--population", o.population, "GA population size")->capture_default_str();
-  plan->add_option("--seed", o.seed, "Random seed (node resampling and search)")->capture_default_str();
+  plan->add_option("--seed", o.seed, "Random seed (node resampling and search)")
+      ->capture_default_str();
   plan->add_option("--mass", o.mass, "Object mass in kg [default: volume x density]");
-  plan->add_option("--density", o.density, "Density in kg/m^3, when no --mass is given")->capture_default_str();
-  plan->add_option("--gravity", o.gravity, "Gravity direction in the mesh frame")->expected(3)->capture_default_str();
-  plan->add_option("--max-span", o.max_span, "Largest fingertip distance, m")->capture_default_str();
-  plan->add_option("--min-spacing", o.min_spacing, "Smallest fingertip distance, m")->capture_default_str();
+  plan->add_option("--density", o.density, "Density in kg/m^3, when no --mass is given")
+      ->capture_default_str();
+  plan->add_option("--gravity", o.gravity, "Gravity direction in the mesh frame")
+      ->expected(3)
+      ->capture_default_str();
+  plan->add_option("--max-span", o.max_span, "Largest fingertip distance, m")
+      ->capture_default_str();
+  plan->add_option("--min-spacing", o.min_spacing, "Smallest fingertip distance, m")
+      ->capture_default_str();
   plan->add_option("--out", o.out, "Grasp JSON to write ('-' for standard output)");
   plan->add_option("--figure", o.figure, "Top-view PNG (paper Fig. 5)");
   plan->add_option("--wrench-figure", o.wrench_figure, "Wrench-space PNG (paper Fig. 6)");
@@ -177,39 +208,71 @@ int main(int argc, char** argv) {
 
   uint64_t table_seed = 1;
   double table_spacing = 1.5;
-  auto* table = app.add_subcommand("table1", "Reproduce the shape of the paper's Table I (initial vs final SSM)");
+  auto* table = app.add_subcommand(
+      "table1", "Reproduce the shape of the paper's Table I (initial vs final SSM)");
   table->add_option("--seed", table_seed, "Random seed")->capture_default_str();
   table->add_option("--spacing", table_spacing, "Node spacing in mm")->capture_default_str();
 
   std::string export_name, export_out, export_unit = "mm";
   auto* product = app.add_subcommand("product", "Write a built-in product mesh to a file");
-  product->add_option("--name", export_name, "Product name")->required()->check(CLI::IsMember(sg::datasets::BuiltinProductNames()));
+  product->add_option("--name", export_name, "Product name")
+      ->required()
+      ->check(CLI::IsMember(sg::datasets::BuiltinProductNames()));
   product->add_option("--out", export_out, "Output mesh (.stl, .ply, .obj, .off)")->required();
-  product->add_option("--unit", export_unit, "Length unit to write")->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  product->add_option("--unit", export_unit, "Length unit to write")
+      ->check(CLI::IsMember({"mm", "m"}))
+      ->capture_default_str();
 
   sg::pipeline::GenerateParams gen;
   std::string noise = "kinect", objects = "1-6", gen_unit = "mm";
-  auto* generate = app.add_subcommand("generate", "Synthetic conveyor scans in the BOP layout (depth, grey, masks, ground truth)");
+  auto* generate = app.add_subcommand(
+      "generate", "Synthetic conveyor scans in the BOP layout (depth, grey, masks, ground truth)");
   generate->footer(kExitCodes);
-  generate->add_option("--out", gen.out_dir, "Dataset folder to create (must not exist or be empty)")->required();
+  generate
+      ->add_option("--out", gen.out_dir, "Dataset folder to create (must not exist or be empty)")
+      ->required();
   generate->add_option("--scenes", gen.scenes, "Number of scenes")->capture_default_str();
-  generate->add_option("--seed", gen.seed, "Random seed: the same arguments give byte-identical files")->capture_default_str();
-  generate->add_option("--products", gen.products, "closures, random, all, or CAD files (mixable)")->capture_default_str();
-  generate->add_option("--unit", gen_unit, "Length unit of CAD files given to --products")->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
-  generate->add_option("--objects", objects, "Products per scene, N or MIN-MAX (1..6 typical)")->capture_default_str();
-  generate->add_option("--clutter", gen.scene.clutter, "0..1: share of products pushed against another")->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  generate->add_option("--noise", noise, "Depth sensor model")->check(CLI::IsMember({"kinect", "none"}))->capture_default_str();
-  generate->add_option("--camera", gen.scene.camera, "Camera preset")->check(CLI::IsMember({"640x480", "1280x720"}))->capture_default_str();
-  generate->add_option("--camera-height", gen.scene.min_height, "Lowest camera height above the belt, m")->capture_default_str();
-  generate->add_option("--camera-height-max", gen.scene.max_height, "Highest camera height above the belt, m")->capture_default_str();
-  generate->add_option("--tilt", gen.scene.max_tilt_deg, "Largest camera tilt from the vertical, degrees")->check(CLI::Range(0.0, 80.0))->capture_default_str();
+  generate
+      ->add_option("--seed", gen.seed, "Random seed: the same arguments give byte-identical files")
+      ->capture_default_str();
+  generate->add_option("--products", gen.products, "closures, random, all, or CAD files (mixable)")
+      ->capture_default_str();
+  generate->add_option("--unit", gen_unit, "Length unit of CAD files given to --products")
+      ->check(CLI::IsMember({"mm", "m"}))
+      ->capture_default_str();
+  generate->add_option("--objects", objects, "Products per scene, N or MIN-MAX (1..6 typical)")
+      ->capture_default_str();
+  generate
+      ->add_option("--clutter", gen.scene.clutter, "0..1: share of products pushed against another")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  generate->add_option("--noise", noise, "Depth sensor model")
+      ->check(CLI::IsMember({"kinect", "none"}))
+      ->capture_default_str();
+  generate->add_option("--camera", gen.scene.camera, "Camera preset")
+      ->check(CLI::IsMember({"640x480", "1280x720"}))
+      ->capture_default_str();
+  generate
+      ->add_option("--camera-height", gen.scene.min_height,
+                   "Lowest camera height above the belt, m")
+      ->capture_default_str();
+  generate
+      ->add_option("--camera-height-max", gen.scene.max_height,
+                   "Highest camera height above the belt, m")
+      ->capture_default_str();
+  generate
+      ->add_option("--tilt", gen.scene.max_tilt_deg,
+                   "Largest camera tilt from the vertical, degrees")
+      ->check(CLI::Range(0.0, 80.0))
+      ->capture_default_str();
   generate->add_flag("--distortion", gen.scene.distortion, "Add mild lens distortion");
 
   // board
   std::string board_png, board_json, board_pdf, board_family = "tag36h11";
   int board_rows = 2, board_cols = 4, board_first = 0;
   double board_size = 0.05, board_pitch_x = 0.14, board_pitch_y = 0.25, board_dpi = 300;
-  auto* board_cmd = app.add_subcommand("board", "Write a printable AprilTag board (PNG, optional PDF) and its JSON");
+  auto* board_cmd = app.add_subcommand(
+      "board", "Write a printable AprilTag board (PNG, optional PDF) and its JSON");
   board_cmd->footer(kExitCodes);
   board_cmd->add_option("--out", board_png, "Board image (PNG)")->required();
   board_cmd->add_option("--json", board_json, "Board description to write")->required();
@@ -217,9 +280,12 @@ int main(int argc, char** argv) {
   board_cmd->add_option("--family", board_family, "Tag family")->capture_default_str();
   board_cmd->add_option("--rows", board_rows, "Rows of tags")->capture_default_str();
   board_cmd->add_option("--cols", board_cols, "Columns of tags")->capture_default_str();
-  board_cmd->add_option("--tag-size", board_size, "Black-border square side, m")->capture_default_str();
-  board_cmd->add_option("--pitch-x", board_pitch_x, "Tag centre spacing along x (the belt), m")->capture_default_str();
-  board_cmd->add_option("--pitch-y", board_pitch_y, "Tag centre spacing along y, m")->capture_default_str();
+  board_cmd->add_option("--tag-size", board_size, "Black-border square side, m")
+      ->capture_default_str();
+  board_cmd->add_option("--pitch-x", board_pitch_x, "Tag centre spacing along x (the belt), m")
+      ->capture_default_str();
+  board_cmd->add_option("--pitch-y", board_pitch_y, "Tag centre spacing along y, m")
+      ->capture_default_str();
   board_cmd->add_option("--first-id", board_first, "Id of the first tag")->capture_default_str();
   board_cmd->add_option("--dpi", board_dpi, "Print resolution")->capture_default_str();
 
@@ -227,50 +293,78 @@ int main(int argc, char** argv) {
   std::string cal_image, cal_board, cal_intrinsics, cal_out, cal_cell;
   perception::TagDetectorParams det_params;
   bool cal_reject_weak = false;
-  auto* calibrate = app.add_subcommand("calibrate", "The camera's pose in the cell (X_CK) from one tag image");
+  auto* calibrate =
+      app.add_subcommand("calibrate", "The camera's pose in the cell (X_CK) from one tag image");
   calibrate->footer(kExitCodes);
   calibrate->add_option("--image", cal_image, "Grey image of the board")->required();
-  calibrate->add_option("--board", cal_board, "board.json, or a generated scene_cell.json")->required();
-  calibrate->add_option("--intrinsics", cal_intrinsics, "camera.json, BOP scene_camera.json or calibration.json")->required();
+  calibrate->add_option("--board", cal_board, "board.json, or a generated scene_cell.json")
+      ->required();
+  calibrate
+      ->add_option("--intrinsics", cal_intrinsics,
+                   "camera.json, BOP scene_camera.json or calibration.json")
+      ->required();
   calibrate->add_option("--out", cal_out, "calibration.json to write")->required();
   calibrate->add_option("--cell", cal_cell, "Cell config JSON with the robot base X_RC (4x4)");
-  calibrate->add_option("--decimate", det_params.decimate, "Detector quad decimation (>= 1; 0 = automatic by image size)")->capture_default_str();
-  calibrate->add_option("--blur", det_params.blur, "Detector Gaussian blur sigma, px (< 0 = automatic)")->capture_default_str();
+  calibrate
+      ->add_option("--decimate", det_params.decimate,
+                   "Detector quad decimation (>= 1; 0 = automatic by image size)")
+      ->capture_default_str();
+  calibrate
+      ->add_option("--blur", det_params.blur, "Detector Gaussian blur sigma, px (< 0 = automatic)")
+      ->capture_default_str();
   calibrate->add_option("--threads", det_params.threads, "Detector threads")->capture_default_str();
-  calibrate->add_option("--refine-edges", det_params.refine_edges, "Detector edge refinement (true/false)")->capture_default_str();
-  calibrate->add_option("--max-hamming", det_params.max_hamming, "Reject detections with more corrected bits")->check(CLI::Range(0, 3))->capture_default_str();
-  calibrate->add_option("--min-decision-margin", det_params.min_decision_margin, "Reject detections with a lower decision margin")->capture_default_str();
-  calibrate->add_flag("--reject-weak", cal_reject_weak, "Strict: no corrected bits and decision margin >= 40");
+  calibrate
+      ->add_option("--refine-edges", det_params.refine_edges,
+                   "Detector edge refinement (true/false)")
+      ->capture_default_str();
+  calibrate
+      ->add_option("--max-hamming", det_params.max_hamming,
+                   "Reject detections with more corrected bits")
+      ->check(CLI::Range(0, 3))
+      ->capture_default_str();
+  calibrate
+      ->add_option("--min-decision-margin", det_params.min_decision_margin,
+                   "Reject detections with a lower decision margin")
+      ->capture_default_str();
+  calibrate->add_flag("--reject-weak", cal_reject_weak,
+                      "Strict: no corrected bits and decision margin >= 40");
 
   // calibrate-intrinsics
   std::vector<std::string> intr_images;
   std::string intr_board, intr_out;
   bool intr_no_distortion = false;
-  auto* intrinsics_cmd = app.add_subcommand("calibrate-intrinsics", "Camera intrinsics from several board images");
+  auto* intrinsics_cmd =
+      app.add_subcommand("calibrate-intrinsics", "Camera intrinsics from several board images");
   intrinsics_cmd->footer(kExitCodes);
-  intrinsics_cmd->add_option("--images", intr_images, "Grey images of the board (3 or more)")->required();
+  intrinsics_cmd->add_option("--images", intr_images, "Grey images of the board (3 or more)")
+      ->required();
   intrinsics_cmd->add_option("--board", intr_board, "board.json or scene_cell.json")->required();
   intrinsics_cmd->add_option("--out", intr_out, "camera.json to write")->required();
-  intrinsics_cmd->add_flag("--no-distortion", intr_no_distortion, "Fit a pinhole model without distortion");
+  intrinsics_cmd->add_flag("--no-distortion", intr_no_distortion,
+                           "Fit a pinhole model without distortion");
 
   // calibration-report
   int report_scenes = 20;
   uint64_t report_seed = 1;
-  auto* report = app.add_subcommand("calibration-report", "Calibration accuracy on generated images (README numbers)");
+  auto* report = app.add_subcommand("calibration-report",
+                                    "Calibration accuracy on generated images (README numbers)");
   report->add_option("--scenes", report_scenes, "Scenes per setting")->capture_default_str();
   report->add_option("--seed", report_seed, "Random seed")->capture_default_str();
 
   // localize / evaluate
   sg::pipeline::LocalizeParams loc;
-  auto* localize = app.add_subcommand("localize", "Find, identify and pose the products in every scan of a dataset");
+  auto* localize = app.add_subcommand(
+      "localize", "Find, identify and pose the products in every scan of a dataset");
   localize->footer(kExitCodes);
   localize->add_option("--dataset", loc.dataset_dir, "BOP-layout dataset")->required();
   localize->add_option("--models", loc.models_dir, "Models folder [default: DATASET/models]");
-  localize->add_option("--calibration", loc.calibration, "calibration.json [default: each scene's scene_cell.json]");
+  localize->add_option("--calibration", loc.calibration,
+                       "calibration.json [default: each scene's scene_cell.json]");
   localize->add_option("--out", loc.out_dir, "Output folder")->required();
   localize->add_option("--split", loc.split, "Dataset split")->capture_default_str();
   std::string eval_dataset, eval_results;
-  auto* evaluate = app.add_subcommand("evaluate", "Pose metrics (ADD, ADD-S, MSSD, recall, identification) against ground truth");
+  auto* evaluate = app.add_subcommand(
+      "evaluate", "Pose metrics (ADD, ADD-S, MSSD, recall, identification) against ground truth");
   evaluate->footer(kExitCodes);
   evaluate->add_option("--dataset", eval_dataset, "Dataset with ground truth")->required();
   evaluate->add_option("--results", eval_results, "Output folder of localize")->required();
@@ -291,7 +385,8 @@ int main(int argc, char** argv) {
       const auto dash = objects.find('-');
       try {
         gen.scene.min_objects = std::stoi(objects.substr(0, dash));
-        gen.scene.max_objects = dash == std::string::npos ? gen.scene.min_objects : std::stoi(objects.substr(dash + 1));
+        gen.scene.max_objects =
+            dash == std::string::npos ? gen.scene.min_objects : std::stoi(objects.substr(dash + 1));
       } catch (const std::exception&) {
         throw sg::core::InputError("--objects takes N or MIN-MAX, got '" + objects + "'");
       }
@@ -299,19 +394,21 @@ int main(int argc, char** argv) {
       gen.unit = sg::datasets::ParseLengthUnit(gen_unit);
       ProgressBar bar("generate");
       const auto r = sg::pipeline::GenerateDataset(gen, std::ref(bar));
-      std::printf("wrote %d scenes of %d models to %s in %.1f s (%.2f scenes/s)\n", r.scenes, r.models, gen.out_dir.c_str(),
-                  r.seconds, r.scenes / r.seconds);
+      std::printf("wrote %d scenes of %d models to %s in %.1f s (%.2f scenes/s)\n", r.scenes,
+                  r.models, gen.out_dir.c_str(), r.seconds, r.scenes / r.seconds);
       return kExitOk;
     }
     if (board_cmd->parsed()) {
-      const auto board = sg::datasets::MakeTagGrid(board_rows, board_cols, board_size, board_pitch_x, board_pitch_y,
-                                                   board_family, board_first);
+      const auto board =
+          sg::datasets::MakeTagGrid(board_rows, board_cols, board_size, board_pitch_x,
+                                    board_pitch_y, board_family, board_first);
       const auto image = sg::pipeline::RenderBoardImage(board, board_dpi);
       sg::pipeline::WritePng(board_png, image);
       sg::pipeline::WriteBoard(board_json, board);
       if (!board_pdf.empty()) sg::pipeline::WritePdf(board_pdf, image, board_dpi);
-      std::printf("wrote %s (%dx%d px at %.0f dpi = %.1f x %.1f mm) and %s\n", board_png.c_str(), image.width, image.height,
-                  board_dpi, image.width * 25.4 / board_dpi, image.height * 25.4 / board_dpi, board_json.c_str());
+      std::printf("wrote %s (%dx%d px at %.0f dpi = %.1f x %.1f mm) and %s\n", board_png.c_str(),
+                  image.width, image.height, board_dpi, image.width * 25.4 / board_dpi,
+                  image.height * 25.4 / board_dpi, board_json.c_str());
       return kExitOk;
     }
     if (calibrate->parsed()) {
@@ -319,7 +416,8 @@ int main(int argc, char** argv) {
       const auto board = sg::pipeline::ReadBoard(cal_board);
       det_params.family = board.family;
       const auto gray = sg::pipeline::ReadGrayImage(cal_image);
-      const auto camera = sg::pipeline::ReadIntrinsics(cal_intrinsics, Eigen::Vector2i(gray.width, gray.height));
+      const auto camera =
+          sg::pipeline::ReadIntrinsics(cal_intrinsics, Eigen::Vector2i(gray.width, gray.height));
       std::optional<sg::core::Pose> X_RC;
       if (!cal_cell.empty()) {
         std::ifstream f(cal_cell);
@@ -336,16 +434,21 @@ int main(int argc, char** argv) {
       const auto c = sg::perception::CalibrateCell(detections, board, camera);
       nlohmann::json j = sg::pipeline::CalibrationToJson(c, X_RC);
       j["detections"] = {{"accepted", detections.tags.size()}, {"rejected", detections.rejected}};
-      j["detector"] = {{"decimate", det_params.decimate}, {"blur", det_params.blur}, {"refine_edges", det_params.refine_edges},
-                       {"max_hamming", det_params.max_hamming}, {"min_decision_margin", det_params.min_decision_margin}};
+      j["detector"] = {{"decimate", det_params.decimate},
+                       {"blur", det_params.blur},
+                       {"refine_edges", det_params.refine_edges},
+                       {"max_hamming", det_params.max_hamming},
+                       {"min_decision_margin", det_params.min_decision_margin}};
       sg::datasets::WriteJsonFile(cal_out, j);
       if (!c.solved) {
         std::printf("calibration failed: %s (wrote %s)\n", c.reason.c_str(), cal_out.c_str());
         return kExitNoGrasp;
       }
       const Eigen::Vector3d t = c.X_CK.translation();
-      std::printf("camera at (%.4f, %.4f, %.4f) m in the cell, %zu tags, RMS %.3f px, sigma %.2f mm%s\n", t.x(), t.y(), t.z(),
-                  c.tags_used.size(), c.rms_px, 1e3 * c.position_sigma.norm(), c.reliable ? "" : " -- UNRELIABLE");
+      std::printf(
+          "camera at (%.4f, %.4f, %.4f) m in the cell, %zu tags, RMS %.3f px, sigma %.2f mm%s\n",
+          t.x(), t.y(), t.z(), c.tags_used.size(), c.rms_px, 1e3 * c.position_sigma.norm(),
+          c.reliable ? "" : " -- UNRELIABLE");
       if (!c.reliable) std::printf("  reason: %s\n", c.reason.c_str());
       std::printf("  wrote %s\n", cal_out.c_str());
       return c.reliable ? kExitOk : kExitNoGrasp;
@@ -364,7 +467,8 @@ int main(int argc, char** argv) {
           throw sg::core::InputError("image '" + path + "' has another size than the first image");
         views.push_back(detector.Detect(gray));
       }
-      const auto r = sg::perception::CalibrateIntrinsics(views, board, width, height, !intr_no_distortion);
+      const auto r =
+          sg::perception::CalibrateIntrinsics(views, board, width, height, !intr_no_distortion);
       if (!r.solved) {
         std::printf("intrinsics calibration failed: %s\n", r.reason.c_str());
         return kExitNoGrasp;
@@ -373,22 +477,25 @@ int main(int argc, char** argv) {
       j["rms_px"] = r.rms_px;
       j["views_used"] = r.views_used;
       sg::datasets::WriteJsonFile(intr_out, j);
-      std::printf("fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px from %d views; wrote %s\n", r.camera.fx, r.camera.fy,
-                  r.camera.cx, r.camera.cy, r.rms_px, r.views_used, intr_out.c_str());
+      std::printf("fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px from %d views; wrote %s\n",
+                  r.camera.fx, r.camera.fy, r.camera.cx, r.camera.cy, r.rms_px, r.views_used,
+                  intr_out.c_str());
       return kExitOk;
     }
     if (report->parsed()) {
       std::cout << sg::pipeline::FormatCalibrationEval(sg::pipeline::EvaluateCalibration(
           report_scenes, report_seed, {"640x480", "1280x720"}, {1, 2, 4, 8}, {2.0}));
-      std::cout << sg::pipeline::FormatCalibrationEval(
-          sg::pipeline::EvaluateCalibration(report_scenes, report_seed, {"640x480"}, {8}, {0.0, 5.0, 10.0, 20.0}));
+      std::cout << sg::pipeline::FormatCalibrationEval(sg::pipeline::EvaluateCalibration(
+          report_scenes, report_seed, {"640x480"}, {8}, {0.0, 5.0, 10.0, 20.0}));
       return kExitOk;
     }
     if (localize->parsed()) {
       ProgressBar bar("localize");
       const auto r = sg::pipeline::LocalizeDataset(loc, std::ref(bar));
-      std::printf("%d scenes (%d failed), %d clusters, %d identified and posed, %.1f s; wrote %s/poses_bop19.csv\n", r.scenes,
-                  r.scenes_failed, r.objects, r.objects_found, r.seconds, loc.out_dir.c_str());
+      std::printf(
+          "%d scenes (%d failed), %d clusters, %d identified and posed, %.1f s; wrote "
+          "%s/poses_bop19.csv\n",
+          r.scenes, r.scenes_failed, r.objects, r.objects_found, r.seconds, loc.out_dir.c_str());
       return r.scenes_failed == 0 ? kExitOk : kExitNoGrasp;
     }
     if (evaluate->parsed()) {

@@ -26,11 +26,18 @@ void BM_DetectAndSolve(benchmark::State& state, const std::string& camera) {
   size_t i = 0;
   for (auto _ : state) {
     const auto& [scene, gray] = shots[i++ % shots.size()];
-    benchmark::DoNotOptimize(perception::CalibrateCell(detector.Detect(gray), scene.board, scene.camera).X_CK);
+    benchmark::DoNotOptimize(
+        perception::CalibrateCell(detector.Detect(gray), scene.board, scene.camera).X_CK);
   }
 }
-BENCHMARK_CAPTURE(BM_DetectAndSolve, 640x480, std::string("640x480"))->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK_CAPTURE(BM_DetectAndSolve, 1280x720, std::string("1280x720"))->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK_CAPTURE(BM_DetectAndSolve, 640x480, std::string("640x480"))
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK_CAPTURE(BM_DetectAndSolve, 1280x720, std::string("1280x720"))
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 }  // namespace
 

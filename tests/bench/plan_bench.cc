@@ -40,10 +40,18 @@ void BM_PlanClosure(benchmark::State& state) {
     benchmark::DoNotOptimize(r.best.ssm);
   }
   state.counters["nodes"] = p.nodes.size();
-  state.counters["evals_per_s"] = benchmark::Counter(static_cast<double>(evaluations), benchmark::Counter::kIsRate);
-  state.counters["evals_per_plan"] = static_cast<double>(evaluations) / static_cast<double>(state.iterations());
+  state.counters["evals_per_s"] =
+      benchmark::Counter(static_cast<double>(evaluations), benchmark::Counter::kIsRate);
+  state.counters["evals_per_plan"] =
+      static_cast<double>(evaluations) / static_cast<double>(state.iterations());
 }
-BENCHMARK(BM_PlanClosure)->Arg(3)->Arg(4)->Arg(5)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_PlanClosure)
+    ->Arg(3)
+    ->Arg(4)
+    ->Arg(5)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
 
 // Median over seeds of SSM(GA) / SSM(random search with the GA's evaluation count).
 void BM_GaVsRandom(benchmark::State& state) {
@@ -69,7 +77,10 @@ void BM_GaVsRandom(benchmark::State& state) {
   state.SetLabel(products[state.range(0)]);
   state.counters["median_ssm_ratio"] = ratios[4];
 }
-BENCHMARK(BM_GaVsRandom)->ArgsProduct({{0, 1, 2}, {3, 5}})->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_GaVsRandom)
+    ->ArgsProduct({{0, 1, 2}, {3, 5}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

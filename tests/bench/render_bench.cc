@@ -27,20 +27,23 @@ void BM_DepthFrame(benchmark::State& state, const std::string& camera) {
   const datasets::Scene s = SixObjectScene(camera);
   datasets::Raycaster caster;
   for (const auto& m : datasets::BeltMeshes(s.belt)) caster.Add(m, core::Pose::Identity());
-  for (const auto& o : s.objects) caster.Add(Models()[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
+  for (const auto& o : s.objects)
+    caster.Add(Models()[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
   caster.Commit();
   datasets::RenderedView view;  // reused, as a generator would
   for (auto _ : state) {
     datasets::RenderView(caster, s.camera, s.X_CK, view);
     benchmark::DoNotOptimize(view.depth.data.data());
   }
-  state.counters["rays_per_s"] = benchmark::Counter(static_cast<double>(s.camera.width) * s.camera.height,
-                                                    benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["rays_per_s"] =
+      benchmark::Counter(static_cast<double>(s.camera.width) * s.camera.height,
+                         benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK_CAPTURE(BM_DepthFrame, 640x480, std::string("640x480"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DepthFrame, 1280x720, std::string("1280x720"))->Unit(benchmark::kMillisecond);
 
-// A whole scene: composition, depth, sensor noise, grey image, per-object silhouettes (no file I/O).
+// A whole scene: composition, depth, sensor noise, grey image, per-object silhouettes (no file
+// I/O).
 void BM_GenerateScene(benchmark::State& state, const std::string& camera) {
   datasets::SceneParams p;
   p.camera = camera;
@@ -48,12 +51,15 @@ void BM_GenerateScene(benchmark::State& state, const std::string& camera) {
   for (auto _ : state) {
     core::Rng rng(seed++);
     const datasets::Scene s = datasets::ComposeScene(Models(), p, rng);
-    benchmark::DoNotOptimize(datasets::RenderScene(s, Models(), datasets::DepthNoiseParams{}, rng).depth.data.data());
+    benchmark::DoNotOptimize(
+        datasets::RenderScene(s, Models(), datasets::DepthNoiseParams{}, rng).depth.data.data());
   }
-  state.counters["scenes_per_s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["scenes_per_s"] =
+      benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK_CAPTURE(BM_GenerateScene, 640x480, std::string("640x480"))->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_GenerateScene, 1280x720, std::string("1280x720"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_GenerateScene, 1280x720, std::string("1280x720"))
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

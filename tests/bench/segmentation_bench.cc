@@ -41,16 +41,20 @@ void BM_Segment(benchmark::State& state) {
   int64_t objects = 0;
   for (auto _ : state) {
     const Shot& s = Shots()[i++ % Shots().size()];
-    const auto cloud = perception::Transform(perception::DepthToCloud(s.frame.depth, s.scene.camera), s.scene.X_CK);
+    const auto cloud = perception::Transform(
+        perception::DepthToCloud(s.frame.depth, s.scene.camera), s.scene.X_CK);
     const auto seg = perception::SegmentScene(cloud, s.scene.X_CK.translation());
     objects += static_cast<int64_t>(seg.clusters.size());
   }
-  state.counters["clusters_per_scene"] = static_cast<double>(objects) / static_cast<double>(state.iterations());
+  state.counters["clusters_per_scene"] =
+      static_cast<double>(objects) / static_cast<double>(state.iterations());
   // Quality over the whole set, outside the timing.
   int exact = 0;
   for (const Shot& s : Shots()) {
     const auto seg = perception::SegmentScene(
-        perception::Transform(perception::DepthToCloud(s.frame.depth, s.scene.camera), s.scene.X_CK), s.scene.X_CK.translation());
+        perception::Transform(perception::DepthToCloud(s.frame.depth, s.scene.camera),
+                              s.scene.X_CK),
+        s.scene.X_CK.translation());
     std::map<int, int> visible;
     for (int l : s.frame.labels.data)
       if (l >= 0) ++visible[l];
@@ -58,14 +62,16 @@ void BM_Segment(benchmark::State& state) {
     for (const auto& [label, count] : visible) expected += count >= 60 ? 1 : 0;
     exact += static_cast<int>(seg.clusters.size()) == expected ? 1 : 0;
     if (static_cast<int>(seg.clusters.size()) != expected) {
-      std::fprintf(stderr, "mismatch: %zu clusters for %d visible products (", seg.clusters.size(), expected);
+      std::fprintf(stderr, "mismatch: %zu clusters for %d visible products (", seg.clusters.size(),
+                   expected);
       for (const auto& [label, count] : visible) std::fprintf(stderr, " %d", count);
       std::fprintf(stderr, " px; clusters");
       for (const auto& c : seg.clusters) std::fprintf(stderr, " %d", c.size());
       std::fprintf(stderr, ")\n");
     }
   }
-  state.counters["scenes_exact_share"] = static_cast<double>(exact) / static_cast<double>(Shots().size());
+  state.counters["scenes_exact_share"] =
+      static_cast<double>(exact) / static_cast<double>(Shots().size());
 }
 BENCHMARK(BM_Segment)->Unit(benchmark::kMillisecond);
 

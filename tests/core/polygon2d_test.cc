@@ -12,10 +12,11 @@ TEST(Ssm, SquareAndOutsideAndDegenerate) {
   const std::vector<Eigen::Vector2d> square = {{1, 1}, {-1, 1}, {-1, -1}, {1, -1}};
   EXPECT_DOUBLE_EQ(StaticStabilityMargin(square, {0, 0}), 1.0);
   EXPECT_DOUBLE_EQ(StaticStabilityMargin(square, {0.5, 0}), 0.5);
-  EXPECT_DOUBLE_EQ(StaticStabilityMargin(square, {3, 0}), -2.0);       // outside: minus the distance
-  EXPECT_NEAR(StaticStabilityMargin(square, {2, 2}), -std::sqrt(2.0), 1e-15);  // nearest is a corner
+  EXPECT_DOUBLE_EQ(StaticStabilityMargin(square, {3, 0}), -2.0);  // outside: minus the distance
+  EXPECT_NEAR(StaticStabilityMargin(square, {2, 2}), -std::sqrt(2.0),
+              1e-15);  // nearest is a corner
   const std::vector<Eigen::Vector2d> line = {{-1, 0}, {0, 0}, {1, 0}};
-  EXPECT_DOUBLE_EQ(StaticStabilityMargin(line, {0, 0.5}), -0.5);       // collinear: no inside
+  EXPECT_DOUBLE_EQ(StaticStabilityMargin(line, {0, 0.5}), -0.5);  // collinear: no inside
   EXPECT_DOUBLE_EQ(StaticStabilityMargin(line, {0, 0}), 0.0);
   // A point inside the hull of the others is not a vertex of the support polygon.
   const std::vector<Eigen::Vector2d> with_inner = {{1, 1}, {-1, 1}, {0.1, 0.1}, {-1, -1}, {1, -1}};
@@ -29,7 +30,8 @@ TEST(Ssm, MatchesBruteForceOnRandomPolygons) {
     std::vector<Eigen::Vector2d> p;
     for (int i = 0; i < n; ++i) p.emplace_back(rng.Uniform(-1, 1), rng.Uniform(-1, 1));
     const Eigen::Vector2d h(rng.Uniform(-0.5, 0.5), rng.Uniform(-0.5, 0.5));
-    EXPECT_NEAR(StaticStabilityMargin(p, h), testing::ReferenceSsm(p, h), 1e-12) << "trial " << trial;
+    EXPECT_NEAR(StaticStabilityMargin(p, h), testing::ReferenceSsm(p, h), 1e-12)
+        << "trial " << trial;
   }
 }
 

@@ -12,7 +12,8 @@ namespace stablegrasp::datasets {
 namespace {
 
 /// Distance from p to triangle (a, b, c) (Ericson, Real-Time Collision Detection 5.1.5).
-double PointTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+double PointTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                     const Eigen::Vector3d& c) {
   const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
   if (d1 <= 0 && d2 <= 0) return (p - a).norm();
@@ -27,7 +28,8 @@ double PointTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const E
   const double vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + d2 / (d2 - d6) * ac)).norm();
   const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return (p - (b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b))).norm();
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return (p - (b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b))).norm();
   const double denom = 1 / (va + vb + vc);
   return (p - (a + ab * vb * denom + ac * vc * denom)).norm();
 }
@@ -65,7 +67,8 @@ TEST(Bop, BackProjectedDepthLiesOnTheModelAtTheGroundTruthPose) {
         const Eigen::Vector3d p_O = X_OK_ * (view.depth.at(x, y) * view.camera.Ray({x, y}));
         double best = 1e9;
         for (Eigen::Index f = 0; f < mesh.faces.cols(); ++f)
-          best = std::min(best, PointTriangle(p_O, mesh.vertices.col(mesh.faces(0, f)), mesh.vertices.col(mesh.faces(1, f)),
+          best = std::min(best, PointTriangle(p_O, mesh.vertices.col(mesh.faces(0, f)),
+                                              mesh.vertices.col(mesh.faces(1, f)),
                                               mesh.vertices.col(mesh.faces(2, f))));
         residuals.push_back(best);
         ++used;
@@ -77,10 +80,14 @@ TEST(Bop, BackProjectedDepthLiesOnTheModelAtTheGroundTruthPose) {
 }
 
 TEST(Bop, ReadsAPublicBopSceneWithoutOurExtras) {
-  // As public BOP datasets lay out a scene: no size in scene_camera.json, rgb/ as jpg, no scene_cell.json.
+  // As public BOP datasets lay out a scene: no size in scene_camera.json, rgb/ as jpg, no
+  // scene_cell.json.
   testing::TempDir dir;
-  dir.Write("scene_camera.json", R"({"0": {"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": 1.0}})");
-  dir.Write("scene_gt.json", R"({"0": [{"cam_R_m2c": [1,0,0,0,1,0,0,0,1], "cam_t_m2c": [10, -20, 800], "obj_id": 5}]})");
+  dir.Write("scene_camera.json",
+            R"({"0": {"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": 1.0}})");
+  dir.Write(
+      "scene_gt.json",
+      R"({"0": [{"cam_R_m2c": [1,0,0,0,1,0,0,0,1], "cam_t_m2c": [10, -20, 800], "obj_id": 5}]})");
   std::filesystem::create_directories(dir.File("depth"));
   std::filesystem::create_directories(dir.File("rgb"));
   Scene scene;
@@ -89,9 +96,11 @@ TEST(Bop, ReadsAPublicBopSceneWithoutOurExtras) {
   frame.depth = core::DepthImage(640, 480, 0.8f);
   frame.gray = core::GrayImage(640, 480, 90);
   frame.labels = core::LabelImage(640, 480, -1);
-  WriteBopScene(dir.File("ours"), scene, frame, 1.0);  // borrow our writer for the PNG, then move it
+  WriteBopScene(dir.File("ours"), scene, frame,
+                1.0);  // borrow our writer for the PNG, then move it
   std::filesystem::rename(dir.File("ours/depth/000000.png"), dir.File("depth/000000.png"));
-  std::filesystem::copy_file(dir.File("ours/gray/000000.png"), dir.File("rgb/000000.jpg"));  // OpenCV reads by content
+  std::filesystem::copy_file(dir.File("ours/gray/000000.png"),
+                             dir.File("rgb/000000.jpg"));  // OpenCV reads by content
   const SceneView v = ReadBopScene(dir.File(""));
   EXPECT_EQ(v.camera.width, 640);
   EXPECT_DOUBLE_EQ(v.camera.fx, 572.4);

@@ -5,7 +5,6 @@
 #include <numbers>
 
 #include "core/error.h"
-
 #include "datasets/mesh_topology.h"
 #include "datasets/products.h"
 
@@ -15,7 +14,8 @@ namespace {
 TEST(MassProperties, BoxMatchesAnalyticInertiaUnderRigidMotion) {
   const double a = 0.04, b = 0.03, c = 0.02;
   core::TriangleMesh box = MakeBox({a, b, c});
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::Vector3d t(0.5, -2.0, 3.0);
   box.vertices = (R * box.vertices).colwise() + t;
   const MassProperties mp = ComputeMassProperties(box);
@@ -23,7 +23,9 @@ TEST(MassProperties, BoxMatchesAnalyticInertiaUnderRigidMotion) {
   EXPECT_NEAR((mp.center_of_mass - t).norm(), 0, 1e-12);
   const double v = a * b * c;
   const Eigen::Matrix3d expected =
-      R * Eigen::Vector3d(v * (b * b + c * c) / 12, v * (a * a + c * c) / 12, v * (a * a + b * b) / 12).asDiagonal() *
+      R *
+      Eigen::Vector3d(v * (b * b + c * c) / 12, v * (a * a + c * c) / 12, v * (a * a + b * b) / 12)
+          .asDiagonal() *
       R.transpose();
   EXPECT_LT((mp.unit_inertia - expected).norm(), 1e-12 * expected.norm() + 1e-18);
   EXPECT_NEAR(mp.surface_area, 2 * (a * b + b * c + a * c), 1e-15);
@@ -62,7 +64,8 @@ TEST(MeshTopology, DetectsOpenNonManifoldAndMisoriented) {
   fin.vertices.conservativeResize(3, 9);
   fin.vertices.col(8) = Eigen::Vector3d(0, 0, 5);
   fin.faces.conservativeResize(3, 13);
-  fin.faces.col(12) = Eigen::Vector3i(fin.faces(0, 0), fin.faces(1, 0), 8);  // third face on an edge
+  fin.faces.col(12) =
+      Eigen::Vector3i(fin.faces(0, 0), fin.faces(1, 0), 8);  // third face on an edge
   EXPECT_GT(CheckTopology(fin).nonmanifold_edges, 0);
 
   core::TriangleMesh flipped = box;

@@ -25,7 +25,8 @@ std::string AsciiStlBox() {
     s += " facet normal 0 0 0\n  outer loop\n";
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector3d v = box.vertices.col(box.faces(k, f));
-      s += "   vertex " + std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
+      s += "   vertex " + std::to_string(v.x()) + " " + std::to_string(v.y()) + " " +
+           std::to_string(v.z()) + "\n";
     }
     s += "  endloop\n endfacet\n";
   }
@@ -53,8 +54,10 @@ TEST(MeshIo, ReadsEveryFormatAsTheSameClosedBox) {
 TEST(MeshIo, UnitScalesToMetres) {
   TempDir dir;
   SaveMesh(dir.File("b.stl"), MakeBox({2, 3, 4}), LengthUnit::kMetre);  // written in metres
-  EXPECT_NEAR(LoadMesh(dir.File("b.stl"), LengthUnit::kMetre).vertices.row(0).maxCoeff(), 1.0, 1e-6);
-  EXPECT_NEAR(LoadMesh(dir.File("b.stl"), LengthUnit::kMillimetre).vertices.row(0).maxCoeff(), 1e-3, 1e-9);
+  EXPECT_NEAR(LoadMesh(dir.File("b.stl"), LengthUnit::kMetre).vertices.row(0).maxCoeff(), 1.0,
+              1e-6);
+  EXPECT_NEAR(LoadMesh(dir.File("b.stl"), LengthUnit::kMillimetre).vertices.row(0).maxCoeff(), 1e-3,
+              1e-9);
   EXPECT_EQ(ParseLengthUnit("mm"), LengthUnit::kMillimetre);
   EXPECT_THROW(ParseLengthUnit("inch"), core::InputError);
 }
@@ -93,10 +96,11 @@ TEST(MeshIo, BrokenFilesGiveClearErrors) {
   expect_error(dir.Write("garbage.ply", garbage), "cannot read");
   const float nan = std::numeric_limits<float>::quiet_NaN();
   expect_error(dir.Write("nan.stl", BinaryStl({0, 0, 0, 1, 0, 0, nan, 1, 0})), "non-finite");
-  expect_error(dir.Write("points.ply",
-                         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                         "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n"),
-               "");
+  expect_error(
+      dir.Write("points.ply",
+                "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n"),
+      "");
   EXPECT_THROW(LoadMesh(dir.File("")), core::InputError);  // a directory
 }
 

@@ -1,21 +1,21 @@
-#include <gtest/gtest.h>
+#include "datasets/scene.h"
 
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "core/error.h"
+#include "core/polygon2d.h"
 #include "datasets/bop.h"
 #include "datasets/mass_properties.h"
 #include "datasets/products.h"
 #include "datasets/raycaster.h"
 #include "datasets/resting_poses.h"
-#include "datasets/scene.h"
 #include "datasets/sensor_noise.h"
-#include "core/polygon2d.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp::datasets {
@@ -24,7 +24,8 @@ namespace {
 core::Pose LookDown(double height, double tilt = 0) {
   core::Pose X_CK = core::Pose::Identity();
   // Camera z along -z_C (tilted about x_C), x_K = x_C.
-  X_CK.linear() = Eigen::AngleAxisd(std::numbers::pi + tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  X_CK.linear() =
+      Eigen::AngleAxisd(std::numbers::pi + tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
   X_CK.translation() = Eigen::Vector3d(0, 0, height);
   return X_CK;
 }
@@ -39,9 +40,11 @@ TEST(Raycaster, DepthEqualsAnalyticRayPlaneDistance) {
   for (const double tilt : {0.0, 0.3}) {
     const core::Pose X_CK = LookDown(0.8, tilt);
     const RenderedView v = RenderView(scene, k, X_CK);
-    for (const auto& [x, y] : {std::pair{0, 0}, std::pair{320, 240}, std::pair{639, 479}, std::pair{100, 400}}) {
+    for (const auto& [x, y] :
+         {std::pair{0, 0}, std::pair{320, 240}, std::pair{639, 479}, std::pair{100, 400}}) {
       const Eigen::Vector3d d = X_CK.linear() * k.Ray({x, y});
-      const double z_expected = -X_CK.translation().z() / d.z();  // t along d with d_K.z = 1 is the depth
+      const double z_expected =
+          -X_CK.translation().z() / d.z();  // t along d with d_K.z = 1 is the depth
       EXPECT_NEAR(v.depth.at(x, y), z_expected, 2e-6 * z_expected) << x << "," << y;
     }
   }
@@ -65,7 +68,8 @@ TEST(Raycaster, DepthEqualsAnalyticRaySphereDistance) {
       // |o + t d - c| = r
       const double a = d.squaredNorm(), b = 2 * d.dot(o - c), cc = (o - c).squaredNorm() - r * r;
       const double disc = b * b - 4 * a * cc;
-      if (disc < 4 * a * r * r * 0.19) {  // misses, or passes farther than 0.9 r from the centre (silhouette)
+      if (disc < 4 * a * r * r *
+                     0.19) {  // misses, or passes farther than 0.9 r from the centre (silhouette)
         if (disc < 0) {
           EXPECT_EQ(v.labels.at(x, y), -1);
         }
@@ -140,10 +144,12 @@ TEST(RestingPoses, EveryCatalogueProductHasStablePosesWithTheCentreOfMassInside)
 double Winding(const core::TriangleMesh& m, const core::Pose& X, const Eigen::Vector3d& q) {
   double w = 0;
   for (Eigen::Index f = 0; f < m.faces.cols(); ++f) {
-    const Eigen::Vector3d a = X * m.vertices.col(m.faces(0, f)) - q, b = X * m.vertices.col(m.faces(1, f)) - q,
+    const Eigen::Vector3d a = X * m.vertices.col(m.faces(0, f)) - q,
+                          b = X * m.vertices.col(m.faces(1, f)) - q,
                           c = X * m.vertices.col(m.faces(2, f)) - q;
     const double la = a.norm(), lb = b.norm(), lc = c.norm();
-    w += 2 * std::atan2(a.dot(b.cross(c)), la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la);
+    w += 2 * std::atan2(a.dot(b.cross(c)),
+                        la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la);
   }
   return w / (4 * std::numbers::pi);
 }
@@ -164,10 +170,13 @@ TEST(Scene, ProductsNeverInterpenetrateEvenWhenCluttered) {
         const auto& A = models[static_cast<size_t>(s.objects[i].model)].model.mesh;
         const auto& B = models[static_cast<size_t>(s.objects[j].model)].model.mesh;
         double closest = 1e9;
-        for (Eigen::Index v = 0; v < A.vertices.cols(); v += std::max<Eigen::Index>(1, A.vertices.cols() / 150)) {
+        for (Eigen::Index v = 0; v < A.vertices.cols();
+             v += std::max<Eigen::Index>(1, A.vertices.cols() / 150)) {
           const Eigen::Vector3d q = s.objects[i].X_CO * A.vertices.col(v);
           EXPECT_LT(Winding(B, s.objects[j].X_CO, q), 0.5) << "vertex of " << i << " inside " << j;
-          closest = std::min(closest, (((s.objects[j].X_CO * B.vertices).colwise() - q).colwise().norm()).minCoeff());
+          closest = std::min(
+              closest,
+              (((s.objects[j].X_CO * B.vertices).colwise() - q).colwise().norm()).minCoeff());
         }
         touching += closest < 0.003 ? 1 : 0;
       }
@@ -203,17 +212,20 @@ TEST(Scene, RenderedTagsAreDetectedWithCornersWithinHalfAPixel) {
     core::Rng rng(camera == "640x480" ? 5 : 6);
     const Scene s = ComposeScene(models, p, rng);
     const SceneFrame f = RenderScene(s, models, DepthNoiseParams{}, rng);
-    image_u8_t im{f.gray.width, f.gray.height, f.gray.width, const_cast<uint8_t*>(f.gray.data.data())};
+    image_u8_t im{f.gray.width, f.gray.height, f.gray.width,
+                  const_cast<uint8_t*>(f.gray.data.data())};
     zarray_t* dets = apriltag_detector_detect(detector, &im);
     const core::Pose X_KC = s.X_CK.inverse();
     for (int i = 0; i < zarray_size(dets); ++i) {
       apriltag_detection_t* det;
       zarray_get(dets, i, &det);
-      const auto tag = std::find_if(s.board.tags.begin(), s.board.tags.end(), [&](const BoardTag& t) { return t.id == det->id; });
+      const auto tag = std::find_if(s.board.tags.begin(), s.board.tags.end(),
+                                    [&](const BoardTag& t) { return t.id == det->id; });
       ASSERT_NE(tag, s.board.tags.end()) << "decoded an id that is not on the board: " << det->id;
       const auto corners = TagCorners_T(s.board.tag_size);
       for (int c = 0; c < 4; ++c) {
-        const Eigen::Vector2d expected = s.camera.Project(X_KC * (tag->X_CT * corners[static_cast<size_t>(c)]));
+        const Eigen::Vector2d expected =
+            s.camera.Project(X_KC * (tag->X_CT * corners[static_cast<size_t>(c)]));
         // The detector's pixel centres are at +0.5 against OpenCV's (ARCHITECTURE.md).
         const Eigen::Vector2d got(det->p[c][0] - 0.5, det->p[c][1] - 0.5);
         worst = std::max(worst, (got - expected).norm());

@@ -19,15 +19,17 @@ TEST(SurfaceNodes, ResampledNodesArePoissonDiskOnTheSphereWithRadialNormals) {
   double min_dist = 1e9;
   for (int i = 0; i < nodes.size(); ++i) {
     const Eigen::Vector3d x = nodes.positions.col(i);
-    EXPECT_NEAR(x.norm(), r, 0.002 * r);                       // on the surface
+    EXPECT_NEAR(x.norm(), r, 0.002 * r);                        // on the surface
     EXPECT_GT(nodes.normals.col(i).dot(x.normalized()), 0.99);  // outward
-    for (int j = i + 1; j < nodes.size(); ++j) min_dist = std::min(min_dist, (nodes.positions.col(j) - x).norm());
+    for (int j = i + 1; j < nodes.size(); ++j)
+      min_dist = std::min(min_dist, (nodes.positions.col(j) - x).norm());
   }
   EXPECT_GE(min_dist, spacing);
   // Coverage: random surface points are never far from a node.
   core::Rng rng(5);
   for (int k = 0; k < 200; ++k) {
-    const Eigen::Vector3d q = r * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized();
+    const Eigen::Vector3d q =
+        r * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized();
     EXPECT_LT((nodes.positions.colwise() - q).colwise().norm().minCoeff(), 2 * spacing);
   }
 }
@@ -48,7 +50,8 @@ TEST(SurfaceNodes, VertexModeUsesTheVerticesWithAveragedNormals) {
   p.mode = NodeMode::kVertices;
   const auto nodes = SampleSurfaceNodes(sphere, p);
   ASSERT_EQ(nodes.size(), sphere.vertices.cols());
-  for (int i = 0; i < nodes.size(); ++i) EXPECT_GT(nodes.normals.col(i).dot(nodes.positions.col(i)), 0.99);
+  for (int i = 0; i < nodes.size(); ++i)
+    EXPECT_GT(nodes.normals.col(i).dot(nodes.positions.col(i)), 0.99);
 }
 
 TEST(SurfaceNodes, RejectsBadSpacing) {

@@ -20,7 +20,8 @@ struct Verdicts {
 };
 Verdicts Judge(const GraspProblem& p) {
   const Wrenches w = WrenchesOf(p);
-  return {TestForceClosure(w).force_closure, AnalyzeWrenchHull(w).force_closure, testing::ReferenceForceClosure(w)};
+  return {TestForceClosure(w).force_closure, AnalyzeWrenchHull(w).force_closure,
+          testing::ReferenceForceClosure(w)};
 }
 
 TEST(FrictionCone, EdgesAreUnitAndAtTheFrictionAngle) {
@@ -48,8 +49,9 @@ TEST(ForceClosure, PinchClosesOnlyWhileTheSqueezeLineIsInsideTheCones) {
   // Thumb on the -x face of a 40 mm wide box, two fingers on the +x face offset by d along y.
   const double w = 0.04, mu = 0.5;
   for (const double offset : {0.0, 0.005}) {  // d / w = 0.125 < mu
-    const Verdicts v = Judge(testing::Contacts({{-w / 2, 0, 0}, {w / 2, offset - 0.004, 0}, {w / 2, offset + 0.004, 0}},
-                                               {{-1, 0, 0}, {1, 0, 0}, {1, 0, 0}}, mu));
+    const Verdicts v = Judge(
+        testing::Contacts({{-w / 2, 0, 0}, {w / 2, offset - 0.004, 0}, {w / 2, offset + 0.004, 0}},
+                          {{-1, 0, 0}, {1, 0, 0}, {1, 0, 0}}, mu));
     EXPECT_TRUE(v.lp && v.hull && v.glpk) << offset;
   }
   // Both fingers displaced by more than mu * w: the squeeze line leaves the thumb's cone.
@@ -59,8 +61,9 @@ TEST(ForceClosure, PinchClosesOnlyWhileTheSqueezeLineIsInsideTheCones) {
 }
 
 TEST(ForceClosure, AllContactsOnOneFaceNeverClose) {
-  const Verdicts v = Judge(testing::Contacts({{0.01, 0.01, 0.01}, {-0.01, 0.01, 0.01}, {0, -0.01, 0.01}, {0.005, 0, 0.01}},
-                                             {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0, 1}}, 1.0));
+  const Verdicts v = Judge(testing::Contacts(
+      {{0.01, 0.01, 0.01}, {-0.01, 0.01, 0.01}, {0, -0.01, 0.01}, {0.005, 0, 0.01}},
+      {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0, 1}}, 1.0));
   EXPECT_FALSE(v.lp || v.hull || v.glpk);
 }
 
@@ -71,7 +74,8 @@ TEST(ForceClosure, CollinearContactsAreDegenerateNotACrash) {
   EXPECT_FALSE(a.lp || a.hull || a.glpk);
   const Verdicts b = Judge(testing::Contacts({{-0.02, 0, 0}, {0.02, 0, 0}, {0.01, 0, 0}},
                                              {{-1, 0, 0}, {1, 0, 0}, {1, 0, 0}}, 0.5));
-  EXPECT_FALSE(b.lp || b.hull || b.glpk);  // every line of action through one axis: no torque about it
+  EXPECT_FALSE(b.lp || b.hull ||
+               b.glpk);  // every line of action through one axis: no torque about it
 }
 
 TEST(ForceClosure, LinearProgramAgreesWithGlpkAndQhullOnRandomGrasps) {
@@ -81,7 +85,8 @@ TEST(ForceClosure, LinearProgramAgreesWithGlpkAndQhullOnRandomGrasps) {
     const int n = 3 + trial % 3;
     std::vector<Eigen::Vector3d> pos, nrm;
     for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d d = Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized();
+      const Eigen::Vector3d d =
+          Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized();
       pos.push_back(0.02 * d);
       nrm.push_back(d);  // sphere contacts
     }
@@ -110,11 +115,12 @@ TEST(ProjectedCones, PaperEq2HoldsForACentredTripodAndFailsForAOneSidedOne) {
   }
   const Eigen::Vector3d g(0, 0, -1);
   EXPECT_TRUE(ProjectedComInsideCones(testing::Contacts(pos, nrm, 0.5).nodes.positions,
-                                      testing::Contacts(pos, nrm, 0.5).nodes.normals, Eigen::Vector3d::Zero(), g, 0.5, 8));
+                                      testing::Contacts(pos, nrm, 0.5).nodes.normals,
+                                      Eigen::Vector3d::Zero(), g, 0.5, 8));
   // Centre of mass far to the side: outside the inward cones of the far contacts.
   EXPECT_FALSE(ProjectedComInsideCones(testing::Contacts(pos, nrm, 0.5).nodes.positions,
-                                       testing::Contacts(pos, nrm, 0.5).nodes.normals, Eigen::Vector3d(0.015, 0.0, 0), g,
-                                       0.1, 8));
+                                       testing::Contacts(pos, nrm, 0.5).nodes.normals,
+                                       Eigen::Vector3d(0.015, 0.0, 0), g, 0.1, 8));
 }
 
 }  // namespace

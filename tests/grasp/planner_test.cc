@@ -18,7 +18,8 @@ class CylinderOptimum : public ::testing::TestWithParam<int> {};
 
 TEST_P(CylinderOptimum, GaReaches99PercentFromSeveralSeeds) {
   const int fingers = GetParam();
-  const GraspProblem p = testing::CylinderRings(kR, 60, 5, 0.03, fingers);  // 6 degree steps fit 3, 4, 5
+  const GraspProblem p =
+      testing::CylinderRings(kR, 60, 5, 0.03, fingers);  // 6 degree steps fit 3, 4, 5
   const double optimum = kR * std::cos(std::numbers::pi / fingers);
   for (uint64_t seed : {1, 2, 3, 4, 5}) {
     PlannerParams params;
@@ -82,7 +83,8 @@ TEST(Planner, HandLimitsAreRespected) {
   const PlanResult r = PlanGrasp(p, {});
   for (size_t i = 0; i < r.best.nodes.size(); ++i)
     for (size_t j = i + 1; j < r.best.nodes.size(); ++j) {
-      const double d = (p.nodes.positions.col(r.best.nodes[i]) - p.nodes.positions.col(r.best.nodes[j])).norm();
+      const double d =
+          (p.nodes.positions.col(r.best.nodes[i]) - p.nodes.positions.col(r.best.nodes[j])).norm();
       EXPECT_LE(d, 0.03);
       EXPECT_GE(d, p.hand.min_spacing);
     }
@@ -90,7 +92,8 @@ TEST(Planner, HandLimitsAreRespected) {
 }
 
 TEST(Planner, ThinSheetWithTinyFrictionHasNoForceClosure) {
-  // A 1 mm thick 40 mm square sheet, nodes on both faces; mu tiny: nothing resists sliding in-plane.
+  // A 1 mm thick 40 mm square sheet, nodes on both faces; mu tiny: nothing resists sliding
+  // in-plane.
   GraspProblem p;
   std::vector<Eigen::Vector3d> pos, nrm;
   for (int i = 0; i < 8; ++i)

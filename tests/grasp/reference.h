@@ -17,7 +17,9 @@ namespace stablegrasp::testing {
 /// SSM by brute force: an edge (i, j) of the hull has every other point on its left.
 inline double ReferenceSsm(const std::vector<Eigen::Vector2d>& p, const Eigen::Vector2d& h) {
   const int n = static_cast<int>(p.size());
-  auto cross = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); };
+  auto cross = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return a.x() * b.y() - a.y() * b.x();
+  };
   auto seg = [](const Eigen::Vector2d& q, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     const double t = std::clamp((q - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
     return (a + t * (b - a) - q).norm();

@@ -6,7 +6,8 @@ namespace stablegrasp::grasp {
 namespace {
 
 TEST(PlaneProjection, IsOrthonormalAndOrthogonalToGravity) {
-  for (const Eigen::Vector3d& g : {Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.3, -2, 1)}) {
+  for (const Eigen::Vector3d& g :
+       {Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.3, -2, 1)}) {
     const auto pp = PlaneProjection::OrthogonalTo(g);
     EXPECT_NEAR(pp.u.dot(g), 0, 1e-12);
     EXPECT_NEAR(pp.v.dot(g), 0, 1e-12);

@@ -46,7 +46,8 @@ TEST_P(CalibrationAccuracy, SubMillimetreAndHundredthsOfADegreeWithEightTags) {
     datasets::SceneParams p;
     p.camera = GetParam();  // noise (2 grey levels) and blur (0.6 px) are on by default
     const Shot shot = Render(seed, p);
-    const CellCalibration c = CalibrateCell(detector.Detect(shot.gray), shot.scene.board, shot.scene.camera);
+    const CellCalibration c =
+        CalibrateCell(detector.Detect(shot.gray), shot.scene.board, shot.scene.camera);
     ASSERT_TRUE(c.solved) << c.reason;
     EXPECT_TRUE(c.reliable) << c.reason;
     EXPECT_GE(c.tags_used.size(), 4u);
@@ -87,7 +88,8 @@ TEST(Calibration, NoTagsOrForeignTagsAreReportedNotSolved) {
 
   const Shot shot = Render(3);
   const datasets::TagBoard other = datasets::MakeTagGrid(1, 2, 0.05, 0.1, 0.1, "tag36h11", 100);
-  const CellCalibration foreign = CalibrateCell(TagDetector().Detect(shot.gray), other, shot.scene.camera);
+  const CellCalibration foreign =
+      CalibrateCell(TagDetector().Detect(shot.gray), other, shot.scene.camera);
   EXPECT_FALSE(foreign.solved);
   EXPECT_NE(foreign.reason.find("on the board"), std::string::npos) << foreign.reason;
   EXPECT_EQ(foreign.tags_ignored.size(), 8u);
@@ -103,7 +105,8 @@ TEST(Calibration, ASingleSmallFarTagIsNeverSilentlyTrusted) {
     const Shot shot = Render(40 + seed, p);
     datasets::TagBoard one = shot.scene.board;
     one.tags.resize(1);
-    const CellCalibration c = CalibrateCell(TagDetector().Detect(shot.gray), one, shot.scene.camera);
+    const CellCalibration c =
+        CalibrateCell(TagDetector().Detect(shot.gray), one, shot.scene.camera);
     if (!c.solved) continue;
     ++solved;
     if (!c.reliable) {
@@ -125,7 +128,8 @@ TEST(Calibration, InvalidBoardsThrow) {
   EXPECT_THROW(CalibrateCell({}, board, k), core::InputError);
   core::CameraIntrinsics bad = k;
   bad.fx = std::nan("");
-  EXPECT_THROW(CalibrateCell({}, datasets::MakeTagGrid(1, 2, 0.05, 0.1, 0.1), bad), core::InputError);
+  EXPECT_THROW(CalibrateCell({}, datasets::MakeTagGrid(1, 2, 0.05, 0.1, 0.1), bad),
+               core::InputError);
 }
 
 TEST(Calibration, IntrinsicsFromSeveralViewsRecoverTheCamera) {

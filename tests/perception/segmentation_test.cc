@@ -49,7 +49,7 @@ TEST_P(SegmentGenerated, OneCleanClusterPerSeparatedProductAndTheBeltAtZero) {
     const Segmentation seg = SegmentScene(cloud_C, scene.X_CK.translation());
     ASSERT_TRUE(seg.belt_found) << seg.reason;
     EXPECT_GT(seg.plane.z(), std::cos(0.5 * M_PI / 180));  // within half a degree of horizontal
-    EXPECT_LT(std::abs(seg.plane.w()), 0.002);              // and at z = 0 within 2 mm
+    EXPECT_LT(std::abs(seg.plane.w()), 0.002);             // and at z = 0 within 2 mm
     ++scenes;
     // Visible objects (enough pixels) and the majority label of each cluster.
     std::map<int, int> visible;
@@ -61,19 +61,24 @@ TEST_P(SegmentGenerated, OneCleanClusterPerSeparatedProductAndTheBeltAtZero) {
     for (const Cloud& c : seg.clusters) {
       std::map<int, int> votes;
       for (int px : c.pixels) ++votes[frame.labels.data[static_cast<size_t>(px)]];
-      const auto best = std::max_element(votes.begin(), votes.end(), [](auto& a, auto& b) { return a.second < b.second; });
+      const auto best = std::max_element(votes.begin(), votes.end(),
+                                         [](auto& a, auto& b) { return a.second < b.second; });
       EXPECT_GE(best->second, (GetParam() ? 0.9 : 0.99) * c.size()) << "cluster mixes products";
       EXPECT_GE(best->first, 0) << "cluster of belt points";
       ++owners[best->first];
       for (int i = 0; i < c.size(); ++i) {
         EXPECT_NEAR(c.normals.col(i).norm(), 1, 1e-6);
-        EXPECT_GE(c.normals.col(i).dot(scene.X_CK.translation() - c.points.col(i)), -1e-6);  // towards the camera
+        EXPECT_GE(c.normals.col(i).dot(scene.X_CK.translation() - c.points.col(i)),
+                  -1e-6);  // towards the camera
       }
     }
-    const bool ok = static_cast<int>(seg.clusters.size()) == expected && static_cast<int>(owners.size()) == expected;
+    const bool ok = static_cast<int>(seg.clusters.size()) == expected &&
+                    static_cast<int>(owners.size()) == expected;
     if (!ok) {
-      std::string msg = "seed " + std::to_string(seed) + ": " + std::to_string(seg.clusters.size()) + " clusters, visible:";
-      for (const auto& [label, count] : visible) msg += " " + std::to_string(label) + "=" + std::to_string(count);
+      std::string msg = "seed " + std::to_string(seed) + ": " +
+                        std::to_string(seg.clusters.size()) + " clusters, visible:";
+      for (const auto& [label, count] : visible)
+        msg += " " + std::to_string(label) + "=" + std::to_string(count);
       for (const auto& c : seg.clusters) msg += " [" + std::to_string(c.size()) + "]";
       RecordProperty("mismatch_" + std::to_string(seed), msg);
       std::printf("%s\n", msg.c_str());
@@ -86,13 +91,15 @@ INSTANTIATE_TEST_SUITE_P(Noise, SegmentGenerated, ::testing::Values(false, true)
 
 TEST(Segmentation, EmptyDepthAndNoBeltAreReported) {
   const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("640x480");
-  const Segmentation empty = SegmentScene(DepthToCloud(core::DepthImage(k.width, k.height, 0.0f), k), {0, 0, 1});
+  const Segmentation empty =
+      SegmentScene(DepthToCloud(core::DepthImage(k.width, k.height, 0.0f), k), {0, 0, 1});
   EXPECT_FALSE(empty.belt_found);
   EXPECT_EQ(empty.reason, "no valid depth pixels");
   // A wall (vertical plane) only: no near-horizontal plane.
   Cloud wall;
   wall.points.resize(3, 2000);
-  for (int i = 0; i < 2000; ++i) wall.points.col(i) = Eigen::Vector3d(0.3, -0.2 + 0.0002 * i, 0.01 * (i % 37));
+  for (int i = 0; i < 2000; ++i)
+    wall.points.col(i) = Eigen::Vector3d(0.3, -0.2 + 0.0002 * i, 0.01 * (i % 37));
   wall.pixels.assign(2000, 0);
   const Segmentation none = SegmentScene(wall, {0, 0, 1});
   EXPECT_FALSE(none.belt_found);

@@ -26,25 +26,30 @@ int Lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), 
 TEST(Cli, PlanWritesTheDocumentedJsonAndFigures) {
   testing::TempDir dir;
   datasets::SaveMesh(dir.File("closure.stl"), datasets::MakeBuiltinProduct("closure"));
-  const CliRun r = Cli("plan --mesh " + dir.File("closure.stl") + " --fingers 4 --seed 2 --out " + dir.File("g.json") +
-                    " --figure " + dir.File("top.png") + " --wrench-figure " + dir.File("w.png"));
+  const CliRun r = Cli("plan --mesh " + dir.File("closure.stl") + " --fingers 4 --seed 2 --out " +
+                       dir.File("g.json") + " --figure " + dir.File("top.png") +
+                       " --wrench-figure " + dir.File("w.png"));
   ASSERT_EQ(r.code, 0) << r.out;
   nlohmann::json j;
   std::ifstream(dir.File("g.json")) >> j;
-  for (const char* key : {"units", "fingers", "mu", "cone_edges", "gravity", "center_of_mass", "torque_scale", "contacts",
-                          "ssm", "epsilon", "force_closure", "initial", "method", "seed", "evaluations", "generations",
-                          "time_ms"})
+  for (const char* key : {"units", "fingers", "mu", "cone_edges", "gravity", "center_of_mass",
+                          "torque_scale", "contacts", "ssm", "epsilon", "force_closure", "initial",
+                          "method", "seed", "evaluations", "generations", "time_ms"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["fingers"], 4);
   EXPECT_EQ(j["seed"], 2);
   EXPECT_EQ(j["contacts"].size(), 4u);
-  for (const char* key : {"node", "position", "normal", "cone", "force"}) EXPECT_TRUE(j["contacts"][0].contains(key)) << key;
+  for (const char* key : {"node", "position", "normal", "cone", "force"})
+    EXPECT_TRUE(j["contacts"][0].contains(key)) << key;
   EXPECT_EQ(j["contacts"][0]["cone"].size(), 8u);
   EXPECT_TRUE(j["contacts"][0]["force"].is_number());
   EXPECT_TRUE(std::ifstream(dir.File("top.png")).good());
   EXPECT_TRUE(std::ifstream(dir.File("w.png")).good());
   // Same seed, same contacts.
-  ASSERT_EQ(Cli("plan --mesh " + dir.File("closure.stl") + " --fingers 4 --seed 2 --quiet --out " + dir.File("h.json")).code, 0);
+  ASSERT_EQ(Cli("plan --mesh " + dir.File("closure.stl") + " --fingers 4 --seed 2 --quiet --out " +
+                dir.File("h.json"))
+                .code,
+            0);
   nlohmann::json h;
   std::ifstream(dir.File("h.json")) >> h;
   EXPECT_EQ(h["contacts"], j["contacts"]);
@@ -54,7 +59,8 @@ TEST(Cli, BadMeshFilesGiveOneLineErrorsAndExitCode3) {
   testing::TempDir dir;
   std::string garbage(2000, 'x');
   for (size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<char>((i * 131u) % 256u);
-  const std::string files[] = {dir.File("missing.stl"), dir.Write("empty.stl", ""), dir.Write("garbage.stl", garbage),
+  const std::string files[] = {dir.File("missing.stl"), dir.Write("empty.stl", ""),
+                               dir.Write("garbage.stl", garbage),
                                dir.Write("truncated.off", "OFF\n8 12 0\n0 0 0\n1 0 0\n")};
   for (const auto& f : files) {
     const CliRun r = Cli("plan --mesh " + f);
@@ -82,7 +88,8 @@ TEST(Cli, NoForceClosureIsAnExplicitResultWithExitCode1) {
   testing::TempDir dir;
   // A 0.2 mm sheet and tiny friction.
   datasets::SaveMesh(dir.File("sheet.stl"), datasets::MakeBox({0.04, 0.04, 0.0002}));
-  const CliRun r = Cli("plan --mesh " + dir.File("sheet.stl") + " --mu 0.0001 --spacing 4 --out " + dir.File("g.json"));
+  const CliRun r = Cli("plan --mesh " + dir.File("sheet.stl") + " --mu 0.0001 --spacing 4 --out " +
+                       dir.File("g.json"));
   EXPECT_EQ(r.code, 1) << r.out;
   nlohmann::json j;
   std::ifstream(dir.File("g.json")) >> j;

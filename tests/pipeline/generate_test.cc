@@ -47,18 +47,22 @@ TEST(Generate, SameArgumentsGiveByteIdenticalDatasets) {
     ++files;
   }
   EXPECT_GT(files, 20);
-  for (const char* f : {"models/models_info.json", "test/000000/scene_camera.json", "test/000000/scene_gt.json",
-                        "test/000000/scene_gt_info.json", "test/000000/scene_cell.json", "test/000000/depth/000000.png",
+  for (const char* f : {"models/models_info.json", "test/000000/scene_camera.json",
+                        "test/000000/scene_gt.json", "test/000000/scene_gt_info.json",
+                        "test/000000/scene_cell.json", "test/000000/depth/000000.png",
                         "test/000000/gray/000000.png", "test/000001/mask_visib/000000_000000.png"})
     EXPECT_TRUE(fs::exists(dir.File("a") + "/" + f)) << f;
   ASSERT_EQ(Cli("generate --out " + dir.File("c") + " --scenes 2 --seed 5 --objects 2-4"), 0);
-  EXPECT_NE(Contents(dir.File("a") + "/test/000000/depth/000000.png"), Contents(dir.File("c") + "/test/000000/depth/000000.png"));
+  EXPECT_NE(Contents(dir.File("a") + "/test/000000/depth/000000.png"),
+            Contents(dir.File("c") + "/test/000000/depth/000000.png"));
 }
 
 TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
   testing::TempDir dir;
-  datasets::SaveMesh(dir.File("huge.stl"), datasets::MakeBox({0.3, 0.3, 0.05}), datasets::LengthUnit::kMetre);
-  datasets::SaveMesh(dir.File("big.stl"), datasets::MakeBox({0.1, 0.1, 0.03}), datasets::LengthUnit::kMetre);
+  datasets::SaveMesh(dir.File("huge.stl"), datasets::MakeBox({0.3, 0.3, 0.05}),
+                     datasets::LengthUnit::kMetre);
+  datasets::SaveMesh(dir.File("big.stl"), datasets::MakeBox({0.1, 0.1, 0.03}),
+                     datasets::LengthUnit::kMetre);
   dir.Write("broken.stl", "solid x\n facet normal 0 0 1\n outer loop\n vertex 0 0");
   const std::string cases[] = {
       "--products teapots",
@@ -70,7 +74,8 @@ TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
   };
   for (const auto& c : cases) {
     std::string out;
-    EXPECT_EQ(Cli("generate --out " + dir.File("ds") + " --scenes 2 " + c, &out), 3) << c << ": " << out;
+    EXPECT_EQ(Cli("generate --out " + dir.File("ds") + " --scenes 2 " + c, &out), 3)
+        << c << ": " << out;
     EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
     EXPECT_EQ(out.rfind("error: ", 0), 0u) << out;
     EXPECT_FALSE(fs::exists(dir.File("ds"))) << c;

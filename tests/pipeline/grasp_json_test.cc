@@ -9,10 +9,12 @@
 namespace stablegrasp::pipeline {
 namespace {
 
-Eigen::Vector3d V(const nlohmann::json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
+Eigen::Vector3d V(const nlohmann::json& j) {
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
 
-// Everything needed is read back from the JSON text; SSM and epsilon are recomputed by the brute-force
-// references, sharing no code with the planner.
+// Everything needed is read back from the JSON text; SSM and epsilon are recomputed by the
+// brute-force references, sharing no code with the planner.
 class RecomputeFromJson : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(RecomputeFromJson, SsmAndEpsilonMatchTheReported) {
@@ -20,7 +22,8 @@ TEST_P(RecomputeFromJson, SsmAndEpsilonMatchTheReported) {
   params.product = GetParam();
   params.nodes.spacing = 0.002;
   const PlanJobResult job = RunPlanJob(params);
-  const nlohmann::json j = nlohmann::json::parse(GraspToJson(job.problem, job.plan, params.planner).dump());
+  const nlohmann::json j =
+      nlohmann::json::parse(GraspToJson(job.problem, job.plan, params.planner).dump());
 
   ASSERT_EQ(j["units"], "m");
   ASSERT_TRUE(j["force_closure"].get<bool>()) << j["reason"];
@@ -37,7 +40,8 @@ TEST_P(RecomputeFromJson, SsmAndEpsilonMatchTheReported) {
     for (const auto& f : c["cone"]) {
       const Eigen::Vector3d fd = V(f);
       // Each edge makes the friction angle with the inward normal.
-      EXPECT_NEAR(fd.dot(-V(c["normal"])), 1 / std::sqrt(1 + std::pow(j["mu"].get<double>(), 2)), 1e-9);
+      EXPECT_NEAR(fd.dot(-V(c["normal"])), 1 / std::sqrt(1 + std::pow(j["mu"].get<double>(), 2)),
+                  1e-9);
       w.conservativeResize(6, w.cols() + 1);
       w.col(w.cols() - 1) << fd, s * (p - com).cross(fd);
     }
@@ -49,9 +53,11 @@ TEST_P(RecomputeFromJson, SsmAndEpsilonMatchTheReported) {
   const double eps = testing::ReferenceEpsilon(w);
   EXPECT_NEAR(eps, j["epsilon"].get<double>(), 1e-6 * eps);
   EXPECT_GT(j["ssm"].get<double>(), j["initial"]["ssm"].get<double>());
-  for (const char* key : {"evaluations", "generations", "time_ms", "seed", "method", "initial"}) EXPECT_TRUE(j.contains(key)) << key;
+  for (const char* key : {"evaluations", "generations", "time_ms", "seed", "method", "initial"})
+    EXPECT_TRUE(j.contains(key)) << key;
 }
-INSTANTIATE_TEST_SUITE_P(Products, RecomputeFromJson, ::testing::Values("box", "sphere", "irregular-1"));
+INSTANTIATE_TEST_SUITE_P(Products, RecomputeFromJson,
+                         ::testing::Values("box", "sphere", "irregular-1"));
 
 }  // namespace
 }  // namespace stablegrasp::pipeline

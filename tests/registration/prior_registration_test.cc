@@ -13,10 +13,13 @@ namespace {
 TEST(NearestGrid, MatchesBruteForce) {
   core::Rng rng(2);
   core::Points3 pts(3, 500);
-  for (int i = 0; i < 500; ++i) pts.col(i) = Eigen::Vector3d(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05), rng.Uniform(0, 0.02));
+  for (int i = 0; i < 500; ++i)
+    pts.col(i) =
+        Eigen::Vector3d(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05), rng.Uniform(0, 0.02));
   const NearestGrid grid(pts, 0.004);
   for (int k = 0; k < 200; ++k) {
-    const Eigen::Vector3d q(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05), rng.Uniform(0, 0.02));
+    const Eigen::Vector3d q(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05),
+                            rng.Uniform(0, 0.02));
     const Eigen::Index brute = [&] {
       Eigen::Index best;
       (pts.colwise() - q).colwise().squaredNorm().minCoeff(&best);
@@ -49,10 +52,12 @@ TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
     datasets::DepthNoiseParams none;
     none.enabled = false;
     const auto frame = datasets::RenderScene(scene, models, none, rng);
-    const auto seg = perception::SegmentScene(perception::Transform(perception::DepthToCloud(frame.depth, scene.camera), scene.X_CK),
-                                              scene.X_CK.translation());
+    const auto seg = perception::SegmentScene(
+        perception::Transform(perception::DepthToCloud(frame.depth, scene.camera), scene.X_CK),
+        scene.X_CK.translation());
     ASSERT_EQ(seg.clusters.size(), 1u) << seg.reason;
-    const PriorRegistration r = RegisterWithRestingPrior(seg.clusters[0], library, {&frame.depth, scene.camera, scene.X_CK});
+    const PriorRegistration r = RegisterWithRestingPrior(seg.clusters[0], library,
+                                                         {&frame.depth, scene.camera, scene.X_CK});
     ++checked;
     const Eigen::Vector3d com = models[static_cast<size_t>(obj.model)].center_of_mass;
     const double err = ((r.X_CO * com) - (obj.X_CO * com)).norm();
