@@ -146,16 +146,21 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       // Height prior: the part's top in this resting pose must match the cluster's top.
       const double top = (rest.R_CO * m.samples.positions).row(2).maxCoeff() + rest.height;
       if (std::abs(top - cluster_top) > p.max_height_difference) continue;
+      // Centroid (xy) of the model's upward-facing samples at yaw 0; a yaw only turns it, since
+      // turning about z changes no normal's z.
+      const core::Pose X0 = datasets::PlaceOnPlane(rest, 0, 0, 0);
+      Eigen::Vector2d visible0 = Eigen::Vector2d::Zero();
+      int count = 0;
+      for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 3)
+        if ((X0.linear() * m.samples.normals.col(i)).z() > 0.3)
+          visible0 += (X0 * m.samples.positions.col(i)).head<2>(), ++count;
+      if (count == 0) continue;
+      visible0 /= count;
       for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
-        core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, yaw * std::numbers::pi / 180);
-        // Put the centroid of the model's upward-facing samples over the cluster's centroid.
-        Eigen::Vector2d visible = Eigen::Vector2d::Zero();
-        int count = 0;
-        for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 3)
-          if ((X.linear() * m.samples.normals.col(i)).z() > 0.3)
-            visible += (X * m.samples.positions.col(i)).head<2>(), ++count;
-        if (count == 0) continue;
-        X.translation().head<2>() += centroid - visible / count;
+        const double a = yaw * std::numbers::pi / 180;
+        core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, a);
+        // Put that centroid over the cluster's centroid.
+        X.translation().head<2>() += centroid - Eigen::Rotation2Dd(a) * visible0;
         hyps.push_back({r, X, Score(sample, m, X, p.inlier_distance)});
       }
     }
