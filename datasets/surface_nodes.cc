@@ -4,10 +4,10 @@
 #include <cmath>
 #include <numeric>
 #include <sstream>
-#include <unordered_map>
 #include <vector>
 
 #include "core/error.h"
+#include "core/point_grid.h"
 #include "core/random.h"
 
 namespace stablegrasp::datasets {
@@ -58,15 +58,8 @@ core::SurfaceNodes PoissonNodes(const core::TriangleMesh& mesh, const NodeParams
   }
   const long candidates = std::max(64L, static_cast<long>(std::ceil(6.0 * expected)));
   core::Rng rng(p.seed);
-  const double cell = p.spacing;
   const double r2 = p.spacing * p.spacing;
-  auto key_of = [cell](const Eigen::Vector3d& x, int dx, int dy, int dz) {
-    const int64_t ix = static_cast<int64_t>(std::floor(x.x() / cell)) + dx;
-    const int64_t iy = static_cast<int64_t>(std::floor(x.y() / cell)) + dy;
-    const int64_t iz = static_cast<int64_t>(std::floor(x.z() / cell)) + dz;
-    return (ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791);
-  };
-  std::unordered_multimap<int64_t, int> grid;
+  core::PointGrid grid(p.spacing);
   std::vector<Eigen::Vector3d> pos, nrm;
   for (long i = 0; i < candidates; ++i) {
     const double t = rng.Uniform() * total;
@@ -79,21 +72,12 @@ core::SurfaceNodes PoissonNodes(const core::TriangleMesh& mesh, const NodeParams
     const Eigen::Vector3d e1 = mesh.vertices.col(mesh.faces(1, f)) - a;
     const Eigen::Vector3d e2 = mesh.vertices.col(mesh.faces(2, f)) - a;
     const Eigen::Vector3d x = a + u * e1 + v * e2;
-    bool free = true;
-    for (int dx = -1; dx <= 1 && free; ++dx)
-      for (int dy = -1; dy <= 1 && free; ++dy)
-        for (int dz = -1; dz <= 1 && free; ++dz) {
-          auto range = grid.equal_range(key_of(x, dx, dy, dz));
-          for (auto it = range.first; it != range.second; ++it)
-            if ((pos[static_cast<size_t>(it->second)] - x).squaredNorm() < r2) {
-              free = false;
-              break;
-            }
-        }
+    const bool free = grid.ForEachNear(
+        x, [&](int j) { return (pos[static_cast<size_t>(j)] - x).squaredNorm() >= r2; });
     if (!free) continue;
     const Eigen::Vector3d n = e1.cross(e2);
     if (n.norm() == 0) continue;
-    grid.emplace(key_of(x, 0, 0, 0), static_cast<int>(pos.size()));
+    grid.Insert(static_cast<int>(pos.size()), x);
     pos.push_back(x);
     nrm.push_back(n.normalized());
   }

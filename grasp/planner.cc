@@ -11,6 +11,7 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "core/point_grid.h"
 #include "core/random.h"
 #include "grasp/force_closure.h"
 #include "grasp/friction_cone.h"
@@ -179,28 +180,16 @@ std::vector<std::vector<int>> NearbyNodes(const core::Points3& pts, int k) {
   // Surface nodes: about count * (h / extent)^2 per cell; aim for ~k in the 3x3x3 block.
   const double h =
       std::max(extent * std::sqrt(static_cast<double>(k) / (3.0 * count)), extent * 1e-6);
-  auto cell = [&](const Eigen::Vector3d& x) {
-    return Eigen::Vector3i(((x - lo) / h).array().floor().cast<int>());
-  };
-  std::unordered_map<int64_t, std::vector<int>> grid;
-  auto hash = [](const Eigen::Vector3i& c) {
-    return (static_cast<int64_t>(c.x()) * 73856093) ^ (static_cast<int64_t>(c.y()) * 19349663) ^
-           (static_cast<int64_t>(c.z()) * 83492791);
-  };
-  for (int i = 0; i < count; ++i) grid[hash(cell(pts.col(i)))].push_back(i);
+  core::PointGrid grid(h, lo);
+  for (int i = 0; i < count; ++i) grid.Insert(i, pts.col(i));
   std::vector<std::vector<int>> out(static_cast<size_t>(count));
   std::vector<std::pair<double, int>> cand;
   for (int i = 0; i < count; ++i) {
     cand.clear();
-    const Eigen::Vector3i c = cell(pts.col(i));
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          auto it = grid.find(hash(c + Eigen::Vector3i(dx, dy, dz)));
-          if (it == grid.end()) continue;
-          for (int j : it->second)
-            if (j != i) cand.emplace_back((pts.col(j) - pts.col(i)).squaredNorm(), j);
-        }
+    grid.ForEachNear(pts.col(i), [&](int j) {
+      if (j != i) cand.emplace_back((pts.col(j) - pts.col(i)).squaredNorm(), j);
+      return true;
+    });
     const size_t keep = std::min(cand.size(), static_cast<size_t>(k));
     std::partial_sort(cand.begin(), cand.begin() + static_cast<long>(keep), cand.end());
     for (size_t j = 0; j < keep; ++j) out[static_cast<size_t>(i)].push_back(cand[j].second);

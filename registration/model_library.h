@@ -4,9 +4,9 @@
 
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
+#include "core/point_grid.h"
 #include "core/types.h"
 #include "datasets/raycaster.h"
 #include "datasets/scene.h"
@@ -17,15 +17,14 @@ namespace stablegrasp::registration {
 class NearestGrid {
  public:
   NearestGrid() = default;
+  /// Keeps a pointer to `points`, which must outlive the grid.
   NearestGrid(const core::Points3& points, double cell);
   /// Index of the nearest point within `max_distance` (<= cell), or -1; squared distance out.
   int Nearest(const Eigen::Vector3d& q, double max_distance, double* squared_distance) const;
 
  private:
-  int64_t Key(int x, int y, int z) const;
   const core::Points3* points_{nullptr};
-  double cell_{1};
-  std::unordered_map<int64_t, std::vector<int>> cells_;
+  core::PointGrid grid_{1.0};
 };
 
 struct LibraryModel {
