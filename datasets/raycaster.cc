@@ -124,6 +124,39 @@ void Raycaster::CastPacket16(const Eigen::Vector3f& origin, const Eigen::Matrix<
   }
 }
 
+PixelBox ProjectedBox(const core::CameraIntrinsics& k, const core::Pose& X_AK,
+                      const core::Points3& pts, int margin, int stride) {
+  PixelBox box{k.width, k.height, 0, 0};
+  const core::Pose X_KA = X_AK.inverse();
+  for (Eigen::Index i = 0; i < pts.cols(); i += stride) {
+    const Eigen::Vector3d p = X_KA * pts.col(i);
+    if (p.z() <= 0) return {0, 0, k.width, k.height};
+    const Eigen::Vector2d uv = k.Project(p);
+    box.x0 = std::min(box.x0, static_cast<int>(std::floor(uv.x())) - margin);
+    box.y0 = std::min(box.y0, static_cast<int>(std::floor(uv.y())) - margin);
+    box.x1 = std::max(box.x1, static_cast<int>(std::ceil(uv.x())) + margin + 1);
+    box.y1 = std::max(box.y1, static_cast<int>(std::ceil(uv.y())) + margin + 1);
+  }
+  return {std::max(box.x0, 0), std::max(box.y0, 0), std::min(box.x1, k.width),
+          std::min(box.y1, k.height)};
+}
+
+void CastPixelBox(const Raycaster& scene, const core::CameraIntrinsics& k, const core::Pose& X_AK,
+                  const PixelBox& box, const std::function<void(int, int, const RayHit&)>& hit) {
+  const int w = box.x1 - box.x0;
+  if (w <= 0 || box.y1 <= box.y0) return;
+  Eigen::Matrix3Xf o(3, w), d(3, w);
+  o.colwise() = X_AK.translation().cast<float>();
+  std::vector<RayHit> hits;
+  for (int y = box.y0; y < box.y1; ++y) {
+    for (int i = 0; i < w; ++i) d.col(i) = (X_AK.linear() * k.Ray({box.x0 + i, y})).cast<float>();
+    scene.Cast(o, d, hits);  // d has z_K = 1, so the hit distance is the depth
+    for (int i = 0; i < w; ++i)
+      if (hits[static_cast<size_t>(i)].geometry >= 0)
+        hit(box.x0 + i, y, hits[static_cast<size_t>(i)]);
+  }
+}
+
 RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& k,
                         const core::Pose& X_CK) {
   RenderedView view;

@@ -2,6 +2,7 @@
 /// @file Ray casting against triangle meshes placed in the cell (Embree, confined to raycaster.cc).
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -54,6 +55,23 @@ struct RenderedView {
   core::LabelImage labels;           ///< Geometry id per pixel, -1 for no hit.
   core::Image<float> cos_incidence;  ///< |cos| between the pixel ray and the surface normal.
 };
+
+/// A pixel rectangle [x0, x1) x [y0, y1).
+struct PixelBox {
+  int x0{0}, y0{0}, x1{0}, y1{0};
+};
+
+/// The pixels that every `stride`-th point of `points_A` (frame A) projects to, for a camera at
+/// X_AK, grown by `margin` and clamped to the image; the whole image when a point is behind the
+/// camera.
+PixelBox ProjectedBox(const core::CameraIntrinsics& camera, const core::Pose& X_AK,
+                      const core::Points3& points_A, int margin, int stride = 1);
+
+/// Casts the pixel rays of a camera at X_AK over `box` against `scene` (built in frame A) and calls
+/// hit(x, y, ray_hit) for every pixel that hits; ray_hit.distance is the depth (z in the camera).
+void CastPixelBox(const Raycaster& scene, const core::CameraIntrinsics& camera,
+                  const core::Pose& X_AK, const PixelBox& box,
+                  const std::function<void(int, int, const RayHit&)>& hit);
 
 /// Renders the view of a camera at X_CK (pixel centres; distortion respected through Ray()).
 RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera,

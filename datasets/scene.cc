@@ -15,11 +15,6 @@ namespace {
 
 constexpr int kBeltGeometries = 4;  // floor, belt, two rails
 
-/// A pixel rectangle [x0, x1) x [y0, y1).
-struct PixelBox {
-  int x0{0}, y0{0}, x1{0}, y1{0};
-};
-
 core::TriangleMesh Translated(core::TriangleMesh m, const Eigen::Vector3d& t) {
   m.vertices.colwise() += t;
   return m;
@@ -294,39 +289,13 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
     alone.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
     alone.Commit();
     // Only the box of the projected vertices (plus a margin for distortion) can be hit.
-    const core::TriangleMesh& mesh = models[static_cast<size_t>(o.model)].model.mesh;
-    PixelBox box{k.width, k.height, 0, 0};
-    const core::Pose X_KO = scene.X_CK.inverse() * o.X_CO;
-    for (Eigen::Index i = 0; i < mesh.vertices.cols(); ++i) {
-      const Eigen::Vector3d p = X_KO * mesh.vertices.col(i);
-      if (p.z() <= 0) {
-        box = {0, 0, k.width, k.height};
-        break;
-      }
-      const Eigen::Vector2d uv = k.Project(p);
-      box.x0 = std::min(box.x0, static_cast<int>(std::floor(uv.x())) - 3);
-      box.y0 = std::min(box.y0, static_cast<int>(std::floor(uv.y())) - 3);
-      box.x1 = std::max(box.x1, static_cast<int>(std::ceil(uv.x())) + 4);
-      box.y1 = std::max(box.y1, static_cast<int>(std::ceil(uv.y())) + 4);
-    }
-    box = {std::max(box.x0, 0), std::max(box.y0, 0), std::min(box.x1, k.width),
-           std::min(box.y1, k.height)};
+    const PixelBox box = ProjectedBox(
+        k, scene.X_CK, o.X_CO * models[static_cast<size_t>(o.model)].model.mesh.vertices, 3);
     int count = 0, x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
-    const int w = std::max(box.x1 - box.x0, 0);
-    Eigen::Matrix3Xf origins(3, w), dirs(3, w);
-    origins.colwise() = scene.X_CK.translation().cast<float>();
-    std::vector<RayHit> hits;
-    for (int y = box.y0; y < box.y1 && w > 0; ++y) {
-      for (int i = 0; i < w; ++i)
-        dirs.col(i) = (scene.X_CK.linear() * k.Ray({box.x0 + i, y})).cast<float>();
-      alone.Cast(origins, dirs, hits);
-      for (int i = 0; i < w; ++i) {
-        if (hits[static_cast<size_t>(i)].geometry < 0) continue;
-        const int x = box.x0 + i;
-        ++count, x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x),
-                 y1 = std::max(y1, y);
-      }
-    }
+    CastPixelBox(alone, k, scene.X_CK, box, [&](int x, int y, const RayHit&) {
+      ++count, x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x),
+               y1 = std::max(y1, y);
+    });
     frame.px_count_all.push_back(count);
     frame.bbox_obj.push_back(count > 0 ? std::array<int, 4>{x0, y0, x1 - x0 + 1, y1 - y0 + 1}
                                        : std::array<int, 4>{-1, -1, 0, 0});

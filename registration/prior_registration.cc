@@ -62,52 +62,25 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
 }  // namespace
 
 Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
-                               const Observation& obs, const std::vector<int>& pixels, double tol) {
+                               const Observation& obs, double tol) {
   Verification v;
-  const core::CameraIntrinsics& k = obs.camera;
-  int x0 = k.width, y0 = k.height, x1 = -1, y1 = -1;
-  for (int px : pixels) {
-    const int x = px % k.width, y = px / k.width;
-    x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
-  }
-  // The render must cover the whole posed model, not only the cluster: a model larger than the
-  // product it is placed on is contradicted where the belt is seen around that product.
-  const core::Pose X_KC = obs.X_CK.inverse();
-  for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 4) {
-    const Eigen::Vector3d q = X_KC * (X_CO * m.samples.positions.col(i));
-    if (q.z() <= 0) continue;
-    const Eigen::Vector2d uv = k.Project(q);
-    x0 = std::min(x0, static_cast<int>(uv.x())), y0 = std::min(y0, static_cast<int>(uv.y()));
-    x1 = std::max(x1, static_cast<int>(uv.x()) + 1),
-    y1 = std::max(y1, static_cast<int>(uv.y()) + 1);
-  }
-  const int margin = 3;
-  x0 = std::max(0, x0 - margin), y0 = std::max(0, y0 - margin);
-  x1 = std::min(k.width - 1, x1 + margin), y1 = std::min(k.height - 1, y1 + margin);
-  if (x1 < x0 || y1 < y0) return v;
-  // Rays in the model's frame: the model's Embree scene is built once, at identity.
+  // The render covers the whole posed model: a model larger than the product it is placed on is
+  // contradicted where the belt is seen around that product.
   const core::Pose pose_OK = X_CO.inverse() * obs.X_CK;  // X_OK: a macro of <unistd.h>
-  const int w = x1 - x0 + 1;
-  Eigen::Matrix3Xf o(3, w), d(3, w);
-  o.colwise() = pose_OK.translation().cast<float>();
-  std::vector<datasets::RayHit> hits;
+  const datasets::PixelBox box =
+      datasets::ProjectedBox(obs.camera, pose_OK, m.samples.positions, 3, 4);
   int agree = 0, through = 0;
-  for (int y = y0; y <= y1; ++y) {
-    for (int i = 0; i < w; ++i) d.col(i) = (pose_OK.linear() * k.Ray({x0 + i, y})).cast<float>();
-    m.caster->Cast(o, d, hits);
-    for (int i = 0; i < w; ++i) {
-      if (hits[static_cast<size_t>(i)].geometry < 0) continue;
-      const double z_model =
-          hits[static_cast<size_t>(i)].distance;  // d has z_K = 1: distance is depth
-      const double z_obs = obs.depth->at(x0 + i, y);
-      ++v.rendered;
-      if (z_obs <= 0) continue;  // no return: neither
-      if (std::abs(z_obs - z_model) <= tol)
-        ++agree;
-      else if (z_obs > z_model + tol)
-        ++through;
-    }
-  }
+  // Rays in the model's frame: the model's Embree scene is built once, at identity.
+  datasets::CastPixelBox(*m.caster, obs.camera, pose_OK, box,
+                         [&](int x, int y, const datasets::RayHit& h) {
+                           const double z_obs = obs.depth->at(x, y);
+                           ++v.rendered;
+                           if (z_obs <= 0) return;  // no return: neither
+                           if (std::abs(z_obs - h.distance) <= tol)
+                             ++agree;
+                           else if (z_obs > h.distance + tol)
+                             ++through;
+                         });
   if (v.rendered > 0) {
     v.explained = static_cast<double>(agree) / v.rendered;
     v.contradicted = static_cast<double>(through) / v.rendered;
@@ -201,7 +174,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
           ++inliers, sse += d2;
       const double fitness = static_cast<double>(inliers) / cluster.size();
       const double rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-      const Verification ver = VerifyByRendering(m, X, obs, cluster.pixels);
+      const Verification ver = VerifyByRendering(m, X, obs);
       const double score = fitness * ver.explained * (1 - ver.contradicted);
       best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], score);
       if (score > best) {

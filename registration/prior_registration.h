@@ -69,17 +69,16 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const PriorRegistrationParams& params = {},
                                                 int max_parts = 3);
 
-/// Renders the posed model from the camera over the pixels near the cluster and compares with the
-/// observed depth: `explained` is the share of rendered pixels whose observed depth agrees (within
-/// `tolerance`), `contradicted` the share where the camera sees through the model (observed depth
-/// farther by more than the tolerance). Occluded pixels (observed nearer) count as neither.
+/// Renders the whole posed model from the camera and compares with the observed depth: `explained`
+/// is the share of rendered pixels whose observed depth agrees (within `tolerance`), `contradicted`
+/// the share where the camera sees through the model (observed depth farther by more than the
+/// tolerance). Occluded pixels (observed nearer) count as neither.
 struct Verification {
   double explained{0};
   double contradicted{0};
   int rendered{0};
 };
 Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO,
-                               const Observation& observation,
-                               const std::vector<int>& cluster_pixels, double tolerance = 0.006);
+                               const Observation& observation, double tolerance = 0.006);
 
 }  // namespace stablegrasp::registration
