@@ -5,17 +5,14 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/stats.h"
 #include "datasets/scene.h"
 #include "perception/cell_calibration.h"
 
 namespace stablegrasp::pipeline {
 namespace {
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
+using core::Median;
 
 /// The first `count` tags of a 2 x 4 board, spread: corners first.
 datasets::TagBoard Subset(const datasets::TagBoard& board, int count) {

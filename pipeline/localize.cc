@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
 #include "pipeline/calibration_io.h"
@@ -193,11 +194,7 @@ std::vector<Eigen::Matrix4d> SymmetryTransforms(const datasets::Symmetry& s) {
   return out;
 }
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
+using core::Median;
 
 }  // namespace
 

@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "datasets/scene.h"
 #include "perception/intrinsics_calibration.h"
 #include "perception/tag_detection.h"
@@ -32,10 +33,7 @@ Shot Render(uint64_t seed, datasets::SceneParams p = {}) {
   return s;
 }
 
-double Median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
+using core::Median;
 
 class CalibrationAccuracy : public ::testing::TestWithParam<std::string> {};
 
