@@ -29,7 +29,8 @@ Cloud DepthToCloud(const core::DepthImage& depth, const core::CameraIntrinsics& 
 }
 
 Cloud Transform(const Cloud& in, const core::Pose& X_AB) {
-  Cloud out = in;
+  Cloud out;
+  out.pixels = in.pixels;
   out.points = (X_AB.linear() * in.points).colwise() + X_AB.translation();
   if (in.normals.cols() > 0) out.normals = X_AB.linear() * in.normals;
   return out;

@@ -113,7 +113,12 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
       json objects = json::array();
       const registration::Observation obs{&view.depth, view.camera, X_CK};
       const auto reg_start = Clock::now();
-      std::vector<std::string> rows;
+      struct Found {
+        int obj_id;
+        double score;
+        core::Pose X_KO;
+      };
+      std::vector<Found> rows;  // written once the scene's time is known
       for (size_t c = 0; c < seg.clusters.size(); ++c) {
         const auto t0 = Clock::now();
         const std::vector<registration::PriorRegistration> results =
@@ -140,8 +145,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
             o["best_model"] = m.name;
             o["X_CO"] = datasets::PoseToJson(r.X_CO);
             o["X_KO"] = datasets::PoseToJson(X_KO);
-            if (r.found)
-              rows.push_back(BopRow(view.scene_id, view.im_id, m.obj_id, r.score, X_KO, 0));
+            if (r.found) rows.push_back({m.obj_id, r.score, X_KO});
           }
           if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
           summary.objects++;
@@ -151,7 +155,8 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
       }
       const double reg_ms = Ms(reg_start);
       const double seconds = Ms(scene_start) / 1e3;
-      for (auto row : rows) csv << row.substr(0, row.rfind(',') + 1) << seconds << "\n";
+      for (const Found& f : rows)
+        csv << BopRow(view.scene_id, view.im_id, f.obj_id, f.score, f.X_KO, seconds) << "\n";
       j["objects"] = objects;
       j["timings_ms"] = {
           {"load", load_ms}, {"segment", seg_ms}, {"register", reg_ms}, {"total", 1e3 * seconds}};
