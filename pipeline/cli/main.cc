@@ -420,13 +420,13 @@ int main(int argc, char** argv) {
           sg::pipeline::ReadIntrinsics(cal_intrinsics, Eigen::Vector2i(gray.width, gray.height));
       std::optional<sg::core::Pose> X_RC;
       if (!cal_cell.empty()) {
-        std::ifstream f(cal_cell);
-        nlohmann::json cell;
+        const nlohmann::json cell =
+            sg::datasets::ReadJsonFile(cal_cell);  // names the file when missing or corrupt
         try {
-          f >> cell;
           if (cell.contains("X_RC")) X_RC = sg::datasets::PoseFromJson(cell["X_RC"]);
-        } catch (const std::exception& e) {
-          throw sg::core::InputError("cell config '" + cal_cell + "' is unreadable: " + e.what());
+        } catch (const nlohmann::json::exception& e) {
+          throw sg::core::InputError("cell config '" + cal_cell +
+                                     "' has a malformed X_RC: " + e.what());
         }
       }
       const sg::perception::TagDetector detector(det_params);
