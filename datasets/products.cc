@@ -214,7 +214,7 @@ std::vector<ProductModel> ProductCatalogue(const std::string& set) {
     out.push_back({"closure-ribbed-52", MakeBottleClosure(ribbed), discrete_z(24)});
     ClosureParams knurled;
     knurled.diameter = 0.060, knurled.height = 0.025, knurled.head_diameter = 0.040,
-    knurled.head_height = 0.0, knurled.ribs = 60;
+    knurled.head_height = 0.004, knurled.ribs = 60;  // a low top: which way up it lies shows
     knurled.rib_depth = 0.0005;
     out.push_back({"closure-knurled-60", MakeBottleClosure(knurled), discrete_z(60)});
   }
@@ -223,8 +223,21 @@ std::vector<ProductModel> ProductCatalogue(const std::string& set) {
     out.push_back({"extrusion-b", MakeIrregularExtrusion(21, 0.05), {}});
     out.push_back({"blob-a", MakeSuperquadricBlob(12), {}});
     out.push_back({"blob-b", MakeSuperquadricBlob(22, 0.035), {}});
-    out.push_back({"bracket-l", MakeBracket(false), {}});
-    out.push_back({"bracket-t", MakeBracket(true), {}});
+    // A bracket is an extruded outline with a mirror line, so turning it over about that line
+    // (half a turn, through mid-depth) maps it onto itself: x <-> y for the L, x -> -x for the T.
+    auto turn_over = [](core::TriangleMesh mesh, const Eigen::Matrix3d& R) {
+      const double depth = mesh.vertices.row(2).maxCoeff();
+      Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+      T.topLeftCorner<3, 3>() = R;
+      T(2, 3) = depth;
+      return std::pair{std::move(mesh), Symmetry{false, {T}}};
+    };
+    Eigen::Matrix3d swap_xy;
+    swap_xy << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+    auto [l_mesh, l_sym] = turn_over(MakeBracket(false), swap_xy);
+    out.push_back({"bracket-l", std::move(l_mesh), std::move(l_sym)});
+    auto [t_mesh, t_sym] = turn_over(MakeBracket(true), Eigen::Vector3d(-1, 1, -1).asDiagonal());
+    out.push_back({"bracket-t", std::move(t_mesh), std::move(t_sym)});
   }
   return out;
 }

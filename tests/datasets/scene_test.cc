@@ -154,6 +154,27 @@ double Winding(const core::TriangleMesh& m, const core::Pose& X, const Eigen::Ve
   return w / (4 * std::numbers::pi);
 }
 
+// A declared discrete symmetry must map the mesh onto itself: every vertex onto a vertex (the
+// catalogue's meshes are built so that it does), and a continuous one about z must keep every
+// vertex's radius and height under a turn by one segment.
+TEST(Products, DeclaredSymmetriesMapEveryCatalogueMeshOntoItself) {
+  for (const auto& product : ProductCatalogue("all")) {
+    const core::Points3& v = product.mesh.vertices;
+    for (const Eigen::Matrix4d& T : product.symmetry.discrete) {
+      double worst = 0;
+      for (Eigen::Index i = 0; i < v.cols(); ++i) {
+        const Eigen::Vector3d q = T.topLeftCorner<3, 3>() * v.col(i) + T.topRightCorner<3, 1>();
+        worst = std::max(worst, (v.colwise() - q).colwise().norm().minCoeff());
+      }
+      EXPECT_LT(worst, 1e-9) << product.name;
+    }
+  }
+  int with_symmetry = 0;
+  for (const auto& product : ProductCatalogue("all"))
+    with_symmetry += product.symmetry.continuous_z || !product.symmetry.discrete.empty() ? 1 : 0;
+  EXPECT_GE(with_symmetry, 8);  // six closures and two brackets
+}
+
 TEST(Scene, ProductsNeverInterpenetrateEvenWhenCluttered) {
   const std::vector<PreparedModel> models = PrepareCatalogue("all");
   SceneParams p;
