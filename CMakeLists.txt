@@ -72,3 +72,7 @@ if(STABLEGRASP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# Local experiments (git-ignored): scratch/CMakeLists.txt may add programs against the libraries.
+if(EXISTS ${PROJECT_SOURCE_DIR}/scratch/CMakeLists.txt)
+  add_subdirectory(scratch)
+endif()
