@@ -134,7 +134,8 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
               {"found", r.found},
               {"fitness", r.fitness},
               {"inlier_rmse", r.rmse},
-              {"verification", {{"explained", r.explained}, {"contradicted", r.contradicted}}},
+              {"verification",
+               {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed}}},
               {"score", r.score},
               {"runner_up_score", r.runner_up_score},
               {"time_ms", ms}};
@@ -185,8 +186,23 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
 
 namespace {
 
-std::vector<Eigen::Matrix4d> SymmetryTransforms(const datasets::Symmetry& s) {
+/// The model's symmetry transforms to compare an estimate `R_e` against the truth `R_g` with: the
+/// discrete ones, and for a continuous symmetry about z a 5-degree grid plus the rotation that
+/// brings R_g closest to R_e (maximising tr(R_e^T R_g Rz(a)) in closed form), so a rotation error
+/// is not rounded to the grid.
+std::vector<Eigen::Matrix4d> SymmetryTransforms(const datasets::Symmetry& s,
+                                                const Eigen::Matrix3d& R_e,
+                                                const Eigen::Matrix3d& R_g) {
   std::vector<Eigen::Matrix4d> out{Eigen::Matrix4d::Identity()};
+  if (s.continuous_z) {
+    const Eigen::Matrix3d R = R_e.transpose() * R_g;
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    T.topLeftCorner<3, 3>() =
+        Eigen::AngleAxisd(std::atan2(R(0, 1) - R(1, 0), R(0, 0) + R(1, 1)),
+                          Eigen::Vector3d::UnitZ())
+            .toRotationMatrix();
+    out.push_back(T);
+  }
   if (s.continuous_z)
     for (int k = 1; k < 72; ++k) {
       Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
@@ -208,6 +224,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
   const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
   PoseEvaluation ev;
   std::vector<double> rot, trans, add, adds, mssd;
+  json per_object = json::array();
   for (const std::string& scene_dir : datasets::ListBopScenes(dataset_dir, split)) {
     const std::vector<datasets::GroundTruth> truth = datasets::ReadBopGroundTruth(scene_dir);
     const fs::path result =
@@ -239,7 +256,15 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
         const double d = (estimates[e].second.translation() - gt.X_KO.translation()).norm();
         if (d < best_d) best_d = d, best = static_cast<int>(e);
       }
-      if (best < 0 || estimates[static_cast<size_t>(best)].first != gt.obj_id) continue;
+      json record = {{"scene_dir", fs::path(scene_dir).filename().string()},
+                     {"obj_id", gt.obj_id},
+                     {"estimated_obj_id",
+                      best < 0 ? json(nullptr) : json(estimates[static_cast<size_t>(best)].first)}};
+      if (best < 0 || estimates[static_cast<size_t>(best)].first != gt.obj_id) {
+        record["identified"] = false;
+        per_object.push_back(record);
+        continue;
+      }
       ev.identified++;
       const core::Pose& X_e = estimates[static_cast<size_t>(best)].second;
       const core::Points3 pe = X_e * pts, pg = gt.X_KO * pts;
@@ -249,7 +274,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
         s += (pg.colwise() - pe.col(i)).colwise().norm().minCoeff();
       adds.push_back(1e3 * s / pe.cols());
       double m = std::numeric_limits<double>::infinity(), r = m;
-      for (const auto& T : SymmetryTransforms(it->second.symmetry)) {
+      for (const auto& T : SymmetryTransforms(it->second.symmetry, X_e.linear(), gt.X_KO.linear())) {
         core::Pose S = core::Pose::Identity();
         S.matrix() = T;
         const core::Pose X_gs = gt.X_KO * S;
@@ -260,6 +285,14 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       rot.push_back(r * 180 / std::numbers::pi);
       trans.push_back(1e3 * (X_e.translation() - gt.X_KO.translation()).norm());
       ev.recalled += m < 0.1 * diameter ? 1 : 0;
+      record["identified"] = true;
+      record["rotation_deg"] = rot.back();
+      record["translation_mm"] = trans.back();
+      record["add_mm"] = add.back();
+      record["adds_mm"] = adds.back();
+      record["mssd_mm"] = mssd.back();
+      record["recalled"] = m < 0.1 * diameter;
+      per_object.push_back(record);
     }
   }
   auto mean = [](const std::vector<double>& v) {
@@ -290,7 +323,8 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
        {"median_translation_mm", ev.median_translation_mm},
        {"mean_add_mm", ev.mean_add_mm},
        {"mean_adds_mm", ev.mean_adds_mm},
-       {"mean_mssd_mm", ev.mean_mssd_mm}});
+       {"mean_mssd_mm", ev.mean_mssd_mm},
+       {"per_object", per_object}});
   return ev;
 }
 
