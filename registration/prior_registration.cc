@@ -23,9 +23,13 @@ double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose
   return s / static_cast<double>(pts_C.cols());
 }
 
-/// Point-to-plane ICP (model normals), 6 DoF, small-angle linearisation per step.
+/// Point-to-plane ICP (model normals) with small-angle steps about the cluster's centroid. With
+/// `planar` only x, y and the yaw move (the part keeps its resting pose on the belt); otherwise all
+/// six. Steps are damped, so a symmetry's free rotation (a round cap's yaw) stays put instead of
+/// making the normal equations singular.
 core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau,
-               int iterations) {
+               int iterations, bool planar) {
+  const Eigen::Vector3d c = pts_C.rowwise().mean();
   for (int it = 0; it < iterations; ++it) {
     const core::Pose X_OC = X_CO.inverse();
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
@@ -35,56 +39,104 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
       double d2 = 0;
       const int j = m.grid.Nearest(X_OC * pts_C.col(i), tau, &d2);
       if (j < 0) continue;
-      const Eigen::Vector3d q = X_CO * m.samples.positions.col(j);  // model point in the cell
+      const Eigen::Vector3d q = X_CO * m.samples.positions.col(j) - c;  // model point, cell
       const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(j);
-      const Eigen::Vector3d p = pts_C.col(i);
-      // Minimise sum (n . (R p' + t - ...)); move the model: X <- dX * X with dX = (w, v) small.
+      // Minimise sum (n . (p - (dR q + dt)))^2 over the small motion (w, dt) of the model.
       Eigen::Matrix<double, 6, 1> J;
       J << q.cross(n), n;
-      const double r = n.dot(p - q);
+      if (planar) J(0) = J(1) = J(5) = 0;
+      const double r = n.dot(pts_C.col(i) - c - q);
       A += J * J.transpose();
       b += J * r;
       ++used;
     }
     if (used < 6) break;
+    // Levenberg damping relative to the problem's scale; frozen coordinates get a pure ridge.
+    const double lambda = 1e-6 * A.trace() / 6 + 1e-12;
+    A.diagonal().array() += lambda;
     const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
     if (!x.allFinite()) break;
     core::Pose dX = core::Pose::Identity();
     const double angle = x.head<3>().norm();
     if (angle > 0) dX.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
-    dX.translation() = x.tail<3>();
+    dX.translation() = c - dX.linear() * c + x.tail<3>();
     X_CO = dX * X_CO;
-    if (x.norm() < 1e-7) break;
+    if (x.head<3>().norm() < 1e-6 && x.tail<3>().norm() < 1e-7) break;
   }
   return X_CO;
 }
 
 }  // namespace
 
+std::vector<int> ClusterPixels(const core::Points3& pts_C, const Observation& obs) {
+  const core::Pose X_KC = obs.X_CK.inverse();
+  std::vector<int> out;
+  out.reserve(static_cast<size_t>(pts_C.cols()));
+  for (Eigen::Index i = 0; i < pts_C.cols(); ++i) {
+    const Eigen::Vector3d p_K = X_KC * pts_C.col(i);
+    if (p_K.z() <= 0) continue;
+    const Eigen::Vector2d uv = obs.camera.Project(p_K);
+    const int x = static_cast<int>(std::floor(uv.x())), y = static_cast<int>(std::floor(uv.y()));
+    if (x >= 0 && y >= 0 && x < obs.camera.width && y < obs.camera.height)
+      out.push_back(y * obs.camera.width + x);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
-                               const Observation& obs, double tol) {
+                               const Observation& obs, const std::vector<int>& cluster_pixels,
+                               double tol) {
   Verification v;
   // The render covers the whole posed model: a model larger than the product it is placed on is
   // contradicted where the belt is seen around that product.
   const core::Pose pose_OK = X_CO.inverse() * obs.X_CK;  // X_OK: a macro of <unistd.h>
   const datasets::PixelBox box =
       datasets::ProjectedBox(obs.camera, pose_OK, m.samples.positions, 3, 4);
-  int agree = 0, through = 0;
+  const int box_w = box.x1 - box.x0;
+  std::vector<uint8_t> covered(static_cast<size_t>(std::max(0, box_w * (box.y1 - box.y0))), 0);
+  std::vector<float> rendered_depth(covered.size(), 0.0f);
   // Rays in the model's frame: the model's Embree scene is built once, at identity.
   datasets::CastPixelBox(*m.caster, obs.camera, pose_OK, box,
                          [&](int x, int y, const datasets::RayHit& h) {
-                           const double z_obs = obs.depth->at(x, y);
-                           ++v.rendered;
-                           if (z_obs <= 0) return;  // no return: neither
-                           if (std::abs(z_obs - h.distance) <= tol)
-                             ++agree;
-                           else if (z_obs > h.distance + tol)
-                             ++through;
+                           const size_t k = static_cast<size_t>((y - box.y0) * box_w + x - box.x0);
+                           covered[k] = 1;
+                           rendered_depth[k] = static_cast<float>(h.distance);
                          });
+  // Agreement over the silhouette's interior: a rim pixel mixes the part and what lies behind it
+  // in any depth sensor (and a thin part is mostly rim), so it neither explains nor contradicts.
+  int agree = 0, through = 0;
+  const int box_h = box.y1 - box.y0;
+  for (int by = 0; by < box_h; ++by)
+    for (int bx = 0; bx < box_w; ++bx) {
+      const size_t k = static_cast<size_t>(by * box_w + bx);
+      if (!covered[k]) continue;
+      const bool rim = bx == 0 || by == 0 || bx == box_w - 1 || by == box_h - 1 ||
+                       !covered[k - 1] || !covered[k + 1] ||
+                       !covered[k - static_cast<size_t>(box_w)] ||
+                       !covered[k + static_cast<size_t>(box_w)];
+      if (rim) continue;
+      ++v.rendered;
+      const double z_obs = obs.depth->at(box.x0 + bx, box.y0 + by);
+      if (z_obs <= 0) continue;  // no return: neither
+      if (std::abs(z_obs - rendered_depth[k]) <= tol)
+        ++agree;
+      else if (z_obs > rendered_depth[k] + tol)
+        ++through;
+    }
   if (v.rendered > 0) {
     v.explained = static_cast<double>(agree) / v.rendered;
     v.contradicted = static_cast<double>(through) / v.rendered;
   }
+  int missed = 0;
+  for (const int pixel : cluster_pixels) {
+    const int x = pixel % obs.camera.width, y = pixel / obs.camera.width;
+    const bool inside = x >= box.x0 && x < box.x1 && y >= box.y0 && y < box.y1;
+    missed += inside && covered[static_cast<size_t>((y - box.y0) * box_w + x - box.x0)] ? 0 : 1;
+  }
+  if (!cluster_pixels.empty())
+    v.missed = static_cast<double>(missed) / static_cast<double>(cluster_pixels.size());
   return v;
 }
 
@@ -108,6 +160,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   const double cluster_top =
       heights[static_cast<size_t>(0.98 * (heights.size() - 1))];  // robust to outliers
 
+  const std::vector<int> pixels = ClusterPixels(cluster.points, obs);
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   double best = -1;
   for (int mi = 0; mi < library.size(); ++mi) {
@@ -164,7 +217,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     }
     for (int h = 0; h < std::min<int>(p.refine_candidates, static_cast<int>(hyps.size())); ++h) {
       const core::Pose X = Icp(cluster.points, m, hyps[static_cast<size_t>(h)].X_CO,
-                               p.inlier_distance, p.icp_iterations);
+                               p.inlier_distance, p.icp_iterations, p.planar_icp);
       // Fitness and RMSE over the whole cluster.
       const core::Pose X_OC = X.inverse();
       int inliers = 0;
@@ -174,13 +227,15 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
           ++inliers, sse += d2;
       const double fitness = static_cast<double>(inliers) / cluster.size();
       const double rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-      const Verification ver = VerifyByRendering(m, X, obs);
-      const double score = fitness * ver.explained * (1 - ver.contradicted);
+      const Verification ver = VerifyByRendering(m, X, obs, pixels);
+      const double score =
+          fitness * ver.explained * (1 - ver.contradicted) * (1 - ver.missed);
       best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], score);
       if (score > best) {
         best = score;
         out.fitness = fitness, out.rmse = rmse, out.model = mi, out.X_CO = X, out.score = score;
         out.explained = ver.explained, out.contradicted = ver.contradicted;
+        out.missed = ver.missed;
         out.resting_pose = hyps[static_cast<size_t>(h)].rest;
       }
     }
@@ -189,11 +244,13 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     if (mi != out.model)
       out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
   out.found = out.model >= 0 && out.fitness >= p.min_fitness && out.explained >= p.min_explained &&
-              out.contradicted <= p.max_contradicted && out.rmse <= p.max_rmse;
+              out.contradicted <= p.max_contradicted && out.missed <= p.max_missed &&
+              out.rmse <= p.max_rmse;
   if (!out.found)
     out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) +
                  ", render explains " + std::to_string(out.explained) + " and contradicts " +
-                 std::to_string(out.contradicted) + ", RMSE " + std::to_string(1e3 * out.rmse) +
+                 std::to_string(out.contradicted) + ", misses " +
+                 std::to_string(out.missed) + " of the cluster, RMSE " + std::to_string(1e3 * out.rmse) +
                  " mm";
   return out;
 }

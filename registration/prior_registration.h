@@ -20,12 +20,16 @@ struct PriorRegistrationParams {
   double inlier_distance{
       0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
   int icp_iterations{25};
+  /// ICP moves only x, y and the yaw, keeping the resting pose (products lie on the belt); false
+  /// frees all six degrees of freedom.
+  bool planar_icp{true};
   int refine_candidates{4};      ///< Resting poses (best yaw each) refined per model.
   double shift_step{0.004};      ///< m, grid of xy shifts tried around the centroid placement ...
   int shift_steps{3};            ///< ... this many steps each way.
   double min_fitness{0.8};       ///< Below this inlier share the cluster is "unknown" ...
   double min_explained{0.7};     ///< ... or the render explains less ...
-  double max_contradicted{0.1};  ///< ... or contradicts more.
+  double max_contradicted{0.1};  ///< ... or contradicts more ...
+  double max_missed{0.2};        ///< ... or leaves more of the cluster's pixels uncovered.
   double max_rmse{0.003};        ///< m, likewise for the inlier RMSE.
 };
 
@@ -45,6 +49,7 @@ struct PriorRegistration {
   double fitness{0};       ///< Share of cluster points within inlier_distance of the posed model.
   double explained{0};     ///< Of the verification render (VerifyByRendering).
   double contradicted{0};  ///< Likewise.
+  double missed{0};        ///< Likewise.
   double rmse{0};          ///< m, of those inliers.
   double score{0};
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
@@ -52,8 +57,8 @@ struct PriorRegistration {
 
 /// Registers `cluster_C` (cell frame, belt at z = 0) to every library model. A pose must explain
 /// the cluster (fitness), and the rendered model must agree with the observed depth (explained)
-/// without being seen through (contradicted); the score is fitness x explained x (1 -
-/// contradicted).
+/// without being seen through (contradicted) and cover the cluster's pixels (missed); the score is
+/// fitness x explained x (1 - contradicted) x (1 - missed).
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C,
                                            const ModelLibrary& library,
                                            const Observation& observation,
@@ -72,13 +77,19 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
 /// Renders the whole posed model from the camera and compares with the observed depth: `explained`
 /// is the share of rendered pixels whose observed depth agrees (within `tolerance`), `contradicted`
 /// the share where the camera sees through the model (observed depth farther by more than the
-/// tolerance). Occluded pixels (observed nearer) count as neither.
+/// tolerance). Occluded pixels (observed nearer) count as neither. `missed` is the share of the
+/// cluster's own pixels that the model does not cover (a model too small for the product).
 struct Verification {
   double explained{0};
   double contradicted{0};
+  double missed{0};
   int rendered{0};
 };
 Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO,
-                               const Observation& observation, double tolerance = 0.006);
+                               const Observation& observation,
+                               const std::vector<int>& cluster_pixels, double tolerance = 0.006);
+
+/// The sorted, unique pixel indices (y * width + x) that the cell-frame points project to.
+std::vector<int> ClusterPixels(const core::Points3& points_C, const Observation& observation);
 
 }  // namespace stablegrasp::registration
