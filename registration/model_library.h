@@ -2,29 +2,48 @@
 /// @file Models prepared for registration: surface samples with normals, resting poses and a
 /// nearest-neighbour grid, built once per model set.
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "core/point_grid.h"
 #include "core/types.h"
 #include "datasets/raycaster.h"
 #include "datasets/scene.h"
 
 namespace stablegrasp::registration {
 
-/// Nearest neighbour among points by a uniform hash grid (exact within `max_distance`).
+/// Nearest neighbour among points by a dense voxel table: every voxel within `max_distance` of a
+/// point holds the point nearest to its centre, so a query is one lookup and one distance. The
+/// answer is the nearest point to within the voxel diagonal: its distance exceeds the true nearest
+/// distance by at most that (a voxel is 1/1000 of the extent, at least `voxel`).
 class NearestGrid {
  public:
   NearestGrid() = default;
-  /// Keeps a pointer to `points`, which must outlive the grid.
-  NearestGrid(const core::Points3& points, double cell);
-  /// Index of the nearest point within `max_distance` (<= cell), or -1; squared distance out.
-  int Nearest(const Eigen::Vector3d& q, double max_distance, double* squared_distance) const;
+  NearestGrid(const core::Points3& points, double max_distance, double voxel = 0.001);
+  /// Index of the point found for `q` if it lies within `max_distance` (at most the grid's), or -1;
+  /// its squared distance out.
+  int Nearest(const Eigen::Vector3d& q, double max_distance, double* squared_distance) const {
+    const Eigen::Vector3d g = (q - origin_) / voxel_;
+    if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0)) return -1;
+    const int64_t x = static_cast<int64_t>(g.x()), y = static_cast<int64_t>(g.y()),
+                  z = static_cast<int64_t>(g.z());
+    if (x >= nx_ || y >= ny_ || z >= nz_) return -1;
+    const int j = nearest_[static_cast<size_t>((z * ny_ + y) * nx_ + x)];
+    if (j < 0) return -1;
+    const double d2 = (points_.col(j) - q).squaredNorm();
+    if (d2 > max_distance * max_distance) return -1;
+    if (squared_distance != nullptr) *squared_distance = d2;
+    return j;
+  }
+  double voxel() const { return voxel_; }
 
  private:
-  const core::Points3* points_{nullptr};
-  core::PointGrid grid_{1.0};
+  core::Points3 points_;
+  Eigen::Vector3d origin_{Eigen::Vector3d::Zero()};
+  double voxel_{1};
+  int64_t nx_{0}, ny_{0}, nz_{0};
+  std::vector<int32_t> nearest_;
 };
 
 struct LibraryModel {

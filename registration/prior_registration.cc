@@ -304,23 +304,56 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const PriorRegistrationParams& p, int max_parts) {
   PriorRegistration whole = RegisterWithRestingPrior(cluster, library, obs, p);
   if (whole.found) return {whole};
-  std::vector<PriorRegistration> best_split;
-  double best_score = whole.score;
-  for (int k = 2; k <= max_parts; ++k) {
-    if (cluster.size() < 2 * k * 30) break;
-    std::vector<PriorRegistration> parts;
-    double total = 0;
-    bool all_found = true;
-    for (const auto& idx : SplitTopView(cluster, k)) {
-      parts.push_back(RegisterWithRestingPrior(perception::Subset(cluster, idx), library, obs, p));
-      all_found = all_found && parts.back().found;
-      total += parts.back().score * static_cast<double>(idx.size()) / cluster.size();
-      if (!all_found) break;
+  // Several products: register the best one, remove the points it explains, go on with the rest.
+  // A model placed at the centroid of two products fits neither, so the candidates for the next
+  // product come from the remaining points and from their top-view k-means parts.
+  constexpr int kMinPartPoints = 30;
+  std::vector<PriorRegistration> found;
+  perception::Cloud remaining = cluster;
+  while (static_cast<int>(found.size()) < max_parts && remaining.size() >= kMinPartPoints) {
+    std::vector<PriorRegistration> candidates;
+    if (!found.empty()) candidates.push_back(RegisterWithRestingPrior(remaining, library, obs, p));
+    for (int k = 2; k <= max_parts; ++k) {
+      if (remaining.size() < 2 * k * kMinPartPoints) break;
+      for (const auto& idx : SplitTopView(remaining, k))
+        if (static_cast<int>(idx.size()) >= kMinPartPoints)
+          candidates.push_back(
+              RegisterWithRestingPrior(perception::Subset(remaining, idx), library, obs, p));
     }
-    if (all_found && total > best_score) best_score = total, best_split = parts;
+    // The candidate that explains the most of the remaining points with a verified pose.
+    int best = -1;
+    std::vector<int> best_rest;
+    double best_key = 0;
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      if (!candidates[c].found) continue;
+      const LibraryModel& m = library.model(candidates[c].model);
+      const core::Pose X_OC = candidates[c].X_CO.inverse();
+      std::vector<int> rest;
+      double d2 = 0;
+      for (int i = 0; i < remaining.size(); ++i)
+        if (m.grid.Nearest(X_OC * remaining.points.col(i), 1.5 * p.inlier_distance, &d2) < 0)
+          rest.push_back(i);
+      const double explained = static_cast<double>(remaining.size()) - static_cast<double>(rest.size());
+      const double key = explained * candidates[c].score;
+      if (key > best_key) best_key = key, best = static_cast<int>(c), best_rest = std::move(rest);
+    }
+    if (best < 0) break;
+    found.push_back(candidates[static_cast<size_t>(best)]);
+    remaining = perception::Subset(remaining, best_rest);
   }
-  if (!best_split.empty()) return best_split;
-  return {whole};
+  if (found.empty()) return {whole};
+  if (remaining.size() >= kMinPartPoints &&
+      remaining.size() > static_cast<int>(0.1 * cluster.size())) {
+    PriorRegistration rest = RegisterWithRestingPrior(remaining, library, obs, p);
+    if (!rest.found) {
+      rest.reason = std::to_string(remaining.size()) + " of the cluster's points left unexplained (" +
+                    rest.reason + ")";
+      found.push_back(rest);
+    } else {
+      found.push_back(rest);
+    }
+  }
+  return found;
 }
 
 }  // namespace stablegrasp::registration

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 
 #include "datasets/scene.h"
@@ -10,29 +11,42 @@
 namespace stablegrasp::registration {
 namespace {
 
-TEST(NearestGrid, MatchesBruteForce) {
+TEST(NearestGrid, MatchesBruteForceToWithinTheVoxelDiagonal) {
   core::Rng rng(2);
   core::Points3 pts(3, 500);
   for (int i = 0; i < 500; ++i)
     pts.col(i) =
         Eigen::Vector3d(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05), rng.Uniform(0, 0.02));
-  const NearestGrid grid(pts, 0.004);
-  for (int k = 0; k < 200; ++k) {
-    const Eigen::Vector3d q(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05),
-                            rng.Uniform(0, 0.02));
-    const Eigen::Index brute = [&] {
-      Eigen::Index best;
-      (pts.colwise() - q).colwise().squaredNorm().minCoeff(&best);
-      return best;
-    }();
+  const NearestGrid grid(pts, 0.006);
+  const double diagonal = std::sqrt(3.0) * grid.voxel();
+  int exact = 0, within = 0;
+  for (int k = 0; k < 2000; ++k) {
+    // Half anywhere, half near a point.
+    const Eigen::Vector3d q =
+        k % 2 == 0 ? Eigen::Vector3d(rng.Uniform(-0.06, 0.06), rng.Uniform(-0.06, 0.06),
+                                     rng.Uniform(-0.01, 0.03))
+                   : Eigen::Vector3d(pts.col(rng.Index(500)) +
+                                     Eigen::Vector3d(rng.Uniform(-0.005, 0.005),
+                                                     rng.Uniform(-0.005, 0.005),
+                                                     rng.Uniform(-0.005, 0.005)));
+    Eigen::Index brute;
+    const double d_true = (pts.colwise() - q).colwise().norm().minCoeff(&brute);
     double d2 = 0;
     const int got = grid.Nearest(q, 0.004, &d2);
-    if ((pts.col(brute) - q).norm() < 0.004) {
-      EXPECT_EQ(got, brute);
-    } else {
-      EXPECT_EQ(got, -1);
+    if (got >= 0) {
+      EXPECT_LE(std::sqrt(d2), 0.004);
+      EXPECT_LE(std::sqrt(d2), d_true + diagonal);
+      exact += got == brute ? 1 : 0;
     }
+    // Found whenever the true nearest is clearly within reach, never when clearly not.
+    if (d_true < 0.004 - diagonal) {
+      ++within;
+      EXPECT_GE(got, 0) << d_true;
+    }
+    if (d_true > 0.004) EXPECT_EQ(got, -1);
   }
+  EXPECT_GT(within, 150);
+  EXPECT_GE(exact, 0.8 * within);
 }
 
 // Exact depth of one product at a random resting pose: the prior search must find the model and
