@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace stablegrasp::registration {
@@ -9,6 +10,7 @@ namespace {
 
 struct Hypothesis {
   int rest{0};
+  double yaw_deg{0};
   core::Pose X_CO{core::Pose::Identity()};
   double score{0};
 };
@@ -107,6 +109,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
   // Agreement over the silhouette's interior: a rim pixel mixes the part and what lies behind it
   // in any depth sensor (and a thin part is mostly rim), so it neither explains nor contradicts.
   int agree = 0, through = 0;
+  double agreement = 0;
   const int box_h = box.y1 - box.y0;
   for (int by = 0; by < box_h; ++by)
     for (int bx = 0; bx < box_w; ++bx) {
@@ -120,13 +123,15 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
       ++v.rendered;
       const double z_obs = obs.depth->at(box.x0 + bx, box.y0 + by);
       if (z_obs <= 0) continue;  // no return: neither
-      if (std::abs(z_obs - rendered_depth[k]) <= tol)
-        ++agree;
+      const double r = (z_obs - rendered_depth[k]) / tol;
+      if (std::abs(r) <= 1)
+        ++agree, agreement += 1 - r * r;
       else if (z_obs > rendered_depth[k] + tol)
         ++through;
     }
   if (v.rendered > 0) {
     v.explained = static_cast<double>(agree) / v.rendered;
+    v.agreement = agreement / v.rendered;
     v.contradicted = static_cast<double>(through) / v.rendered;
   }
   int missed = 0;
@@ -161,8 +166,34 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       heights[static_cast<size_t>(0.98 * (heights.size() - 1))];  // robust to outliers
 
   const std::vector<int> pixels = ClusterPixels(cluster.points, obs);
+  // ICP of every hypothesis on at most icp_points points; the chosen pose is polished on all.
+  const int icp_stride = std::max(1, cluster.size() / std::max(1, p.icp_points));
+  core::Points3 icp_points(3, (cluster.size() + icp_stride - 1) / icp_stride);
+  for (int i = 0, j = 0; i < cluster.size(); i += icp_stride)
+    icp_points.col(j++) = cluster.points.col(i);
+  // Fitness and RMSE over the whole cluster, verification by rendering, and the score.
+  auto evaluate = [&](int mi, const core::Pose& X) {
+    const LibraryModel& m = library.model(mi);
+    PriorRegistration e;
+    e.model = mi;
+    e.X_CO = X;
+    const core::Pose X_OC = X.inverse();
+    int inliers = 0;
+    double sse = 0, d2 = 0;
+    for (int i = 0; i < cluster.size(); ++i)
+      if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0)
+        ++inliers, sse += d2;
+    e.fitness = static_cast<double>(inliers) / cluster.size();
+    e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
+    const Verification ver = VerifyByRendering(m, X, obs, pixels);
+    e.explained = ver.explained, e.contradicted = ver.contradicted, e.missed = ver.missed;
+    e.score = e.fitness * ver.agreement * (1 - ver.contradicted) * (1 - ver.missed);
+    return e;
+  };
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
-  double best = -1;
+  double best = -std::numeric_limits<double>::infinity();
+  std::vector<std::vector<Hypothesis>> model_hyps(static_cast<size_t>(library.size()));
+  double best_coarse = 0;
   for (int mi = 0; mi < library.size(); ++mi) {
     const LibraryModel& m = library.model(mi);
     std::vector<Hypothesis> hyps;
@@ -187,58 +218,97 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, a);
         // Put that centroid over the cluster's centroid.
         X.translation().head<2>() += centroid - Eigen::Rotation2Dd(a) * visible0;
-        hyps.push_back({r, X, Score(sample, m, X, p.inlier_distance)});
+        hyps.push_back({r, yaw, X, Score(sample, m, X, p.inlier_distance)});
       }
     }
-    // Diversity: the best yaw of each resting pose, then the best of those; a shape's own
-    // near-symmetries otherwise fill the candidates with one resting pose.
+    // Diversity: the best yaw of each resting pose first, then the next best yaws at least
+    // min_yaw_separation from those kept of the same resting pose (a lying cap seen end to end
+    // scores nearly alike both ways round); a shape's own near-symmetries otherwise fill the
+    // candidates with one resting pose and one yaw.
     std::sort(hyps.begin(), hyps.end(),
               [](const auto& a, const auto& b) { return a.score > b.score; });
-    std::vector<Hypothesis> per_rest;
+    std::vector<Hypothesis> kept;
     for (const auto& h : hyps)
-      if (std::none_of(per_rest.begin(), per_rest.end(),
+      if (std::none_of(kept.begin(), kept.end(),
                        [&](const Hypothesis& q) { return q.rest == h.rest; }))
-        per_rest.push_back(h);
-    hyps = std::move(per_rest);
+        kept.push_back(h);
+    for (const auto& h : hyps) {
+      if (static_cast<int>(kept.size()) >= p.refine_candidates) break;
+      if (std::none_of(kept.begin(), kept.end(), [&](const Hypothesis& q) {
+            const double d = std::abs(std::remainder(q.yaw_deg - h.yaw_deg, 360.0));
+            return q.rest == h.rest && d < p.min_yaw_separation_deg;
+          }))
+        kept.push_back(h);
+    }
+    hyps = std::move(kept);
     // The centroid placement is off along the axis of a lying part seen obliquely: search a small
     // grid of shifts for each kept hypothesis before ICP.
     const int keep = std::min<int>(p.refine_candidates, static_cast<int>(hyps.size()));
     for (int h = 0; h < keep; ++h) {
       Hypothesis& hyp = hyps[static_cast<size_t>(h)];
-      const core::Pose start = hyp.X_CO;
-      for (int ix = -p.shift_steps; ix <= p.shift_steps; ++ix)
-        for (int iy = -p.shift_steps; iy <= p.shift_steps; ++iy) {
-          if (ix == 0 && iy == 0) continue;
-          core::Pose X = start;
-          X.translation() += Eigen::Vector3d(ix * p.shift_step, iy * p.shift_step, 0);
+      // The yaw to within a quarter of the grid step (turning about the cluster's centroid).
+      for (double dyaw = p.yaw_step_deg / 2; dyaw >= p.yaw_step_deg / 4; dyaw /= 2) {
+        const core::Pose start = hyp.X_CO;
+        const double start_yaw = hyp.yaw_deg;
+        for (const double sign : {-1.0, 1.0}) {
+          core::Pose turn = core::Pose::Identity();
+          turn.linear() = Eigen::AngleAxisd(sign * dyaw * std::numbers::pi / 180,
+                                            Eigen::Vector3d::UnitZ())
+                              .toRotationMatrix();
+          const Eigen::Vector3d c(centroid.x(), centroid.y(), 0);
+          turn.translation() = c - turn.linear() * c;
+          const core::Pose X = turn * start;
           const double score = Score(sample, m, X, p.inlier_distance);
-          if (score > hyp.score) hyp.score = score, hyp.X_CO = X;
+          if (score > hyp.score) hyp.score = score, hyp.X_CO = X, hyp.yaw_deg = start_yaw + sign * dyaw;
         }
-    }
-    for (int h = 0; h < std::min<int>(p.refine_candidates, static_cast<int>(hyps.size())); ++h) {
-      const core::Pose X = Icp(cluster.points, m, hyps[static_cast<size_t>(h)].X_CO,
-                               p.inlier_distance, p.icp_iterations, p.planar_icp);
-      // Fitness and RMSE over the whole cluster.
-      const core::Pose X_OC = X.inverse();
-      int inliers = 0;
-      double sse = 0, d2 = 0;
-      for (int i = 0; i < cluster.size(); ++i)
-        if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0)
-          ++inliers, sse += d2;
-      const double fitness = static_cast<double>(inliers) / cluster.size();
-      const double rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-      const Verification ver = VerifyByRendering(m, X, obs, pixels);
-      const double score =
-          fitness * ver.explained * (1 - ver.contradicted) * (1 - ver.missed);
-      best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], score);
-      if (score > best) {
-        best = score;
-        out.fitness = fitness, out.rmse = rmse, out.model = mi, out.X_CO = X, out.score = score;
-        out.explained = ver.explained, out.contradicted = ver.contradicted;
-        out.missed = ver.missed;
-        out.resting_pose = hyps[static_cast<size_t>(h)].rest;
+      }
+      // Coarse to fine: a 3 x 3 grid at shift_step x 2^(shift_levels-1), then halving the step
+      // around the best so far.
+      for (int level = p.shift_levels - 1; level >= 0; --level) {
+        const core::Pose start = hyp.X_CO;
+        const double step = p.shift_step * (1 << level);
+        for (int ix = -1; ix <= 1; ++ix)
+          for (int iy = -1; iy <= 1; ++iy) {
+            if (ix == 0 && iy == 0) continue;
+            core::Pose X = start;
+            X.translation() += Eigen::Vector3d(ix * step, iy * step, 0);
+            const double score = Score(sample, m, X, p.inlier_distance);
+            if (score > hyp.score) hyp.score = score, hyp.X_CO = X;
+          }
       }
     }
+    hyps.resize(static_cast<size_t>(keep));
+    for (const Hypothesis& h : hyps) best_coarse = std::max(best_coarse, h.score);
+    model_hyps[static_cast<size_t>(mi)] = std::move(hyps);
+  }
+  // Only hypotheses that score near the best of all models before ICP are refined.
+  for (int mi = 0; mi < library.size(); ++mi) {
+    const LibraryModel& m = library.model(mi);
+    const std::vector<Hypothesis>& hyps = model_hyps[static_cast<size_t>(mi)];
+    for (size_t h = 0; h < hyps.size(); ++h) {
+      if (hyps[h].score < p.refine_score_ratio * best_coarse) continue;
+      const core::Pose X =
+          Icp(icp_points, m, hyps[h].X_CO, p.inlier_distance, p.icp_iterations, p.planar_icp);
+      const PriorRegistration e = evaluate(mi, X);
+      const double score = e.score;
+      best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], score);
+      // The resting pose's probability breaks near-ties: views that fit about equally well are
+      // told apart by how often the part lies that way.
+      const double key =
+          score + p.rest_prior_weight *
+                      std::log(std::max(1e-4, m.resting_poses[static_cast<size_t>(hyps[h].rest)].probability));
+      if (key > best) {
+        best = key;
+        out = e;
+        out.resting_pose = hyps[h].rest;
+      }
+    }
+  }
+  if (out.model >= 0 && icp_stride > 1) {  // polish on every point
+    const int rest = out.resting_pose;
+    out = evaluate(out.model, Icp(cluster.points, library.model(out.model), out.X_CO,
+                                  p.inlier_distance, p.icp_iterations, p.planar_icp));
+    out.resting_pose = rest;
   }
   for (int mi = 0; mi < library.size(); ++mi)
     if (mi != out.model)
@@ -333,7 +403,8 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
       for (int i = 0; i < remaining.size(); ++i)
         if (m.grid.Nearest(X_OC * remaining.points.col(i), 1.5 * p.inlier_distance, &d2) < 0)
           rest.push_back(i);
-      const double explained = static_cast<double>(remaining.size()) - static_cast<double>(rest.size());
+      const double explained =
+          static_cast<double>(remaining.size()) - static_cast<double>(rest.size());
       const double key = explained * candidates[c].score;
       if (key > best_key) best_key = key, best = static_cast<int>(c), best_rest = std::move(rest);
     }
@@ -345,13 +416,10 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   if (remaining.size() >= kMinPartPoints &&
       remaining.size() > static_cast<int>(0.1 * cluster.size())) {
     PriorRegistration rest = RegisterWithRestingPrior(remaining, library, obs, p);
-    if (!rest.found) {
+    if (!rest.found)
       rest.reason = std::to_string(remaining.size()) + " of the cluster's points left unexplained (" +
                     rest.reason + ")";
-      found.push_back(rest);
-    } else {
-      found.push_back(rest);
-    }
+    found.push_back(rest);
   }
   return found;
 }

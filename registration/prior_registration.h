@@ -11,8 +11,8 @@
 namespace stablegrasp::registration {
 
 struct PriorRegistrationParams {
-  double yaw_step_deg{6};    ///< Yaw grid of the coarse search.
-  int max_resting_poses{8};  ///< Most probable resting poses tried per model.
+  double yaw_step_deg{12};  ///< Yaw grid of the coarse search (refined to a quarter step).
+  int max_resting_poses{8};   ///< Most probable resting poses tried per model.
   /// m: a resting pose whose top differs from the cluster's (98th percentile) top by more is not
   /// tried (it cannot be the product; a partly occluded top only lowers the cluster's).
   double max_height_difference{0.008};
@@ -23,9 +23,15 @@ struct PriorRegistrationParams {
   /// ICP moves only x, y and the yaw, keeping the resting pose (products lie on the belt); false
   /// frees all six degrees of freedom.
   bool planar_icp{true};
-  int refine_candidates{4};      ///< Resting poses (best yaw each) refined per model.
-  double shift_step{0.004};      ///< m, grid of xy shifts tried around the centroid placement ...
-  int shift_steps{3};            ///< ... this many steps each way.
+  /// Weight of log(resting-pose probability) added to the score when choosing among hypotheses.
+  double rest_prior_weight{0.01};
+  int refine_candidates{6};         ///< Hypotheses (poses) refined per model ...
+  double min_yaw_separation_deg{30};
+  /// Hypotheses whose coarse score is below this share of the best one (of any model) skip ICP.
+  double refine_score_ratio{0.7};  ///< ... of which two of one resting pose differ this much.      ///< Resting poses (best yaw each) refined per model.
+  double shift_step{0.004};  ///< m, finest xy shift tried around the centroid placement ...
+  int shift_levels{2};  ///< ... in this many levels from shift_step x 2^(levels-1) down, 3 x 3 each.
+  int icp_points{400};  ///< Cluster points each hypothesis's ICP uses (the chosen one: all).
   double min_fitness{0.8};       ///< Below this inlier share the cluster is "unknown" ...
   double min_explained{0.7};     ///< ... or the render explains less ...
   double max_contradicted{0.1};  ///< ... or contradicts more ...
@@ -58,7 +64,7 @@ struct PriorRegistration {
 /// Registers `cluster_C` (cell frame, belt at z = 0) to every library model. A pose must explain
 /// the cluster (fitness), and the rendered model must agree with the observed depth (explained)
 /// without being seen through (contradicted) and cover the cluster's pixels (missed); the score is
-/// fitness x explained x (1 - contradicted) x (1 - missed).
+/// fitness x agreement x (1 - contradicted) x (1 - missed).
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C,
                                            const ModelLibrary& library,
                                            const Observation& observation,
@@ -72,7 +78,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const ModelLibrary& library,
                                                 const Observation& observation,
                                                 const PriorRegistrationParams& params = {},
-                                                int max_parts = 3);
+                                                int max_parts = 6);
 
 /// Renders the whole posed model from the camera and compares with the observed depth: `explained`
 /// is the share of rendered pixels whose observed depth agrees (within `tolerance`), `contradicted`
@@ -83,6 +89,9 @@ struct Verification {
   double explained{0};
   double contradicted{0};
   double missed{0};
+  /// Mean over rendered pixels of 1 - (residual / tolerance)^2 where the depth agrees, 0 elsewhere:
+  /// like `explained`, but a pose a few millimetres off scores less than an exact one.
+  double agreement{0};
   int rendered{0};
 };
 Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO,

@@ -43,7 +43,9 @@ TEST(NearestGrid, MatchesBruteForceToWithinTheVoxelDiagonal) {
       ++within;
       EXPECT_GE(got, 0) << d_true;
     }
-    if (d_true > 0.004) EXPECT_EQ(got, -1);
+    if (d_true > 0.004) {
+      EXPECT_EQ(got, -1);
+    }
   }
   EXPECT_GT(within, 150);
   EXPECT_GE(exact, 0.8 * within);
