@@ -394,6 +394,28 @@ Configuration ToConfiguration(const Individual& ind, int n) {
 
 }  // namespace
 
+ContactQuality EvaluateContacts(const GraspProblem& problem, const std::vector<int>& nodes,
+                                double min_epsilon) {
+  ValidateProblem(problem);
+  core::Points3 pos(3, static_cast<Eigen::Index>(nodes.size()));
+  core::Points3 nrm(3, static_cast<Eigen::Index>(nodes.size()));
+  std::vector<Eigen::Vector2d> uv(nodes.size());
+  const PlaneProjection plane = PlaneProjection::OrthogonalTo(problem.gravity);
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    core::ThrowInputErrorUnless(nodes[i] >= 0 && nodes[i] < problem.nodes.positions.cols(),
+                                "contact node index out of range");
+    pos.col(static_cast<Eigen::Index>(i)) = problem.nodes.positions.col(nodes[i]);
+    nrm.col(static_cast<Eigen::Index>(i)) = problem.nodes.normals.col(nodes[i]);
+    uv[i] = plane.Project(pos.col(static_cast<Eigen::Index>(i)));
+  }
+  ContactQuality q;
+  q.ssm = StaticStabilityMargin(uv, plane.Project(problem.center_of_mass));
+  q.hull = AnalyzeWrenchHull(PrimitiveWrenches(pos, nrm, problem.center_of_mass, problem.mu,
+                                               problem.cone_edges, ResolveTorqueScale(problem)));
+  q.force_closure = q.hull.force_closure && q.hull.epsilon >= min_epsilon;
+  return q;
+}
+
 Method ParseMethod(const std::string& text) {
   if (text == "ga") return Method::kGenetic;
   if (text == "random") return Method::kRandom;

@@ -76,6 +76,17 @@ struct PlanResult {
 /// @throws core::InputError for an invalid problem or parameters.
 PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params = {});
 
+/// The quality of given contacts (node indices of `problem`): signed SSM in the plane orthogonal
+/// to gravity and Liu's 6-D wrench-hull check, with the problem's torque scale. For re-checking a
+/// planned grasp on another pose of the object (the true one, a perturbed one).
+struct ContactQuality {
+  double ssm{0};
+  WrenchHull hull;
+  bool force_closure{false};  ///< hull.force_closure and epsilon >= min_epsilon.
+};
+ContactQuality EvaluateContacts(const GraspProblem& problem, const std::vector<int>& nodes,
+                                double min_epsilon = 1e-4);
+
 /// Parses "ga", "random" or "exhaustive". @throws core::InputError otherwise.
 Method ParseMethod(const std::string& text);
 std::string ToString(Method method);

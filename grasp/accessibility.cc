@@ -1,0 +1,132 @@
+#include "grasp/accessibility.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include "core/error.h"
+#include "grasp/friction_cone.h"
+
+namespace stablegrasp::grasp {
+
+std::string ToString(Access access) {
+  switch (access) {
+    case Access::kReachable:
+      return "reachable";
+    case Access::kTooCloseToBelt:
+      return "too_close_to_belt";
+    case Access::kBlockedByBelt:
+      return "blocked_by_belt";
+    case Access::kBlockedByNeighbour:
+      return "blocked_by_neighbour";
+    case Access::kBlockedBySelf:
+      return "blocked_by_self";
+  }
+  return "unknown";
+}
+
+std::vector<int> Accessibility::ReachableNodes() const {
+  std::vector<int> out;
+  out.reserve(static_cast<size_t>(reachable()));
+  for (size_t i = 0; i < access.size(); ++i)
+    if (access[i] == Access::kReachable) out.push_back(static_cast<int>(i));
+  return out;
+}
+
+Accessibility ComputeAccessibility(const AccessScene& scene, int object,
+                                   const core::SurfaceNodes& nodes, const FingertipParams& p) {
+  const auto start = std::chrono::steady_clock::now();
+  core::ThrowInputErrorUnless(scene.scene != nullptr, "accessibility needs a scene");
+  core::ThrowInputErrorUnless(p.radius > 0 && p.approach_distance > 0 && p.rim_rays >= 0,
+                              "fingertip radius and approach distance must be positive");
+  const Eigen::Index n = nodes.positions.cols();
+  Accessibility out;
+  out.access.assign(static_cast<size_t>(n), Access::kReachable);
+  // The rim directions in a node's tangent plane, as cos/sin pairs.
+  std::vector<Eigen::Vector2d> rim(static_cast<size_t>(p.rim_rays));
+  for (int k = 0; k < p.rim_rays; ++k)
+    rim[static_cast<size_t>(k)] = {std::cos(2 * std::numbers::pi * k / p.rim_rays),
+                                   std::sin(2 * std::numbers::pi * k / p.rim_rays)};
+  const int per_node = 1 + p.rim_rays;
+  // Nodes whose fingertip clears the belt get rays; the others are out already.
+  std::vector<int> cast_nodes;
+  cast_nodes.reserve(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d centre = nodes.positions.col(i) + p.radius * nodes.normals.col(i);
+    if (centre.z() - scene.belt_height < p.radius + p.belt_clearance)
+      out.access[static_cast<size_t>(i)] = Access::kTooCloseToBelt;
+    else
+      cast_nodes.push_back(static_cast<int>(i));
+  }
+  const Eigen::Index rays = static_cast<Eigen::Index>(cast_nodes.size()) * per_node;
+  Eigen::Matrix3Xf origins(3, rays), directions(3, rays);
+  for (size_t c = 0; c < cast_nodes.size(); ++c) {
+    const Eigen::Vector3d normal = nodes.normals.col(cast_nodes[c]);
+    const Eigen::Vector3d centre = nodes.positions.col(cast_nodes[c]) + p.radius * normal;
+    const Eigen::Vector3d u = TangentOf(normal), v = normal.cross(u);
+    const Eigen::Index first = static_cast<Eigen::Index>(c) * per_node;
+    origins.col(first) = centre.cast<float>();
+    for (int k = 0; k < p.rim_rays; ++k) {
+      const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
+      origins.col(first + 1 + k) = (centre + p.radius * (cs.x() * u + cs.y() * v)).cast<float>();
+    }
+    directions.middleCols(first, per_node).colwise() = normal.cast<float>();
+  }
+  std::vector<datasets::RayHit> hits;
+  scene.scene->Cast(origins, directions, hits);
+  const float reach = static_cast<float>(p.approach_distance);
+  for (size_t c = 0; c < cast_nodes.size(); ++c) {
+    bool belt = false, neighbour = false, self = false;
+    for (int k = 0; k < per_node; ++k) {
+      const datasets::RayHit& h = hits[c * static_cast<size_t>(per_node) + static_cast<size_t>(k)];
+      if (h.geometry < 0 || h.distance > reach) continue;
+      if (h.geometry == object)
+        self = true;
+      else if (std::find(scene.belt_geometries.begin(), scene.belt_geometries.end(), h.geometry) !=
+               scene.belt_geometries.end())
+        belt = true;
+      else
+        neighbour = true;
+    }
+    Access& a = out.access[static_cast<size_t>(cast_nodes[c])];
+    a = belt        ? Access::kBlockedByBelt
+        : neighbour ? Access::kBlockedByNeighbour
+        : self      ? Access::kBlockedBySelf
+                    : Access::kReachable;
+  }
+  for (const Access a : out.access) ++out.counts[static_cast<size_t>(a)];
+  out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                    .count();
+  return out;
+}
+
+namespace {
+
+/// Smallest distance between segments [a0, a1] and [b0, b1] (clamped closest points).
+double SegmentDistance(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
+                       const Eigen::Vector3d& b0, const Eigen::Vector3d& b1) {
+  const Eigen::Vector3d d1 = a1 - a0, d2 = b1 - b0, r = a0 - b0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  const double c = d1.dot(r), b = d1.dot(d2), denom = a * e - b * b;
+  double s = denom > 1e-18 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+  double t = (b * s + f) / e;
+  if (t < 0) {
+    t = 0, s = std::clamp(-c / a, 0.0, 1.0);
+  } else if (t > 1) {
+    t = 1, s = std::clamp((b - c) / a, 0.0, 1.0);
+  }
+  return ((a0 + s * d1) - (b0 + t * d2)).norm();
+}
+
+}  // namespace
+
+bool ApproachPathsClear(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
+                        const Eigen::Vector3d& p2, const Eigen::Vector3d& n2,
+                        const FingertipParams& p) {
+  const Eigen::Vector3d c1 = p1 + p.radius * n1, c2 = p2 + p.radius * n2;
+  return SegmentDistance(c1, c1 + p.approach_distance * n1, c2, c2 + p.approach_distance * n2) >=
+         2 * p.radius;
+}
+
+}  // namespace stablegrasp::grasp

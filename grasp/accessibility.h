@@ -1,0 +1,63 @@
+#pragma once
+/// @file Which surface nodes a fingertip can reach in the scene: the fingertip (a sphere) comes in
+/// along the node's outward normal, so the capsule it sweeps from the contact out to the approach
+/// distance must be free of the belt, the other products and the object itself (Embree ray casts
+/// through datasets::Raycaster; the paper assumed every node reachable).
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "core/types.h"
+#include "datasets/raycaster.h"
+
+namespace stablegrasp::grasp {
+
+struct FingertipParams {
+  double radius{0.004};              ///< m, fingertip (sphere) radius.
+  double approach_distance{0.04};    ///< m, free path the fingertip needs beyond the contact.
+  int rim_rays{8};                   ///< Rays on the capsule's rim, besides the one on its axis.
+  double belt_clearance{0.001};      ///< m, gap the fingertip keeps above the belt.
+};
+
+/// Why a node is or is not reachable.
+enum class Access : uint8_t {
+  kReachable = 0,
+  kTooCloseToBelt,    ///< The fingertip at the contact would touch the belt.
+  kBlockedByBelt,     ///< The approach path hits the belt or its rails.
+  kBlockedByNeighbour,  ///< ... another product.
+  kBlockedBySelf,     ///< ... the object itself (a recess narrower than the fingertip).
+};
+inline constexpr int kAccessClasses = 5;
+std::string ToString(Access access);
+
+/// The scene the fingertips move in: the Embree scene (cell frame) and what its geometry ids are.
+struct AccessScene {
+  const datasets::Raycaster* scene{nullptr};
+  std::vector<int> belt_geometries;  ///< Belt surface and rails.
+  double belt_height{0};             ///< m, z of the belt surface in the cell.
+};
+
+struct Accessibility {
+  std::vector<Access> access;  ///< Per node.
+  std::array<int, kAccessClasses> counts{};  ///< Nodes per class, indexed by Access.
+  int reachable() const { return counts[0]; }
+  std::vector<int> ReachableNodes() const;  ///< Indices of the reachable nodes, ascending.
+  double time_ms{0};
+};
+
+/// Tests every node (cell frame, outward unit normals) of the object with geometry id `object` in
+/// `scene`: the fingertip sphere touching the node must clear the belt, and 1 + rim_rays rays
+/// along the normal, from the sphere's centre and from its rim, must travel approach_distance
+/// without a hit. All rays of all nodes go to Embree as one batch.
+Accessibility ComputeAccessibility(const AccessScene& scene, int object,
+                                   const core::SurfaceNodes& nodes_C,
+                                   const FingertipParams& params = {});
+
+/// True when the approach capsules of two fingertips (contacts p, outward normals n) keep apart:
+/// the fingers of one hand must not cross on their way in.
+bool ApproachPathsClear(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
+                        const Eigen::Vector3d& p2, const Eigen::Vector3d& n2,
+                        const FingertipParams& params = {});
+
+}  // namespace stablegrasp::grasp

@@ -1,0 +1,108 @@
+// Fingertip accessibility against analytic expectations: a box on a belt with a neighbour close to
+// one side, an L bracket's inside corner, and the approach-path test between two fingers.
+
+#include "grasp/accessibility.h"
+
+#include <gtest/gtest.h>
+
+#include "datasets/products.h"
+#include "datasets/surface_nodes.h"
+
+namespace stablegrasp::grasp {
+namespace {
+
+core::Pose At(double x, double y, double z) {
+  core::Pose X = core::Pose::Identity();
+  X.translation() = Eigen::Vector3d(x, y, z);
+  return X;
+}
+
+core::SurfaceNodes Posed(const core::SurfaceNodes& nodes, const core::Pose& X) {
+  core::SurfaceNodes out = nodes;
+  out.positions = X * nodes.positions;
+  out.normals = X.linear() * nodes.normals;
+  return out;
+}
+
+// A 40 mm cube on the belt (z = 0) and a second cube 6 mm away on its +x side: closer than a
+// fingertip (8 mm) is wide.
+TEST(Accessibility, BoxOnTheBeltWithANeighbourMatchesTheGeometry) {
+  const double s = 0.04, gap = 0.006;
+  datasets::Raycaster scene;
+  AccessScene access{&scene, {}, 0.0};
+  access.belt_geometries.push_back(
+      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  scene.Add(datasets::MakeBox({s, s, s}), At(s + gap, 0, s / 2));
+  scene.Commit();
+  datasets::NodeParams np;
+  np.spacing = 0.003;
+  const core::SurfaceNodes nodes =
+      Posed(datasets::SampleSurfaceNodes(datasets::MakeBox({s, s, s}), np), At(0, 0, s / 2));
+  const FingertipParams fp;
+  const Accessibility a = ComputeAccessibility(access, object, nodes, fp);
+  ASSERT_EQ(a.access.size(), static_cast<size_t>(nodes.positions.cols()));
+  int checked = 0;
+  for (Eigen::Index i = 0; i < nodes.positions.cols(); ++i) {
+    const Eigen::Vector3d p = nodes.positions.col(i), n = nodes.normals.col(i);
+    Access expected = Access::kReachable;
+    if ((p + fp.radius * n).z() < fp.radius + fp.belt_clearance)
+      expected = Access::kTooCloseToBelt;
+    else if (n.x() > 0.9)
+      expected = Access::kBlockedByNeighbour;
+    EXPECT_EQ(ToString(a.access[static_cast<size_t>(i)]), ToString(expected))
+        << p.transpose() << " / " << n.transpose();
+    ++checked;
+  }
+  EXPECT_GT(checked, 500);
+  EXPECT_GT(a.counts[static_cast<size_t>(Access::kReachable)], 0);
+  EXPECT_GT(a.counts[static_cast<size_t>(Access::kBlockedByNeighbour)], 0);
+  int sum = 0;
+  for (int c : a.counts) sum += c;
+  EXPECT_EQ(sum, nodes.positions.cols());
+}
+
+// An L bracket lying flat: nodes on an inside face within a fingertip radius of the inside
+// corner are blocked by the bracket itself; the middle of the top is reachable.
+TEST(Accessibility, InsideCornerOfABracketIsBlockedBySelf) {
+  datasets::Raycaster scene;
+  AccessScene access{&scene, {}, 0.0};
+  access.belt_geometries.push_back(
+      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+  const core::TriangleMesh bracket = datasets::MakeBracket(false);  // arms 40 mm, 8 mm thick
+  const int object = scene.Add(bracket, core::Pose::Identity());
+  scene.Commit();
+  core::SurfaceNodes nodes;
+  nodes.positions.resize(3, 3);
+  nodes.normals.resize(3, 3);
+  // Inside face of the horizontal arm (y = 8 mm, normal +y), 2 mm from the inside corner at x = 8.
+  nodes.positions.col(0) = Eigen::Vector3d(0.010, 0.008, 0.010);
+  nodes.normals.col(0) = Eigen::Vector3d::UnitY();
+  // The same face 20 mm from the corner: free.
+  nodes.positions.col(1) = Eigen::Vector3d(0.030, 0.008, 0.010);
+  nodes.normals.col(1) = Eigen::Vector3d::UnitY();
+  // The top of the horizontal arm.
+  nodes.positions.col(2) = Eigen::Vector3d(0.030, 0.004, 0.020);
+  nodes.normals.col(2) = Eigen::Vector3d::UnitZ();
+  const Accessibility a = ComputeAccessibility(access, object, nodes);
+  EXPECT_EQ(ToString(a.access[0]), "blocked_by_self");
+  EXPECT_EQ(ToString(a.access[1]), "reachable");
+  EXPECT_EQ(ToString(a.access[2]), "reachable");
+  EXPECT_EQ(a.ReachableNodes(), (std::vector<int>{1, 2}));
+}
+
+TEST(Accessibility, ApproachPathsOfTwoFingersMustNotCross) {
+  const FingertipParams fp;  // radius 4 mm
+  // Opposite sides of a 40 mm part: clear.
+  EXPECT_TRUE(ApproachPathsClear({0.02, 0, 0}, {1, 0, 0}, {-0.02, 0, 0}, {-1, 0, 0}, fp));
+  // Side by side, 5 mm apart, same direction: the fingertips overlap.
+  EXPECT_FALSE(ApproachPathsClear({0.02, 0, 0}, {1, 0, 0}, {0.02, 0.005, 0}, {1, 0, 0}, fp));
+  // 10 mm apart, same direction: clear.
+  EXPECT_TRUE(ApproachPathsClear({0.02, 0, 0}, {1, 0, 0}, {0.02, 0.010, 0}, {1, 0, 0}, fp));
+  // Converging paths that cross further out.
+  EXPECT_FALSE(ApproachPathsClear({0.0, 0, 0}, Eigen::Vector3d(1, 1, 0).normalized(),
+                                  {0.02, 0, 0}, Eigen::Vector3d(-1, 1, 0).normalized(), fp));
+}
+
+}  // namespace
+}  // namespace stablegrasp::grasp
