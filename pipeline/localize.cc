@@ -26,10 +26,7 @@ double Ms(Clock::time_point since) {
   return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
 }
 
-struct LoadedModels {
-  std::vector<datasets::PreparedModel> prepared;
-  std::vector<int> ids;
-};
+}  // namespace
 
 LoadedModels LoadModels(const std::string& dir) {
   LoadedModels out;
@@ -57,7 +54,62 @@ std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X
   return s.str();
 }
 
-}  // namespace
+SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
+                                const registration::ModelLibrary& library,
+                                const LocalizeParams& p) {
+  SceneLocalization out;
+  const auto seg_start = Clock::now();
+  perception::SegmentationParams sp = p.segmentation;
+  if (view.cell)
+    sp.belt_half_width = view.cell->belt.width / 2 - 0.005,
+    sp.belt_half_length = view.cell->belt.length / 2;
+  out.segmentation = perception::SegmentScene(
+      perception::Transform(perception::DepthToCloud(view.depth, view.camera), X_CK),
+      X_CK.translation(), sp);
+  out.segment_ms = Ms(seg_start);
+  const registration::Observation obs{&view.depth, view.camera, X_CK};
+  const auto reg_start = Clock::now();
+  const auto& clusters = out.segmentation.clusters;
+  for (size_t c = 0; c < clusters.size(); ++c) {
+    const auto t0 = Clock::now();
+    const std::vector<registration::PriorRegistration> results =
+        registration::RegisterTouching(clusters[c], library, obs, p.registration);
+    const double ms = Ms(t0) / static_cast<double>(results.size());
+    for (size_t part = 0; part < results.size(); ++part)
+      out.objects.push_back({static_cast<int>(c), static_cast<int>(part),
+                             static_cast<int>(results.size()), clusters[c].size(), results[part],
+                             ms});
+  }
+  out.register_ms = Ms(reg_start);
+  return out;
+}
+
+nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
+                                     const registration::ModelLibrary& library,
+                                     const core::Pose& X_CK) {
+  const registration::PriorRegistration& r = object.registration;
+  json o = {{"cluster", object.cluster},
+            {"part", object.part},
+            {"parts", object.parts},
+            {"points", object.points},
+            {"found", r.found},
+            {"fitness", r.fitness},
+            {"inlier_rmse", r.rmse},
+            {"verification",
+             {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed}}},
+            {"score", r.score},
+            {"runner_up_score", r.runner_up_score},
+            {"time_ms", object.time_ms}};
+  if (r.model >= 0) {
+    const registration::LibraryModel& m = library.model(r.model);
+    o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);
+    o["best_model"] = m.name;
+    o["X_CO"] = datasets::PoseToJson(r.X_CO);
+    o["X_KO"] = datasets::PoseToJson(X_CK.inverse() * r.X_CO);
+  }
+  if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
+  return o;
+}
 
 LocalizeSummary LocalizeDataset(const LocalizeParams& p,
                                 const std::function<void(int, int)>& progress) {
@@ -97,70 +149,29 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
         j["cell_frame"] = "scene_cell.json";
       }
       const double load_ms = Ms(scene_start);
-      const auto seg_start = Clock::now();
-      perception::SegmentationParams sp = p.segmentation;
-      if (view.cell)
-        sp.belt_half_width = view.cell->belt.width / 2 - 0.005,
-        sp.belt_half_length = view.cell->belt.length / 2;
-      const perception::Segmentation seg = perception::SegmentScene(
-          perception::Transform(perception::DepthToCloud(view.depth, view.camera), X_CK),
-          X_CK.translation(), sp);
-      const double seg_ms = Ms(seg_start);
+      const SceneLocalization loc = LocalizeScene(view, X_CK, library, p);
+      const perception::Segmentation& seg = loc.segmentation;
       j["belt"] = {{"found", seg.belt_found},
                    {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}},
                    {"inliers", seg.plane_inliers}};
       if (!seg.reason.empty()) j["segmentation"] = seg.reason;
       json objects = json::array();
-      const registration::Observation obs{&view.depth, view.camera, X_CK};
-      const auto reg_start = Clock::now();
-      struct Found {
-        int obj_id;
-        double score;
-        core::Pose X_KO;
-      };
-      std::vector<Found> rows;  // written once the scene's time is known
-      for (size_t c = 0; c < seg.clusters.size(); ++c) {
-        const auto t0 = Clock::now();
-        const std::vector<registration::PriorRegistration> results =
-            registration::RegisterTouching(seg.clusters[c], library, obs, p.registration);
-        const double ms = Ms(t0) / static_cast<double>(results.size());
-        for (size_t part = 0; part < results.size(); ++part) {
-          const registration::PriorRegistration& r = results[part];
-          json o = {
-              {"cluster", c},
-              {"part", part},
-              {"parts", results.size()},
-              {"points", seg.clusters[c].size()},
-              {"found", r.found},
-              {"fitness", r.fitness},
-              {"inlier_rmse", r.rmse},
-              {"verification",
-               {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed}}},
-              {"score", r.score},
-              {"runner_up_score", r.runner_up_score},
-              {"time_ms", ms}};
-          if (r.model >= 0) {
-            const registration::LibraryModel& m = library.model(r.model);
-            const core::Pose X_KO = X_CK.inverse() * r.X_CO;
-            o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);
-            o["best_model"] = m.name;
-            o["X_CO"] = datasets::PoseToJson(r.X_CO);
-            o["X_KO"] = datasets::PoseToJson(X_KO);
-            if (r.found) rows.push_back({m.obj_id, r.score, X_KO});
-          }
-          if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
-          summary.objects++;
-          summary.objects_found += r.found ? 1 : 0;
-          objects.push_back(o);
-        }
+      for (const LocalizedObject& o : loc.objects) {
+        objects.push_back(LocalizedObjectToJson(o, library, X_CK));
+        summary.objects++;
+        summary.objects_found += o.registration.found ? 1 : 0;
       }
-      const double reg_ms = Ms(reg_start);
       const double seconds = Ms(scene_start) / 1e3;
-      for (const Found& f : rows)
-        csv << BopRow(view.scene_id, view.im_id, f.obj_id, f.score, f.X_KO, seconds) << "\n";
+      for (const LocalizedObject& o : loc.objects)
+        if (o.registration.found)
+          csv << BopRow(view.scene_id, view.im_id, library.model(o.registration.model).obj_id,
+                        o.registration.score, X_CK.inverse() * o.registration.X_CO, seconds)
+              << "\n";
       j["objects"] = objects;
-      j["timings_ms"] = {
-          {"load", load_ms}, {"segment", seg_ms}, {"register", reg_ms}, {"total", 1e3 * seconds}};
+      j["timings_ms"] = {{"load", load_ms},
+                         {"segment", loc.segment_ms},
+                         {"register", loc.register_ms},
+                         {"total", 1e3 * seconds}};
       j["ok"] = seg.belt_found;
       if (!seg.belt_found) j["error"] = seg.reason;
     } catch (const core::InputError& e) {
@@ -219,6 +230,29 @@ using core::Median;
 
 }  // namespace
 
+PoseErrors ComparePoses(const core::Points3& pts, const datasets::Symmetry& symmetry,
+                        const core::Pose& X_e, const core::Pose& X_g) {
+  PoseErrors out;
+  const core::Points3 pe = X_e * pts, pg = X_g * pts;
+  out.add_mm = 1e3 * (pe - pg).colwise().norm().mean();
+  double s = 0;
+  for (Eigen::Index i = 0; i < pe.cols(); ++i)
+    s += (pg.colwise() - pe.col(i)).colwise().norm().minCoeff();
+  out.adds_mm = 1e3 * s / static_cast<double>(pe.cols());
+  double m = std::numeric_limits<double>::infinity(), r = m;
+  for (const auto& T : SymmetryTransforms(symmetry, X_e.linear(), X_g.linear())) {
+    core::Pose S = core::Pose::Identity();
+    S.matrix() = T;
+    const core::Pose X_gs = X_g * S;
+    m = std::min(m, (pe - X_gs * pts).colwise().norm().maxCoeff());
+    r = std::min(r, Eigen::AngleAxisd(X_e.linear().transpose() * X_gs.linear()).angle());
+  }
+  out.mssd_mm = 1e3 * m;
+  out.rotation_deg = r * 180 / std::numbers::pi;
+  out.translation_mm = 1e3 * (X_e.translation() - X_g.translation()).norm();
+  return out;
+}
+
 PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir,
                              const std::string& split) {
   const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
@@ -266,24 +300,11 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
         continue;
       }
       ev.identified++;
-      const core::Pose& X_e = estimates[static_cast<size_t>(best)].second;
-      const core::Points3 pe = X_e * pts, pg = gt.X_KO * pts;
-      add.push_back(1e3 * (pe - pg).colwise().norm().mean());
-      double s = 0;
-      for (Eigen::Index i = 0; i < pe.cols(); ++i)
-        s += (pg.colwise() - pe.col(i)).colwise().norm().minCoeff();
-      adds.push_back(1e3 * s / pe.cols());
-      double m = std::numeric_limits<double>::infinity(), r = m;
-      for (const auto& T : SymmetryTransforms(it->second.symmetry, X_e.linear(), gt.X_KO.linear())) {
-        core::Pose S = core::Pose::Identity();
-        S.matrix() = T;
-        const core::Pose X_gs = gt.X_KO * S;
-        m = std::min(m, (pe - X_gs * pts).colwise().norm().maxCoeff());
-        r = std::min(r, Eigen::AngleAxisd(X_e.linear().transpose() * X_gs.linear()).angle());
-      }
-      mssd.push_back(1e3 * m);
-      rot.push_back(r * 180 / std::numbers::pi);
-      trans.push_back(1e3 * (X_e.translation() - gt.X_KO.translation()).norm());
+      const PoseErrors e = ComparePoses(pts, it->second.symmetry,
+                                        estimates[static_cast<size_t>(best)].second, gt.X_KO);
+      add.push_back(e.add_mm), adds.push_back(e.adds_mm), mssd.push_back(e.mssd_mm);
+      rot.push_back(e.rotation_deg), trans.push_back(e.translation_mm);
+      const double m = 1e-3 * e.mssd_mm;
       ev.recalled += m < 0.1 * diameter ? 1 : 0;
       record["identified"] = true;
       record["rotation_deg"] = rot.back();

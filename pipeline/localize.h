@@ -6,6 +6,10 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "datasets/bop.h"
+#include "datasets/scene.h"
 #include "perception/segmentation.h"
 #include "registration/prior_registration.h"
 
@@ -28,6 +32,58 @@ struct LocalizeSummary {
   int objects_found{0};
   double seconds{0};
 };
+
+/// The models of a BOP models folder, prepared for registration and planning (a model that fails
+/// to load or has no stable resting pose is skipped with a warning on stderr).
+struct LoadedModels {
+  std::vector<datasets::PreparedModel> prepared;
+  std::vector<int> ids;  ///< BOP obj_id of each.
+};
+/// @throws core::InputError when no model is usable.
+LoadedModels LoadModels(const std::string& models_dir);
+
+/// One product found (or a cluster that matched nothing) in a scan.
+struct LocalizedObject {
+  int cluster{0};
+  int part{0};   ///< Index among the products a touching cluster was split into ...
+  int parts{1};  ///< ... and their number.
+  int points{0};  ///< Of the cluster.
+  registration::PriorRegistration registration;
+  double time_ms{0};  ///< Registration time (a split cluster's shared among its parts).
+};
+
+struct SceneLocalization {
+  perception::Segmentation segmentation;
+  std::vector<LocalizedObject> objects;
+  double segment_ms{0}, register_ms{0};
+};
+
+/// Segments one scan (cell frame through X_CK; the belt size from the scene's cell info when it
+/// has one) and registers every cluster, splitting touching products.
+SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
+                                const registration::ModelLibrary& library,
+                                const LocalizeParams& params);
+
+/// The JSON of one object: cluster, part, points, found, fitness, inlier_rmse, verification,
+/// score, runner_up_score, time_ms, and when a model was tried obj_id (null unless found),
+/// best_model, X_CO, X_KO; reason when not found.
+nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
+                                     const registration::ModelLibrary& library,
+                                     const core::Pose& X_CK);
+
+/// One BOP19 CSV row (R row-major, t in mm, time in s).
+std::string BopRow(int scene_id, int im_id, int obj_id, double score, const core::Pose& X_KO,
+                   double seconds);
+
+/// Pose errors of an estimate against the truth, BOP definitions, over `points` of the model
+/// (object frame, m) with its symmetries.
+struct PoseErrors {
+  double rotation_deg{0};  ///< Symmetry-aware.
+  double translation_mm{0};
+  double add_mm{0}, adds_mm{0}, mssd_mm{0};
+};
+PoseErrors ComparePoses(const core::Points3& points, const datasets::Symmetry& symmetry,
+                        const core::Pose& X_estimate, const core::Pose& X_truth);
 
 /// Localizes every scene: one JSON per scene under out_dir/scenes/, out_dir/poses_bop19.csv
 /// (scene_id,im_id,obj_id,score,R,t,time in BOP's units: mm, s) and out_dir/summary.json. A scene
