@@ -147,3 +147,38 @@ void DrawWrenchSpace(const grasp::GraspProblem& p, const grasp::PlanResult& plan
 }
 
 }  // namespace stablegrasp::pipeline
+
+namespace stablegrasp::pipeline {
+
+void DrawSceneOverlay(const core::GrayImage& gray, const core::CameraIntrinsics& camera,
+                      const core::Pose& X_CK, const std::vector<OverlayObject>& objects,
+                      const std::string& png_path) {
+  core::ThrowInputErrorUnless(gray.width > 0 && gray.height > 0, "no image for the overlay");
+  cv::Mat g(gray.height, gray.width, CV_8UC1, const_cast<uint8_t*>(gray.data.data()));
+  // Small scans are drawn at twice their size, so that labels stay legible.
+  const int scale = gray.width < 1000 ? 2 : 1;
+  cv::Mat img;
+  cv::cvtColor(g, img, cv::COLOR_GRAY2BGR);
+  if (scale > 1) cv::resize(img, img, cv::Size(), scale, scale, cv::INTER_LINEAR);
+  const core::Pose X_KC = X_CK.inverse();
+  auto pixel = [&](const Eigen::Vector3d& p_C) {
+    const Eigen::Vector2d uv = scale * camera.Project(X_KC * p_C) +
+                               Eigen::Vector2d::Constant(0.5 * (scale - 1));  // centres align
+    return cv::Point(static_cast<int>(std::lround(uv.x())), static_cast<int>(std::lround(uv.y())));
+  };
+  for (const OverlayObject& o : objects) {
+    const cv::Scalar colour = o.grasped ? kBlue : kRed;
+    std::vector<cv::Point> polygon;
+    for (Eigen::Index i = 0; i < o.contacts_C.cols(); ++i)
+      polygon.push_back(pixel(o.contacts_C.col(i)));
+    if (polygon.size() >= 2) cv::polylines(img, polygon, true, colour, 1, cv::LINE_AA);
+    for (const cv::Point& q : polygon) cv::circle(img, q, 3, colour, -1, cv::LINE_AA);
+    const cv::Point c = pixel(o.center_C);
+    cv::drawMarker(img, c, kGreen, cv::MARKER_CROSS, 8, 1);
+    cv::putText(img, o.label, c + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX, 0.45, colour, 1,
+                cv::LINE_AA);
+  }
+  Write(png_path, img);
+}
+
+}  // namespace stablegrasp::pipeline

@@ -3,6 +3,10 @@
 
 #include <string>
 
+#include <vector>
+
+#include "core/camera.h"
+#include "core/image.h"
 #include "grasp/planner.h"
 
 namespace stablegrasp::pipeline {
@@ -17,5 +21,19 @@ void DrawTopView(const grasp::GraspProblem& problem, const grasp::PlanResult& pl
 /// fx-fy and scaled torques tx-ty) with their convex hulls and the origin. Writes a PNG.
 void DrawWrenchSpace(const grasp::GraspProblem& problem, const grasp::PlanResult& plan,
                      const std::string& png_path);
+
+/// One product in the scene overlay.
+struct OverlayObject {
+  std::string label;
+  Eigen::Vector3d center_C{Eigen::Vector3d::Zero()};  ///< Centre of mass, cell frame.
+  core::Points3 contacts_C;                            ///< Fingertip contacts, cell frame.
+  bool grasped{false};
+};
+
+/// The scan's grey image with every product's contacts (blue when grasped, red otherwise), its
+/// support polygon and label drawn through the camera at X_CK. Writes a PNG.
+void DrawSceneOverlay(const core::GrayImage& gray, const core::CameraIntrinsics& camera,
+                      const core::Pose& X_CK, const std::vector<OverlayObject>& objects,
+                      const std::string& png_path);
 
 }  // namespace stablegrasp::pipeline

@@ -244,7 +244,8 @@ PoseErrors ComparePoses(const core::Points3& pts, const datasets::Symmetry& symm
     core::Pose S = core::Pose::Identity();
     S.matrix() = T;
     const core::Pose X_gs = X_g * S;
-    m = std::min(m, (pe - X_gs * pts).colwise().norm().maxCoeff());
+    const double d = (pe - X_gs * pts).colwise().norm().maxCoeff();
+    if (d < m) m = d, out.symmetry = S;
     r = std::min(r, Eigen::AngleAxisd(X_e.linear().transpose() * X_gs.linear()).angle());
   }
   out.mssd_mm = 1e3 * m;

@@ -81,6 +81,8 @@ struct PoseErrors {
   double rotation_deg{0};  ///< Symmetry-aware.
   double translation_mm{0};
   double add_mm{0}, adds_mm{0}, mssd_mm{0};
+  /// The symmetry S (object frame) for which X_truth * S is nearest the estimate (by MSSD).
+  core::Pose symmetry{core::Pose::Identity()};
 };
 PoseErrors ComparePoses(const core::Points3& points, const datasets::Symmetry& symmetry,
                         const core::Pose& X_estimate, const core::Pose& X_truth);

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <optional>
@@ -25,6 +26,7 @@
 #include "pipeline/localize.h"
 #include "pipeline/paper_table.h"
 #include "pipeline/plan_job.h"
+#include "pipeline/run.h"
 
 namespace {
 
@@ -369,6 +371,47 @@ int main(int argc, char** argv) {
   evaluate->add_option("--dataset", eval_dataset, "Dataset with ground truth")->required();
   evaluate->add_option("--results", eval_results, "Output folder of localize")->required();
 
+  // run / demo
+  sg::pipeline::RunParams run_params;
+  bool run_no_figures = false;
+  auto add_run_options = [&](CLI::App* cmd) {
+    cmd->add_option("--calibration", run_params.calibration,
+                    "calibration.json [default: computed from each scene's tag image]");
+    cmd->add_option("--cell", run_params.cell_config,
+                    "Cell config JSON with the robot base X_RC [default: the calibration's]");
+    cmd->add_option("--fingers", run_params.fingers, "Fingertips: 3, 4 or 5")
+        ->check(CLI::Range(3, 5))
+        ->capture_default_str();
+    cmd->add_option("--mu", run_params.mu, "Friction coefficient")->capture_default_str();
+    cmd->add_option("--seed", run_params.planner.seed, "Planner seed")->capture_default_str();
+    cmd->add_option("--fingertip-radius", run_params.fingertip.radius, "m")->capture_default_str();
+    cmd->add_option("--approach-distance", run_params.fingertip.approach_distance,
+                    "m, free path a fingertip needs beyond its contact")
+        ->capture_default_str();
+    cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
+  };
+  auto* run = app.add_subcommand(
+      "run", "Scan to grasps: calibrate, localize, plan and verify every product of every scene");
+  run->footer(kExitCodes);
+  auto* run_dataset = run->add_option("--dataset", run_params.dataset_dir, "BOP-layout dataset");
+  run->add_option("--scene", run_params.scene_dir, "One scene folder")->excludes(run_dataset);
+  run->add_option("--models", run_params.models_dir,
+                  "Models folder [default: DATASET/models, or SCENE/../../models]");
+  run->add_option("--out", run_params.out_dir, "Output folder")->required();
+  run->add_option("--split", run_params.split, "Dataset split")->capture_default_str();
+  add_run_options(run);
+  std::string demo_out = "stablegrasp_demo";
+  int demo_scenes = 3;
+  auto* demo = app.add_subcommand(
+      "demo", "The main job on a built-in dataset: generate, calibrate from tags, run, summarise");
+  demo->footer(kExitCodes);
+  demo->add_option("--out", demo_out, "Output folder (re-used by later demos)")
+      ->capture_default_str();
+  demo->add_option("--scenes", demo_scenes, "Scenes to generate")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  add_run_options(demo);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -497,6 +540,41 @@ int main(int argc, char** argv) {
           "%s/poses_bop19.csv\n",
           r.scenes, r.scenes_failed, r.objects, r.objects_found, r.seconds, loc.out_dir.c_str());
       return r.scenes_failed == 0 ? kExitOk : kExitNoGrasp;
+    }
+    if (run->parsed() || demo->parsed()) {
+      run_params.figures = !run_no_figures;
+      if (demo->parsed()) {
+        namespace fs = std::filesystem;
+        const fs::path root(demo_out), marker = root / ".stablegrasp-demo";
+        if (fs::exists(root) && !fs::is_empty(root) && !fs::exists(marker))
+          throw sg::core::InputError("'" + demo_out +
+                                     "' exists and is not a demo folder: choose another --out");
+        fs::remove_all(root / "dataset");
+        fs::remove_all(root / "results");
+        fs::create_directories(root);
+        std::ofstream(marker) << "written by stablegrasp demo; removed and rewritten by the next\n";
+        sg::pipeline::GenerateParams g;
+        g.out_dir = (root / "dataset").string();
+        g.scenes = demo_scenes;
+        g.seed = 7;
+        g.scene.min_objects = g.scene.max_objects = 4;
+        ProgressBar gen_bar("generate");
+        sg::pipeline::GenerateDataset(g, std::ref(gen_bar));
+        run_params.dataset_dir = g.out_dir;
+        run_params.out_dir = (root / "results").string();
+      }
+      ProgressBar bar("run");
+      const auto r = sg::pipeline::RunPipeline(run_params, std::ref(bar));
+      std::cout << sg::pipeline::SummaryTable(r);
+      std::printf("wrote %s/scenes/*.json (grasps in O, C and R), %s/poses_bop19.csv, "
+                  "%s/summary.json%s\n",
+                  run_params.out_dir.c_str(), run_params.out_dir.c_str(),
+                  run_params.out_dir.c_str(),
+                  run_params.figures ? (" and " + run_params.out_dir + "/figures/").c_str() : "");
+      // The demo succeeded when it ran through and grasped something; a batch run only when
+      // every scene and every object did.
+      if (demo->parsed()) return r.grasped > 0 ? kExitOk : kExitNoGrasp;
+      return r.scenes_failed == 0 && r.grasped == r.objects ? kExitOk : kExitNoGrasp;
     }
     if (evaluate->parsed()) {
       std::cout << sg::pipeline::EvaluatePoses(eval_dataset, eval_results).table;

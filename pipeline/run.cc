@@ -1,0 +1,583 @@
+#include "pipeline/run.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/error.h"
+#include "datasets/bop.h"
+#include "datasets/json_io.h"
+#include "datasets/mass_properties.h"
+#include "datasets/products.h"
+#include "datasets/raycaster.h"
+#include "perception/cell_calibration.h"
+#include "pipeline/calibration_io.h"
+#include "pipeline/figures.h"
+#include "pipeline/grasp_json.h"
+
+namespace stablegrasp::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+/// Per model, what planning needs besides the library's surface samples.
+struct PlanningModel {
+  Eigen::Vector3d center_of_mass_O{Eigen::Vector3d::Zero()};
+  double mass{0};  ///< kg
+  core::Points3 error_points;  ///< Vertices for pose errors.
+};
+
+/// The cell frame of one scene and where it came from.
+struct SceneCalibration {
+  core::Pose X_CK{core::Pose::Identity()};
+  json report;
+};
+
+bool SameIntrinsics(const core::CameraIntrinsics& a, const core::CameraIntrinsics& b) {
+  auto close = [](double x, double y) { return std::abs(x - y) <= 0.005 * std::max(1.0, std::abs(y)); };
+  return a.width == b.width && a.height == b.height && close(a.fx, b.fx) && close(a.fy, b.fy) &&
+         close(a.cx, b.cx) && close(a.cy, b.cy);
+}
+
+SceneCalibration CalibrateScene(const datasets::SceneView& view,
+                                const std::optional<perception::CellCalibration>& given,
+                                const std::string& given_path,
+                                const perception::TagDetectorParams& detector_params) {
+  SceneCalibration out;
+  if (given) {
+    core::ThrowInputErrorUnless(
+        SameIntrinsics(given->camera, view.camera),
+        "the calibration '" + given_path +
+            "' was made for another camera: its intrinsics (" + std::to_string(given->camera.width) +
+            "x" + std::to_string(given->camera.height) + ", fx " + std::to_string(given->camera.fx) +
+            ") differ from the scene's (" + std::to_string(view.camera.width) + "x" +
+            std::to_string(view.camera.height) + ", fx " + std::to_string(view.camera.fx) + ")");
+    out.X_CK = given->X_CK;
+    out.report = {{"source", given_path}, {"reliable", given->reliable}};
+    return out;
+  }
+  core::ThrowInputErrorUnless(!view.gray.data.empty(),
+                              "no calibration: the scene has no tag image (gray/ or rgb/); pass "
+                              "--calibration");
+  core::ThrowInputErrorUnless(view.cell.has_value(),
+                              "no calibration: the scene has no board description "
+                              "(scene_cell.json); pass --calibration");
+  perception::TagDetectorParams dp = detector_params;
+  dp.family = view.cell->board.family;
+  const perception::TagDetector detector(dp);
+  const perception::TagDetections detections = detector.Detect(view.gray);
+  const perception::CellCalibration c =
+      perception::CalibrateCell(detections, view.cell->board, view.camera);
+  core::ThrowInputErrorUnless(c.solved, "calibration from the tag image failed: " + c.reason);
+  out.X_CK = c.X_CK;
+  out.report = {{"source", "tag image"},
+                {"reliable", c.reliable},
+                {"tags", c.tags_used.size()},
+                {"rms_px", c.rms_px},
+                {"position_sigma_mm", 1e3 * c.position_sigma.norm()}};
+  if (!c.reliable) out.report["warning"] = c.reason;
+  return out;
+}
+
+/// Robot base in the cell from a cell config or calibration JSON ("X_RC"), if it has one.
+std::optional<core::Pose> ReadRobotBase(const std::string& path) {
+  if (path.empty()) return std::nullopt;
+  const json j = datasets::ReadJsonFile(path);
+  if (!j.contains("X_RC")) return std::nullopt;
+  try {
+    return datasets::PoseFromJson(j["X_RC"]);
+  } catch (const json::exception& e) {
+    throw core::InputError("'" + path + "' has a malformed X_RC: " + e.what());
+  }
+}
+
+core::Pose Translation(const Eigen::Vector3d& t) {
+  core::Pose X = core::Pose::Identity();
+  X.translation() = t;
+  return X;
+}
+
+/// Contacts of a grasp in one frame: positions, outward normals and approach directions (the
+/// fingertip moves along -normal onto the contact).
+json ContactsInFrame(const core::Pose& X_FC, const core::Points3& positions_C,
+                     const core::Points3& normals_C) {
+  json out = json::array();
+  for (Eigen::Index i = 0; i < positions_C.cols(); ++i) {
+    const Eigen::Vector3d n = X_FC.linear() * normals_C.col(i);
+    out.push_back({{"position", Vec(X_FC * Eigen::Vector3d(positions_C.col(i)))},
+                   {"normal", Vec(n)},
+                   {"approach", Vec(-n)}});
+  }
+  return out;
+}
+
+struct ObjectContext {
+  const datasets::SceneView* view{nullptr};
+  const LoadedModels* models{nullptr};
+  const registration::ModelLibrary* library{nullptr};
+  const std::vector<PlanningModel>* planning{nullptr};
+  const RunParams* params{nullptr};
+  grasp::AccessScene access;
+  core::Pose X_CK{core::Pose::Identity()};
+  core::Pose X_RC{core::Pose::Identity()};
+};
+
+/// Plans, verifies and reports one object. `geometry` is its id in the access scene.
+json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
+                 const perception::Cloud* cluster, int geometry, const std::string& figure_path,
+                 ObjectOutcome& outcome, std::vector<OverlayObject>& overlay) {
+  const RunParams& p = *ctx.params;
+  const registration::PriorRegistration& r = object.registration;
+  json j = LocalizedObjectToJson(object, *ctx.library, ctx.X_CK);
+  const auto start = Clock::now();
+  grasp::GraspProblem problem;
+  problem.mu = p.mu;
+  problem.fingers = p.fingers;
+  problem.gravity = {0, 0, -1};  // -z of the cell
+  problem.hand.min_spacing = std::max(problem.hand.min_spacing, 2 * p.fingertip.radius);
+  core::SurfaceNodes nodes_C;
+  core::Points3 nodes_O;  // CAD frame, for the robustness check
+  Eigen::Vector3d com_O = Eigen::Vector3d::Zero();
+  if (r.found) {
+    const registration::LibraryModel& m = ctx.library->model(r.model);
+    const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
+    nodes_O = m.samples.positions;
+    nodes_C.positions = r.X_CO * m.samples.positions;
+    nodes_C.normals = r.X_CO.linear() * m.samples.normals;
+    com_O = pm.center_of_mass_O;
+    problem.center_of_mass = r.X_CO * com_O;
+    problem.mass = pm.mass;
+    outcome.model = m.name;
+    outcome.registered = true;
+    j["model_free"] = false;
+    j["center_of_mass_source"] = "CAD model";
+  } else if (cluster != nullptr && object.parts == 1 && cluster->size() >= p.fingers) {
+    // Model-free: the visible points with their normals; the centre of mass under the visible
+    // top, half way down to the belt.
+    nodes_C.positions = cluster->points;
+    nodes_C.normals = cluster->normals;
+    const Eigen::Vector3d mean = cluster->points.rowwise().mean();
+    problem.center_of_mass = {mean.x(), mean.y(),
+                              ctx.access.belt_height + 0.5 * (mean.z() - ctx.access.belt_height)};
+    outcome.model = "model-free";
+    outcome.model_free = true;
+    j["model_free"] = true;
+    j["center_of_mass_source"] = "visible points (half way from their mean height to the belt)";
+  } else {
+    outcome.model = "unknown";
+    outcome.reason = r.reason.empty() ? "no model fits" : r.reason;
+    j["model_free"] = false;
+    j["grasp"] = nullptr;
+    j["grasp_reason"] = "part of a touching cluster that no model explains: not planned";
+    outcome.reason = j["grasp_reason"];
+    return j;
+  }
+  j["center_of_mass_C"] = Vec(problem.center_of_mass);
+  outcome.nodes = static_cast<int>(nodes_C.positions.cols());
+
+  // Accessibility of every node, then the planner over the reachable ones only.
+  const grasp::Accessibility access =
+      grasp::ComputeAccessibility(ctx.access, geometry, nodes_C, p.fingertip);
+  outcome.accessible = access.reachable();
+  json counts;
+  for (int c = 0; c < grasp::kAccessClasses; ++c)
+    counts[grasp::ToString(static_cast<grasp::Access>(c))] = access.counts[static_cast<size_t>(c)];
+  j["accessibility"] = {{"nodes", nodes_C.positions.cols()},
+                        {"reachable", access.reachable()},
+                        {"counts", counts},
+                        {"fingertip_radius", p.fingertip.radius},
+                        {"approach_distance", p.fingertip.approach_distance},
+                        {"time_ms", access.time_ms}};
+  const std::vector<int> reachable = access.ReachableNodes();
+  json timings = {{"register", object.time_ms}, {"accessibility", access.time_ms}};
+  if (static_cast<int>(reachable.size()) < p.fingers) {
+    outcome.reason = "only " + std::to_string(reachable.size()) + " of " +
+                     std::to_string(nodes_C.positions.cols()) +
+                     " nodes are reachable by a fingertip";
+    j["grasp"] = nullptr;
+    j["grasp_reason"] = outcome.reason;
+    j["timings_ms"] = timings;
+    outcome.time_ms = object.time_ms + Ms(start);
+    return j;
+  }
+  problem.nodes.positions.resize(3, static_cast<Eigen::Index>(reachable.size()));
+  problem.nodes.normals.resize(3, static_cast<Eigen::Index>(reachable.size()));
+  for (size_t i = 0; i < reachable.size(); ++i) {
+    problem.nodes.positions.col(static_cast<Eigen::Index>(i)) = nodes_C.positions.col(reachable[i]);
+    problem.nodes.normals.col(static_cast<Eigen::Index>(i)) = nodes_C.normals.col(reachable[i]);
+  }
+  const auto plan_start = Clock::now();
+  const grasp::PlanResult plan = grasp::PlanGrasp(problem, p.planner);
+  timings["plan"] = Ms(plan_start);
+
+  // Verified again: each chosen contact reachable (re-cast), no two approach paths crossing.
+  const auto verify_start = Clock::now();
+  const std::vector<int>& chosen = plan.best.nodes;
+  core::SurfaceNodes contacts;
+  contacts.positions.resize(3, static_cast<Eigen::Index>(chosen.size()));
+  contacts.normals.resize(3, static_cast<Eigen::Index>(chosen.size()));
+  for (size_t i = 0; i < chosen.size(); ++i) {
+    contacts.positions.col(static_cast<Eigen::Index>(i)) = problem.nodes.positions.col(chosen[i]);
+    contacts.normals.col(static_cast<Eigen::Index>(i)) = problem.nodes.normals.col(chosen[i]);
+  }
+  std::string verify_reason;
+  if (!chosen.empty()) {
+    const grasp::Accessibility again =
+        grasp::ComputeAccessibility(ctx.access, geometry, contacts, p.fingertip);
+    if (again.reachable() != static_cast<int>(chosen.size()))
+      verify_reason = "a contact failed the second accessibility check";
+    for (size_t a = 0; a < chosen.size() && verify_reason.empty(); ++a)
+      for (size_t b = a + 1; b < chosen.size(); ++b)
+        if (!grasp::ApproachPathsClear(contacts.positions.col(static_cast<Eigen::Index>(a)),
+                                       contacts.normals.col(static_cast<Eigen::Index>(a)),
+                                       contacts.positions.col(static_cast<Eigen::Index>(b)),
+                                       contacts.normals.col(static_cast<Eigen::Index>(b)),
+                                       p.fingertip)) {
+          verify_reason = "the approach paths of fingers " + std::to_string(a) + " and " +
+                          std::to_string(b) + " cross";
+          break;
+        }
+  }
+  timings["verify"] = Ms(verify_start);
+  json g = GraspToJson(problem, plan, p.planner);
+  g["frame"] = "C";
+  // Node indices of the posed object (all nodes, before the accessibility filter).
+  json object_nodes = json::array();
+  for (int c : chosen) object_nodes.push_back(reachable[static_cast<size_t>(c)]);
+  g["object_nodes"] = object_nodes;
+  j["grasp"] = g;
+  const core::Pose X_OC = r.found ? r.X_CO.inverse() : core::Pose::Identity();
+  j["contacts"] = {{"C", ContactsInFrame(core::Pose::Identity(), contacts.positions,
+                                         contacts.normals)},
+                   {"R", ContactsInFrame(ctx.X_RC, contacts.positions, contacts.normals)}};
+  if (r.found) j["contacts"]["O"] = ContactsInFrame(X_OC, contacts.positions, contacts.normals);
+  j["ssm"] = plan.best.ssm;
+  j["epsilon"] = plan.hull.epsilon;
+  j["force_closure"] = plan.force_closure;
+  outcome.ssm = plan.best.ssm;
+  outcome.epsilon = plan.hull.epsilon;
+  outcome.grasped = plan.force_closure && verify_reason.empty();
+  if (!plan.force_closure)
+    outcome.reason = plan.reason;
+  else if (!verify_reason.empty())
+    outcome.reason = verify_reason;
+  j["grasped"] = outcome.grasped;
+  if (!outcome.grasped) j["grasp_reason"] = outcome.reason;
+
+  // Robustness at the true pose (generated data): the same CAD contacts, the true centre of mass.
+  if (r.found && !ctx.view->ground_truth.empty()) {
+    const int obj_id = ctx.library->model(r.model).obj_id;
+    const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
+    const datasets::GroundTruth* truth = nullptr;
+    double nearest = 0.5 * ctx.library->model(r.model).diameter;
+    for (const auto& gt : ctx.view->ground_truth) {
+      if (gt.obj_id != obj_id) continue;
+      const core::Pose X_CO_true = gt.X_CO ? *gt.X_CO : ctx.X_CK * gt.X_KO;
+      const double d = (X_CO_true.translation() - r.X_CO.translation()).norm();
+      if (d < nearest) nearest = d, truth = &gt;
+    }
+    json rob = {{"evaluated", truth != nullptr}};
+    if (truth != nullptr) {
+      const core::Pose X_CO_true = truth->X_CO ? *truth->X_CO : ctx.X_CK * truth->X_KO;
+      const auto& model = ctx.models->prepared[static_cast<size_t>(r.model)].model;
+      const PoseErrors e = ComparePoses(pm.error_points, model.symmetry, r.X_CO, X_CO_true);
+      // The true pose among its symmetric equivalents that the estimate stands for.
+      const core::Pose X_CO_truth = X_CO_true * e.symmetry;
+      outcome.rotation_error_deg = e.rotation_deg;
+      outcome.translation_error_mm = e.translation_mm;
+      j["pose_error"] = {{"rotation_deg", e.rotation_deg},
+                         {"translation_mm", e.translation_mm},
+                         {"mssd_mm", e.mssd_mm}};
+      if (!chosen.empty()) {
+        grasp::GraspProblem at_truth = problem;
+        at_truth.nodes.positions.resize(3, static_cast<Eigen::Index>(chosen.size()));
+        at_truth.nodes.normals.resize(3, static_cast<Eigen::Index>(chosen.size()));
+        std::vector<int> all;
+        for (size_t i = 0; i < chosen.size(); ++i) {
+          const int node = reachable[static_cast<size_t>(chosen[i])];
+          at_truth.nodes.positions.col(static_cast<Eigen::Index>(i)) =
+              X_CO_truth * nodes_O.col(node);
+          at_truth.nodes.normals.col(static_cast<Eigen::Index>(i)) =
+              X_CO_truth.linear() * ctx.library->model(r.model).samples.normals.col(node);
+          all.push_back(static_cast<int>(i));
+        }
+        at_truth.center_of_mass = X_CO_truth * com_O;
+        at_truth.torque_scale = plan.torque_scale;
+        const grasp::ContactQuality q =
+            grasp::EvaluateContacts(at_truth, all, p.planner.min_epsilon);
+        const double share = plan.best.ssm > 0 ? q.ssm / plan.best.ssm : 0.0;
+        outcome.robust = outcome.grasped && q.force_closure && share >= p.min_ssm_share;
+        rob.update({{"force_closure_at_truth", q.force_closure},
+                    {"epsilon_at_truth", q.hull.epsilon},
+                    {"ssm_at_truth", q.ssm},
+                    {"ssm_share", share},
+                    {"robust", *outcome.robust}});
+      }
+    }
+    j["robustness"] = rob;
+  }
+  if (!figure_path.empty() && !chosen.empty()) {
+    const auto fig_start = Clock::now();
+    DrawTopView(problem, plan, figure_path);
+    j["figure"] = fs::path(figure_path).filename().string();
+    timings["figure"] = Ms(fig_start);
+  }
+  OverlayObject ov;
+  ov.label = outcome.model;
+  ov.center_C = problem.center_of_mass;
+  ov.contacts_C = contacts.positions;
+  ov.grasped = outcome.grasped;
+  overlay.push_back(std::move(ov));
+  outcome.time_ms = object.time_ms + Ms(start);
+  timings["total"] = outcome.time_ms;
+  j["timings_ms"] = timings;
+  return j;
+}
+
+}  // namespace
+
+RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& progress) {
+  const auto start = Clock::now();
+  core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
+  core::ThrowInputErrorUnless(p.dataset_dir.empty() != p.scene_dir.empty(),
+                              "give either --dataset or --scene");
+  core::ThrowInputErrorUnless(p.fingers >= 3 && p.fingers <= 5, "--fingers must be 3, 4 or 5");
+  std::vector<std::string> scenes;
+  std::string models_dir = p.models_dir;
+  if (!p.dataset_dir.empty()) {
+    scenes = datasets::ListBopScenes(p.dataset_dir, p.split);
+    if (models_dir.empty()) models_dir = (fs::path(p.dataset_dir) / "models").string();
+  } else {
+    core::ThrowInputErrorUnless(fs::is_directory(p.scene_dir),
+                                "scene folder '" + p.scene_dir + "' does not exist");
+    scenes = {p.scene_dir};
+    if (models_dir.empty())
+      models_dir = (fs::path(p.scene_dir).lexically_normal().parent_path().parent_path() /
+                    "models")
+                       .string();
+  }
+  const LoadedModels models = LoadModels(models_dir);
+  const registration::ModelLibrary library(models.prepared, 0.0015, models.ids);
+  std::vector<PlanningModel> planning(models.prepared.size());
+  for (size_t i = 0; i < models.prepared.size(); ++i) {
+    const auto& mesh = models.prepared[i].model.mesh;
+    planning[i].center_of_mass_O = models.prepared[i].center_of_mass;
+    planning[i].mass = p.density * std::abs(datasets::ComputeMassProperties(mesh).volume);
+    const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
+    planning[i].error_points.resize(3, (mesh.vertices.cols() + step - 1) / step);
+    for (Eigen::Index v = 0, k = 0; v < mesh.vertices.cols(); v += step)
+      planning[i].error_points.col(k++) = mesh.vertices.col(v);
+  }
+  std::optional<perception::CellCalibration> calibration;
+  if (!p.calibration.empty()) calibration = ReadCalibration(p.calibration);
+  std::optional<core::Pose> X_RC = ReadRobotBase(p.cell_config);
+  if (!X_RC) X_RC = ReadRobotBase(p.calibration);
+
+  fs::create_directories(fs::path(p.out_dir) / "scenes");
+  if (p.figures) fs::create_directories(fs::path(p.out_dir) / "figures");
+  std::ofstream csv(fs::path(p.out_dir) / "poses_bop19.csv");
+  if (!csv) throw core::InputError("cannot write into '" + p.out_dir + "'");
+  csv << "scene_id,im_id,obj_id,score,R,t,time\n";
+
+  RunSummary summary;
+  json stage_totals = json::object();
+  for (size_t s = 0; s < scenes.size(); ++s) {
+    const auto scene_start = Clock::now();
+    const std::string name = fs::path(scenes[s]).lexically_normal().filename().string();
+    json j = {{"scene_dir", scenes[s]}, {"ok", false}};
+    try {
+      const datasets::SceneView view = datasets::ReadBopScene(scenes[s]);
+      j["scene_id"] = view.scene_id;
+      j["im_id"] = view.im_id;
+      json timings;
+      timings["load"] = Ms(scene_start);
+      const auto cal_start = Clock::now();
+      const SceneCalibration cal = CalibrateScene(view, calibration, p.calibration, p.detector);
+      timings["calibrate"] = Ms(cal_start);
+      j["calibration"] = cal.report;
+      j["X_CK"] = datasets::PoseToJson(cal.X_CK);
+      j["robot_frame"] = X_RC ? json("R (robot base X_RC given)")
+                              : json("R = C: no robot base given (pass --cell with X_RC)");
+      j["X_RC"] = datasets::PoseToJson(X_RC.value_or(core::Pose::Identity()));
+      const SceneLocalization loc = LocalizeScene(view, cal.X_CK, library, p.localize);
+      const perception::Segmentation& seg = loc.segmentation;
+      timings["segment"] = loc.segment_ms;
+      timings["register"] = loc.register_ms;
+      j["belt"] = {{"found", seg.belt_found},
+                   {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}}};
+      if (!seg.belt_found) throw core::InputError(seg.reason);
+      if (!seg.reason.empty()) j["segmentation"] = seg.reason;
+
+      // One Embree scene for the scan: belt, rails and every product as registered (a model-free
+      // product as the box from its visible points down to the belt).
+      const auto scene_build = Clock::now();
+      datasets::Raycaster caster;
+      ObjectContext ctx;
+      ctx.view = &view;
+      ctx.models = &models;
+      ctx.library = &library;
+      ctx.planning = &planning;
+      ctx.params = &p;
+      ctx.X_CK = cal.X_CK;
+      ctx.X_RC = X_RC.value_or(core::Pose::Identity());
+      ctx.access.scene = &caster;
+      ctx.access.belt_height = -seg.plane.w() / seg.plane.z();
+      const datasets::Belt belt = view.cell ? view.cell->belt : datasets::Belt{};
+      for (const auto& mesh : datasets::BeltMeshes(belt))
+        ctx.access.belt_geometries.push_back(
+            caster.Add(mesh, Translation({0, 0, ctx.access.belt_height})));
+      std::vector<int> geometry(loc.objects.size(), -1);
+      for (size_t o = 0; o < loc.objects.size(); ++o) {
+        const registration::PriorRegistration& r = loc.objects[o].registration;
+        if (r.found) {
+          geometry[o] =
+              caster.Add(models.prepared[static_cast<size_t>(r.model)].model.mesh, r.X_CO);
+        } else if (loc.objects[o].parts == 1) {
+          const perception::Cloud& c = seg.clusters[static_cast<size_t>(loc.objects[o].cluster)];
+          Eigen::Vector3d lo = c.points.rowwise().minCoeff(), hi = c.points.rowwise().maxCoeff();
+          lo.z() = ctx.access.belt_height;
+          // The proxy stays just inside the visible points, so their own rays leave it.
+          const Eigen::Vector3d size = (hi - lo).cwiseMax(0.002) - Eigen::Vector3d(0.002, 0.002, 0.002);
+          geometry[o] = caster.Add(datasets::MakeBox(size.cwiseMax(0.001)),
+                                   Translation(0.5 * (lo + hi) - Eigen::Vector3d(0, 0, 0.001)));
+        }
+      }
+      caster.Commit();
+      timings["embree_scene"] = Ms(scene_build);
+
+      json objects = json::array();
+      std::vector<OverlayObject> overlay;
+      double access_ms = 0, plan_ms = 0;
+      for (size_t o = 0; o < loc.objects.size(); ++o) {
+        ObjectOutcome outcome;
+        outcome.scene = name;
+        outcome.index = static_cast<int>(o);
+        const perception::Cloud* cluster =
+            &seg.clusters[static_cast<size_t>(loc.objects[o].cluster)];
+        const std::string figure =
+            p.figures ? (fs::path(p.out_dir) / "figures" /
+                         (name + "_object" + std::to_string(o) + "_top.png"))
+                            .string()
+                      : std::string();
+        json oj = GraspObject(ctx, loc.objects[o], cluster, geometry[o], figure, outcome, overlay);
+        if (oj.contains("timings_ms")) {
+          access_ms += oj["timings_ms"].value("accessibility", 0.0);
+          plan_ms += oj["timings_ms"].value("plan", 0.0);
+        }
+        objects.push_back(oj);
+        summary.objects++;
+        summary.grasped += outcome.grasped ? 1 : 0;
+        summary.robust += outcome.robust.value_or(false) ? 1 : 0;
+        summary.outcomes.push_back(std::move(outcome));
+      }
+      summary.ground_truth_objects += static_cast<int>(view.ground_truth.size());
+      timings["accessibility"] = access_ms;
+      timings["plan"] = plan_ms;
+      if (p.figures && !view.gray.data.empty()) {
+        const auto fig_start = Clock::now();
+        const std::string overlay_path =
+            (fs::path(p.out_dir) / "figures" / (name + "_overlay.png")).string();
+        DrawSceneOverlay(view.gray, view.camera, cal.X_CK, overlay, overlay_path);
+        j["overlay"] = fs::path(overlay_path).filename().string();
+        timings["overlay"] = Ms(fig_start);
+      }
+      const double seconds = Ms(scene_start) / 1e3;
+      timings["total"] = 1e3 * seconds;
+      for (const LocalizedObject& o : loc.objects)
+        if (o.registration.found)
+          csv << BopRow(view.scene_id, view.im_id, library.model(o.registration.model).obj_id,
+                        o.registration.score, cal.X_CK.inverse() * o.registration.X_CO, seconds)
+              << "\n";
+      j["objects"] = objects;
+      j["timings_ms"] = timings;
+      for (auto& [stage, ms] : timings.items())
+        stage_totals[stage] = stage_totals.value(stage, 0.0) + ms.get<double>();
+      j["ok"] = true;
+    } catch (const core::InputError& e) {
+      j["error"] = e.what();
+      summary.scene_errors.push_back(name + ": " + e.what());
+    }
+    if (!j["ok"].get<bool>()) summary.scenes_failed++;
+    summary.scenes++;
+    datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (name + ".json")).string(), j);
+    if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(scenes.size()));
+  }
+  summary.seconds = Ms(start) / 1e3;
+  json mean_stage = json::object();
+  const int ok_scenes = summary.scenes - summary.scenes_failed;
+  for (auto& [stage, ms] : stage_totals.items())
+    mean_stage[stage] = ms.get<double>() / std::max(1, ok_scenes);
+  datasets::WriteJsonFile(
+      (fs::path(p.out_dir) / "summary.json").string(),
+      {{"scenes", summary.scenes},
+       {"scenes_failed", summary.scenes_failed},
+       {"scene_errors", summary.scene_errors},
+       {"objects", summary.objects},
+       {"grasped", summary.grasped},
+       {"ground_truth_objects", summary.ground_truth_objects},
+       {"robust", summary.robust},
+       {"robust_share_of_ground_truth",
+        summary.ground_truth_objects > 0
+            ? json(static_cast<double>(summary.robust) / summary.ground_truth_objects)
+            : json(nullptr)},
+       {"mean_stage_ms_per_scene", mean_stage},
+       {"seconds", summary.seconds}});
+  return summary;
+}
+
+std::string SummaryTable(const RunSummary& s) {
+  std::ostringstream out;
+  char line[400];
+  std::snprintf(line, sizeof(line), "%-8s %3s %-22s %9s %8s %8s %9s %11s %8s  %s\n", "scene", "obj",
+                "model", "rot[deg]", "t[mm]", "SSM[mm]", "epsilon", "accessible", "time[ms]",
+                "grasp");
+  out << line;
+  auto opt = [](const std::optional<double>& v, const char* fmt) {
+    char b[32];
+    if (!v) return std::string("-");
+    std::snprintf(b, sizeof(b), fmt, *v);
+    return std::string(b);
+  };
+  for (const ObjectOutcome& o : s.outcomes) {
+    std::string grasp = o.grasped ? "ok" : "NO: " + o.reason;
+    if (o.grasped && o.robust.has_value()) grasp += *o.robust ? ", robust" : ", NOT robust at truth";
+    if (grasp.size() > 70) grasp = grasp.substr(0, 67) + "...";
+    std::snprintf(line, sizeof(line), "%-8s %3d %-22s %9s %8s %8.2f %9.4f %5d/%-5d %8.1f  %s\n",
+                  o.scene.c_str(), o.index, o.model.c_str(),
+                  opt(o.rotation_error_deg, "%.2f").c_str(),
+                  opt(o.translation_error_mm, "%.2f").c_str(), 1e3 * o.ssm, o.epsilon,
+                  o.accessible, o.nodes, o.time_ms, grasp.c_str());
+    out << line;
+  }
+  std::snprintf(line, sizeof(line),
+                "%d scenes (%d failed), %d objects, %d grasped (verified, accessible, force "
+                "closed)",
+                s.scenes, s.scenes_failed, s.objects, s.grasped);
+  out << line;
+  if (s.ground_truth_objects > 0) {
+    std::snprintf(line, sizeof(line),
+                  "; %d of %d ground-truth objects (%.1f %%) still force closed with >= 80 %% "
+                  "SSM at the true pose",
+                  s.robust, s.ground_truth_objects,
+                  100.0 * s.robust / s.ground_truth_objects);
+    out << line;
+  }
+  std::snprintf(line, sizeof(line), "; %.1f s\n", s.seconds);
+  out << line;
+  for (const std::string& e : s.scene_errors) out << "  failed scene " << e << "\n";
+  return out.str();
+}
+
+}  // namespace stablegrasp::pipeline

@@ -1,0 +1,81 @@
+#pragma once
+/// @file `stablegrasp run` and `stablegrasp demo`: the product's main job. A scan of the conveyor
+/// in; for every product a pose-aware grasp the robot can execute out (cell and robot frames),
+/// with its fingertips' accessibility verified by Embree against the whole scene.
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "grasp/accessibility.h"
+#include "grasp/planner.h"
+#include "perception/tag_detection.h"
+#include "pipeline/localize.h"
+
+namespace stablegrasp::pipeline {
+
+struct RunParams {
+  std::string dataset_dir;  ///< A BOP dataset (every scene of `split`) ...
+  std::string scene_dir;    ///< ... or one scene folder.
+  std::string models_dir;   ///< Default: the dataset's models/ (a scene's ../../models).
+  /// calibration.json; default: computed per scene from its tag image (gray/) and board.
+  std::string calibration;
+  /// Cell config JSON with the robot base X_RC; default: the calibration file's X_RC, else the
+  /// robot frame is the cell frame (reported as such).
+  std::string cell_config;
+  std::string out_dir;
+  std::string split{"test"};
+  int fingers{3};
+  double mu{0.5};
+  double density{1000};  ///< kg/m^3, for the mass behind the finger forces.
+  uint64_t seed{1};      ///< Of the planner (the same seed gives the same grasps).
+  bool figures{true};    ///< Per-object top views and a scene overlay (PNG).
+  /// A grasp is robust when, at the true pose, it is still force closed and keeps this share of
+  /// its planned SSM (generated data only).
+  double min_ssm_share{0.8};
+  LocalizeParams localize;
+  grasp::FingertipParams fingertip;
+  grasp::PlannerParams planner;
+  perception::TagDetectorParams detector;
+};
+
+/// One object's outcome, for the summary table.
+struct ObjectOutcome {
+  std::string scene;
+  int index{0};
+  std::string model;  ///< Library name, "model-free" or "unknown".
+  bool registered{false};
+  bool model_free{false};
+  bool grasped{false};  ///< Verified pose (or model-free), accessible, force closed.
+  double ssm{0}, epsilon{0};
+  int nodes{0}, accessible{0};
+  double time_ms{0};
+  std::optional<double> rotation_error_deg, translation_error_mm;  ///< Against ground truth.
+  std::optional<bool> robust;  ///< Still force closed with >= min_ssm_share SSM at the truth.
+  std::string reason;          ///< Why there is no grasp.
+};
+
+struct RunSummary {
+  int scenes{0};
+  int scenes_failed{0};
+  int objects{0};
+  int grasped{0};
+  int ground_truth_objects{0};  ///< Objects in the ground truth (generated data).
+  int robust{0};                ///< Grasped and robust at the true pose.
+  double seconds{0};
+  std::vector<ObjectOutcome> outcomes;
+  std::vector<std::string> scene_errors;  ///< "scene: reason" for failed scenes.
+};
+
+/// Runs the whole pipeline on every scene: out_dir/scenes/<scene>.json, out_dir/poses_bop19.csv,
+/// out_dir/figures/*.png and out_dir/summary.json. A scene that fails is reported and the others
+/// go on; so is an object without a grasp.
+/// @throws core::InputError for an unusable dataset, scene, models folder or calibration file.
+RunSummary RunPipeline(const RunParams& params,
+                       const std::function<void(int, int)>& progress = {});
+
+/// The summary table on screen: objects, model, pose error, SSM, epsilon, accessible nodes, time.
+std::string SummaryTable(const RunSummary& summary);
+
+}  // namespace stablegrasp::pipeline
