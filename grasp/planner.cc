@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/point_grid.h"
 #include "core/random.h"
+#include "grasp/accessibility.h"
 #include "grasp/force_closure.h"
 #include "grasp/friction_cone.h"
 #include "grasp/support_polygon.h"
@@ -133,6 +134,18 @@ class Evaluator {
                               .squaredNorm();
         if (d2 < lo2 || d2 > hi2) return false;
       }
+    if (p_.hand.fingertip_radius > 0) {
+      FingertipParams tip;
+      tip.radius = p_.hand.fingertip_radius;
+      tip.approach_distance = p_.hand.approach_distance;
+      for (int i = 0; i < n_; ++i)
+        for (int j = i + 1; j < n_; ++j) {
+          const int a = nodes[static_cast<size_t>(i)], b = nodes[static_cast<size_t>(j)];
+          if (!ApproachPathsClear(p_.nodes.positions.col(a), p_.nodes.normals.col(a),
+                                  p_.nodes.positions.col(b), p_.nodes.normals.col(b), tip))
+            return false;
+        }
+    }
     return true;
   }
 
@@ -478,7 +491,8 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
   std::ostringstream why;
   if (best.tier == 0) {
     why << "no configuration found within the hand limits (span <= " << problem.hand.max_span
-        << " m, spacing >= " << problem.hand.min_spacing << " m)";
+        << " m, spacing >= " << problem.hand.min_spacing << " m"
+        << (problem.hand.fingertip_radius > 0 ? ", approach paths apart" : "") << ")";
   } else if (best.tier == 1) {
     why << "no force-closure configuration found in " << result.evaluations
         << " evaluations (mu = " << problem.mu << ", " << n << " fingers)";

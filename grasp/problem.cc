@@ -34,6 +34,9 @@ void ValidateProblem(const GraspProblem& p) {
       p.hand.min_spacing >= 0 && p.hand.max_span > 0 && p.hand.max_span > p.hand.min_spacing,
       "hand limits need 0 <= min spacing < max span, got " + str(p.hand.min_spacing) + " and " +
           str(p.hand.max_span));
+  ThrowInputErrorUnless(p.hand.fingertip_radius >= 0 && p.hand.approach_distance >= 0 &&
+                            (p.hand.fingertip_radius == 0 || p.hand.approach_distance > 0),
+                        "a fingertip radius needs an approach distance > 0");
   ThrowInputErrorUnless(std::isfinite(p.torque_scale) && p.torque_scale >= 0,
                         "torque scale must be >= 0");
   ThrowInputErrorUnless(std::isfinite(p.mass) && p.mass >= 0,

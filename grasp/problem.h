@@ -9,6 +9,10 @@ namespace stablegrasp::grasp {
 struct HandLimits {
   double max_span{0.20};      ///< m, largest allowed distance between two fingertips.
   double min_spacing{0.005};  ///< m, smallest allowed distance between two fingertips.
+  /// m; when > 0, the fingertips are spheres of this radius coming in along the nodes' normals
+  /// over approach_distance, and no two of those capsules may meet (ApproachPathsClear).
+  double fingertip_radius{0};
+  double approach_distance{0};  ///< m.
 };
 
 /// Choose `fingers` of the nodes as fingertip contacts.

@@ -147,6 +147,8 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   problem.fingers = p.fingers;
   problem.gravity = {0, 0, -1};  // -z of the cell
   problem.hand.min_spacing = std::max(problem.hand.min_spacing, 2 * p.fingertip.radius);
+  problem.hand.fingertip_radius = p.fingertip.radius;
+  problem.hand.approach_distance = p.fingertip.approach_distance;
   core::SurfaceNodes nodes_C;
   core::Points3 nodes_O;  // CAD frame, for the robustness check
   Eigen::Vector3d com_O = Eigen::Vector3d::Zero();

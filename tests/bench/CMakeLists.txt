@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 # One Google Benchmark program per area; never run by ctest (numbers go in the README).
-foreach(bench plan_bench render_bench calibration_bench segmentation_bench localize_bench)
+foreach(bench plan_bench render_bench calibration_bench segmentation_bench localize_bench run_bench)
   add_executable(${bench} ${bench}.cc)
   target_link_libraries(${bench} PRIVATE stablegrasp::pipeline benchmark::benchmark)
   stablegrasp_warnings(${bench})
