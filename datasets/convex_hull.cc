@@ -17,8 +17,14 @@ std::vector<HullFacet> ConvexHullFacets(const core::Points3& points) {
     orgQhull::Qhull hull;
     hull.setErrorStream(&messages);
     hull.setOutputStream(&messages);
+    // Pre-merge facets whose centrums lie within 1e-7 of the extent of their neighbours' planes:
+    // a face that is planar in the CAD file but stored in float (a PLY in mm) must stay one
+    // facet, or a resting pose on it is lost to two sliver triangles.
+    const double extent = (points.rowwise().maxCoeff() - points.rowwise().minCoeff()).norm();
+    std::ostringstream options;
+    options << "C-" << std::max(1e-12, 1e-7 * extent);
     hull.runQhull("points", 3, static_cast<int>(points.cols()), coords.data(),
-                  "");  // merges coplanar facets
+                  options.str().c_str());
     for (const orgQhull::QhullFacet& facet : hull.facetList()) {
       if (!facet.isGood()) continue;
       HullFacet f;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numbers>
 #include <sstream>
 
@@ -334,6 +335,32 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
                 ev.recalled, 100.0 * ev.recalled / std::max(ev.objects, 1), ev.median_rotation_deg,
                 ev.median_translation_mm, ev.mean_add_mm, ev.mean_adds_mm, ev.mean_mssd_mm);
   ev.table = buf;
+  // Per model: where the misses are.
+  struct Counts {
+    std::string name;
+    int objects{0}, identified{0}, recalled{0};
+  };
+  std::map<int, Counts> per_model;
+  for (const json& r : per_object) {
+    Counts& c = per_model[r["obj_id"].get<int>()];
+    const auto it = models.find(r["obj_id"].get<int>());
+    if (it != models.end()) c.name = it->second.name;
+    c.objects++;
+    c.identified += r.value("identified", false) ? 1 : 0;
+    c.recalled += r.value("recalled", false) ? 1 : 0;
+  }
+  ev.table += "per model (objects / identified / recalled):";
+  json per_model_json = json::object();
+  for (const auto& [id, c] : per_model) {
+    ev.table += " " + (c.name.empty() ? std::to_string(id) : c.name) + " " +
+                std::to_string(c.objects) + "/" + std::to_string(c.identified) + "/" +
+                std::to_string(c.recalled) + ";";
+    per_model_json[std::to_string(id)] = {{"name", c.name},
+                                          {"objects", c.objects},
+                                          {"identified", c.identified},
+                                          {"recalled", c.recalled}};
+  }
+  ev.table += "\n";
   datasets::WriteJsonFile(
       (fs::path(results_dir) / "evaluation.json").string(),
       {{"objects", ev.objects},
@@ -346,6 +373,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
        {"mean_add_mm", ev.mean_add_mm},
        {"mean_adds_mm", ev.mean_adds_mm},
        {"mean_mssd_mm", ev.mean_mssd_mm},
+       {"per_model", per_model_json},
        {"per_object", per_object}});
   return ev;
 }

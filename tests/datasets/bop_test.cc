@@ -128,3 +128,38 @@ TEST(Bop, MissingAndCorruptFilesAreNamed) {
 
 }  // namespace
 }  // namespace stablegrasp::datasets
+
+namespace stablegrasp::datasets {
+namespace {
+
+// Models read back from the BOP folder (PLY in mm, float) must rest as the catalogue's do: the
+// registration's resting-pose prior relies on it (a tilted rest of closure-round-30 was lost to
+// two sliver hull facets before the hull merged float-noise facets).
+TEST(Bop, ModelsReadBackHaveTheCatalogueRestingPoses) {
+  testing::TempDir dir;
+  const std::vector<PreparedModel> catalogue = PrepareCatalogue("all");
+  WriteBopModels(dir.File("ds"), catalogue);
+  const auto read = ReadBopModels(dir.File("ds/models"));
+  ASSERT_EQ(read.size(), catalogue.size());
+  for (size_t i = 0; i < catalogue.size(); ++i) {
+    const PreparedModel back = PrepareModel(read.at(static_cast<int>(i) + 1));
+    const auto& a = catalogue[i].resting_poses;
+    const auto& b = back.resting_poses;
+    ASSERT_EQ(a.size(), b.size()) << catalogue[i].model.name;
+    // Equally likely rests may come in either order, and a symmetric model's merged rests may
+    // keep another member of their class: match by probability and height.
+    for (const RestingPose& pa : a) {
+      auto distance = [&](const RestingPose& x) {
+        return std::abs(x.probability - pa.probability) + 100 * std::abs(x.height - pa.height);
+      };
+      const auto pb = std::min_element(b.begin(), b.end(), [&](const auto& x, const auto& y) {
+        return distance(x) < distance(y);
+      });
+      EXPECT_NEAR(pa.probability, pb->probability, 1e-3) << catalogue[i].model.name;
+      EXPECT_NEAR(pa.height, pb->height, 1e-5) << catalogue[i].model.name;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace stablegrasp::datasets
