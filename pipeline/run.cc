@@ -143,7 +143,8 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   json j = LocalizedObjectToJson(object, *ctx.library, ctx.X_CK);
   const auto start = Clock::now();
   grasp::GraspProblem problem;
-  problem.mu = p.mu;
+  // Planned with conservative cones, so that small pose errors keep the grasp closed.
+  problem.mu = p.mu * p.friction_margin;
   problem.fingers = p.fingers;
   problem.gravity = {0, 0, -1};  // -z of the cell
   problem.hand.min_spacing = std::max(problem.hand.min_spacing, 2 * p.fingertip.radius);
@@ -265,11 +266,19 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
                                          contacts.normals)},
                    {"R", ContactsInFrame(ctx.X_RC, contacts.positions, contacts.normals)}};
   if (r.found) j["contacts"]["O"] = ContactsInFrame(X_OC, contacts.positions, contacts.normals);
+  // Quality with the full friction coefficient (closure at the planning one implies it).
+  grasp::GraspProblem full_friction = problem;
+  full_friction.mu = p.mu;
+  const grasp::ContactQuality quality =
+      chosen.empty() ? grasp::ContactQuality{}
+                     : grasp::EvaluateContacts(full_friction, chosen, p.planner.min_epsilon);
   j["ssm"] = plan.best.ssm;
-  j["epsilon"] = plan.hull.epsilon;
+  j["mu"] = p.mu;
+  j["planning_mu"] = problem.mu;
+  j["epsilon"] = quality.hull.epsilon;
   j["force_closure"] = plan.force_closure;
   outcome.ssm = plan.best.ssm;
-  outcome.epsilon = plan.hull.epsilon;
+  outcome.epsilon = quality.hull.epsilon;
   outcome.grasped = plan.force_closure && verify_reason.empty();
   if (!plan.force_closure)
     outcome.reason = plan.reason;
@@ -317,6 +326,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
         }
         at_truth.center_of_mass = X_CO_truth * com_O;
         at_truth.torque_scale = plan.torque_scale;
+        at_truth.mu = p.mu;
         const grasp::ContactQuality q =
             grasp::EvaluateContacts(at_truth, all, p.planner.min_epsilon);
         const double share = plan.best.ssm > 0 ? q.ssm / plan.best.ssm : 0.0;

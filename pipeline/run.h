@@ -28,6 +28,9 @@ struct RunParams {
   std::string split{"test"};
   int fingers{3};
   double mu{0.5};
+  /// The planner's friction cones use mu x friction_margin, so that a grasp planned on an
+  /// estimated pose stays closed at the true one; epsilon is reported with the full mu.
+  double friction_margin{0.8};
   double density{1000};  ///< kg/m^3, for the mass behind the finger forces.
   uint64_t seed{1};      ///< Of the planner (the same seed gives the same grasps).
   bool figures{true};    ///< Per-object top views and a scene overlay (PNG).

@@ -383,6 +383,10 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(3, 5))
         ->capture_default_str();
     cmd->add_option("--mu", run_params.mu, "Friction coefficient")->capture_default_str();
+    cmd->add_option("--friction-margin", run_params.friction_margin,
+                    "The planner's cones use mu x this (robust to pose errors)")
+        ->check(CLI::Range(0.1, 1.0))
+        ->capture_default_str();
     cmd->add_option("--seed", run_params.planner.seed, "Planner seed")->capture_default_str();
     cmd->add_option("--fingertip-radius", run_params.fingertip.radius, "m")->capture_default_str();
     cmd->add_option("--approach-distance", run_params.fingertip.approach_distance,
