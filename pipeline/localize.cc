@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -28,6 +29,14 @@ double Ms(Clock::time_point since) {
 }
 
 }  // namespace
+
+std::string DefaultCacheDir() {
+  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg != nullptr && *xdg != 0)
+    return (fs::path(xdg) / "stablegrasp").string();
+  if (const char* home = std::getenv("HOME"); home != nullptr && *home != 0)
+    return (fs::path(home) / ".cache" / "stablegrasp").string();
+  return {};
+}
 
 LoadedModels LoadModels(const std::string& dir) {
   LoadedModels out;
@@ -119,7 +128,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
   const std::vector<std::string> scenes = datasets::ListBopScenes(p.dataset_dir, p.split);
   const LoadedModels models = LoadModels(
       p.models_dir.empty() ? (fs::path(p.dataset_dir) / "models").string() : p.models_dir);
-  const registration::ModelLibrary library(models.prepared, 0.0015, models.ids);
+  const registration::ModelLibrary library(models.prepared, 0.0015, models.ids, p.cache_dir);
   std::optional<perception::CellCalibration> calibration;
   if (!p.calibration.empty()) calibration = ReadCalibration(p.calibration);
 

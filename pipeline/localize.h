@@ -15,12 +15,17 @@
 
 namespace stablegrasp::pipeline {
 
+/// $XDG_CACHE_HOME/stablegrasp, else $HOME/.cache/stablegrasp, else "" (no cache).
+std::string DefaultCacheDir();
+
 struct LocalizeParams {
   std::string dataset_dir;
   std::string models_dir;   ///< Default: dataset_dir/models.
   std::string calibration;  ///< calibration.json; default: each scene's scene_cell.json.
   std::string out_dir;
   std::string split{"test"};
+  /// Where the model library is cached (DefaultCacheDir() unless set); "" disables the cache.
+  std::string cache_dir{DefaultCacheDir()};
   perception::SegmentationParams segmentation;
   registration::PriorRegistrationParams registration;
 };

@@ -381,7 +381,8 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                        .string();
   }
   const LoadedModels models = LoadModels(models_dir);
-  const registration::ModelLibrary library(models.prepared, 0.0015, models.ids);
+  const registration::ModelLibrary library(models.prepared, 0.0015, models.ids,
+                                           p.localize.cache_dir);
   std::vector<PlanningModel> planning(models.prepared.size());
   for (size_t i = 0; i < models.prepared.size(); ++i) {
     const auto& mesh = models.prepared[i].model.mesh;

@@ -1,6 +1,12 @@
 #include "registration/model_library.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <unistd.h>
 #include <cmath>
 #include <limits>
 
@@ -40,24 +46,148 @@ NearestGrid::NearestGrid(const core::Points3& points, double max_distance, doubl
   }
 }
 
+namespace {
+
+template <typename T>
+void Put(std::ostream& out, const T& v) {
+  out.write(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <typename T>
+bool Get(std::istream& in, T& v) {
+  return static_cast<bool>(in.read(reinterpret_cast<char*>(&v), sizeof(T)));
+}
+void PutMatrix(std::ostream& out, const core::Points3& m) {
+  Put(out, static_cast<int64_t>(m.cols()));
+  out.write(reinterpret_cast<const char*>(m.data()),
+            static_cast<std::streamsize>(sizeof(double) * m.size()));
+}
+bool GetMatrix(std::istream& in, core::Points3& m) {
+  int64_t cols = 0;
+  if (!Get(in, cols) || cols < 0 || cols > 100'000'000) return false;
+  m.resize(3, cols);
+  return static_cast<bool>(in.read(reinterpret_cast<char*>(m.data()),
+                                   static_cast<std::streamsize>(sizeof(double) * m.size())));
+}
+
+/// FNV-1a over bytes.
+struct Hash {
+  uint64_t h{1469598103934665603ull};
+  void Add(const void* data, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  }
+  template <typename T>
+  void Add(const T& v) {
+    Add(&v, sizeof(T));
+  }
+};
+
+constexpr uint32_t kCacheMagic = 0x53474c42;  // "SGLB"
+constexpr uint32_t kCacheVersion = 1;
+constexpr double kGridDistance = 0.006;  // m, the farthest query (point removal, 1.5 x 4 mm)
+
+}  // namespace
+
+void NearestGrid::Write(std::ostream& out) const {
+  PutMatrix(out, points_);
+  Put(out, origin_), Put(out, voxel_), Put(out, nx_), Put(out, ny_), Put(out, nz_);
+  // Run-length coded: most voxels are empty (-1).
+  std::vector<std::pair<int32_t, uint32_t>> runs;
+  for (const int32_t v : nearest_) {
+    if (!runs.empty() && runs.back().first == v && runs.back().second < UINT32_MAX)
+      ++runs.back().second;
+    else
+      runs.emplace_back(v, 1);
+  }
+  Put(out, static_cast<uint64_t>(runs.size()));
+  for (const auto& [v, n] : runs) Put(out, v), Put(out, n);
+}
+
+bool NearestGrid::Read(std::istream& in) {
+  if (!GetMatrix(in, points_)) return false;
+  if (!Get(in, origin_) || !Get(in, voxel_) || !Get(in, nx_) || !Get(in, ny_) || !Get(in, nz_))
+    return false;
+  if (nx_ < 0 || ny_ < 0 || nz_ < 0 || nx_ * ny_ * nz_ > 500'000'000) return false;
+  uint64_t count = 0;
+  if (!Get(in, count)) return false;
+  nearest_.clear();
+  nearest_.reserve(static_cast<size_t>(nx_ * ny_ * nz_));
+  for (uint64_t r = 0; r < count; ++r) {
+    int32_t v = 0;
+    uint32_t n = 0;
+    if (!Get(in, v) || !Get(in, n) || v < -1 || v >= points_.cols() ||
+        nearest_.size() + n > static_cast<size_t>(nx_ * ny_ * nz_))
+      return false;
+    nearest_.insert(nearest_.end(), n, v);
+  }
+  return nearest_.size() == static_cast<size_t>(nx_ * ny_ * nz_);
+}
+
 ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing,
-                           const std::vector<int>& obj_ids) {
+                           const std::vector<int>& obj_ids, const std::string& cache_dir) {
   models_.resize(models.size());
+  Hash key;
+  key.Add(kCacheVersion), key.Add(spacing), key.Add(kGridDistance);
   for (size_t i = 0; i < models.size(); ++i) {
     LibraryModel& m = models_[i];
     m.obj_id = i < obj_ids.size() ? obj_ids[i] : static_cast<int>(i) + 1;
     m.name = models[i].model.name;
+    m.resting_poses = models[i].resting_poses;
+    const auto& mesh = models[i].model.mesh;
+    m.diameter = (mesh.vertices.rowwise().maxCoeff() - mesh.vertices.rowwise().minCoeff()).norm();
+    m.caster = std::make_unique<datasets::Raycaster>();
+    m.caster->Add(mesh, core::Pose::Identity());
+    m.caster->Commit();
+    key.Add(mesh.vertices.data(), sizeof(double) * static_cast<size_t>(mesh.vertices.size()));
+    key.Add(mesh.faces.data(), sizeof(int) * static_cast<size_t>(mesh.faces.size()));
+  }
+  if (!cache_dir.empty()) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "library-%016llx.bin",
+                  static_cast<unsigned long long>(key.h));
+    cache_file_ = (std::filesystem::path(cache_dir) / name).string();
+    std::ifstream in(cache_file_, std::ios::binary);
+    uint32_t magic = 0, version = 0;
+    uint64_t count = 0;
+    bool ok = in && Get(in, magic) && Get(in, version) && Get(in, count) &&
+              magic == kCacheMagic && version == kCacheVersion && count == models_.size();
+    for (size_t i = 0; ok && i < models_.size(); ++i)
+      ok = GetMatrix(in, models_[i].samples.positions) &&
+           GetMatrix(in, models_[i].samples.normals) &&
+           models_[i].samples.normals.cols() == models_[i].samples.positions.cols() &&
+           models_[i].grid.Read(in);
+    if (ok) {
+      from_cache_ = true;
+      return;
+    }
+  }
+  for (size_t i = 0; i < models.size(); ++i) {
     datasets::NodeParams p;
     p.spacing = spacing;
-    m.samples = datasets::SampleSurfaceNodes(models[i].model.mesh, p);
-    m.resting_poses = models[i].resting_poses;
-    const auto& v = models[i].model.mesh.vertices;
-    m.diameter = (v.rowwise().maxCoeff() - v.rowwise().minCoeff()).norm();
-    m.grid = NearestGrid(m.samples.positions, 0.006);
-    m.caster = std::make_unique<datasets::Raycaster>();
-    m.caster->Add(models[i].model.mesh, core::Pose::Identity());
-    m.caster->Commit();
+    models_[i].samples = datasets::SampleSurfaceNodes(models[i].model.mesh, p);
+    models_[i].grid = NearestGrid(models_[i].samples.positions, kGridDistance);
   }
+  if (cache_file_.empty()) return;
+  // Written beside, then renamed: a reader never sees half a file.
+  std::error_code error;
+  std::filesystem::create_directories(cache_dir, error);
+  const std::string partial = cache_file_ + "." + std::to_string(getpid()) + ".partial";
+  {
+    std::ofstream out(partial, std::ios::binary);
+    Put(out, kCacheMagic), Put(out, kCacheVersion), Put(out, static_cast<uint64_t>(models_.size()));
+    for (const LibraryModel& m : models_) {
+      PutMatrix(out, m.samples.positions);
+      PutMatrix(out, m.samples.normals);
+      m.grid.Write(out);
+    }
+    if (!out) {
+      std::filesystem::remove(partial, error);
+      std::fprintf(stderr, "warning: cannot write the model cache '%s'\n", cache_file_.c_str());
+      return;
+    }
+  }
+  std::filesystem::rename(partial, cache_file_, error);
+  if (error) std::fprintf(stderr, "warning: cannot write the model cache '%s'\n", cache_file_.c_str());
 }
 
 }  // namespace stablegrasp::registration

@@ -3,6 +3,7 @@
 /// nearest-neighbour grid, built once per model set.
 
 #include <cstdint>
+#include <iosfwd>
 #include <memory>
 #include <string>
 #include <vector>
@@ -37,6 +38,9 @@ class NearestGrid {
     return j;
   }
   double voxel() const { return voxel_; }
+  /// Binary (de)serialisation for the library cache; Read returns false on a malformed stream.
+  void Write(std::ostream& out) const;
+  bool Read(std::istream& in);
 
  private:
   core::Points3 points_;
@@ -59,16 +63,24 @@ struct LibraryModel {
 
 class ModelLibrary {
  public:
-  /// Samples every model at `spacing` (m); `obj_ids` (default 1, 2, ...) name them.
+  /// Samples every model at `spacing` (m); `obj_ids` (default 1, 2, ...) name them. With a
+  /// `cache_dir`, the samples and voxel tables (the slow part) are read from
+  /// cache_dir/library-<key>.bin when it was written for exactly these meshes and parameters, and
+  /// written there otherwise (a cache that cannot be written only costs the time).
   explicit ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing = 0.0015,
-                        const std::vector<int>& obj_ids = {});
+                        const std::vector<int>& obj_ids = {}, const std::string& cache_dir = {});
   ModelLibrary(const ModelLibrary&) = delete;
   ModelLibrary& operator=(const ModelLibrary&) = delete;
   int size() const { return static_cast<int>(models_.size()); }
   const LibraryModel& model(int i) const { return models_[static_cast<size_t>(i)]; }
+  /// The cache file used ("" without a cache) and whether the library came from it.
+  const std::string& cache_file() const { return cache_file_; }
+  bool from_cache() const { return from_cache_; }
 
  private:
   std::vector<LibraryModel> models_;
+  std::string cache_file_;
+  bool from_cache_{false};
 };
 
 }  // namespace stablegrasp::registration

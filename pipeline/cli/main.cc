@@ -364,6 +364,9 @@ int main(int argc, char** argv) {
                        "calibration.json [default: each scene's scene_cell.json]");
   localize->add_option("--out", loc.out_dir, "Output folder")->required();
   localize->add_option("--split", loc.split, "Dataset split")->capture_default_str();
+  bool loc_no_cache = false;
+  localize->add_option("--cache-dir", loc.cache_dir, "Model-library cache")->capture_default_str();
+  localize->add_flag("--no-cache", loc_no_cache, "Build the model library without the cache");
   std::string eval_dataset, eval_results;
   auto* evaluate = app.add_subcommand(
       "evaluate", "Pose metrics (ADD, ADD-S, MSSD, recall, identification) against ground truth");
@@ -373,7 +376,7 @@ int main(int argc, char** argv) {
 
   // run / demo
   sg::pipeline::RunParams run_params;
-  bool run_no_figures = false;
+  bool run_no_figures = false, run_no_cache = false;
   auto add_run_options = [&](CLI::App* cmd) {
     cmd->add_option("--calibration", run_params.calibration,
                     "calibration.json [default: computed from each scene's tag image]");
@@ -393,6 +396,9 @@ int main(int argc, char** argv) {
                     "m, free path a fingertip needs beyond its contact")
         ->capture_default_str();
     cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
+    cmd->add_option("--cache-dir", run_params.localize.cache_dir, "Model-library cache")
+        ->capture_default_str();
+    cmd->add_flag("--no-cache", run_no_cache, "Build the model library without the cache");
   };
   auto* run = app.add_subcommand(
       "run", "Scan to grasps: calibrate, localize, plan and verify every product of every scene");
@@ -537,6 +543,7 @@ int main(int argc, char** argv) {
       return kExitOk;
     }
     if (localize->parsed()) {
+      if (loc_no_cache) loc.cache_dir.clear();
       ProgressBar bar("localize");
       const auto r = sg::pipeline::LocalizeDataset(loc, std::ref(bar));
       std::printf(
@@ -547,6 +554,7 @@ int main(int argc, char** argv) {
     }
     if (run->parsed() || demo->parsed()) {
       run_params.figures = !run_no_figures;
+      if (run_no_cache) run_params.localize.cache_dir.clear();
       if (demo->parsed()) {
         namespace fs = std::filesystem;
         const fs::path root(demo_out), marker = root / ".stablegrasp-demo";

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <map>
 
 #include "datasets/scene.h"
 #include "perception/segmentation.h"
+#include "tests/test_util.h"
 
 namespace stablegrasp::registration {
 namespace {
@@ -49,6 +51,38 @@ TEST(NearestGrid, MatchesBruteForceToWithinTheVoxelDiagonal) {
   }
   EXPECT_GT(within, 150);
   EXPECT_GE(exact, 0.8 * within);
+}
+
+// The cache gives the library it was written from; a damaged or foreign cache file is rebuilt.
+TEST(ModelLibrary, CacheRoundTripsAndSurvivesDamage) {
+  testing::TempDir dir;
+  auto models = datasets::PrepareCatalogue("closures");
+  models.resize(2);
+  const ModelLibrary built(models, 0.0015, {}, dir.File("cache"));
+  EXPECT_FALSE(built.from_cache());
+  ASSERT_TRUE(std::filesystem::exists(built.cache_file()));
+  const ModelLibrary cached(models, 0.0015, {}, dir.File("cache"));
+  EXPECT_TRUE(cached.from_cache());
+  EXPECT_EQ(cached.cache_file(), built.cache_file());
+  core::Rng rng(4);
+  for (int m = 0; m < 2; ++m) {
+    EXPECT_EQ(cached.model(m).samples.positions, built.model(m).samples.positions);
+    EXPECT_EQ(cached.model(m).samples.normals, built.model(m).samples.normals);
+    for (int k = 0; k < 500; ++k) {
+      const Eigen::Vector3d q(rng.Uniform(-0.03, 0.03), rng.Uniform(-0.03, 0.03),
+                              rng.Uniform(-0.005, 0.04));
+      double a = 0, b = 0;
+      EXPECT_EQ(cached.model(m).grid.Nearest(q, 0.004, &a), built.model(m).grid.Nearest(q, 0.004, &b));
+    }
+  }
+  // Another spacing is another key; a truncated file is not trusted.
+  const ModelLibrary other(models, 0.002, {}, dir.File("cache"));
+  EXPECT_FALSE(other.from_cache());
+  EXPECT_NE(other.cache_file(), built.cache_file());
+  std::filesystem::resize_file(built.cache_file(), 1000);
+  const ModelLibrary rebuilt(models, 0.0015, {}, dir.File("cache"));
+  EXPECT_FALSE(rebuilt.from_cache());
+  EXPECT_EQ(rebuilt.model(1).samples.positions, built.model(1).samples.positions);
 }
 
 // Exact depth of one product at a random resting pose: the prior search must find the model and
