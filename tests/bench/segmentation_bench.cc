@@ -3,6 +3,7 @@
 // pixels) became exactly one cluster, for separated products (default 4 mm gaps).
 
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 
 #include <cstdio>
 #include <map>
@@ -77,4 +78,12 @@ BENCHMARK(BM_Segment)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// As the stablegrasp CLI does: large buffers stay in the heap (see pipeline/cli/main.cc).
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
