@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/process.h"
 #include "core/stats.h"
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
@@ -22,11 +23,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
-
-double Ms(Clock::time_point since) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
-}
+using core::Clock;
+constexpr auto Ms = core::MillisecondsSince;
 
 }  // namespace
 

@@ -3,7 +3,6 @@
 //   the result is still written);
 //   2 usage error; 3 unusable input (file, parameter); 4 internal error.
 
-#include <malloc.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -16,6 +15,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/process.h"
 #include "datasets/json_io.h"
 #include "datasets/products.h"
 #include "perception/intrinsics_calibration.h"
@@ -152,11 +152,7 @@ class ProgressBar {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Keep large buffers (a scan's cloud is 7 MB) in the heap instead of fresh mmap()s: on this VM
-  // every first touch of a page costs, and glibc returned each scan's buffers to the kernel
-  // (measured: depth to cloud 20 ms instead of 1.6 ms until its threshold adapted).
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  sg::core::KeepLargeBuffersInHeap();
   CLI::App app{"stablegrasp: stable, force-closed fingertip grasps for pick and place"};
   app.footer(kExitCodes);
   app.set_version_flag("--version", "stablegrasp 0.1.0");

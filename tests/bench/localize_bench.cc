@@ -4,7 +4,8 @@
 // Run: build/tests/bench/localize_bench. Counters are milliseconds per object on one thread.
 
 #include <benchmark/benchmark.h>
-#include <malloc.h>
+
+#include "tests/bench/bench_main.h"
 
 #include <chrono>
 
@@ -84,12 +85,4 @@ BENCHMARK(BM_LocalizeTouching)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
-// As the stablegrasp CLI does: large buffers stay in the heap (see pipeline/cli/main.cc).
-int main(int argc, char** argv) {
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+STABLEGRASP_BENCHMARK_MAIN();

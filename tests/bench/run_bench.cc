@@ -5,7 +5,8 @@
 // Run: build/tests/bench/run_bench
 
 #include <benchmark/benchmark.h>
-#include <malloc.h>
+
+#include "tests/bench/bench_main.h"
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -82,12 +83,4 @@ BENCHMARK(BM_Accessibility5000Nodes)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-// As the stablegrasp CLI does: large buffers stay in the heap (see pipeline/cli/main.cc).
-int main(int argc, char** argv) {
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+STABLEGRASP_BENCHMARK_MAIN();

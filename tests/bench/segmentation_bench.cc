@@ -3,7 +3,8 @@
 // pixels) became exactly one cluster, for separated products (default 4 mm gaps).
 
 #include <benchmark/benchmark.h>
-#include <malloc.h>
+
+#include "tests/bench/bench_main.h"
 
 #include <cstdio>
 #include <map>
@@ -78,12 +79,4 @@ BENCHMARK(BM_Segment)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-// As the stablegrasp CLI does: large buffers stay in the heap (see pipeline/cli/main.cc).
-int main(int argc, char** argv) {
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+STABLEGRASP_BENCHMARK_MAIN();
