@@ -17,7 +17,9 @@ struct RayHit {
   float distance{0};  ///< Along the (not necessarily unit) direction: p = o + distance * d.
   int geometry{-1};   ///< Id returned by Raycaster::Add.
   int triangle{-1};
-  Eigen::Vector3f normal{0, 0, 0};  ///< Unit geometric normal in the cell frame (either side).
+  /// Unit geometric normal in the cell frame, outward for an outward-oriented mesh (a ray leaving
+  /// a solid sees it along its direction); a test pins this convention.
+  Eigen::Vector3f normal{0, 0, 0};
 };
 
 /// Reusable, expensive state: an Embree scene of meshes in the cell frame, built once and then

@@ -35,7 +35,8 @@ std::vector<int> Accessibility::ReachableNodes() const {
 }
 
 Accessibility ComputeAccessibility(const AccessScene& scene, int object,
-                                   const core::SurfaceNodes& nodes, const FingertipParams& p) {
+                                   const core::SurfaceNodes& nodes, const FingertipParams& p,
+                                   bool object_is_proxy) {
   const auto start = std::chrono::steady_clock::now();
   core::ThrowInputErrorUnless(scene.scene != nullptr, "accessibility needs a scene");
   core::ThrowInputErrorUnless(p.radius > 0 && p.approach_distance > 0 && p.rim_rays >= 0,
@@ -48,8 +49,10 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
   for (int k = 0; k < p.rim_rays; ++k)
     rim[static_cast<size_t>(k)] = {std::cos(2 * std::numbers::pi * k / p.rim_rays),
                                    std::sin(2 * std::numbers::pi * k / p.rim_rays)};
-  const int per_node = 1 + p.rim_rays;
-  // Nodes whose fingertip clears the belt get rays; the others are out already.
+  // Per node: the axis from the contact, and two rings on the fingertip sphere: its equator
+  // (radius r at height r) and a lower ring (radius 0.87 r at height r / 2). Rings rather than a
+  // cylinder from the contact's level: a textured surface (knurls, ribs) would hide its own rim.
+  const int per_node = 1 + 2 * p.rim_rays;
   std::vector<int> cast_nodes;
   cast_nodes.reserve(static_cast<size_t>(n));
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -61,26 +64,40 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
   }
   const Eigen::Index rays = static_cast<Eigen::Index>(cast_nodes.size()) * per_node;
   Eigen::Matrix3Xf origins(3, rays), directions(3, rays);
+  constexpr double kOffSurface = 2e-4;  // m, the axis ray starts this far off the contact
+  const double lower_radius = std::sqrt(0.75) * p.radius;
   for (size_t c = 0; c < cast_nodes.size(); ++c) {
     const Eigen::Vector3d normal = nodes.normals.col(cast_nodes[c]);
-    const Eigen::Vector3d centre = nodes.positions.col(cast_nodes[c]) + p.radius * normal;
+    const Eigen::Vector3d contact = nodes.positions.col(cast_nodes[c]);
     const Eigen::Vector3d u = TangentOf(normal), v = normal.cross(u);
     const Eigen::Index first = static_cast<Eigen::Index>(c) * per_node;
-    origins.col(first) = centre.cast<float>();
+    origins.col(first) = (contact + kOffSurface * normal).cast<float>();
     for (int k = 0; k < p.rim_rays; ++k) {
       const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
-      origins.col(first + 1 + k) = (centre + p.radius * (cs.x() * u + cs.y() * v)).cast<float>();
+      const Eigen::Vector3d side = cs.x() * u + cs.y() * v;
+      origins.col(first + 1 + k) = (contact + p.radius * (normal + side)).cast<float>();
+      origins.col(first + 1 + p.rim_rays + k) =
+          (contact + 0.5 * p.radius * normal + lower_radius * side).cast<float>();
     }
     directions.middleCols(first, per_node).colwise() = normal.cast<float>();
   }
   std::vector<datasets::RayHit> hits;
   scene.scene->Cast(origins, directions, hits);
-  const float reach = static_cast<float>(p.approach_distance);
+  // Every ray runs to the top of the capsule, approach_distance beyond the fingertip's centre.
+  const float axis_reach = static_cast<float>(p.radius + p.approach_distance);
+  const float rim_reach = static_cast<float>(p.approach_distance);
+  const float lower_reach = static_cast<float>(0.5 * p.radius + p.approach_distance);
   for (size_t c = 0; c < cast_nodes.size(); ++c) {
     bool belt = false, neighbour = false, self = false;
     for (int k = 0; k < per_node; ++k) {
-      const datasets::RayHit& h = hits[c * static_cast<size_t>(per_node) + static_cast<size_t>(k)];
-      if (h.geometry < 0 || h.distance > reach) continue;
+      const size_t ray = c * static_cast<size_t>(per_node) + static_cast<size_t>(k);
+      const datasets::RayHit& h = hits[ray];
+      if (h.geometry < 0 || (object_is_proxy && h.geometry == object)) continue;
+      // A ray that leaves a solid (its first hit faces along it: meshes are outward) started
+      // inside it: blocked however far the exit is.
+      const bool from_inside = h.normal.dot(directions.col(static_cast<Eigen::Index>(ray))) > 0;
+      const float reach = k == 0 ? axis_reach : k <= p.rim_rays ? rim_reach : lower_reach;
+      if (h.distance > reach && !from_inside) continue;
       if (h.geometry == object)
         self = true;
       else if (std::find(scene.belt_geometries.begin(), scene.belt_geometries.end(), h.geometry) !=

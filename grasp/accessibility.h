@@ -16,7 +16,7 @@ namespace stablegrasp::grasp {
 struct FingertipParams {
   double radius{0.004};              ///< m, fingertip (sphere) radius.
   double approach_distance{0.04};    ///< m, free path the fingertip needs beyond the contact.
-  int rim_rays{8};                   ///< Rays on the capsule's rim, besides the one on its axis.
+  int rim_rays{8};                   ///< Rays per ring of the capsule, besides the one on its axis.
   double belt_clearance{0.001};      ///< m, gap the fingertip keeps above the belt.
 };
 
@@ -47,12 +47,17 @@ struct Accessibility {
 };
 
 /// Tests every node (cell frame, outward unit normals) of the object with geometry id `object` in
-/// `scene`: the fingertip sphere touching the node must clear the belt, and 1 + rim_rays rays
-/// along the normal, from the sphere's centre and from its rim, must travel approach_distance
-/// without a hit. All rays of all nodes go to Embree as one batch.
+/// `scene` (outward-oriented meshes): the fingertip sphere touching the node must clear the belt,
+/// and 1 + 2 rim_rays rays along the normal, from the contact and from two rings on the fingertip
+/// sphere (its equator and a ring half way down), must reach approach_distance beyond the sphere's
+/// centre without a hit (a ray that starts inside a solid is blocked however far its exit). All
+/// rays of all nodes go to Embree as one batch.
+/// With `object_is_proxy`, the object's geometry is only a stand-in for the neighbours (a box
+/// around a model-free product's points): its own nodes ignore it.
 Accessibility ComputeAccessibility(const AccessScene& scene, int object,
                                    const core::SurfaceNodes& nodes_C,
-                                   const FingertipParams& params = {});
+                                   const FingertipParams& params = {},
+                                   bool object_is_proxy = false);
 
 /// True when the approach capsules of two fingertips (contacts p, outward normals n) keep apart:
 /// the fingers of one hand must not cross on their way in.

@@ -144,9 +144,10 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
       j["im_id"] = view.im_id;
       core::Pose X_CK;
       if (calibration) {
-        core::ThrowInputErrorUnless(calibration->camera.width == view.camera.width &&
-                                        calibration->camera.height == view.camera.height,
-                                    "the calibration is for another camera (image size differs)");
+        const std::string mismatch = view.camera.Mismatch(calibration->camera);
+        core::ThrowInputErrorUnless(mismatch.empty(),
+                                    "the calibration was made for another camera (" + mismatch +
+                                        ", calibration vs scene)");
         X_CK = calibration->X_CK;
         j["cell_frame"] = "calibration";
       } else {

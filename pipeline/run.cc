@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "core/error.h"
@@ -43,25 +44,16 @@ struct SceneCalibration {
   json report;
 };
 
-bool SameIntrinsics(const core::CameraIntrinsics& a, const core::CameraIntrinsics& b) {
-  auto close = [](double x, double y) { return std::abs(x - y) <= 0.005 * std::max(1.0, std::abs(y)); };
-  return a.width == b.width && a.height == b.height && close(a.fx, b.fx) && close(a.fy, b.fy) &&
-         close(a.cx, b.cx) && close(a.cy, b.cy);
-}
-
 SceneCalibration CalibrateScene(const datasets::SceneView& view,
                                 const std::optional<perception::CellCalibration>& given,
                                 const std::string& given_path,
                                 const perception::TagDetectorParams& detector_params) {
   SceneCalibration out;
   if (given) {
-    core::ThrowInputErrorUnless(
-        SameIntrinsics(given->camera, view.camera),
-        "the calibration '" + given_path +
-            "' was made for another camera: its intrinsics (" + std::to_string(given->camera.width) +
-            "x" + std::to_string(given->camera.height) + ", fx " + std::to_string(given->camera.fx) +
-            ") differ from the scene's (" + std::to_string(view.camera.width) + "x" +
-            std::to_string(view.camera.height) + ", fx " + std::to_string(view.camera.fx) + ")");
+    const std::string mismatch = view.camera.Mismatch(given->camera);
+    core::ThrowInputErrorUnless(mismatch.empty(), "the calibration '" + given_path +
+                                                      "' was made for another camera (" +
+                                                      mismatch + ", calibration vs scene)");
     out.X_CK = given->X_CK;
     out.report = {{"source", given_path}, {"reliable", given->reliable}};
     return out;
@@ -130,6 +122,7 @@ struct ObjectContext {
   grasp::AccessScene access;
   core::Pose X_CK{core::Pose::Identity()};
   core::Pose X_RC{core::Pose::Identity()};
+  std::set<const datasets::GroundTruth*>* matched_truths{nullptr};
 };
 
 /// Plans, verifies and reports one object. `geometry` is its id in the access scene.
@@ -178,11 +171,14 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     j["center_of_mass_source"] = "visible points (half way from their mean height to the belt)";
   } else {
     outcome.model = "unknown";
-    outcome.reason = r.reason.empty() ? "no model fits" : r.reason;
+    outcome.reason = object.parts > 1
+                         ? "part of a touching cluster that no model explains: not planned"
+                         : "too few points to plan on";
     j["model_free"] = false;
     j["grasp"] = nullptr;
-    j["grasp_reason"] = "part of a touching cluster that no model explains: not planned";
-    outcome.reason = j["grasp_reason"];
+    j["grasp_reason"] = outcome.reason;
+    outcome.time_ms = object.time_ms + Ms(start);
+    j["timings_ms"] = {{"register", object.time_ms}, {"total", outcome.time_ms}};
     return j;
   }
   j["center_of_mass_C"] = Vec(problem.center_of_mass);
@@ -190,7 +186,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
 
   // Accessibility of every node, then the planner over the reachable ones only.
   const grasp::Accessibility access =
-      grasp::ComputeAccessibility(ctx.access, geometry, nodes_C, p.fingertip);
+      grasp::ComputeAccessibility(ctx.access, geometry, nodes_C, p.fingertip, outcome.model_free);
   outcome.accessible = access.reachable();
   json counts;
   for (int c = 0; c < grasp::kAccessClasses; ++c)
@@ -236,7 +232,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   std::string verify_reason;
   if (!chosen.empty()) {
     const grasp::Accessibility again =
-        grasp::ComputeAccessibility(ctx.access, geometry, contacts, p.fingertip);
+        grasp::ComputeAccessibility(ctx.access, geometry, contacts, p.fingertip, outcome.model_free);
     if (again.reachable() != static_cast<int>(chosen.size()))
       verify_reason = "a contact failed the second accessibility check";
     for (size_t a = 0; a < chosen.size() && verify_reason.empty(); ++a)
@@ -292,13 +288,14 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     const datasets::GroundTruth* truth = nullptr;
     double nearest = 0.5 * ctx.library->model(r.model).diameter;
     for (const auto& gt : ctx.view->ground_truth) {
-      if (gt.obj_id != obj_id) continue;
+      if (gt.obj_id != obj_id || ctx.matched_truths->count(&gt) > 0) continue;
       const core::Pose X_CO_true = gt.X_CO ? *gt.X_CO : ctx.X_CK * gt.X_KO;
       const double d = (X_CO_true.translation() - r.X_CO.translation()).norm();
       if (d < nearest) nearest = d, truth = &gt;
     }
     json rob = {{"evaluated", truth != nullptr}};
     if (truth != nullptr) {
+      ctx.matched_truths->insert(truth);  // one estimate per true object
       const core::Pose X_CO_true = truth->X_CO ? *truth->X_CO : ctx.X_CK * truth->X_KO;
       const auto& model = ctx.models->prepared[static_cast<size_t>(r.model)].model;
       const PoseErrors e = ComparePoses(pm.error_points, model.symmetry, r.X_CO, X_CO_true);
@@ -403,6 +400,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
   csv << "scene_id,im_id,obj_id,score,R,t,time\n";
 
   RunSummary summary;
+  summary.min_ssm_share = p.min_ssm_share;
   json stage_totals = json::object();
   for (size_t s = 0; s < scenes.size(); ++s) {
     const auto scene_start = Clock::now();
@@ -470,6 +468,9 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
 
       json objects = json::array();
       std::vector<OverlayObject> overlay;
+      std::vector<ObjectOutcome> outcomes;
+      std::set<const datasets::GroundTruth*> matched;
+      ctx.matched_truths = &matched;
       double access_ms = 0, plan_ms = 0;
       for (size_t o = 0; o < loc.objects.size(); ++o) {
         ObjectOutcome outcome;
@@ -482,18 +483,27 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                          (name + "_object" + std::to_string(o) + "_top.png"))
                             .string()
                       : std::string();
-        json oj = GraspObject(ctx, loc.objects[o], cluster, geometry[o], figure, outcome, overlay);
+        json oj;
+        try {
+          oj = GraspObject(ctx, loc.objects[o], cluster, geometry[o], figure, outcome, overlay);
+        } catch (const core::InputError& e) {  // this object only: the others go on
+          outcome = ObjectOutcome();
+          outcome.scene = name;
+          outcome.index = static_cast<int>(o);
+          outcome.model = "unknown";
+          outcome.reason = std::string("planning failed: ") + e.what();
+          oj = LocalizedObjectToJson(loc.objects[o], library, cal.X_CK);
+          oj["grasped"] = false;
+          oj["grasp"] = nullptr;
+          oj["grasp_reason"] = outcome.reason;
+        }
         if (oj.contains("timings_ms")) {
           access_ms += oj["timings_ms"].value("accessibility", 0.0);
           plan_ms += oj["timings_ms"].value("plan", 0.0);
         }
         objects.push_back(oj);
-        summary.objects++;
-        summary.grasped += outcome.grasped ? 1 : 0;
-        summary.robust += outcome.robust.value_or(false) ? 1 : 0;
-        summary.outcomes.push_back(std::move(outcome));
+        outcomes.push_back(std::move(outcome));
       }
-      summary.ground_truth_objects += static_cast<int>(view.ground_truth.size());
       timings["accessibility"] = access_ms;
       timings["plan"] = plan_ms;
       if (p.figures && !view.gray.data.empty()) {
@@ -513,12 +523,23 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
               << "\n";
       j["objects"] = objects;
       j["timings_ms"] = timings;
+      // Counted once the scene is through, so a failed scene adds nothing half-way.
       for (auto& [stage, ms] : timings.items())
         stage_totals[stage] = stage_totals.value(stage, 0.0) + ms.get<double>();
+      for (ObjectOutcome& outcome : outcomes) {
+        summary.objects++;
+        summary.grasped += outcome.grasped ? 1 : 0;
+        summary.robust += outcome.robust.value_or(false) ? 1 : 0;
+        summary.outcomes.push_back(std::move(outcome));
+      }
+      summary.ground_truth_objects += static_cast<int>(view.ground_truth.size());
       j["ok"] = true;
     } catch (const core::InputError& e) {
       j["error"] = e.what();
       summary.scene_errors.push_back(name + ": " + e.what());
+    } catch (const std::exception& e) {  // a bug or the system (memory, disk): report, go on
+      j["error"] = std::string("internal error: ") + e.what();
+      summary.scene_errors.push_back(name + ": internal error: " + e.what());
     }
     if (!j["ok"].get<bool>()) summary.scenes_failed++;
     summary.scenes++;
@@ -579,10 +600,10 @@ std::string SummaryTable(const RunSummary& s) {
   out << line;
   if (s.ground_truth_objects > 0) {
     std::snprintf(line, sizeof(line),
-                  "; %d of %d ground-truth objects (%.1f %%) still force closed with >= 80 %% "
+                  "; %d of %d ground-truth objects (%.1f %%) still force closed with >= %.0f %% "
                   "SSM at the true pose",
-                  s.robust, s.ground_truth_objects,
-                  100.0 * s.robust / s.ground_truth_objects);
+                  s.robust, s.ground_truth_objects, 100.0 * s.robust / s.ground_truth_objects,
+                  100 * s.min_ssm_share);
     out << line;
   }
   std::snprintf(line, sizeof(line), "; %.1f s\n", s.seconds);

@@ -67,6 +67,7 @@ struct RunSummary {
   int ground_truth_objects{0};  ///< Objects in the ground truth (generated data).
   int robust{0};                ///< Grasped and robust at the true pose.
   double seconds{0};
+  double min_ssm_share{0.8};  ///< As run with.
   std::vector<ObjectOutcome> outcomes;
   std::vector<std::string> scene_errors;  ///< "scene: reason" for failed scenes.
 };

@@ -107,7 +107,9 @@ bool NearestGrid::Read(std::istream& in) {
   if (!GetMatrix(in, points_)) return false;
   if (!Get(in, origin_) || !Get(in, voxel_) || !Get(in, nx_) || !Get(in, ny_) || !Get(in, nz_))
     return false;
-  if (nx_ < 0 || ny_ < 0 || nz_ < 0 || nx_ * ny_ * nz_ > 500'000'000) return false;
+  if (!origin_.allFinite() || !std::isfinite(voxel_) || voxel_ <= 0 || nx_ < 0 || ny_ < 0 ||
+      nz_ < 0 || nx_ > 4096 || ny_ > 4096 || nz_ > 4096 || nx_ * ny_ * nz_ > 2'000'000'000)
+    return false;
   uint64_t count = 0;
   if (!Get(in, count)) return false;
   nearest_.clear();
@@ -180,6 +182,7 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
       PutMatrix(out, m.samples.normals);
       m.grid.Write(out);
     }
+    out.close();  // errors at close (a full disk) count too
     if (!out) {
       std::filesystem::remove(partial, error);
       std::fprintf(stderr, "warning: cannot write the model cache '%s'\n", cache_file_.c_str());
@@ -187,7 +190,10 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     }
   }
   std::filesystem::rename(partial, cache_file_, error);
-  if (error) std::fprintf(stderr, "warning: cannot write the model cache '%s'\n", cache_file_.c_str());
+  if (error) {
+    std::filesystem::remove(partial, error);
+    std::fprintf(stderr, "warning: cannot write the model cache '%s'\n", cache_file_.c_str());
+  }
 }
 
 }  // namespace stablegrasp::registration

@@ -5,6 +5,8 @@
 #include <limits>
 #include <numbers>
 
+#include "core/error.h"
+
 namespace stablegrasp::registration {
 namespace {
 
@@ -70,17 +72,21 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
 
 }  // namespace
 
-std::vector<int> ClusterPixels(const core::Points3& pts_C, const Observation& obs) {
-  const core::Pose X_KC = obs.X_CK.inverse();
+std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observation& obs) {
   std::vector<int> out;
-  out.reserve(static_cast<size_t>(pts_C.cols()));
-  for (Eigen::Index i = 0; i < pts_C.cols(); ++i) {
-    const Eigen::Vector3d p_K = X_KC * pts_C.col(i);
-    if (p_K.z() <= 0) continue;
-    const Eigen::Vector2d uv = obs.camera.Project(p_K);
-    const int x = static_cast<int>(std::floor(uv.x())), y = static_cast<int>(std::floor(uv.y()));
-    if (x >= 0 && y >= 0 && x < obs.camera.width && y < obs.camera.height)
-      out.push_back(y * obs.camera.width + x);
+  if (static_cast<int>(cluster.pixels.size()) == cluster.size()) {
+    out = cluster.pixels;  // the pixels the points came from
+  } else {  // a cloud without pixels: project (pixel centres at integer coordinates)
+    const core::Pose X_KC = obs.X_CK.inverse();
+    out.reserve(static_cast<size_t>(cluster.size()));
+    for (int i = 0; i < cluster.size(); ++i) {
+      const Eigen::Vector3d p_K = X_KC * cluster.points.col(i);
+      if (p_K.z() <= 0) continue;
+      const Eigen::Vector2d uv = obs.camera.Project(p_K);
+      const int x = static_cast<int>(std::lround(uv.x())), y = static_cast<int>(std::lround(uv.y()));
+      if (x >= 0 && y >= 0 && x < obs.camera.width && y < obs.camera.height)
+        out.push_back(y * obs.camera.width + x);
+    }
   }
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
@@ -148,6 +154,10 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
                                            const ModelLibrary& library, const Observation& obs,
                                            const PriorRegistrationParams& p) {
+  core::ThrowInputErrorUnless(p.yaw_step_deg > 0 && p.score_points > 0 && p.icp_points > 0 &&
+                                  p.inlier_distance > 0 && p.refine_candidates > 0,
+                              "registration needs a positive yaw step, point counts, inlier "
+                              "distance and candidate count");
   PriorRegistration out;
   if (cluster.size() < 10) {
     out.reason = "cluster too small to register";
@@ -165,7 +175,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   const double cluster_top =
       heights[static_cast<size_t>(0.98 * (heights.size() - 1))];  // robust to outliers
 
-  const std::vector<int> pixels = ClusterPixels(cluster.points, obs);
+  const std::vector<int> pixels = ClusterPixels(cluster, obs);
   // ICP of every hypothesis on at most icp_points points; the chosen pose is polished on all.
   const int icp_stride = std::max(1, cluster.size() / std::max(1, p.icp_points));
   core::Points3 icp_points(3, (cluster.size() + icp_stride - 1) / icp_stride);

@@ -98,7 +98,8 @@ Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO
                                const Observation& observation,
                                const std::vector<int>& cluster_pixels, double tolerance = 0.006);
 
-/// The sorted, unique pixel indices (y * width + x) that the cell-frame points project to.
-std::vector<int> ClusterPixels(const core::Points3& points_C, const Observation& observation);
+/// The sorted, unique pixel indices (y * width + x) of a cluster: the pixels its points came
+/// from, or where they project when the cloud carries none.
+std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observation& observation);
 
 }  // namespace stablegrasp::registration

@@ -91,6 +91,36 @@ TEST(Accessibility, InsideCornerOfABracketIsBlockedBySelf) {
   EXPECT_EQ(a.ReachableNodes(), (std::vector<int>{1, 2}));
 }
 
+// A fingertip that would start inside a tall neighbour is blocked even though the neighbour's far
+// side is beyond the approach distance; the normal of a ray's exit hit faces along the ray.
+TEST(Accessibility, StartingInsideATallNeighbourIsBlocked) {
+  const double s = 0.04;
+  datasets::Raycaster scene;
+  AccessScene access{&scene, {}, 0.0};
+  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  // 2 mm beyond the +x face, 100 mm tall: closer than a fingertip radius to the top's edge.
+  scene.Add(datasets::MakeBox({0.1, s, 0.1}), At(s / 2 + 0.002 + 0.05, 0, 0.05));
+  scene.Commit();
+  core::SurfaceNodes nodes;
+  nodes.positions.resize(3, 2);
+  nodes.normals.resize(3, 2);
+  nodes.positions.col(0) = Eigen::Vector3d(s / 2 - 0.001, 0, s);  // top, 1 mm from the edge
+  nodes.normals.col(0) = Eigen::Vector3d::UnitZ();
+  nodes.positions.col(1) = Eigen::Vector3d(-s / 4, 0, s);  // top, far from it
+  nodes.normals.col(1) = Eigen::Vector3d::UnitZ();
+  const Accessibility a = ComputeAccessibility(access, object, nodes);
+  EXPECT_EQ(ToString(a.access[0]), "blocked_by_neighbour");
+  EXPECT_EQ(ToString(a.access[1]), "reachable");
+  // The convention the test relies on.
+  Eigen::Matrix3Xf o(3, 1), d(3, 1);
+  o.col(0) = Eigen::Vector3f(0, 0, 0.02f);
+  d.col(0) = Eigen::Vector3f(0, 0, 1);
+  std::vector<datasets::RayHit> hits;
+  scene.Cast(o, d, hits);
+  ASSERT_EQ(hits[0].geometry, object);
+  EXPECT_GT(hits[0].normal.dot(d.col(0)), 0.99f);
+}
+
 TEST(Accessibility, ApproachPathsOfTwoFingersMustNotCross) {
   const FingertipParams fp;  // radius 4 mm
   // Opposite sides of a 40 mm part: clear.
