@@ -1,5 +1,9 @@
 #include "core/camera.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
 #include <cmath>
 
 #include "core/error.h"
@@ -61,6 +65,23 @@ CameraIntrinsics CameraIntrinsics::Preset(const std::string& name) {
     return k;
   }
   throw InputError("unknown camera preset '" + name + "': use 640x480 or 1280x720");
+}
+
+std::string CameraIntrinsics::Mismatch(const CameraIntrinsics& o, double tolerance) const {
+  auto close = [&](double a, double b) {
+    return std::abs(a - b) <= tolerance * std::max(1.0, std::abs(b));
+  };
+  auto size = [](const CameraIntrinsics& c) {
+    return std::to_string(c.width) + "x" + std::to_string(c.height);
+  };
+  if (width != o.width || height != o.height) return "image size " + size(o) + " vs " + size(*this);
+  if (!close(o.fx, fx) || !close(o.fy, fy) || !close(o.cx, cx) || !close(o.cy, cy)) {
+    char buf[200];
+    std::snprintf(buf, sizeof(buf), "fx %.1f fy %.1f cx %.1f cy %.1f vs fx %.1f fy %.1f cx %.1f cy %.1f",
+                  o.fx, o.fy, o.cx, o.cy, fx, fy, cx, cy);
+    return buf;
+  }
+  return {};
 }
 
 }  // namespace stablegrasp::core

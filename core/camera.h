@@ -24,6 +24,9 @@ struct CameraIntrinsics {
   void Validate() const;
   /// "640x480" (Kinect-like, 570 px focal) or "1280x720" (RealSense-like, 910 px focal).
   static CameraIntrinsics Preset(const std::string& name);
+  /// Why a calibration made with `other` cannot serve this camera ("" when it can): a different
+  /// image size, or focal lengths or principal point off by more than `tolerance` (relative).
+  std::string Mismatch(const CameraIntrinsics& other, double tolerance = 0.005) const;
 };
 
 }  // namespace stablegrasp::core
