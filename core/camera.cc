@@ -4,8 +4,6 @@
 #include <cmath>
 #include <cstdio>
 
-#include <cmath>
-
 #include "core/error.h"
 
 namespace stablegrasp::core {
