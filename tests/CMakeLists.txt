@@ -9,7 +9,7 @@ function(stablegrasp_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "STABLEGRASP_BIN=$<TARGET_FILE:stablegrasp>")
 endfunction()
 
-stablegrasp_test(core_test core/polygon2d_test.cc)
+stablegrasp_test(core_test core/polygon2d_test.cc core/camera_test.cc)
 stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties_test.cc datasets/surface_nodes_test.cc
                  datasets/scene_test.cc datasets/bop_test.cc)
 target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils)
