@@ -95,7 +95,7 @@ std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observati
 
 Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
                                const Observation& obs, const std::vector<int>& cluster_pixels,
-                               double tol) {
+                               double tol, double agreement_width) {
   Verification v;
   // The render covers the whole posed model: a model larger than the product it is placed on is
   // contradicted where the belt is seen around that product.
@@ -129,11 +129,14 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
       ++v.rendered;
       const double z_obs = obs.depth->at(box.x0 + bx, box.y0 + by);
       if (z_obs <= 0) continue;  // no return: neither
-      const double r = (z_obs - rendered_depth[k]) / tol;
-      if (std::abs(r) <= 1)
-        ++agree, agreement += 1 - r * r;
-      else if (z_obs > rendered_depth[k] + tol)
+      const double residual = z_obs - rendered_depth[k];
+      if (std::abs(residual) <= tol) {
+        ++agree;
+        const double a = residual / agreement_width;
+        agreement += std::max(0.0, 1 - a * a);
+      } else if (residual > tol) {
         ++through;
+      }
     }
   if (v.rendered > 0) {
     v.explained = static_cast<double>(agree) / v.rendered;

@@ -89,14 +89,17 @@ struct Verification {
   double explained{0};
   double contradicted{0};
   double missed{0};
-  /// Mean over rendered pixels of 1 - (residual / tolerance)^2 where the depth agrees, 0 elsewhere:
-  /// like `explained`, but a pose a few millimetres off scores less than an exact one.
+  /// Mean over rendered pixels of max(0, 1 - (residual / agreement_width)^2) where the depth
+  /// agrees, 0 elsewhere: like `explained`, but a pose a few millimetres off scores less than an
+  /// exact one. The width (3 mm, about 1.5 sigma of the sensor at 1 m) measured better than the
+  /// 6 mm tolerance itself on seeds 21 and 31 (recall 91.4 -> 92.9 %, 90.8 -> 92.3 %).
   double agreement{0};
   int rendered{0};
 };
 Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO,
                                const Observation& observation,
-                               const std::vector<int>& cluster_pixels, double tolerance = 0.006);
+                               const std::vector<int>& cluster_pixels, double tolerance = 0.006,
+                               double agreement_width = 0.003);
 
 /// The sorted, unique pixel indices (y * width + x) of a cluster: the pixels its points came
 /// from, or where they project when the cloud carries none.
