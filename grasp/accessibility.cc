@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <thread>
 
 #include "core/error.h"
 #include "grasp/friction_cone.h"
@@ -81,8 +82,26 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
     }
     directions.middleCols(first, per_node).colwise() = normal.cast<float>();
   }
-  std::vector<datasets::RayHit> hits;
-  scene.scene->Cast(origins, directions, hits);
+  // One batch, cut into contiguous chunks cast in parallel (Embree queries are thread-safe; the
+  // result does not depend on the number of threads).
+  std::vector<datasets::RayHit> hits(static_cast<size_t>(rays));
+  const int threads = static_cast<int>(std::clamp<Eigen::Index>(
+      p.threads > 0 ? p.threads : std::max(1u, std::thread::hardware_concurrency()), 1,
+      std::max<Eigen::Index>(1, rays / 4096)));
+  auto cast = [&](Eigen::Index begin, Eigen::Index end) {
+    std::vector<datasets::RayHit> part;
+    scene.scene->Cast(origins.middleCols(begin, end - begin), directions.middleCols(begin, end - begin),
+                      part);
+    std::copy(part.begin(), part.end(), hits.begin() + begin);
+  };
+  if (threads == 1) {
+    cast(0, rays);
+  } else {
+    std::vector<std::thread> workers;
+    for (int t = 0; t < threads; ++t)
+      workers.emplace_back(cast, rays * t / threads, rays * (t + 1) / threads);
+    for (std::thread& w : workers) w.join();
+  }
   // Every ray runs to the top of the capsule, approach_distance beyond the fingertip's centre.
   const float axis_reach = static_cast<float>(p.radius + p.approach_distance);
   const float rim_reach = static_cast<float>(p.approach_distance);

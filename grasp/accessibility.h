@@ -18,6 +18,10 @@ struct FingertipParams {
   double approach_distance{0.04};    ///< m, free path the fingertip needs beyond the contact.
   int rim_rays{8};                   ///< Rays per ring of the capsule, besides the one on its axis.
   double belt_clearance{0.001};      ///< m, gap the fingertip keeps above the belt.
+  /// Threads casting the batch (results do not depend on it); 0 = one per core. One by default:
+  /// on this 2-core VM two threads cut 5,000 nodes from 4.0 to 2.8 ms, but starting them made a
+  /// scan's few 1,000-node objects slower (8.0 instead of 5.4 ms per scene).
+  int threads{1};
 };
 
 /// Why a node is or is not reachable.

@@ -393,7 +393,8 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.1, 1.0))
         ->capture_default_str();
     cmd->add_option("--seed", run_params.planner.seed, "Planner seed")->capture_default_str();
-    cmd->add_option("--fingertip-radius", run_params.fingertip.radius, "m")->capture_default_str();
+    cmd->add_option("--fingertip-radius", run_params.fingertip.radius, "Fingertip sphere radius, m")
+        ->capture_default_str();
     cmd->add_option("--approach-distance", run_params.fingertip.approach_distance,
                     "m, free path a fingertip needs beyond its contact")
         ->capture_default_str();

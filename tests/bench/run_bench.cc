@@ -1,7 +1,8 @@
 // The main job, scan to grasps, on generated 640x480 scans with 4 products each (Kinect noise):
 // calibration from the tag image, segmentation, registration, Embree accessibility, planning,
 // verification; figures off. Counters are mean milliseconds per scene per stage, one thread.
-// Also: accessibility of 5,000 nodes of one product among neighbours on the belt.
+// Also: accessibility of 5,000 nodes of one product among neighbours on the belt, on one thread
+// (/1, the default) and on one per core (/0; wall time).
 // Run: build/tests/bench/run_bench
 
 #include <benchmark/benchmark.h>
@@ -75,11 +76,13 @@ void BM_Accessibility5000Nodes(benchmark::State& state) {
   }
   scene.Commit();
   grasp::Accessibility a;
-  for (auto _ : state) a = grasp::ComputeAccessibility(access, object, nodes);
+  grasp::FingertipParams tip;
+  tip.threads = static_cast<int>(state.range(0));  // 0: one per core
+  for (auto _ : state) a = grasp::ComputeAccessibility(access, object, nodes, tip);
   state.counters["nodes"] = static_cast<double>(nodes.positions.cols());
   state.counters["reachable"] = a.reachable();
 }
-BENCHMARK(BM_Accessibility5000Nodes)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Accessibility5000Nodes)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

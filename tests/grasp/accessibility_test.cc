@@ -55,6 +55,10 @@ TEST(Accessibility, BoxOnTheBeltWithANeighbourMatchesTheGeometry) {
     ++checked;
   }
   EXPECT_GT(checked, 500);
+  // Cast on several threads: the same answer.
+  FingertipParams four = fp;
+  four.threads = 4;
+  EXPECT_EQ(ComputeAccessibility(access, object, nodes, four).access, a.access);
   EXPECT_GT(a.counts[static_cast<size_t>(Access::kReachable)], 0);
   EXPECT_GT(a.counts[static_cast<size_t>(Access::kBlockedByNeighbour)], 0);
   int sum = 0;
