@@ -35,52 +35,44 @@ std::vector<int> Accessibility::ReachableNodes() const {
   return out;
 }
 
-Accessibility ComputeAccessibility(const AccessScene& scene, int object,
-                                   const core::SurfaceNodes& nodes, const FingertipParams& p,
-                                   bool object_is_proxy) {
-  const auto start = std::chrono::steady_clock::now();
-  core::ThrowInputErrorUnless(scene.scene != nullptr, "accessibility needs a scene");
-  core::ThrowInputErrorUnless(p.radius > 0 && p.approach_distance > 0 && p.rim_rays >= 0,
-                              "fingertip radius and approach distance must be positive");
-  const Eigen::Index n = nodes.positions.cols();
-  Accessibility out;
-  out.access.assign(static_cast<size_t>(n), Access::kReachable);
-  // The rim directions in a node's tangent plane, as cos/sin pairs.
+namespace {
+
+/// Casts the fingertip capsule of every node in `which` along its approach direction
+/// (`approach.col(k)` for which[k]) and classifies it.
+std::vector<Access> CastCapsules(const AccessScene& scene, int object,
+                                 const core::SurfaceNodes& nodes, const std::vector<int>& which,
+                                 const core::Points3& approach, const FingertipParams& p,
+                                 bool object_is_proxy) {
+  // The rim directions of a ring, as cos/sin pairs.
   std::vector<Eigen::Vector2d> rim(static_cast<size_t>(p.rim_rays));
   for (int k = 0; k < p.rim_rays; ++k)
     rim[static_cast<size_t>(k)] = {std::cos(2 * std::numbers::pi * k / p.rim_rays),
                                    std::sin(2 * std::numbers::pi * k / p.rim_rays)};
-  // Per node: the axis from the contact, and two rings on the fingertip sphere: its equator
-  // (radius r at height r) and a lower ring (radius 0.87 r at height r / 2). Rings rather than a
-  // cylinder from the contact's level: a textured surface (knurls, ribs) would hide its own rim.
+  // Per node: the axis from the contact, and two rings on the fingertip sphere (centre r off the
+  // contact along the normal): the one across the approach direction through the centre (radius
+  // r) and one half a radius behind it (radius 0.87 r). Rings rather than a cylinder from the
+  // contact's level: a textured surface (knurls, ribs) would hide its own rim.
   const int per_node = 1 + 2 * p.rim_rays;
-  std::vector<int> cast_nodes;
-  cast_nodes.reserve(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Vector3d centre = nodes.positions.col(i) + p.radius * nodes.normals.col(i);
-    if (centre.z() - scene.belt_height < p.radius + p.belt_clearance)
-      out.access[static_cast<size_t>(i)] = Access::kTooCloseToBelt;
-    else
-      cast_nodes.push_back(static_cast<int>(i));
-  }
-  const Eigen::Index rays = static_cast<Eigen::Index>(cast_nodes.size()) * per_node;
+  const Eigen::Index rays = static_cast<Eigen::Index>(which.size()) * per_node;
   Eigen::Matrix3Xf origins(3, rays), directions(3, rays);
   constexpr double kOffSurface = 2e-4;  // m, the axis ray starts this far off the contact
   const double lower_radius = std::sqrt(0.75) * p.radius;
-  for (size_t c = 0; c < cast_nodes.size(); ++c) {
-    const Eigen::Vector3d normal = nodes.normals.col(cast_nodes[c]);
-    const Eigen::Vector3d contact = nodes.positions.col(cast_nodes[c]);
-    const Eigen::Vector3d u = TangentOf(normal), v = normal.cross(u);
+  for (size_t c = 0; c < which.size(); ++c) {
+    const Eigen::Vector3d normal = nodes.normals.col(which[c]);
+    const Eigen::Vector3d d = approach.col(static_cast<Eigen::Index>(c));
+    const Eigen::Vector3d contact = nodes.positions.col(which[c]);
+    const Eigen::Vector3d centre = contact + p.radius * normal;
+    const Eigen::Vector3d u = TangentOf(d), v = d.cross(u);
     const Eigen::Index first = static_cast<Eigen::Index>(c) * per_node;
     origins.col(first) = (contact + kOffSurface * normal).cast<float>();
     for (int k = 0; k < p.rim_rays; ++k) {
       const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
       const Eigen::Vector3d side = cs.x() * u + cs.y() * v;
-      origins.col(first + 1 + k) = (contact + p.radius * (normal + side)).cast<float>();
+      origins.col(first + 1 + k) = (centre + p.radius * side).cast<float>();
       origins.col(first + 1 + p.rim_rays + k) =
-          (contact + 0.5 * p.radius * normal + lower_radius * side).cast<float>();
+          (centre - 0.5 * p.radius * d + lower_radius * side).cast<float>();
     }
-    directions.middleCols(first, per_node).colwise() = normal.cast<float>();
+    directions.middleCols(first, per_node).colwise() = d.cast<float>();
   }
   // One batch, cut into contiguous chunks cast in parallel (Embree queries are thread-safe; the
   // result does not depend on the number of threads).
@@ -90,8 +82,8 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
       std::max<Eigen::Index>(1, rays / 4096)));
   auto cast = [&](Eigen::Index begin, Eigen::Index end) {
     std::vector<datasets::RayHit> part;
-    scene.scene->Cast(origins.middleCols(begin, end - begin), directions.middleCols(begin, end - begin),
-                      part);
+    scene.scene->Cast(origins.middleCols(begin, end - begin),
+                      directions.middleCols(begin, end - begin), part);
     std::copy(part.begin(), part.end(), hits.begin() + begin);
   };
   if (threads == 1) {
@@ -102,11 +94,13 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
       workers.emplace_back(cast, rays * t / threads, rays * (t + 1) / threads);
     for (std::thread& w : workers) w.join();
   }
-  // Every ray runs to the top of the capsule, approach_distance beyond the fingertip's centre.
+  // Every ray runs to the top of the capsule, approach_distance beyond the fingertip's centre
+  // (the axis from the contact: about a radius more).
   const float axis_reach = static_cast<float>(p.radius + p.approach_distance);
   const float rim_reach = static_cast<float>(p.approach_distance);
   const float lower_reach = static_cast<float>(0.5 * p.radius + p.approach_distance);
-  for (size_t c = 0; c < cast_nodes.size(); ++c) {
+  std::vector<Access> out(which.size(), Access::kReachable);
+  for (size_t c = 0; c < which.size(); ++c) {
     bool belt = false, neighbour = false, self = false;
     for (int k = 0; k < per_node; ++k) {
       const size_t ray = c * static_cast<size_t>(per_node) + static_cast<size_t>(k);
@@ -125,11 +119,72 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
       else
         neighbour = true;
     }
-    Access& a = out.access[static_cast<size_t>(cast_nodes[c])];
-    a = belt        ? Access::kBlockedByBelt
-        : neighbour ? Access::kBlockedByNeighbour
-        : self      ? Access::kBlockedBySelf
-                    : Access::kReachable;
+    out[c] = belt        ? Access::kBlockedByBelt
+             : neighbour ? Access::kBlockedByNeighbour
+             : self      ? Access::kBlockedBySelf
+                         : Access::kReachable;
+  }
+  return out;
+}
+
+}  // namespace
+
+Accessibility ComputeAccessibility(const AccessScene& scene, int object,
+                                   const core::SurfaceNodes& nodes, const FingertipParams& p,
+                                   bool object_is_proxy) {
+  const auto start = std::chrono::steady_clock::now();
+  core::ThrowInputErrorUnless(scene.scene != nullptr, "accessibility needs a scene");
+  core::ThrowInputErrorUnless(p.radius > 0 && p.approach_distance > 0 && p.rim_rays >= 0 &&
+                                  p.tilt_step_deg > 0 && p.max_tilt_deg >= 0 &&
+                                  p.max_tilt_deg < 90,
+                              "fingertip radius and approach distance must be positive, tilts "
+                              "in [0, 90) degrees");
+  const Eigen::Index n = nodes.positions.cols();
+  Accessibility out;
+  out.access.assign(static_cast<size_t>(n), Access::kReachable);
+  out.approach = nodes.normals;
+  std::vector<int> pending;
+  pending.reserve(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d centre = nodes.positions.col(i) + p.radius * nodes.normals.col(i);
+    if (centre.z() - scene.belt_height < p.radius + p.belt_clearance)
+      out.access[static_cast<size_t>(i)] = Access::kTooCloseToBelt;
+    else
+      pending.push_back(static_cast<int>(i));
+  }
+  // Straight along the normal first; a node that is blocked is tried again with its approach
+  // tilted up (towards +z of the cell), tilt_step_deg at a time up to max_tilt_deg: a finger
+  // may come in from above a low neighbour. The first free direction is the node's approach; the
+  // class reported for a node never freed is that of its straight approach.
+  for (double tilt = 0; tilt <= p.max_tilt_deg + 1e-9 && !pending.empty();
+       tilt += p.tilt_step_deg) {
+    const double a = tilt * std::numbers::pi / 180;
+    std::vector<int> which;
+    core::Points3 dirs(3, static_cast<Eigen::Index>(pending.size()));
+    for (const int i : pending) {
+      const Eigen::Vector3d normal = nodes.normals.col(i);
+      Eigen::Vector3d up = Eigen::Vector3d::UnitZ() - normal.z() * normal;
+      if (tilt > 0 && up.norm() < 0.2) continue;  // facing up or down already: nothing to tilt
+      Eigen::Vector3d d = normal;
+      if (tilt > 0) d = (std::cos(a) * normal + std::sin(a) * up.normalized()).normalized();
+      dirs.col(static_cast<Eigen::Index>(which.size())) = d;
+      which.push_back(i);
+    }
+    dirs.conservativeResize(3, static_cast<Eigen::Index>(which.size()));
+    const std::vector<Access> result =
+        CastCapsules(scene, object, nodes, which, dirs, p, object_is_proxy);
+    std::vector<int> still;
+    for (size_t k = 0; k < which.size(); ++k) {
+      const int i = which[k];
+      if (result[k] == Access::kReachable) {
+        out.access[static_cast<size_t>(i)] = Access::kReachable;
+        out.approach.col(i) = dirs.col(static_cast<Eigen::Index>(k));
+      } else {
+        if (tilt == 0) out.access[static_cast<size_t>(i)] = result[k];
+        still.push_back(i);
+      }
+    }
+    pending = std::move(still);
   }
   for (const Access a : out.access) ++out.counts[static_cast<size_t>(a)];
   out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
@@ -160,8 +215,15 @@ double SegmentDistance(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
 bool ApproachPathsClear(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
                         const Eigen::Vector3d& p2, const Eigen::Vector3d& n2,
                         const FingertipParams& p) {
+  return ApproachPathsClear(p1, n1, n1, p2, n2, n2, p);
+}
+
+bool ApproachPathsClear(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
+                        const Eigen::Vector3d& d1, const Eigen::Vector3d& p2,
+                        const Eigen::Vector3d& n2, const Eigen::Vector3d& d2,
+                        const FingertipParams& p) {
   const Eigen::Vector3d c1 = p1 + p.radius * n1, c2 = p2 + p.radius * n2;
-  return SegmentDistance(c1, c1 + p.approach_distance * n1, c2, c2 + p.approach_distance * n2) >=
+  return SegmentDistance(c1, c1 + p.approach_distance * d1, c2, c2 + p.approach_distance * d2) >=
          2 * p.radius;
 }
 

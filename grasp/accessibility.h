@@ -22,6 +22,10 @@ struct FingertipParams {
   /// on this 2-core VM two threads cut 5,000 nodes from 4.0 to 2.8 ms, but starting them made a
   /// scan's few 1,000-node objects slower (8.0 instead of 5.4 ms per scene).
   int threads{1};
+  /// A node blocked straight along its normal is tried with the approach tilted up (towards +z)
+  /// by tilt_step_deg at a time, up to max_tilt_deg (0: straight only).
+  double max_tilt_deg{60};
+  double tilt_step_deg{30};
 };
 
 /// Why a node is or is not reachable.
@@ -45,6 +49,9 @@ struct AccessScene {
 struct Accessibility {
   std::vector<Access> access;  ///< Per node.
   std::array<int, kAccessClasses> counts{};  ///< Nodes per class, indexed by Access.
+  /// Per node, the unit direction of the fingertip's free path away from the contact (the
+  /// fingertip comes in along its negative): the normal, or tilted up when that was blocked.
+  core::Points3 approach;
   int reachable() const { return counts[0]; }
   std::vector<int> ReachableNodes() const;  ///< Indices of the reachable nodes, ascending.
   double time_ms{0};
@@ -52,10 +59,11 @@ struct Accessibility {
 
 /// Tests every node (cell frame, outward unit normals) of the object with geometry id `object` in
 /// `scene` (outward-oriented meshes): the fingertip sphere touching the node must clear the belt,
-/// and 1 + 2 rim_rays rays along the normal, from the contact and from two rings on the fingertip
-/// sphere (its equator and a ring half way down), must reach approach_distance beyond the sphere's
-/// centre without a hit (a ray that starts inside a solid is blocked however far its exit). All
-/// rays of all nodes go to Embree as one batch.
+/// and 1 + 2 rim_rays rays along the approach, from the contact and from two rings on the
+/// fingertip sphere (across the approach through its centre, and half a radius behind), must reach
+/// approach_distance beyond the sphere's centre without a hit (a ray that starts inside a solid is
+/// blocked however far its exit). The approach is the normal, or tilted up when that is blocked
+/// (see FingertipParams). All rays of one attempt go to Embree as one batch.
 /// With `object_is_proxy`, the object's geometry is only a stand-in for the neighbours (a box
 /// around a model-free product's points): its own nodes ignore it.
 Accessibility ComputeAccessibility(const AccessScene& scene, int object,
@@ -67,6 +75,11 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
 /// the fingers of one hand must not cross on their way in.
 bool ApproachPathsClear(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
                         const Eigen::Vector3d& p2, const Eigen::Vector3d& n2,
+                        const FingertipParams& params = {});
+/// The same with approach directions d (the paths run along d from the fingertips' centres).
+bool ApproachPathsClear(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
+                        const Eigen::Vector3d& d1, const Eigen::Vector3d& p2,
+                        const Eigen::Vector3d& n2, const Eigen::Vector3d& d2,
                         const FingertipParams& params = {});
 
 }  // namespace stablegrasp::grasp

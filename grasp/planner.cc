@@ -141,8 +141,11 @@ class Evaluator {
       for (int i = 0; i < n_; ++i)
         for (int j = i + 1; j < n_; ++j) {
           const int a = nodes[static_cast<size_t>(i)], b = nodes[static_cast<size_t>(j)];
-          if (!ApproachPathsClear(p_.nodes.positions.col(a), p_.nodes.normals.col(a),
-                                  p_.nodes.positions.col(b), p_.nodes.normals.col(b), tip))
+          const core::Points3& d =
+              p_.approach.cols() == p_.nodes.normals.cols() ? p_.approach : p_.nodes.normals;
+          if (!ApproachPathsClear(p_.nodes.positions.col(a), p_.nodes.normals.col(a), d.col(a),
+                                  p_.nodes.positions.col(b), p_.nodes.normals.col(b), d.col(b),
+                                  tip))
             return false;
         }
     }

@@ -18,6 +18,9 @@ struct HandLimits {
 /// Choose `fingers` of the nodes as fingertip contacts.
 struct GraspProblem {
   core::SurfaceNodes nodes;                                 ///< m, outward unit normals.
+  /// Per node, the unit direction of the fingertip's free path (see grasp::Accessibility);
+  /// empty means along the normals. Used with HandLimits::fingertip_radius.
+  core::Points3 approach;
   Eigen::Vector3d center_of_mass{Eigen::Vector3d::Zero()};  ///< m, same frame as the nodes.
   Eigen::Vector3d gravity{0, 0, -1};  ///< Direction of gravity (normalised on use).
   double mu{0.5};                     ///< Coulomb friction coefficient, > 0.

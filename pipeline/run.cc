@@ -100,15 +100,16 @@ core::Pose Translation(const Eigen::Vector3d& t) {
 }
 
 /// Contacts of a grasp in one frame: positions, outward normals and approach directions (the
-/// fingertip moves along -normal onto the contact).
+/// direction the fingertip moves in onto the contact: minus its free path, the normal or tilted
+/// up from it).
 json ContactsInFrame(const core::Pose& X_FC, const core::Points3& positions_C,
-                     const core::Points3& normals_C) {
+                     const core::Points3& normals_C, const core::Points3& paths_C) {
   json out = json::array();
   for (Eigen::Index i = 0; i < positions_C.cols(); ++i) {
     const Eigen::Vector3d n = X_FC.linear() * normals_C.col(i);
     out.push_back({{"position", Vec(X_FC * Eigen::Vector3d(positions_C.col(i)))},
                    {"normal", Vec(n)},
-                   {"approach", Vec(-n)}});
+                   {"approach", Vec(-(X_FC.linear() * paths_C.col(i)))}});
   }
   return out;
 }
@@ -211,9 +212,11 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   }
   problem.nodes.positions.resize(3, static_cast<Eigen::Index>(reachable.size()));
   problem.nodes.normals.resize(3, static_cast<Eigen::Index>(reachable.size()));
+  problem.approach.resize(3, static_cast<Eigen::Index>(reachable.size()));
   for (size_t i = 0; i < reachable.size(); ++i) {
     problem.nodes.positions.col(static_cast<Eigen::Index>(i)) = nodes_C.positions.col(reachable[i]);
     problem.nodes.normals.col(static_cast<Eigen::Index>(i)) = nodes_C.normals.col(reachable[i]);
+    problem.approach.col(static_cast<Eigen::Index>(i)) = access.approach.col(reachable[i]);
   }
   const auto plan_start = Clock::now();
   const grasp::PlanResult plan = grasp::PlanGrasp(problem, p.planner);
@@ -223,11 +226,13 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   const auto verify_start = Clock::now();
   const std::vector<int>& chosen = plan.best.nodes;
   core::SurfaceNodes contacts;
+  core::Points3 approach(3, static_cast<Eigen::Index>(chosen.size()));
   contacts.positions.resize(3, static_cast<Eigen::Index>(chosen.size()));
   contacts.normals.resize(3, static_cast<Eigen::Index>(chosen.size()));
   for (size_t i = 0; i < chosen.size(); ++i) {
     contacts.positions.col(static_cast<Eigen::Index>(i)) = problem.nodes.positions.col(chosen[i]);
     contacts.normals.col(static_cast<Eigen::Index>(i)) = problem.nodes.normals.col(chosen[i]);
+    approach.col(static_cast<Eigen::Index>(i)) = problem.approach.col(chosen[i]);
   }
   std::string verify_reason;
   if (!chosen.empty()) {
@@ -239,8 +244,10 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
       for (size_t b = a + 1; b < chosen.size(); ++b)
         if (!grasp::ApproachPathsClear(contacts.positions.col(static_cast<Eigen::Index>(a)),
                                        contacts.normals.col(static_cast<Eigen::Index>(a)),
+                                       approach.col(static_cast<Eigen::Index>(a)),
                                        contacts.positions.col(static_cast<Eigen::Index>(b)),
                                        contacts.normals.col(static_cast<Eigen::Index>(b)),
+                                       approach.col(static_cast<Eigen::Index>(b)),
                                        p.fingertip)) {
           verify_reason = "the approach paths of fingers " + std::to_string(a) + " and " +
                           std::to_string(b) + " cross";
@@ -257,9 +264,10 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   j["grasp"] = g;
   const core::Pose X_OC = r.found ? r.X_CO.inverse() : core::Pose::Identity();
   j["contacts"] = {{"C", ContactsInFrame(core::Pose::Identity(), contacts.positions,
-                                         contacts.normals)},
-                   {"R", ContactsInFrame(ctx.X_RC, contacts.positions, contacts.normals)}};
-  if (r.found) j["contacts"]["O"] = ContactsInFrame(X_OC, contacts.positions, contacts.normals);
+                                         contacts.normals, approach)},
+                   {"R", ContactsInFrame(ctx.X_RC, contacts.positions, contacts.normals, approach)}};
+  if (r.found)
+    j["contacts"]["O"] = ContactsInFrame(X_OC, contacts.positions, contacts.normals, approach);
   // Quality with the full friction coefficient (closure at the planning one implies it).
   grasp::GraspProblem full_friction = problem;
   full_friction.mu = p.mu;

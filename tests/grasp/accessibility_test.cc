@@ -39,7 +39,8 @@ TEST(Accessibility, BoxOnTheBeltWithANeighbourMatchesTheGeometry) {
   np.spacing = 0.003;
   const core::SurfaceNodes nodes =
       Posed(datasets::SampleSurfaceNodes(datasets::MakeBox({s, s, s}), np), At(0, 0, s / 2));
-  const FingertipParams fp;
+  FingertipParams fp;
+  fp.max_tilt_deg = 0;  // straight along the normals: the analytic classes below
   const Accessibility a = ComputeAccessibility(access, object, nodes, fp);
   ASSERT_EQ(a.access.size(), static_cast<size_t>(nodes.positions.cols()));
   int checked = 0;
@@ -123,6 +124,35 @@ TEST(Accessibility, StartingInsideATallNeighbourIsBlocked) {
   scene.Cast(o, d, hits);
   ASSERT_EQ(hits[0].geometry, object);
   EXPECT_GT(hits[0].normal.dot(d.col(0)), 0.99f);
+}
+
+// Next to a neighbour 12 mm away (the fingertip fits, its straight path does not), a side node
+// near the top is reached from above (the approach tilted up), one low on the side is not.
+TEST(Accessibility, BlockedNodesAreTriedWithTheApproachTiltedUp) {
+  const double s = 0.04;
+  datasets::Raycaster scene;
+  AccessScene access{&scene, {}, 0.0};
+  access.belt_geometries.push_back(
+      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  scene.Add(datasets::MakeBox({s, s, s}), At(s + 0.012, 0, s / 2));
+  scene.Commit();
+  core::SurfaceNodes nodes;
+  nodes.positions.resize(3, 2);
+  nodes.normals.resize(3, 2);
+  nodes.positions.col(0) = Eigen::Vector3d(s / 2, 0, 0.038);
+  nodes.positions.col(1) = Eigen::Vector3d(s / 2, 0, 0.012);
+  nodes.normals.colwise() = Eigen::Vector3d::UnitX();
+  const Accessibility a = ComputeAccessibility(access, object, nodes);
+  EXPECT_EQ(ToString(a.access[0]), "reachable");
+  EXPECT_NEAR(a.approach.col(0).norm(), 1.0, 1e-12);
+  EXPECT_GT(a.approach(2, 0), 0.4);                     // tilted up ...
+  EXPECT_GE(a.approach.col(0).dot(nodes.normals.col(0)), 0.5 - 1e-9);  // ... at most 60 degrees
+  EXPECT_EQ(ToString(a.access[1]), "blocked_by_neighbour");
+  FingertipParams straight;
+  straight.max_tilt_deg = 0;
+  EXPECT_EQ(ToString(ComputeAccessibility(access, object, nodes, straight).access[0]),
+            "blocked_by_neighbour");
 }
 
 TEST(Accessibility, ApproachPathsOfTwoFingersMustNotCross) {

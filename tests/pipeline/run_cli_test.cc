@@ -72,7 +72,10 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
         const Eigen::Vector3d p_C = Vec(c["C"][k]["position"]);
         EXPECT_LT((X_RC * p_C - Vec(c["R"][k]["position"])).norm(), 1e-9);
         EXPECT_LT((X_CO * Vec(c["O"][k]["position"]) - p_C).norm(), 1e-9);
-        EXPECT_LT((Vec(c["C"][k]["approach"]) + Vec(c["C"][k]["normal"])).norm(), 1e-12);
+        // The fingertip comes in against the normal, or at most 60 degrees off it from above.
+        const Eigen::Vector3d approach = Vec(c["C"][k]["approach"]);
+        EXPECT_NEAR(approach.norm(), 1.0, 1e-9);
+        EXPECT_LE(approach.dot(Vec(c["C"][k]["normal"])), -0.5 + 1e-9);
         EXPECT_GT(p_C.z(), 0.0);  // above the belt
       }
       const json& a = o["accessibility"];
