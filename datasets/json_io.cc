@@ -29,6 +29,8 @@ void WriteJsonFile(const std::string& path, const json& j) {
   if (!f) throw core::InputError("cannot write '" + path + "'");
 }
 
+json VectorToJson(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
 json PoseToJson(const core::Pose& X) {
   json rows = json::array();
   for (int r = 0; r < 4; ++r)

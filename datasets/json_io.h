@@ -14,6 +14,9 @@ nlohmann::json ReadJsonFile(const std::string& path);
 /// Pretty-printed; "-" writes to standard output. @throws core::InputError if it cannot write.
 void WriteJsonFile(const std::string& path, const nlohmann::json& j);
 
+/// A vector as [x, y, z].
+nlohmann::json VectorToJson(const Eigen::Vector3d& v);
+
 /// A pose as a 4x4 row-major matrix (m).
 nlohmann::json PoseToJson(const core::Pose& X);
 /// @throws nlohmann::json::exception for a malformed matrix.

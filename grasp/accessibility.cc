@@ -1,12 +1,12 @@
 #include "grasp/accessibility.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <thread>
 
 #include "core/error.h"
+#include "core/process.h"
 #include "grasp/friction_cone.h"
 
 namespace stablegrasp::grasp {
@@ -132,7 +132,7 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
 Accessibility ComputeAccessibility(const AccessScene& scene, int object,
                                    const core::SurfaceNodes& nodes, const FingertipParams& p,
                                    bool object_is_proxy) {
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = core::Clock::now();
   core::ThrowInputErrorUnless(scene.scene != nullptr, "accessibility needs a scene");
   core::ThrowInputErrorUnless(p.radius > 0 && p.approach_distance > 0 && p.rim_rays >= 0 &&
                                   p.tilt_step_deg > 0 && p.max_tilt_deg >= 0 &&
@@ -187,8 +187,7 @@ Accessibility ComputeAccessibility(const AccessScene& scene, int object,
     pending = std::move(still);
   }
   for (const Access a : out.access) ++out.counts[static_cast<size_t>(a)];
-  out.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                    .count();
+  out.time_ms = core::MillisecondsSince(start);
   return out;
 }
 

@@ -114,6 +114,17 @@ json CalibrationToJson(const perception::CellCalibration& c,
   return j;
 }
 
+std::optional<core::Pose> ReadRobotBase(const std::string& path) {
+  if (path.empty()) return std::nullopt;
+  const nlohmann::json j = datasets::ReadJsonFile(path);  // names the file when missing or corrupt
+  if (!j.contains("X_RC")) return std::nullopt;
+  try {
+    return datasets::PoseFromJson(j["X_RC"]);
+  } catch (const nlohmann::json::exception& e) {
+    throw core::InputError("cell config '" + path + "' has a malformed X_RC: " + e.what());
+  }
+}
+
 perception::CellCalibration ReadCalibration(const std::string& path) {
   const json j = datasets::ReadJsonFile(path);
   perception::CellCalibration c;

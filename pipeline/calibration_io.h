@@ -32,6 +32,9 @@ nlohmann::json CalibrationToJson(const perception::CellCalibration& calibration,
                                  const std::optional<core::Pose>& X_RC = {});
 /// X_CK and intrinsics back from calibration.json. @throws core::InputError.
 perception::CellCalibration ReadCalibration(const std::string& path);
+/// The robot base X_RC from a cell config or calibration JSON, if it has one ("" gives none).
+/// @throws core::InputError for a missing or corrupt file or a malformed X_RC.
+std::optional<core::Pose> ReadRobotBase(const std::string& path);
 
 /// 8-bit grey image (any format OpenCV reads; colour is converted). @throws core::InputError.
 core::GrayImage ReadGrayImage(const std::string& path);

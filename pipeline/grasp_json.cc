@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "datasets/json_io.h"
 #include "grasp/friction_cone.h"
 
 namespace stablegrasp::pipeline {
@@ -9,7 +10,7 @@ namespace {
 
 using nlohmann::json;
 
-json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+constexpr auto Vec = datasets::VectorToJson;
 
 json Contacts(const grasp::GraspProblem& p, const grasp::Configuration& c,
               const grasp::FingerForces* forces) {

@@ -26,6 +26,18 @@ using nlohmann::json;
 using core::Clock;
 constexpr auto Ms = core::MillisecondsSince;
 
+std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X_KO,
+                   double seconds) {
+  std::ostringstream s;
+  s.precision(9);
+  s << scene << "," << im << "," << obj << "," << score << ",";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) s << (r || c ? " " : "") << X_KO.linear()(r, c);
+  s << "," << 1e3 * X_KO.translation().x() << " " << 1e3 * X_KO.translation().y() << " "
+    << 1e3 * X_KO.translation().z() << "," << seconds;
+  return s.str();
+}
+
 }  // namespace
 
 std::string DefaultCacheDir() {
@@ -50,16 +62,24 @@ LoadedModels LoadModels(const std::string& dir) {
   return out;
 }
 
-std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X_KO,
-                   double seconds) {
-  std::ostringstream s;
-  s.precision(9);
-  s << scene << "," << im << "," << obj << "," << score << ",";
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) s << (r || c ? " " : "") << X_KO.linear()(r, c);
-  s << "," << 1e3 * X_KO.translation().x() << " " << 1e3 * X_KO.translation().y() << " "
-    << 1e3 * X_KO.translation().z() << "," << seconds;
-  return s.str();
+std::string BopRows(const datasets::SceneView& view, const SceneLocalization& loc,
+                    const registration::ModelLibrary& library, const core::Pose& X_CK,
+                    double seconds) {
+  std::string out;
+  for (const LocalizedObject& o : loc.objects)
+    if (o.registration.found)
+      out += BopRow(view.scene_id, view.im_id, library.model(o.registration.model).obj_id,
+                    o.registration.score, X_CK.inverse() * o.registration.X_CO, seconds) +
+             "\n";
+  return out;
+}
+
+core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh) {
+  const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
+  core::Points3 pts(3, (mesh.vertices.cols() + step - 1) / step);
+  for (Eigen::Index i = 0, j = 0; i < mesh.vertices.cols(); i += step)
+    pts.col(j++) = mesh.vertices.col(i);
+  return pts;
 }
 
 SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
@@ -171,11 +191,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
         summary.objects_found += o.registration.found ? 1 : 0;
       }
       const double seconds = Ms(scene_start) / 1e3;
-      for (const LocalizedObject& o : loc.objects)
-        if (o.registration.found)
-          csv << BopRow(view.scene_id, view.im_id, library.model(o.registration.model).obj_id,
-                        o.registration.score, X_CK.inverse() * o.registration.X_CO, seconds)
-              << "\n";
+      csv << BopRows(view, loc, library, X_CK, seconds);
       j["objects"] = objects;
       j["timings_ms"] = {{"load", load_ms},
                          {"segment", loc.segment_ms},
@@ -286,10 +302,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       const auto it = models.find(gt.obj_id);
       if (it == models.end()) continue;
       const core::TriangleMesh& mesh = it->second.mesh;
-      const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
-      core::Points3 pts(3, (mesh.vertices.cols() + step - 1) / step);
-      for (Eigen::Index i = 0, j = 0; i < mesh.vertices.cols(); i += step)
-        pts.col(j++) = mesh.vertices.col(i);
+      const core::Points3 pts = PoseErrorPoints(mesh);
       double diameter = 0;
       for (Eigen::Index i = 0; i < pts.cols(); ++i)
         diameter = std::max(diameter, (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());

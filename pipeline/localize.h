@@ -76,9 +76,14 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
                                      const registration::ModelLibrary& library,
                                      const core::Pose& X_CK);
 
-/// One BOP19 CSV row (R row-major, t in mm, time in s).
-std::string BopRow(int scene_id, int im_id, int obj_id, double score, const core::Pose& X_KO,
-                   double seconds);
+/// The BOP19 CSV rows (scene_id,im_id,obj_id,score,R,t,time; R row-major, t in mm, time in s)
+/// of a scene's found objects, each ending in a newline.
+std::string BopRows(const datasets::SceneView& view, const SceneLocalization& localization,
+                    const registration::ModelLibrary& library, const core::Pose& X_CK,
+                    double seconds);
+
+/// About 1,500 of the mesh's vertices (every k-th): the points pose errors are computed over.
+core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh);
 
 /// Pose errors of an estimate against the truth, BOP definitions, over `points` of the model
 /// (object frame, m) with its symmetries.

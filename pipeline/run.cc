@@ -29,7 +29,7 @@ using nlohmann::json;
 using core::Clock;
 constexpr auto Ms = core::MillisecondsSince;
 
-json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+constexpr auto Vec = datasets::VectorToJson;
 
 /// Per model, what planning needs besides the library's surface samples.
 struct PlanningModel {
@@ -79,18 +79,6 @@ SceneCalibration CalibrateScene(const datasets::SceneView& view,
                 {"position_sigma_mm", 1e3 * c.position_sigma.norm()}};
   if (!c.reliable) out.report["warning"] = c.reason;
   return out;
-}
-
-/// Robot base in the cell from a cell config or calibration JSON ("X_RC"), if it has one.
-std::optional<core::Pose> ReadRobotBase(const std::string& path) {
-  if (path.empty()) return std::nullopt;
-  const json j = datasets::ReadJsonFile(path);
-  if (!j.contains("X_RC")) return std::nullopt;
-  try {
-    return datasets::PoseFromJson(j["X_RC"]);
-  } catch (const json::exception& e) {
-    throw core::InputError("'" + path + "' has a malformed X_RC: " + e.what());
-  }
 }
 
 core::Pose Translation(const Eigen::Vector3d& t) {
@@ -210,14 +198,9 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     outcome.time_ms = object.time_ms + Ms(start);
     return j;
   }
-  problem.nodes.positions.resize(3, static_cast<Eigen::Index>(reachable.size()));
-  problem.nodes.normals.resize(3, static_cast<Eigen::Index>(reachable.size()));
-  problem.approach.resize(3, static_cast<Eigen::Index>(reachable.size()));
-  for (size_t i = 0; i < reachable.size(); ++i) {
-    problem.nodes.positions.col(static_cast<Eigen::Index>(i)) = nodes_C.positions.col(reachable[i]);
-    problem.nodes.normals.col(static_cast<Eigen::Index>(i)) = nodes_C.normals.col(reachable[i]);
-    problem.approach.col(static_cast<Eigen::Index>(i)) = access.approach.col(reachable[i]);
-  }
+  problem.nodes.positions = nodes_C.positions(Eigen::all, reachable);
+  problem.nodes.normals = nodes_C.normals(Eigen::all, reachable);
+  problem.approach = access.approach(Eigen::all, reachable);
   const auto plan_start = Clock::now();
   const grasp::PlanResult plan = grasp::PlanGrasp(problem, p.planner);
   timings["plan"] = Ms(plan_start);
@@ -226,14 +209,12 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   const auto verify_start = Clock::now();
   const std::vector<int>& chosen = plan.best.nodes;
   core::SurfaceNodes contacts;
-  core::Points3 approach(3, static_cast<Eigen::Index>(chosen.size()));
-  contacts.positions.resize(3, static_cast<Eigen::Index>(chosen.size()));
-  contacts.normals.resize(3, static_cast<Eigen::Index>(chosen.size()));
-  for (size_t i = 0; i < chosen.size(); ++i) {
-    contacts.positions.col(static_cast<Eigen::Index>(i)) = problem.nodes.positions.col(chosen[i]);
-    contacts.normals.col(static_cast<Eigen::Index>(i)) = problem.nodes.normals.col(chosen[i]);
-    approach.col(static_cast<Eigen::Index>(i)) = problem.approach.col(chosen[i]);
-  }
+  contacts.positions = problem.nodes.positions(Eigen::all, chosen);
+  contacts.normals = problem.nodes.normals(Eigen::all, chosen);
+  const core::Points3 approach = problem.approach(Eigen::all, chosen);
+  // The contacts' indices among all the posed object's nodes (before the accessibility filter).
+  std::vector<int> object_nodes;
+  for (const int c : chosen) object_nodes.push_back(reachable[static_cast<size_t>(c)]);
   std::string verify_reason;
   if (!chosen.empty()) {
     const grasp::Accessibility again =
@@ -257,9 +238,6 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   timings["verify"] = Ms(verify_start);
   json g = GraspToJson(problem, plan, p.planner);
   g["frame"] = "C";
-  // Node indices of the posed object (all nodes, before the accessibility filter).
-  json object_nodes = json::array();
-  for (int c : chosen) object_nodes.push_back(reachable[static_cast<size_t>(c)]);
   g["object_nodes"] = object_nodes;
   j["grasp"] = g;
   const core::Pose X_OC = r.found ? r.X_CO.inverse() : core::Pose::Identity();
@@ -294,17 +272,17 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     const int obj_id = ctx.library->model(r.model).obj_id;
     const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
     const datasets::GroundTruth* truth = nullptr;
+    core::Pose X_CO_true = core::Pose::Identity();
     double nearest = 0.5 * ctx.library->model(r.model).diameter;
     for (const auto& gt : ctx.view->ground_truth) {
       if (gt.obj_id != obj_id || ctx.matched_truths->count(&gt) > 0) continue;
-      const core::Pose X_CO_true = gt.X_CO ? *gt.X_CO : ctx.X_CK * gt.X_KO;
-      const double d = (X_CO_true.translation() - r.X_CO.translation()).norm();
-      if (d < nearest) nearest = d, truth = &gt;
+      const core::Pose X = gt.X_CO ? *gt.X_CO : ctx.X_CK * gt.X_KO;
+      const double d = (X.translation() - r.X_CO.translation()).norm();
+      if (d < nearest) nearest = d, truth = &gt, X_CO_true = X;
     }
     json rob = {{"evaluated", truth != nullptr}};
     if (truth != nullptr) {
       ctx.matched_truths->insert(truth);  // one estimate per true object
-      const core::Pose X_CO_true = truth->X_CO ? *truth->X_CO : ctx.X_CK * truth->X_KO;
       const auto& model = ctx.models->prepared[static_cast<size_t>(r.model)].model;
       const PoseErrors e = ComparePoses(pm.error_points, model.symmetry, r.X_CO, X_CO_true);
       // The true pose among its symmetric equivalents that the estimate stands for.
@@ -316,17 +294,12 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
                          {"mssd_mm", e.mssd_mm}};
       if (!chosen.empty()) {
         grasp::GraspProblem at_truth = problem;
-        at_truth.nodes.positions.resize(3, static_cast<Eigen::Index>(chosen.size()));
-        at_truth.nodes.normals.resize(3, static_cast<Eigen::Index>(chosen.size()));
-        std::vector<int> all;
-        for (size_t i = 0; i < chosen.size(); ++i) {
-          const int node = reachable[static_cast<size_t>(chosen[i])];
-          at_truth.nodes.positions.col(static_cast<Eigen::Index>(i)) =
-              X_CO_truth * nodes_O.col(node);
-          at_truth.nodes.normals.col(static_cast<Eigen::Index>(i)) =
-              X_CO_truth.linear() * ctx.library->model(r.model).samples.normals.col(node);
-          all.push_back(static_cast<int>(i));
-        }
+        at_truth.nodes.positions = X_CO_truth * nodes_O(Eigen::all, object_nodes);
+        at_truth.nodes.normals =
+            X_CO_truth.linear() * ctx.library->model(r.model).samples.normals(Eigen::all, object_nodes);
+        at_truth.approach.resize(3, 0);
+        std::vector<int> all(chosen.size());
+        for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
         at_truth.center_of_mass = X_CO_truth * com_O;
         at_truth.torque_scale = plan.torque_scale;
         at_truth.mu = p.mu;
@@ -391,10 +364,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
     const auto& mesh = models.prepared[i].model.mesh;
     planning[i].center_of_mass_O = models.prepared[i].center_of_mass;
     planning[i].mass = p.density * std::abs(datasets::ComputeMassProperties(mesh).volume);
-    const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
-    planning[i].error_points.resize(3, (mesh.vertices.cols() + step - 1) / step);
-    for (Eigen::Index v = 0, k = 0; v < mesh.vertices.cols(); v += step)
-      planning[i].error_points.col(k++) = mesh.vertices.col(v);
+    planning[i].error_points = PoseErrorPoints(mesh);
   }
   std::optional<perception::CellCalibration> calibration;
   if (!p.calibration.empty()) calibration = ReadCalibration(p.calibration);
@@ -524,11 +494,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       }
       const double seconds = Ms(scene_start) / 1e3;
       timings["total"] = 1e3 * seconds;
-      for (const LocalizedObject& o : loc.objects)
-        if (o.registration.found)
-          csv << BopRow(view.scene_id, view.im_id, library.model(o.registration.model).obj_id,
-                        o.registration.score, cal.X_CK.inverse() * o.registration.X_CO, seconds)
-              << "\n";
+      csv << BopRows(view, loc, library, cal.X_CK, seconds);
       j["objects"] = objects;
       j["timings_ms"] = timings;
       // Counted once the scene is through, so a failed scene adds nothing half-way.

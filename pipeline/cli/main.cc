@@ -474,17 +474,7 @@ int main(int argc, char** argv) {
       const auto gray = sg::pipeline::ReadGrayImage(cal_image);
       const auto camera =
           sg::pipeline::ReadIntrinsics(cal_intrinsics, Eigen::Vector2i(gray.width, gray.height));
-      std::optional<sg::core::Pose> X_RC;
-      if (!cal_cell.empty()) {
-        const nlohmann::json cell =
-            sg::datasets::ReadJsonFile(cal_cell);  // names the file when missing or corrupt
-        try {
-          if (cell.contains("X_RC")) X_RC = sg::datasets::PoseFromJson(cell["X_RC"]);
-        } catch (const nlohmann::json::exception& e) {
-          throw sg::core::InputError("cell config '" + cal_cell +
-                                     "' has a malformed X_RC: " + e.what());
-        }
-      }
+      const std::optional<sg::core::Pose> X_RC = sg::pipeline::ReadRobotBase(cal_cell);
       const sg::perception::TagDetector detector(det_params);
       const auto detections = detector.Detect(gray);
       const auto c = sg::perception::CalibrateCell(detections, board, camera);
