@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 
 #include "core/error.h"
 
@@ -393,9 +394,15 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   constexpr int kMinPartPoints = 30;
   std::vector<PriorRegistration> found;
   perception::Cloud remaining = cluster;
+  // The registration of `remaining` as a whole, while it is current (the leftover report reuses
+  // it when no candidate explains more).
+  std::optional<PriorRegistration> remaining_whole;
   while (static_cast<int>(found.size()) < max_parts && remaining.size() >= kMinPartPoints) {
     std::vector<PriorRegistration> candidates;
-    if (!found.empty()) candidates.push_back(RegisterWithRestingPrior(remaining, library, obs, p));
+    if (!found.empty()) {
+      remaining_whole = RegisterWithRestingPrior(remaining, library, obs, p);
+      candidates.push_back(*remaining_whole);
+    }
     for (int k = 2; k <= max_parts; ++k) {
       if (remaining.size() < 2 * k * kMinPartPoints) break;
       for (const auto& idx : SplitTopView(remaining, k))
@@ -424,11 +431,13 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     if (best < 0) break;
     found.push_back(candidates[static_cast<size_t>(best)]);
     remaining = perception::Subset(remaining, best_rest);
+    remaining_whole.reset();
   }
   if (found.empty()) return {whole};
   if (remaining.size() >= kMinPartPoints &&
       remaining.size() > static_cast<int>(0.1 * cluster.size())) {
-    PriorRegistration rest = RegisterWithRestingPrior(remaining, library, obs, p);
+    PriorRegistration rest =
+        remaining_whole ? *remaining_whole : RegisterWithRestingPrior(remaining, library, obs, p);
     if (!rest.found)
       rest.reason = std::to_string(remaining.size()) + " of the cluster's points left unexplained (" +
                     rest.reason + ")";
