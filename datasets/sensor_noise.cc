@@ -11,6 +11,17 @@ double QuantizationStep(double z, double focal_px, const DepthNoiseParams& p) {
   return z * z / (focal_px * p.baseline * p.subpixel);
 }
 
+double DepthSigma(double z, double focal_px, const DepthNoiseParams& p) {
+  const double axial = AxialSigma(z);
+  const double step = p.quantize ? QuantizationStep(z, focal_px, p) : 0.0;
+  return std::sqrt(axial * axial + step * step / 12);
+}
+
+double LateralCentreWeight(const DepthNoiseParams& p) {
+  if (p.lateral_sigma_px <= 0) return 1;
+  return std::erf(0.5 / (p.lateral_sigma_px * std::sqrt(2.0)));  // P(|jitter| < 0.5 px)
+}
+
 core::DepthImage ApplyDepthNoise(const RenderedView& view, const core::CameraIntrinsics& k,
                                  const DepthNoiseParams& p, core::Rng& rng) {
   const core::DepthImage& in = view.depth;

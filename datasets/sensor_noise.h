@@ -25,6 +25,12 @@ double AxialSigma(double z);
 /// Quantisation step of the disparity at depth z (m).
 double QuantizationStep(double z, double focal_px, const DepthNoiseParams& params);
 
+/// Standard deviation of a depth sample at depth z: axial noise and quantisation (step / sqrt 12).
+double DepthSigma(double z, double focal_px, const DepthNoiseParams& params);
+/// Probability that a sample comes from its own pixel along one image axis (the lateral jitter,
+/// rounded, is 0); a neighbour on either side takes half of the rest (jitters of 2 px neglected).
+double LateralCentreWeight(const DepthNoiseParams& params);
+
 /// The scan a depth camera would return for `view`. Deterministic for a given generator state.
 core::DepthImage ApplyDepthNoise(const RenderedView& view, const core::CameraIntrinsics& camera,
                                  const DepthNoiseParams& params, core::Rng& rng);

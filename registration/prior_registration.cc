@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
-#include <optional>
 
 #include "core/error.h"
 
@@ -18,14 +17,82 @@ struct Hypothesis {
   double score{0};
 };
 
-/// Sum over points of max(0, 1 - d^2 / tau^2) with d the distance to the posed model.
+/// Sum over points of max(0, 1 - d^2 / tau^2) with d the distance to the posed model, over the
+/// point count. When the first third of the points (every third one) scores below `abandon`, the
+/// rest is skipped and that third's score returned: such a hypothesis is far behind anyway.
 double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose& X_CO,
-             double tau) {
+             double tau, double abandon = 0) {
   const core::Pose X_OC = X_CO.inverse();
   double s = 0, d2 = 0;
-  for (Eigen::Index i = 0; i < pts_C.cols(); ++i)
-    if (m.grid.Nearest(X_OC * pts_C.col(i), tau, &d2) >= 0) s += 1 - d2 / (tau * tau);
-  return s / static_cast<double>(pts_C.cols());
+  const Eigen::Index n = pts_C.cols();
+  for (Eigen::Index start = 0; start < 3; ++start) {
+    for (Eigen::Index i = start; i < n; i += 3)
+      if (m.grid.Nearest(X_OC * pts_C.col(i), tau, &d2) >= 0) s += 1 - d2 / (tau * tau);
+    if (start == 0 && abandon > 0) {
+      const double first = s / static_cast<double>((n + 2) / 3);
+      if (first < abandon) return first;
+    }
+  }
+  return s / static_cast<double>(n);
+}
+
+/// Grid hypotheses whose first third of the score points scores below this share of the best
+/// grid score so far are abandoned (they are cut at local_search_ratio anyway).
+constexpr double kAbandonShare = 0.5;
+
+/// Top-view size of points: the largest and the smallest extent over 18 directions (every 10
+/// degrees), each between the `trim` and 1 - `trim` quantiles of the projections.
+Eigen::Vector2d TopViewSize(const Eigen::Matrix2Xd& xy, double trim) {
+  const Eigen::Index n = xy.cols();
+  if (n == 0) return Eigen::Vector2d::Zero();
+  std::vector<double> proj(static_cast<size_t>(n));
+  const size_t lo = static_cast<size_t>(trim * static_cast<double>(n - 1));
+  const size_t hi = static_cast<size_t>((1 - trim) * static_cast<double>(n - 1));
+  double longest = 0, shortest = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 18; ++k) {
+    const double a = k * std::numbers::pi / 18;
+    const Eigen::Vector2d d(std::cos(a), std::sin(a));
+    for (Eigen::Index i = 0; i < n; ++i) proj[static_cast<size_t>(i)] = d.dot(xy.col(i));
+    double extent;
+    if (trim > 0) {
+      std::nth_element(proj.begin(), proj.begin() + static_cast<long>(lo), proj.end());
+      const double low = proj[lo];
+      std::nth_element(proj.begin(), proj.begin() + static_cast<long>(hi), proj.end());
+      extent = proj[hi] - low;
+    } else {
+      const auto [mn, mx] = std::minmax_element(proj.begin(), proj.end());
+      extent = *mx - *mn;
+    }
+    longest = std::max(longest, extent), shortest = std::min(shortest, extent);
+  }
+  return {longest, shortest};
+}
+
+/// m: how much larger than the part's footprint a cluster may look (rim pixels, lateral noise).
+constexpr double kSizeTolerance = 0.006;
+
+/// Model samples lower than this (m above the belt) are cut by the segmentation (min_height).
+constexpr double kVisibleMinHeight = 0.006;
+
+/// One point-to-plane step in x and y only (model normals, correspondences within 6 mm, the step
+/// at most 6 mm).
+void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO) {
+  const core::Pose X_OC = X_CO.inverse();
+  Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  double d2 = 0;
+  for (Eigen::Index i = 0; i < pts_C.cols(); ++i) {
+    const int j = m.grid.Nearest(X_OC * pts_C.col(i), 0.006, &d2);
+    if (j < 0) continue;
+    const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(j);
+    A += n.head<2>() * n.head<2>().transpose();
+    b += n.head<2>() * n.dot(pts_C.col(i) - X_CO * m.samples.positions.col(j));
+  }
+  A.diagonal().array() += 1e-3 * A.trace() + 1e-9;  // a flat top constrains nothing sideways
+  Eigen::Vector2d t = A.ldlt().solve(b);
+  if (!t.allFinite()) return;
+  if (t.norm() > 0.006) t *= 0.006 / t.norm();
+  X_CO.translation().head<2>() += t;
 }
 
 /// Point-to-plane ICP (model normals) with small-angle steps about the cluster's centroid. With
@@ -96,63 +163,137 @@ std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observati
 
 Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
                                const Observation& obs, const std::vector<int>& cluster_pixels,
-                               double tol, double agreement_width) {
+                               double tol, const datasets::DepthNoiseParams& sensor) {
   Verification v;
-  // The render covers the whole posed model: a model larger than the product it is placed on is
-  // contradicted where the belt is seen around that product.
+  // The render covers the whole posed model (and a margin of belt around it): a model larger than
+  // the product it is placed on is contradicted where the belt is seen around that product.
   const core::Pose pose_OK = X_CO.inverse() * obs.X_CK;  // X_OK: a macro of <unistd.h>
   const datasets::PixelBox box =
       datasets::ProjectedBox(obs.camera, pose_OK, m.samples.positions, 3, 4);
-  const int box_w = box.x1 - box.x0;
-  std::vector<uint8_t> covered(static_cast<size_t>(std::max(0, box_w * (box.y1 - box.y0))), 0);
-  std::vector<float> rendered_depth(covered.size(), 0.0f);
-  // Rays in the model's frame: the model's Embree scene is built once, at identity.
+  const int box_w = box.x1 - box.x0, box_h = box.y1 - box.y0;
+  const size_t area = static_cast<size_t>(std::max(0, box_w * box_h));
+  std::vector<uint8_t> covered(area, 0), in_cluster(area, 0);
+  // Predicted depth: the model where it is seen, else the belt (z = 0 in the cell).
+  std::vector<float> predicted(area, 0.0f), belt(area, 0.0f);
   datasets::CastPixelBox(*m.caster, obs.camera, pose_OK, box,
                          [&](int x, int y, const datasets::RayHit& h) {
                            const size_t k = static_cast<size_t>((y - box.y0) * box_w + x - box.x0);
                            covered[k] = 1;
-                           rendered_depth[k] = static_cast<float>(h.distance);
+                           predicted[k] = static_cast<float>(h.distance);
                          });
-  // Agreement over the silhouette's interior: a rim pixel mixes the part and what lies behind it
-  // in any depth sensor (and a thin part is mostly rim), so it neither explains nor contradicts.
-  int agree = 0, through = 0;
-  double agreement = 0;
-  const int box_h = box.y1 - box.y0;
+  const Eigen::Matrix3d R_CK = obs.X_CK.linear();
+  const double camera_height = obs.X_CK.translation().z();
   for (int by = 0; by < box_h; ++by)
     for (int bx = 0; bx < box_w; ++bx) {
       const size_t k = static_cast<size_t>(by * box_w + bx);
-      if (!covered[k]) continue;
-      const bool rim = bx == 0 || by == 0 || bx == box_w - 1 || by == box_h - 1 ||
-                       !covered[k - 1] || !covered[k + 1] ||
-                       !covered[k - static_cast<size_t>(box_w)] ||
-                       !covered[k + static_cast<size_t>(box_w)];
-      if (rim) continue;
-      ++v.rendered;
-      const double z_obs = obs.depth->at(box.x0 + bx, box.y0 + by);
-      if (z_obs <= 0) continue;  // no return: neither
-      const double residual = z_obs - rendered_depth[k];
-      if (std::abs(residual) <= tol) {
-        ++agree;
-        const double a = residual / agreement_width;
-        agreement += std::max(0.0, 1 - a * a);
-      } else if (residual > tol) {
-        ++through;
-      }
+      const double down = (R_CK * obs.camera.Ray(Eigen::Vector2d(box.x0 + bx, box.y0 + by))).z();
+      belt[k] = down < -1e-9 ? static_cast<float>(camera_height / -down) : 1e3f;
+      if (!covered[k]) predicted[k] = belt[k];
     }
-  if (v.rendered > 0) {
-    v.explained = static_cast<double>(agree) / v.rendered;
-    v.agreement = agreement / v.rendered;
-    v.contradicted = static_cast<double>(through) / v.rendered;
-  }
   int missed = 0;
   for (const int pixel : cluster_pixels) {
     const int x = pixel % obs.camera.width, y = pixel / obs.camera.width;
     const bool inside = x >= box.x0 && x < box.x1 && y >= box.y0 && y < box.y1;
-    missed += inside && covered[static_cast<size_t>((y - box.y0) * box_w + x - box.x0)] ? 0 : 1;
+    const size_t k = static_cast<size_t>((y - box.y0) * box_w + x - box.x0);
+    if (inside) in_cluster[k] = 1;
+    missed += inside && covered[k] ? 0 : 1;
   }
-  if (!cluster_pixels.empty())
-    v.missed = static_cast<double>(missed) / static_cast<double>(cluster_pixels.size());
+  // Lateral jitter: a pixel's sample comes from itself or a 4- or 8-neighbour with these weights.
+  const double w0 = datasets::LateralCentreWeight(sensor), w1 = (1 - w0) / 2;
+  const double w[3] = {w1, w0, w1};
+  constexpr double kCap = 9;  // (3 sigma)^2: the cost of a pixel the prediction cannot explain
+  auto cost = [&](double z_obs, double z_pred, double sigma) {
+    const double q = (z_obs - z_pred) / sigma;
+    return std::min(q * q, kCap);
+  };
+  int agree = 0, through = 0;
+  double gain = 0;
+  for (int by = 0; by < box_h; ++by)
+    for (int bx = 0; bx < box_w; ++bx) {
+      const size_t k = static_cast<size_t>(by * box_w + bx);
+      const bool border = bx == 0 || by == 0 || bx == box_w - 1 || by == box_h - 1;
+      const double z_obs = obs.depth->at(box.x0 + bx, box.y0 + by);
+      // Likelihood against the bare belt, over pixels whose neighbourhood the model touches.
+      if (!border && z_obs > 0) {
+        bool near_model = false;
+        float lo = predicted[k], hi = predicted[k];
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const size_t j = static_cast<size_t>((by + dy) * box_w + bx + dx);
+            near_model |= covered[j] != 0;
+            lo = std::min(lo, predicted[j]), hi = std::max(hi, predicted[j]);
+          }
+        if (near_model) {
+          const double sigma = datasets::DepthSigma(predicted[k], obs.camera.fx, sensor);
+          // Seen nearer than every prediction and not the cluster's: something else occludes it.
+          const bool occluded = !in_cluster[k] && z_obs < lo - 3 * sigma;
+          double cost_model = 0;
+          if (occluded) {
+          } else if (hi - lo < 0.5 * sigma) {  // flat neighbourhood: the jitter changes nothing
+            cost_model = cost(z_obs, predicted[k], sigma);
+          } else {
+            double p = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) {
+                const double q =
+                    (z_obs - predicted[static_cast<size_t>((by + dy) * box_w + bx + dx)]) / sigma;
+                p += w[dy + 1] * w[dx + 1] * std::exp(-0.5 * q * q);
+              }
+            cost_model = std::min(-2 * std::log(std::max(p, 1e-300)), kCap);
+          }
+          const bool belt_occluded = !in_cluster[k] && z_obs < belt[k] - 3 * sigma;
+          gain += (belt_occluded ? 0 : cost(z_obs, belt[k], sigma)) - cost_model;
+        }
+      }
+      // Explained and contradicted over the silhouette's interior (a thin part is mostly rim).
+      if (!covered[k] || border || !covered[k - 1] || !covered[k + 1] ||
+          !covered[k - static_cast<size_t>(box_w)] || !covered[k + static_cast<size_t>(box_w)])
+        continue;
+      ++v.rendered;
+      if (z_obs <= 0) continue;  // no return: neither
+      const double residual = z_obs - predicted[k];
+      if (std::abs(residual) <= tol) ++agree;
+      else if (residual > tol) ++through;
+    }
+  if (v.rendered > 0) {
+    v.explained = static_cast<double>(agree) / v.rendered;
+    v.contradicted = static_cast<double>(through) / v.rendered;
+  }
+  if (!cluster_pixels.empty()) {
+    const double n = static_cast<double>(cluster_pixels.size());
+    v.missed = missed / n;
+    v.likelihood = gain / (kCap * n);
+  }
   return v;
+}
+
+core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation& obs,
+                         const std::vector<int>& pixels, const Eigen::Vector3d& centre,
+                         const datasets::DepthNoiseParams& sensor) {
+  double best = VerifyByRendering(m, X, obs, pixels, 0.006, sensor).likelihood;
+  double step = 0.002, angle = 2 * std::numbers::pi / 180;
+  for (int level = 0; level < 4; ++level, step /= 2, angle /= 2) {
+    bool improved = true;
+    for (int round = 0; improved && round < 6; ++round) {
+      improved = false;
+      for (int d = 0; d < 6; ++d) {  // +-x, +-y, +-yaw
+        const double sign = d % 2 == 0 ? 1 : -1;
+        core::Pose dX = core::Pose::Identity();
+        if (d < 2) {
+          dX.translation().x() = sign * step;
+        } else if (d < 4) {
+          dX.translation().y() = sign * step;
+        } else {
+          dX.linear() = Eigen::AngleAxisd(sign * angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+          dX.translation() = centre - dX.linear() * centre;
+        }
+        const core::Pose Y = dX * X;
+        const double l = VerifyByRendering(m, Y, obs, pixels, 0.006, sensor).likelihood;
+        if (l > best) best = l, X = Y, improved = true;
+      }
+    }
+  }
+  return X;
 }
 
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
@@ -172,6 +313,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   core::Points3 sample(3, (cluster.size() + stride - 1) / stride);
   for (int i = 0, j = 0; i < cluster.size(); i += stride) sample.col(j++) = cluster.points.col(i);
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
+  const Eigen::Vector3d view_dir =
+      (obs.X_CK.translation() - cluster.points.rowwise().mean()).normalized();
   std::vector<double> heights(static_cast<size_t>(cluster.size()));
   for (int i = 0; i < cluster.size(); ++i) heights[static_cast<size_t>(i)] = cluster.points(2, i);
   std::nth_element(heights.begin(),
@@ -179,6 +322,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   const double cluster_top =
       heights[static_cast<size_t>(0.98 * (heights.size() - 1))];  // robust to outliers
 
+  const Eigen::Vector2d cluster_size = TopViewSize(cluster.points.topRows<2>(), 0.01);
   const std::vector<int> pixels = ClusterPixels(cluster, obs);
   // ICP of every hypothesis on at most icp_points points; the chosen pose is polished on all.
   const int icp_stride = std::max(1, cluster.size() / std::max(1, p.icp_points));
@@ -199,15 +343,14 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         ++inliers, sse += d2;
     e.fitness = static_cast<double>(inliers) / cluster.size();
     e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-    const Verification ver = VerifyByRendering(m, X, obs, pixels);
+    const Verification ver = VerifyByRendering(m, X, obs, pixels, 0.006, p.sensor);
     e.explained = ver.explained, e.contradicted = ver.contradicted, e.missed = ver.missed;
-    e.score = e.fitness * ver.agreement * (1 - ver.contradicted) * (1 - ver.missed);
+    e.score = ver.likelihood;
     return e;
   };
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
-  double best = -std::numeric_limits<double>::infinity();
   std::vector<std::vector<Hypothesis>> model_hyps(static_cast<size_t>(library.size()));
-  double best_coarse = 0;
+  double best_coarse = 0, best_raw = 0;
   for (int mi = 0; mi < library.size(); ++mi) {
     const LibraryModel& m = library.model(mi);
     std::vector<Hypothesis> hyps;
@@ -217,22 +360,40 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       // Height prior: the part's top in this resting pose must match the cluster's top.
       const double top = (rest.R_CO * m.samples.positions).row(2).maxCoeff() + rest.height;
       if (std::abs(top - cluster_top) > p.max_height_difference) continue;
-      // Centroid (xy) of the model's upward-facing samples at yaw 0; a yaw only turns it, since
-      // turning about z changes no normal's z.
+      // The model's samples the camera may see in this resting pose: above the segmentation's
+      // height cut (kVisibleMinHeight); which of them face the camera depends on the yaw.
       const core::Pose X0 = datasets::PlaceOnPlane(rest, 0, 0, 0);
-      Eigen::Vector2d visible0 = Eigen::Vector2d::Zero();
-      int count = 0;
-      for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 3)
-        if ((X0.linear() * m.samples.normals.col(i)).z() > 0.3)
-          visible0 += (X0 * m.samples.positions.col(i)).head<2>(), ++count;
-      if (count == 0) continue;
-      visible0 /= count;
+      core::Points3 seen_p(3, m.samples.positions.cols()), seen_n(3, m.samples.positions.cols());
+      Eigen::Matrix2Xd footprint(2, (m.samples.positions.cols() + 2) / 3);
+      int seen = 0, all = 0;
+      for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 3) {
+        const Eigen::Vector3d q = X0 * m.samples.positions.col(i);
+        footprint.col(all++) = q.head<2>();
+        if (q.z() < kVisibleMinHeight) continue;
+        seen_p.col(seen) = q, seen_n.col(seen) = X0.linear() * m.samples.normals.col(i), ++seen;
+      }
+      if (seen == 0) continue;
+      // Size prior: a cluster longer or wider (top view) than the part lying so is not this part
+      // (a cluster may be smaller: occluded, or a fragment of it).
+      const Eigen::Vector2d model_size = TopViewSize(footprint.leftCols(all), 0);
+      if (cluster_size.x() > model_size.x() + kSizeTolerance ||
+          cluster_size.y() > model_size.y() + kSizeTolerance)
+        continue;
       for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
         const double a = yaw * std::numbers::pi / 180;
         core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, a);
-        // Put that centroid over the cluster's centroid.
-        X.translation().head<2>() += centroid - Eigen::Rotation2Dd(a) * visible0;
-        hyps.push_back({r, yaw, X, Score(sample, m, X, p.inlier_distance)});
+        // Put the centroid of the samples facing the camera (at yaw 0, the view turned back by
+        // the yaw) over the cluster's centroid.
+        const Eigen::Vector3d view = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitZ()) * view_dir;
+        Eigen::Vector2d facing = Eigen::Vector2d::Zero();
+        int count = 0;
+        for (int i = 0; i < seen; ++i)
+          if (seen_n.col(i).dot(view) > 0.05) facing += seen_p.col(i).head<2>(), ++count;
+        if (count == 0) continue;
+        X.translation().head<2>() += centroid - Eigen::Rotation2Dd(a) * (facing / count);
+        for (int it = 0; it < p.coarse_shift_iterations; ++it) ShiftXY(sample, m, X);
+        hyps.push_back({r, yaw, X, Score(sample, m, X, p.inlier_distance, kAbandonShare * best_raw)});
+        best_raw = std::max(best_raw, hyps.back().score);
       }
     }
     // Diversity: the best yaw of each resting pose first, then the next best yaws at least
@@ -255,11 +416,15 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         kept.push_back(h);
     }
     hyps = std::move(kept);
-    // The centroid placement is off along the axis of a lying part seen obliquely: search a small
-    // grid of shifts for each kept hypothesis before ICP.
-    const int keep = std::min<int>(p.refine_candidates, static_cast<int>(hyps.size()));
-    for (int h = 0; h < keep; ++h) {
-      Hypothesis& hyp = hyps[static_cast<size_t>(h)];
+    hyps.resize(std::min(hyps.size(), static_cast<size_t>(p.refine_candidates)));
+    model_hyps[static_cast<size_t>(mi)] = std::move(hyps);
+  }
+  // The grid placement is off by up to half a yaw step and a few millimetres: search finer yaws and
+  // a small grid of shifts for each kept hypothesis that is not far behind the best of any model.
+  for (int mi = 0; mi < library.size(); ++mi) {
+    const LibraryModel& m = library.model(mi);
+    for (Hypothesis& hyp : model_hyps[static_cast<size_t>(mi)]) {
+      if (hyp.score < p.local_search_ratio * best_raw) continue;
       // The yaw to within a quarter of the grid step (turning about the cluster's centroid).
       for (double dyaw = p.yaw_step_deg / 2; dyaw >= p.yaw_step_deg / 4; dyaw /= 2) {
         const core::Pose start = hyp.X_CO;
@@ -290,39 +455,52 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
             if (score > hyp.score) hyp.score = score, hyp.X_CO = X;
           }
       }
+      best_coarse = std::max(best_coarse, hyp.score);
     }
-    hyps.resize(static_cast<size_t>(keep));
-    for (const Hypothesis& h : hyps) best_coarse = std::max(best_coarse, h.score);
-    model_hyps[static_cast<size_t>(mi)] = std::move(hyps);
   }
   // Only hypotheses that score near the best of all models before ICP are refined.
+  struct Refined {
+    double key{0};  ///< Score plus the resting pose's prior.
+    PriorRegistration result;
+  };
+  std::vector<Refined> refined;
   for (int mi = 0; mi < library.size(); ++mi) {
     const LibraryModel& m = library.model(mi);
-    const std::vector<Hypothesis>& hyps = model_hyps[static_cast<size_t>(mi)];
-    for (size_t h = 0; h < hyps.size(); ++h) {
-      if (hyps[h].score < p.refine_score_ratio * best_coarse) continue;
-      const core::Pose X =
-          Icp(icp_points, m, hyps[h].X_CO, p.inlier_distance, p.icp_iterations, p.planar_icp);
-      const PriorRegistration e = evaluate(mi, X);
-      const double score = e.score;
-      best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], score);
+    for (const Hypothesis& hyp : model_hyps[static_cast<size_t>(mi)]) {
+      if (hyp.score < p.refine_score_ratio * best_coarse) continue;
+      PriorRegistration e = evaluate(
+          mi, Icp(icp_points, m, hyp.X_CO, p.inlier_distance, p.icp_iterations, p.planar_icp));
+      e.resting_pose = hyp.rest;
+      best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], e.score);
       // The resting pose's probability breaks near-ties: views that fit about equally well are
       // told apart by how often the part lies that way.
-      const double key =
-          score + p.rest_prior_weight *
-                      std::log(std::max(1e-4, m.resting_poses[static_cast<size_t>(hyps[h].rest)].probability));
-      if (key > best) {
-        best = key;
-        out = e;
-        out.resting_pose = hyps[h].rest;
-      }
+      const double prior =
+          p.rest_prior_weight *
+          std::log(std::max(1e-4, m.resting_poses[static_cast<size_t>(hyp.rest)].probability));
+      refined.push_back({e.score + prior, std::move(e)});
     }
   }
-  if (out.model >= 0 && icp_stride > 1) {  // polish on every point
-    const int rest = out.resting_pose;
-    out = evaluate(out.model, Icp(cluster.points, library.model(out.model), out.X_CO,
-                                  p.inlier_distance, p.icp_iterations, p.planar_icp));
-    out.resting_pose = rest;
+  std::sort(refined.begin(), refined.end(),
+            [](const Refined& a, const Refined& b) { return a.key > b.key; });
+  // The best few: polished by ICP on every point, then on the image; the best after that wins.
+  const size_t finalists =
+      std::min(refined.size(), static_cast<size_t>(std::max(1, p.image_refine_candidates)));
+  double best = -std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < finalists; ++k) {
+    const PriorRegistration& c = refined[k].result;
+    const LibraryModel& m = library.model(c.model);
+    core::Pose X = c.X_CO;
+    if (icp_stride > 1)
+      X = Icp(cluster.points, m, X, p.inlier_distance, p.icp_iterations, p.planar_icp);
+    if (p.image_refine_candidates > 0)
+      X = RefineOnImage(m, X, obs, pixels, Eigen::Vector3d(centroid.x(), centroid.y(), 0),
+                        p.sensor);
+    PriorRegistration e = evaluate(c.model, X);
+    e.resting_pose = c.resting_pose;
+    best_score[static_cast<size_t>(c.model)] =
+        std::max(best_score[static_cast<size_t>(c.model)], e.score);
+    const double key = e.score + (refined[k].key - c.score);
+    if (key > best) best = key, out = std::move(e);
   }
   for (int mi = 0; mi < library.size(); ++mi)
     if (mi != out.model)
@@ -390,54 +568,72 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   if (whole.found) return {whole};
   // Several products: register the best one, remove the points it explains, go on with the rest.
   // A model placed at the centroid of two products fits neither, so the candidates for the next
-  // product come from the remaining points and from their top-view k-means parts.
+  // product come from the remaining points and from their top-view k-means parts. Candidates skip
+  // the image refinement (there are up to 20 per product); the chosen one's points get it.
   constexpr int kMinPartPoints = 30;
+  // The candidates' search is narrower (fewer resting poses, hypotheses and ICP points): it only
+  // has to tell which part is a product. On seeds 22 and 32 this kept recall and cut the time by
+  // 2.5x.
+  PriorRegistrationParams quick = p;
+  quick.image_refine_candidates = 0;
+  quick.refine_candidates = std::min(p.refine_candidates, 4);
+  quick.max_resting_poses = std::min(p.max_resting_poses, 8);
+  quick.coarse_shift_iterations = 0;
+  quick.icp_points = std::min(p.icp_points, 200);
   std::vector<PriorRegistration> found;
   perception::Cloud remaining = cluster;
-  // The registration of `remaining` as a whole, while it is current (the leftover report reuses
-  // it when no candidate explains more).
-  std::optional<PriorRegistration> remaining_whole;
+  auto unexplained = [&](const PriorRegistration& r) {
+    const core::Pose X_OC = r.X_CO.inverse();
+    std::vector<int> rest;
+    double d2 = 0;
+    for (int i = 0; i < remaining.size(); ++i)
+      if (library.model(r.model).grid.Nearest(X_OC * remaining.points.col(i),
+                                              1.5 * p.inlier_distance, &d2) < 0)
+        rest.push_back(i);
+    return rest;
+  };
   while (static_cast<int>(found.size()) < max_parts && remaining.size() >= kMinPartPoints) {
     std::vector<PriorRegistration> candidates;
+    std::vector<std::vector<int>> candidate_points;  // indices into `remaining`; empty: all
     if (!found.empty()) {
-      remaining_whole = RegisterWithRestingPrior(remaining, library, obs, p);
-      candidates.push_back(*remaining_whole);
+      candidates.push_back(RegisterWithRestingPrior(remaining, library, obs, quick));
+      candidate_points.emplace_back();
     }
     for (int k = 2; k <= max_parts; ++k) {
       if (remaining.size() < 2 * k * kMinPartPoints) break;
-      for (const auto& idx : SplitTopView(remaining, k))
-        if (static_cast<int>(idx.size()) >= kMinPartPoints)
+      for (auto& idx : SplitTopView(remaining, k))
+        if (static_cast<int>(idx.size()) >= kMinPartPoints) {
           candidates.push_back(
-              RegisterWithRestingPrior(perception::Subset(remaining, idx), library, obs, p));
+              RegisterWithRestingPrior(perception::Subset(remaining, idx), library, obs, quick));
+          candidate_points.push_back(std::move(idx));
+        }
     }
     // The candidate that explains the most of the remaining points with a verified pose.
     int best = -1;
-    std::vector<int> best_rest;
     double best_key = 0;
     for (size_t c = 0; c < candidates.size(); ++c) {
       if (!candidates[c].found) continue;
-      const LibraryModel& m = library.model(candidates[c].model);
-      const core::Pose X_OC = candidates[c].X_CO.inverse();
-      std::vector<int> rest;
-      double d2 = 0;
-      for (int i = 0; i < remaining.size(); ++i)
-        if (m.grid.Nearest(X_OC * remaining.points.col(i), 1.5 * p.inlier_distance, &d2) < 0)
-          rest.push_back(i);
-      const double explained =
-          static_cast<double>(remaining.size()) - static_cast<double>(rest.size());
+      const double explained = static_cast<double>(remaining.size()) -
+                               static_cast<double>(unexplained(candidates[c]).size());
       const double key = explained * candidates[c].score;
-      if (key > best_key) best_key = key, best = static_cast<int>(c), best_rest = std::move(rest);
+      if (key > best_key) best_key = key, best = static_cast<int>(c);
     }
     if (best < 0) break;
-    found.push_back(candidates[static_cast<size_t>(best)]);
-    remaining = perception::Subset(remaining, best_rest);
-    remaining_whole.reset();
+    PriorRegistration chosen = candidates[static_cast<size_t>(best)];
+    const std::vector<int>& idx = candidate_points[static_cast<size_t>(best)];
+    if (p.image_refine_candidates > 0) {
+      const PriorRegistration again = RegisterWithRestingPrior(
+          idx.empty() ? remaining : perception::Subset(remaining, idx), library, obs, p);
+      if (again.found) chosen = again;
+    }
+    const std::vector<int> rest = unexplained(chosen);
+    found.push_back(std::move(chosen));
+    remaining = perception::Subset(remaining, rest);
   }
   if (found.empty()) return {whole};
   if (remaining.size() >= kMinPartPoints &&
       remaining.size() > static_cast<int>(0.1 * cluster.size())) {
-    PriorRegistration rest =
-        remaining_whole ? *remaining_whole : RegisterWithRestingPrior(remaining, library, obs, p);
+    PriorRegistration rest = RegisterWithRestingPrior(remaining, library, obs, p);
     if (!rest.found)
       rest.reason = std::to_string(remaining.size()) + " of the cluster's points left unexplained (" +
                     rest.reason + ")";

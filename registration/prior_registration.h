@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "datasets/sensor_noise.h"
 #include "perception/point_cloud.h"
 #include "registration/model_library.h"
 
@@ -12,31 +13,47 @@ namespace stablegrasp::registration {
 
 struct PriorRegistrationParams {
   double yaw_step_deg{12};  ///< Yaw grid of the coarse search (refined to a quarter step).
-  int max_resting_poses{8};   ///< Most probable resting poses tried per model.
+  /// Most probable resting poses tried per model. All of them by default: a smooth part (a blob)
+  /// has dozens, and the 8 most probable of blob-b cover only half of how it lands (recall on
+  /// seed 41 95.7 -> 98.9 %).
+  int max_resting_poses{64};
   /// m: a resting pose whose top differs from the cluster's (98th percentile) top by more is not
   /// tried (it cannot be the product; a partly occluded top only lowers the cluster's).
   double max_height_difference{0.008};
   int score_points{150};  ///< Cluster points used for the coarse score.
   double inlier_distance{
       0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
+  /// Point-to-plane steps in x and y that align each coarse hypothesis before it is scored (its
+  /// first placement puts the centroid of the model's camera-facing samples on the cluster's).
+  int coarse_shift_iterations{1};
   int icp_iterations{25};
   /// ICP moves only x, y and the yaw, keeping the resting pose (products lie on the belt); false
   /// frees all six degrees of freedom.
   bool planar_icp{true};
   /// Weight of log(resting-pose probability) added to the score when choosing among hypotheses.
   double rest_prior_weight{0.01};
-  int refine_candidates{6};         ///< Hypotheses (poses) refined per model ...
-  double min_yaw_separation_deg{30};
+  int refine_candidates{10};  ///< Hypotheses (poses) refined by ICP per model: the best yaw of
+                              ///< each resting pose first, then other yaws ...
+  double min_yaw_separation_deg{30};  ///< ... at least this far from one of the same rest.
   /// Hypotheses whose coarse score is below this share of the best one (of any model) skip ICP.
-  double refine_score_ratio{0.7};  ///< ... of which two of one resting pose differ this much.      ///< Resting poses (best yaw each) refined per model.
+  double refine_score_ratio{0.7};
+  /// Kept hypotheses whose grid score is below this share of the best one (of any model) skip the
+  /// local search of yaw and shift (and so ICP). 0.6 to 0.8 gave the same recall on five seeds.
+  double local_search_ratio{0.7};
   double shift_step{0.004};  ///< m, finest xy shift tried around the centroid placement ...
   int shift_levels{2};  ///< ... in this many levels from shift_step x 2^(levels-1) down, 3 x 3 each.
-  int icp_points{400};  ///< Cluster points each hypothesis's ICP uses (the chosen one: all).
+  int icp_points{400};  ///< Cluster points each hypothesis's ICP uses (the best ones: all).
+  /// The best hypotheses after ICP (of any model) that are polished on all points and then
+  /// refined on the image (x, y, yaw by pattern search on VerifyByRendering's likelihood); the
+  /// best of them after that wins. 0: the best after ICP wins, polished by ICP only.
+  int image_refine_candidates{3};
   double min_fitness{0.8};       ///< Below this inlier share the cluster is "unknown" ...
   double min_explained{0.7};     ///< ... or the render explains less ...
   double max_contradicted{0.1};  ///< ... or contradicts more ...
   double max_missed{0.2};        ///< ... or leaves more of the cluster's pixels uncovered.
   double max_rmse{0.003};        ///< m, likewise for the inlier RMSE.
+  /// The depth sensor the likelihood assumes (noise sigma, lateral jitter); Kinect-like.
+  datasets::DepthNoiseParams sensor;
 };
 
 /// The scan the cluster came from, for verification by rendering.
@@ -57,23 +74,25 @@ struct PriorRegistration {
   double contradicted{0};  ///< Likewise.
   double missed{0};        ///< Likewise.
   double rmse{0};          ///< m, of those inliers.
-  double score{0};
+  double score{0};            ///< The likelihood of the verification (Verification::likelihood).
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
 };
 
 /// Registers `cluster_C` (cell frame, belt at z = 0) to every library model. A pose must explain
 /// the cluster (fitness), and the rendered model must agree with the observed depth (explained)
-/// without being seen through (contradicted) and cover the cluster's pixels (missed); the score is
-/// fitness x agreement x (1 - contradicted) x (1 - missed).
+/// without being seen through (contradicted) and cover the cluster's pixels (missed). Among the
+/// poses, the one with the highest likelihood score (Verification::likelihood) wins.
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C,
                                            const ModelLibrary& library,
                                            const Observation& observation,
                                            const PriorRegistrationParams& params = {});
 
 /// Registers a cluster that may hold several touching products: the whole cluster first; when no
-/// model explains it, it is split in the top view (k-means, k = 2 .. max_parts, farthest-point
-/// seeds) and the split whose parts are all found with the best total score is kept. Returns one
-/// result per product (a single not-found result when nothing fits).
+/// model explains it, the product that explains most of its points is taken (candidates: the
+/// remaining points as a whole and their top-view k-means parts, k = 2 .. max_parts, registered
+/// without image refinement; the winner's points are registered again with it), its points are
+/// removed and the rest goes on. Returns one result per product (a single not-found result when
+/// nothing fits).
 std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster_C,
                                                 const ModelLibrary& library,
                                                 const Observation& observation,
@@ -83,23 +102,34 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
 /// Renders the whole posed model from the camera and compares with the observed depth: `explained`
 /// is the share of rendered pixels whose observed depth agrees (within `tolerance`), `contradicted`
 /// the share where the camera sees through the model (observed depth farther by more than the
-/// tolerance). Occluded pixels (observed nearer) count as neither. `missed` is the share of the
+/// tolerance). Occluded pixels (observed nearer) count as neither. Both are over the silhouette's
+/// interior: a rim pixel mixes the part and what lies behind it. `missed` is the share of the
 /// cluster's own pixels that the model does not cover (a model too small for the product).
 struct Verification {
   double explained{0};
   double contradicted{0};
   double missed{0};
-  /// Mean over rendered pixels of max(0, 1 - (residual / agreement_width)^2) where the depth
-  /// agrees, 0 elsewhere: like `explained`, but a pose a few millimetres off scores less than an
-  /// exact one. The width (3 mm, about 1.5 sigma of the sensor at 1 m) measured better than the
-  /// 6 mm tolerance itself on seeds 21 and 31 (recall 91.4 -> 92.9 %, 90.8 -> 92.3 %).
-  double agreement{0};
+  /// How much better the posed model explains the depth than the bare belt, per pixel of the
+  /// cluster, rims included. Each pixel near the model costs min(-2 log p, 9), p the sensor's
+  /// likelihood of its depth: Gaussian with DepthSigma around the depth predicted at the pixel or,
+  /// through the lateral jitter, at a neighbour (the model where it is seen, else the belt).
+  /// Pixels not of the cluster seen nearer than every prediction are occluded by something else
+  /// and cost nothing. The score is the summed cost saving over 9 x cluster pixels: 1 is
+  /// unreachable (noise), a good pose scores about 0.8, a wrong one less, the bare belt 0.
+  double likelihood{0};
   int rendered{0};
 };
 Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO,
                                const Observation& observation,
                                const std::vector<int>& cluster_pixels, double tolerance = 0.006,
-                               double agreement_width = 0.003);
+                               const datasets::DepthNoiseParams& sensor = {});
+
+/// Refines a pose in x, y and the yaw (about `centre_C`) by pattern search on the likelihood of
+/// VerifyByRendering, in steps from 2 mm and 2 degrees down to a quarter millimetre and degree.
+/// Depth-only ICP leaves a flat-topped part's outline loosely aligned; the silhouette settles it.
+core::Pose RefineOnImage(const LibraryModel& model, core::Pose X_CO, const Observation& observation,
+                         const std::vector<int>& cluster_pixels, const Eigen::Vector3d& centre_C,
+                         const datasets::DepthNoiseParams& sensor = {});
 
 /// The sorted, unique pixel indices (y * width + x) of a cluster: the pixels its points came
 /// from, or where they project when the cloud carries none.

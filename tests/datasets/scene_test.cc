@@ -98,10 +98,31 @@ TEST(SensorNoise, AxialSigmaMatchesTheModelAtTwoDepths) {
     const double sigma = std::sqrt(sum2 / n - (sum / n) * (sum / n));
     const double step = QuantizationStep(z, k.fx, p);
     const double expected = std::sqrt(AxialSigma(z) * AxialSigma(z) + step * step / 12);
+    EXPECT_NEAR(DepthSigma(z, k.fx, p), expected, 1e-12);
     EXPECT_NEAR(sigma, expected, 0.10 * expected) << "z = " << z;
     EXPECT_NEAR(sum / n, 0, 0.2 * expected);
     EXPECT_GT(n, 0.99 * k.width * k.height);  // no dropouts on a head-on plane
   }
+}
+
+TEST(SensorNoise, LateralCentreWeightIsTheShareOfUnmovedSamples) {
+  // A step edge: left half at 0.8 m, right half at 0.9 m. A pixel next to the step on the far side
+  // takes the near depth when its sample moves one pixel left: (1 - w) / 2 of the time.
+  const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("640x480");
+  RenderedView v;
+  v.depth = core::DepthImage(k.width, k.height, 0.9f);
+  v.cos_incidence = core::Image<float>(k.width, k.height, 1.0f);
+  for (int y = 0; y < k.height; ++y)
+    for (int x = 0; x < k.width / 2; ++x) v.depth.at(x, y) = 0.8f;
+  DepthNoiseParams p;
+  p.edge_dropout = 0;
+  core::Rng rng(5);
+  const core::DepthImage noisy = ApplyDepthNoise(v, k, p, rng);
+  int near = 0, n = 0;
+  for (int y = 0; y < k.height; ++y, ++n) near += noisy.at(k.width / 2, y) < 0.85f ? 1 : 0;
+  const double w = LateralCentreWeight(p);
+  EXPECT_NEAR(w, 0.6827, 1e-3);
+  EXPECT_NEAR(static_cast<double>(near) / n, (1 - w) / 2, 0.05);
 }
 
 TEST(RestingPoses, BoxRestsOnItsFacesLargestFirstAndTouchesThePlane) {

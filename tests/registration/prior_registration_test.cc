@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <numbers>
 
 #include "datasets/scene.h"
 #include "perception/segmentation.h"
@@ -86,8 +87,7 @@ TEST(ModelLibrary, CacheRoundTripsAndSurvivesDamage) {
 }
 
 // Exact depth of one product at a random resting pose: the prior search must find the model and
-// put its centre of mass within 1 mm. Brackets (flat plates seen from above) are a known failure
-// of this first version and are not asserted here (see the issue notes).
+// put its centre of mass within 1 mm, for every product of the catalogue (brackets included).
 TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
   const auto models = datasets::PrepareCatalogue("all");
   const ModelLibrary library(models);
@@ -98,7 +98,6 @@ TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
     core::Rng rng(seed);
     const datasets::Scene scene = datasets::ComposeScene(models, p, rng);
     const auto& obj = scene.objects[0];
-    if (models[static_cast<size_t>(obj.model)].model.name.rfind("bracket", 0) == 0) continue;
     datasets::DepthNoiseParams none;
     none.enabled = false;
     const auto frame = datasets::RenderScene(scene, models, none, rng);
@@ -113,8 +112,167 @@ TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
     const double err = ((r.X_CO * com) - (obj.X_CO * com)).norm();
     right += r.found && r.model == obj.model && err < 1e-3 ? 1 : 0;
   }
-  ASSERT_GE(checked, 6);
-  EXPECT_GE(right, checked - 1) << "of " << checked;
+  EXPECT_EQ(right, checked);
+}
+
+// A hand-made scan: the first scene of `seed` (for its camera and belt) with `objects` instead.
+struct Scan {
+  datasets::Scene scene;
+  datasets::SceneFrame frame;
+  std::vector<perception::Cloud> clusters;
+  Observation observation() const { return {&frame.depth, scene.camera, scene.X_CK}; }
+};
+Scan MakeScan(const std::vector<datasets::PreparedModel>& models,
+              const std::vector<datasets::SceneObject>& objects, uint64_t seed) {
+  datasets::SceneParams p;
+  p.min_objects = p.max_objects = 1;
+  core::Rng rng(seed);
+  Scan s;
+  s.scene = datasets::ComposeScene(models, p, rng);
+  s.scene.objects = objects;
+  s.frame = datasets::RenderScene(s.scene, models, datasets::DepthNoiseParams{}, rng);
+  s.clusters = perception::SegmentScene(perception::Transform(perception::DepthToCloud(
+                                                                  s.frame.depth, s.scene.camera),
+                                                              s.scene.X_CK),
+                                        s.scene.X_CK.translation())
+                   .clusters;
+  return s;
+}
+
+int ModelIndex(const std::vector<datasets::PreparedModel>& models, const std::string& name) {
+  for (size_t i = 0; i < models.size(); ++i)
+    if (models[i].model.name == name) return static_cast<int>(i);
+  return -1;
+}
+
+/// The resting pose lying on the face with this outward normal (object frame).
+int RestOnFace(const datasets::PreparedModel& m, const Eigen::Vector3d& normal_O) {
+  for (size_t r = 0; r < m.resting_poses.size(); ++r)
+    if ((m.resting_poses[r].normal_O - normal_O).norm() < 1e-6) return static_cast<int>(r);
+  return -1;
+}
+
+datasets::SceneObject Lying(const std::vector<datasets::PreparedModel>& models, int model,
+                            int rest, double x, double y, double yaw) {
+  return {model, rest,
+          datasets::PlaceOnPlane(models[static_cast<size_t>(model)].resting_poses[static_cast<size_t>(rest)],
+                                 x, y, yaw)};
+}
+
+double RotationErrorDeg(const core::Pose& a, const core::Pose& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / std::numbers::pi;
+}
+
+// The likelihood is highest at the true pose of a noisy scan, falls as the pose moves off, and is
+// below zero for a model placed over bare belt (it predicts depth the belt contradicts).
+TEST(VerifyByRendering, LikelihoodPeaksAtTheTruePoseAndIsNegativeOverBareBelt) {
+  const auto models = datasets::PrepareCatalogue("random");
+  const ModelLibrary library(models);
+  const int ex = ModelIndex(models, "extrusion-a");
+  const int rest = RestOnFace(models[static_cast<size_t>(ex)], {0, 0, -1});
+  ASSERT_GE(rest, 0);
+  const Scan scan = MakeScan(models, {Lying(models, ex, rest, 0.01, -0.02, 0.5)}, 4);
+  ASSERT_EQ(scan.clusters.size(), 1u);
+  const std::vector<int> pixels = ClusterPixels(scan.clusters[0], scan.observation());
+  const core::Pose X = scan.scene.objects[0].X_CO;
+  auto likelihood = [&](const core::Pose& Y) {
+    return VerifyByRendering(library.model(ex), Y, scan.observation(), pixels).likelihood;
+  };
+  auto shifted = [&](double dx) {
+    core::Pose Y = X;
+    Y.translation().x() += dx;
+    return Y;
+  };
+  const double at_truth = likelihood(X);
+  EXPECT_GT(at_truth, 0.5);
+  EXPECT_GT(at_truth, likelihood(shifted(0.001)));
+  EXPECT_GT(likelihood(shifted(0.001)), likelihood(shifted(0.003)));
+  EXPECT_LT(likelihood(shifted(0.2)), 0);
+  // Nothing of the cluster is left uncovered at the truth; everything is 20 cm away.
+  EXPECT_LT(VerifyByRendering(library.model(ex), X, scan.observation(), pixels).missed, 0.05);
+  EXPECT_EQ(VerifyByRendering(library.model(ex), shifted(0.2), scan.observation(), pixels).missed,
+            1.0);
+}
+
+// From 2 mm and 3 degrees off, the image refinement returns to within half a millimetre and half
+// a degree of the truth (where depth-only ICP leaves a flat top's outline loose).
+TEST(RefineOnImage, ReturnsAPerturbedPoseToTheTruth) {
+  const auto models = datasets::PrepareCatalogue("random");
+  const ModelLibrary library(models);
+  for (const std::string name : {"extrusion-a", "extrusion-b"}) {
+    const int ex = ModelIndex(models, name);
+    const int rest = RestOnFace(models[static_cast<size_t>(ex)], {0, 0, 1});  // turned over
+    ASSERT_GE(rest, 0) << name;
+    const Scan scan = MakeScan(models, {Lying(models, ex, rest, -0.03, 0.01, 2.0)}, 5);
+    ASSERT_EQ(scan.clusters.size(), 1u);
+    const core::Pose X = scan.scene.objects[0].X_CO;
+    const Eigen::Vector3d c = X.translation();
+    core::Pose off = core::Pose::Identity();
+    off.linear() = Eigen::AngleAxisd(3 * std::numbers::pi / 180, Eigen::Vector3d::UnitZ())
+                       .toRotationMatrix();
+    off.translation() = c - off.linear() * c + Eigen::Vector3d(0.0015, -0.0013, 0);
+    const core::Pose refined =
+        RefineOnImage(library.model(ex), off * X, scan.observation(),
+                      ClusterPixels(scan.clusters[0], scan.observation()), c);
+    EXPECT_LT((refined.translation() - X.translation()).norm(), 5e-4) << name;
+    EXPECT_LT(RotationErrorDeg(refined, X), 0.5) << name;
+  }
+}
+
+// An extrusion lying on its top shows the mirror image of its outline, which differs from the
+// outline only by a few millimetres here and there; registration must tell the two apart (the
+// turned-over pose was the commonest miss before the likelihood score) on noisy scans.
+TEST(PriorRegistration, TellsTurnedOverExtrusionsApart) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  int checked = 0, right = 0;
+  for (const std::string name : {"extrusion-a", "extrusion-b"})
+    for (const double up : {-1.0, 1.0})
+      for (const double yaw : {0.3, 2.5, 4.4}) {
+        const int ex = ModelIndex(models, name);
+        const int rest = RestOnFace(models[static_cast<size_t>(ex)], {0, 0, up});
+        ASSERT_GE(rest, 0);
+        const Scan scan =
+            MakeScan(models, {Lying(models, ex, rest, 0.04 * std::cos(yaw), 0.02, yaw)}, 7);
+        ASSERT_EQ(scan.clusters.size(), 1u);
+        const PriorRegistration r =
+            RegisterWithRestingPrior(scan.clusters[0], library, scan.observation());
+        ++checked;
+        const core::Pose& X = scan.scene.objects[0].X_CO;
+        const bool ok = r.found && r.model == ex && RotationErrorDeg(r.X_CO, X) < 2 &&
+                        (r.X_CO.translation() - X.translation()).norm() < 1e-3;
+        right += ok ? 1 : 0;
+        EXPECT_TRUE(ok) << name << " up " << up << " yaw " << yaw << ": found " << r.found
+                        << " model " << r.model << " rotation error "
+                        << RotationErrorDeg(r.X_CO, X);
+      }
+  EXPECT_EQ(right, checked);
+}
+
+// Two caps pushed together are one cluster; RegisterTouching must return both, each with the
+// right model and its position to a millimetre.
+TEST(RegisterTouching, SplitsTwoTouchingCaps) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  const int a = ModelIndex(models, "closure-round-30"), b = ModelIndex(models, "closure-faceted-36");
+  const int rest_a = RestOnFace(models[static_cast<size_t>(a)], {0, 0, -1});
+  const int rest_b = RestOnFace(models[static_cast<size_t>(b)], {0, 0, -1});
+  ASSERT_GE(rest_a, 0);
+  ASSERT_GE(rest_b, 0);
+  // Radii 15 and 18 mm (the faceted cap's across flats is less): 33 mm apart they touch.
+  const Scan scan =
+      MakeScan(models, {Lying(models, a, rest_a, -0.0165, 0, 0), Lying(models, b, rest_b, 0.0165, 0, 0.2)}, 8);
+  ASSERT_EQ(scan.clusters.size(), 1u) << "the caps should touch";
+  const std::vector<PriorRegistration> parts =
+      RegisterTouching(scan.clusters[0], library, scan.observation());
+  ASSERT_EQ(parts.size(), 2u);
+  for (const auto& obj : scan.scene.objects) {
+    bool matched = false;
+    for (const auto& r : parts)
+      matched |= r.found && r.model == obj.model &&
+                 (r.X_CO.translation() - obj.X_CO.translation()).norm() < 1e-3;
+    EXPECT_TRUE(matched) << models[static_cast<size_t>(obj.model)].model.name;
+  }
 }
 
 }  // namespace
