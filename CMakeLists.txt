@@ -27,7 +27,8 @@ find_package(embree 3 REQUIRED)
 find_package(apriltag REQUIRED)
 # PCL's CMake files pull in VTK's, whose MPI checks need C and a prior MPI lookup (ARCHITECTURE.md).
 find_package(MPI COMPONENTS C QUIET)
-find_package(PCL 1.12 REQUIRED COMPONENTS common search kdtree sample_consensus segmentation features)
+find_package(PCL 1.12 REQUIRED COMPONENTS common search kdtree sample_consensus segmentation features
+             filters registration)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)

@@ -127,7 +127,14 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
              {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed}}},
             {"score", r.score},
             {"runner_up_score", r.runner_up_score},
-            {"time_ms", object.time_ms}};
+            {"alignment", r.by_features ? "features" : "resting_pose"},
+            {"time_ms", object.time_ms},
+            {"stage_ms",
+             {{"search", r.times.search},
+              {"icp", r.times.icp},
+              {"verify", r.times.verify},
+              {"features", r.times.features}}}};
+  if (!r.by_features && r.resting_pose >= 0) o["resting_pose"] = r.resting_pose;
   if (r.model >= 0) {
     const registration::LibraryModel& m = library.model(r.model);
     o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);

@@ -56,17 +56,27 @@ template <typename T>
 bool Get(std::istream& in, T& v) {
   return static_cast<bool>(in.read(reinterpret_cast<char*>(&v), sizeof(T)));
 }
-void PutMatrix(std::ostream& out, const core::Points3& m) {
+/// A fixed-row, dynamic-column Eigen matrix (points, normals, features).
+template <typename M>
+void PutMatrix(std::ostream& out, const M& m) {
   Put(out, static_cast<int64_t>(m.cols()));
   out.write(reinterpret_cast<const char*>(m.data()),
-            static_cast<std::streamsize>(sizeof(double) * m.size()));
+            static_cast<std::streamsize>(sizeof(typename M::Scalar) * m.size()));
 }
-bool GetMatrix(std::istream& in, core::Points3& m) {
+template <typename M>
+bool GetMatrix(std::istream& in, M& m) {
   int64_t cols = 0;
   if (!Get(in, cols) || cols < 0 || cols > 100'000'000) return false;
-  m.resize(3, cols);
+  m.resize(M::RowsAtCompileTime, cols);
   return static_cast<bool>(in.read(reinterpret_cast<char*>(m.data()),
-                                   static_cast<std::streamsize>(sizeof(double) * m.size())));
+                                   static_cast<std::streamsize>(sizeof(typename M::Scalar) * m.size())));
+}
+bool GetFeatures(std::istream& in, PointFeatures& f) {
+  return GetMatrix(in, f.points) && GetMatrix(in, f.normals) && GetMatrix(in, f.fpfh) &&
+         f.normals.cols() == f.points.cols() && f.fpfh.cols() == f.points.cols();
+}
+void PutFeatures(std::ostream& out, const PointFeatures& f) {
+  PutMatrix(out, f.points), PutMatrix(out, f.normals), PutMatrix(out, f.fpfh);
 }
 
 /// FNV-1a over bytes.
@@ -83,7 +93,7 @@ struct Hash {
 };
 
 constexpr uint32_t kCacheMagic = 0x53474c42;  // "SGLB"
-constexpr uint32_t kCacheVersion = 1;
+constexpr uint32_t kCacheVersion = 2;  // 2: FPFH features
 constexpr double kGridDistance = 0.006;  // m, the farthest query (point removal, 1.5 x 4 mm)
 
 }  // namespace
@@ -129,7 +139,9 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
                            const std::vector<int>& obj_ids, const std::string& cache_dir) {
   models_.resize(models.size());
   Hash key;
+  const FeatureParams features;  // the library's features, for the fallback alignment
   key.Add(kCacheVersion), key.Add(spacing), key.Add(kGridDistance);
+  key.Add(features.voxel), key.Add(features.feature_radius);
   for (size_t i = 0; i < models.size(); ++i) {
     LibraryModel& m = models_[i];
     m.obj_id = i < obj_ids.size() ? obj_ids[i] : static_cast<int>(i) + 1;
@@ -157,7 +169,7 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
       ok = GetMatrix(in, models_[i].samples.positions) &&
            GetMatrix(in, models_[i].samples.normals) &&
            models_[i].samples.normals.cols() == models_[i].samples.positions.cols() &&
-           models_[i].grid.Read(in);
+           models_[i].grid.Read(in) && GetFeatures(in, models_[i].features);
     if (ok) {
       from_cache_ = true;
       return;
@@ -168,6 +180,8 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     p.spacing = spacing;
     models_[i].samples = datasets::SampleSurfaceNodes(models[i].model.mesh, p);
     models_[i].grid = NearestGrid(models_[i].samples.positions, kGridDistance);
+    models_[i].features =
+        ComputeFeatures(models_[i].samples.positions, models_[i].samples.normals, features);
   }
   if (cache_file_.empty()) return;
   // Written beside, then renamed: a reader never sees half a file.
@@ -181,6 +195,7 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
       PutMatrix(out, m.samples.positions);
       PutMatrix(out, m.samples.normals);
       m.grid.Write(out);
+      PutFeatures(out, m.features);
     }
     out.close();  // errors at close (a full disk) count too
     if (!out) {

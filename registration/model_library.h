@@ -11,6 +11,7 @@
 #include "core/types.h"
 #include "datasets/raycaster.h"
 #include "datasets/scene.h"
+#include "registration/feature_registration.h"
 
 namespace stablegrasp::registration {
 
@@ -57,6 +58,7 @@ struct LibraryModel {
   std::vector<datasets::RestingPose> resting_poses;
   double diameter{0};  ///< m, bounding-box diagonal (an upper bound of the BOP diameter).
   NearestGrid grid;
+  PointFeatures features;  ///< FPFH of the thinned samples (object frame), for the fallback.
   std::unique_ptr<datasets::Raycaster>
       caster;  ///< The mesh in its own frame, for verification renders.
 };

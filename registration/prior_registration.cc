@@ -6,6 +6,8 @@
 #include <numbers>
 
 #include "core/error.h"
+#include "core/process.h"
+#include "registration/feature_registration.h"
 
 namespace stablegrasp::registration {
 namespace {
@@ -138,6 +140,40 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
   return X_CO;
 }
 
+/// Fitness and RMSE over the whole cluster, verification by rendering, and the score of a pose.
+PriorRegistration EvaluatePose(const perception::Cloud& cluster, const std::vector<int>& pixels,
+                               const LibraryModel& m, int model, const core::Pose& X,
+                               const Observation& obs, const PriorRegistrationParams& p) {
+  PriorRegistration e;
+  e.model = model;
+  e.X_CO = X;
+  const core::Pose X_OC = X.inverse();
+  int inliers = 0;
+  double sse = 0, d2 = 0;
+  for (int i = 0; i < cluster.size(); ++i)
+    if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0)
+      ++inliers, sse += d2;
+  e.fitness = static_cast<double>(inliers) / cluster.size();
+  e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
+  const Verification ver = VerifyByRendering(m, X, obs, pixels, 0.006, p.sensor);
+  e.explained = ver.explained, e.contradicted = ver.contradicted, e.missed = ver.missed;
+  e.score = ver.likelihood;
+  return e;
+}
+
+/// Sets `found` from the thresholds, and the reason when not.
+void Decide(PriorRegistration& out, const PriorRegistrationParams& p) {
+  out.found = out.model >= 0 && out.fitness >= p.min_fitness && out.explained >= p.min_explained &&
+              out.contradicted <= p.max_contradicted && out.missed <= p.max_missed &&
+              out.rmse <= p.max_rmse;
+  out.reason.clear();
+  if (!out.found)
+    out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) +
+                 ", render explains " + std::to_string(out.explained) + " and contradicts " +
+                 std::to_string(out.contradicted) + ", misses " + std::to_string(out.missed) +
+                 " of the cluster, RMSE " + std::to_string(1e3 * out.rmse) + " mm";
+}
+
 }  // namespace
 
 std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observation& obs) {
@@ -267,6 +303,55 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
   return v;
 }
 
+/// m: how far a feature-aligned pose's lowest point may be from the belt.
+constexpr double kBeltContact = 0.003;
+/// The likelihood score a feature-aligned pose needs (a right resting pose scores about 0.8).
+constexpr double kFeatureMinScore = 0.7;
+
+PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const ModelLibrary& library,
+                                     const Observation& obs, const PriorRegistrationParams& p) {
+  const auto start = core::Clock::now();
+  PriorRegistration out;
+  if (cluster.size() < 10 || cluster.normals.cols() != cluster.size()) {
+    out.by_features = true;
+    out.reason = cluster.size() < 10 ? "cluster too small to register"
+                                     : "the cluster has no normals for features";
+    return out;
+  }
+  const PointFeatures target = ComputeFeatures(cluster.points, cluster.normals);
+  const std::vector<int> pixels = ClusterPixels(cluster, obs);
+  const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
+  double best = -std::numeric_limits<double>::infinity();
+  for (int mi = 0; mi < library.size(); ++mi) {
+    const LibraryModel& m = library.model(mi);
+    if (m.features.empty() || cluster_length > m.diameter + kSizeTolerance) continue;
+    FeatureAlignParams ap = p.features;
+    ap.inlier_distance = p.inlier_distance;
+    const FeatureAlignment a = AlignFeatures(m.features, target, ap);
+    if (!a.converged) continue;
+    const core::Pose X =
+        Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations, /*planar=*/false);
+    // A free pose must still be physically there: on the belt (lowest point within a few
+    // millimetres of it, not through it).
+    const double lowest = (X * m.samples.positions).row(2).minCoeff();
+    if (lowest < -kBeltContact || lowest > kBeltContact) continue;
+    PriorRegistration e = EvaluatePose(cluster, pixels, m, mi, X, obs, p);
+    if (e.score > best) best = e.score, out = std::move(e);
+  }
+  out.by_features = true;
+  Decide(out, p);
+  // Six free degrees fit fragments of other parts more easily: a stricter bar.
+  if (out.found && (out.score < kFeatureMinScore || out.missed > 0.5 * p.max_missed)) {
+    out.found = false;
+    out.reason = "feature alignment's best pose is not convincing (score " +
+                 std::to_string(out.score) + ", misses " + std::to_string(out.missed) + ")";
+  }
+  if (out.model < 0) out.reason = "no model's features align with the cluster";
+  out.times = {};
+  out.times.features = core::MillisecondsSince(start);
+  return out;
+}
+
 core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation& obs,
                          const std::vector<int>& pixels, const Eigen::Vector3d& centre,
                          const datasets::DepthNoiseParams& sensor) {
@@ -330,24 +415,20 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   for (int i = 0, j = 0; i < cluster.size(); i += icp_stride)
     icp_points.col(j++) = cluster.points.col(i);
   // Fitness and RMSE over the whole cluster, verification by rendering, and the score.
+  RegistrationTimes times;
   auto evaluate = [&](int mi, const core::Pose& X) {
-    const LibraryModel& m = library.model(mi);
-    PriorRegistration e;
-    e.model = mi;
-    e.X_CO = X;
-    const core::Pose X_OC = X.inverse();
-    int inliers = 0;
-    double sse = 0, d2 = 0;
-    for (int i = 0; i < cluster.size(); ++i)
-      if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0)
-        ++inliers, sse += d2;
-    e.fitness = static_cast<double>(inliers) / cluster.size();
-    e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-    const Verification ver = VerifyByRendering(m, X, obs, pixels, 0.006, p.sensor);
-    e.explained = ver.explained, e.contradicted = ver.contradicted, e.missed = ver.missed;
-    e.score = ver.likelihood;
+    const auto t0 = core::Clock::now();
+    PriorRegistration e = EvaluatePose(cluster, pixels, library.model(mi), mi, X, obs, p);
+    times.verify += core::MillisecondsSince(t0);
     return e;
   };
+  auto icp = [&](const core::Points3& pts, const LibraryModel& m, const core::Pose& X) {
+    const auto t0 = core::Clock::now();
+    const core::Pose Y = Icp(pts, m, X, p.inlier_distance, p.icp_iterations, p.planar_icp);
+    times.icp += core::MillisecondsSince(t0);
+    return Y;
+  };
+  const auto search_start = core::Clock::now();
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   std::vector<std::vector<Hypothesis>> model_hyps(static_cast<size_t>(library.size()));
   double best_coarse = 0, best_raw = 0;
@@ -459,6 +540,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     }
   }
   // Only hypotheses that score near the best of all models before ICP are refined.
+  times.search = core::MillisecondsSince(search_start);  // the grid and local search so far
   struct Refined {
     double key{0};  ///< Score plus the resting pose's prior.
     PriorRegistration result;
@@ -469,7 +551,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     for (const Hypothesis& hyp : model_hyps[static_cast<size_t>(mi)]) {
       if (hyp.score < p.refine_score_ratio * best_coarse) continue;
       PriorRegistration e = evaluate(
-          mi, Icp(icp_points, m, hyp.X_CO, p.inlier_distance, p.icp_iterations, p.planar_icp));
+          mi, icp(icp_points, m, hyp.X_CO));
       e.resting_pose = hyp.rest;
       best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], e.score);
       // The resting pose's probability breaks near-ties: views that fit about equally well are
@@ -491,10 +573,12 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const LibraryModel& m = library.model(c.model);
     core::Pose X = c.X_CO;
     if (icp_stride > 1)
-      X = Icp(cluster.points, m, X, p.inlier_distance, p.icp_iterations, p.planar_icp);
+      X = icp(cluster.points, m, X);
+    const auto refine_start = core::Clock::now();
     if (p.image_refine_candidates > 0)
       X = RefineOnImage(m, X, obs, pixels, Eigen::Vector3d(centroid.x(), centroid.y(), 0),
                         p.sensor);
+    times.verify += core::MillisecondsSince(refine_start);
     PriorRegistration e = evaluate(c.model, X);
     e.resting_pose = c.resting_pose;
     best_score[static_cast<size_t>(c.model)] =
@@ -505,15 +589,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   for (int mi = 0; mi < library.size(); ++mi)
     if (mi != out.model)
       out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
-  out.found = out.model >= 0 && out.fitness >= p.min_fitness && out.explained >= p.min_explained &&
-              out.contradicted <= p.max_contradicted && out.missed <= p.max_missed &&
-              out.rmse <= p.max_rmse;
-  if (!out.found)
-    out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) +
-                 ", render explains " + std::to_string(out.explained) + " and contradicts " +
-                 std::to_string(out.contradicted) + ", misses " +
-                 std::to_string(out.missed) + " of the cluster, RMSE " + std::to_string(1e3 * out.rmse) +
-                 " mm";
+  Decide(out, p);
+  out.times = times;
   return out;
 }
 
@@ -564,8 +641,30 @@ std::vector<std::vector<int>> SplitTopView(const perception::Cloud& c, int k) {
 std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster,
                                                 const ModelLibrary& library, const Observation& obs,
                                                 const PriorRegistrationParams& p, int max_parts) {
-  PriorRegistration whole = RegisterWithRestingPrior(cluster, library, obs, p);
-  if (whole.found) return {whole};
+  RegistrationTimes total;  // of every registration below, shared among the results
+  auto reg = [&](const perception::Cloud& points, const PriorRegistrationParams& params) {
+    PriorRegistration r = RegisterWithRestingPrior(points, library, obs, params);
+    total += r.times;
+    return r;
+  };
+  auto shared = [&](std::vector<PriorRegistration> results) {
+    RegistrationTimes each = total;
+    const double n = static_cast<double>(results.size());
+    each.search /= n, each.icp /= n, each.verify /= n, each.features /= n;
+    for (auto& r : results) r.times = each;
+    return results;
+  };
+  PriorRegistration whole = reg(cluster, p);
+  if (whole.found) return shared({whole});
+  // What neither a resting pose nor a split explains may be a part that does not lie on the belt
+  // (leaning, tilted). Trying this before the split would find such a part whole, but it costs
+  // 2.5x the time on touching products (every touching cluster would pay for it).
+  auto fallback = [&](const perception::Cloud& points, PriorRegistration& result) {
+    if (!p.feature_fallback) return;
+    PriorRegistration f = RegisterByFeatures(points, library, obs, p);
+    total += f.times;
+    if (f.found) result = std::move(f);
+  };
   // Several products: register the best one, remove the points it explains, go on with the rest.
   // A model placed at the centroid of two products fits neither, so the candidates for the next
   // product come from the remaining points and from their top-view k-means parts. Candidates skip
@@ -596,7 +695,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     std::vector<PriorRegistration> candidates;
     std::vector<std::vector<int>> candidate_points;  // indices into `remaining`; empty: all
     if (!found.empty()) {
-      candidates.push_back(RegisterWithRestingPrior(remaining, library, obs, quick));
+      candidates.push_back(reg(remaining, quick));
       candidate_points.emplace_back();
     }
     for (int k = 2; k <= max_parts; ++k) {
@@ -604,7 +703,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
       for (auto& idx : SplitTopView(remaining, k))
         if (static_cast<int>(idx.size()) >= kMinPartPoints) {
           candidates.push_back(
-              RegisterWithRestingPrior(perception::Subset(remaining, idx), library, obs, quick));
+              reg(perception::Subset(remaining, idx), quick));
           candidate_points.push_back(std::move(idx));
         }
     }
@@ -622,24 +721,27 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     PriorRegistration chosen = candidates[static_cast<size_t>(best)];
     const std::vector<int>& idx = candidate_points[static_cast<size_t>(best)];
     if (p.image_refine_candidates > 0) {
-      const PriorRegistration again = RegisterWithRestingPrior(
-          idx.empty() ? remaining : perception::Subset(remaining, idx), library, obs, p);
+      const PriorRegistration again = reg(idx.empty() ? remaining : perception::Subset(remaining, idx), p);
       if (again.found) chosen = again;
     }
     const std::vector<int> rest = unexplained(chosen);
     found.push_back(std::move(chosen));
     remaining = perception::Subset(remaining, rest);
   }
-  if (found.empty()) return {whole};
+  if (found.empty()) {
+    fallback(cluster, whole);
+    return shared({whole});
+  }
   if (remaining.size() >= kMinPartPoints &&
       remaining.size() > static_cast<int>(0.1 * cluster.size())) {
-    PriorRegistration rest = RegisterWithRestingPrior(remaining, library, obs, p);
+    PriorRegistration rest = reg(remaining, p);
+    if (!rest.found) fallback(remaining, rest);
     if (!rest.found)
       rest.reason = std::to_string(remaining.size()) + " of the cluster's points left unexplained (" +
                     rest.reason + ")";
     found.push_back(rest);
   }
-  return found;
+  return shared(std::move(found));
 }
 
 }  // namespace stablegrasp::registration

@@ -7,6 +7,7 @@
 
 #include "datasets/sensor_noise.h"
 #include "perception/point_cloud.h"
+#include "registration/feature_registration.h"
 #include "registration/model_library.h"
 
 namespace stablegrasp::registration {
@@ -50,8 +51,15 @@ struct PriorRegistrationParams {
   double min_fitness{0.8};       ///< Below this inlier share the cluster is "unknown" ...
   double min_explained{0.7};     ///< ... or the render explains less ...
   double max_contradicted{0.1};  ///< ... or contradicts more ...
-  double max_missed{0.2};        ///< ... or leaves more of the cluster's pixels uncovered.
+  /// ... or leaves more of the cluster's pixels uncovered (right poses leave at most 0.08 on
+  /// eight datasets; a cap posed on a tilted extrusion left 0.2 and passed at 0.2).
+  double max_missed{0.12};
   double max_rmse{0.003};        ///< m, likewise for the inlier RMSE.
+  /// A cluster no resting pose explains is tried with 6-DoF feature alignment (RegisterByFeatures).
+  bool feature_fallback{true};
+  /// Its RANSAC (the inlier distance is inlier_distance above). A view shows under half of a part,
+  /// so a quarter of the model's feature points within the distance is enough to keep a sample.
+  FeatureAlignParams features{.min_inlier_fraction = 0.25};
   /// The depth sensor the likelihood assumes (noise sigma, lateral jitter); Kinect-like.
   datasets::DepthNoiseParams sensor;
 };
@@ -61,6 +69,18 @@ struct Observation {
   const core::DepthImage* depth{nullptr};  ///< m, the camera's depth image.
   core::CameraIntrinsics camera;
   core::Pose X_CK{core::Pose::Identity()};
+};
+
+/// Where a registration's time went, ms (RegisterTouching: all its calls, shared among the parts).
+struct RegistrationTimes {
+  double search{0};    ///< Resting-pose grid and local search of yaw and shift.
+  double icp{0};       ///< Point-to-plane ICP of the hypotheses and the polish.
+  double verify{0};    ///< Verification renders and the image refinement.
+  double features{0};  ///< The FPFH fallback (features, RANSAC, ICP, verification).
+  RegistrationTimes& operator+=(const RegistrationTimes& o) {
+    search += o.search, icp += o.icp, verify += o.verify, features += o.features;
+    return *this;
+  }
 };
 
 struct PriorRegistration {
@@ -76,6 +96,8 @@ struct PriorRegistration {
   double rmse{0};          ///< m, of those inliers.
   double score{0};            ///< The likelihood of the verification (Verification::likelihood).
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
+  bool by_features{false};    ///< Found by the 6-DoF feature fallback, not a resting pose.
+  RegistrationTimes times;
 };
 
 /// Registers `cluster_C` (cell frame, belt at z = 0) to every library model. A pose must explain
@@ -98,6 +120,14 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const Observation& observation,
                                                 const PriorRegistrationParams& params = {},
                                                 int max_parts = 6);
+
+/// The fallback for a part that does not rest on the belt in one of its resting poses: every
+/// model's FPFH features (from the library) are aligned to the cluster's by
+/// SampleConsensusPrerejective, refined by 6-DoF ICP and verified like a resting-pose hypothesis;
+/// the best verified one wins. Slower (tens of ms per model), so only for unexplained clusters.
+PriorRegistration RegisterByFeatures(const perception::Cloud& cluster_C,
+                                     const ModelLibrary& library, const Observation& observation,
+                                     const PriorRegistrationParams& params = {});
 
 /// Renders the whole posed model from the camera and compares with the observed depth: `explained`
 /// is the share of rendered pixels whose observed depth agrees (within `tolerance`), `contradicted`

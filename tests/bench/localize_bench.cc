@@ -1,6 +1,8 @@
 // Scan to identified, verified poses on generated 640x480 scans with Kinect noise, per stage and
-// per object: segmentation (depth to cloud, belt, clusters, normals) and registration (resting-
-// prior search, ICP, verification; touching clusters split and registered part by part).
+// per object: segmentation (depth to cloud, belt, clusters, normals) and registration (touching
+// clusters split and registered part by part), itself split into the global search (resting-pose
+// grid and local search), ICP, verification (renders and the image refinement) and the FPFH
+// fallback.
 // Run: build/tests/bench/localize_bench. Counters are milliseconds per object on one thread.
 
 #include <benchmark/benchmark.h>
@@ -54,6 +56,7 @@ void Localize(benchmark::State& state, double clutter) {
   const std::vector<Shot> shots = MakeShots(clutter, clutter > 0 ? 200 : 100);
   Library();  // built outside the timing
   double segment_ms = 0, register_ms = 0;
+  registration::RegistrationTimes stages;
   int64_t objects = 0;
   for (auto _ : state) {
     for (const Shot& s : shots) {
@@ -65,7 +68,8 @@ void Localize(benchmark::State& state, double clutter) {
       const auto t1 = Clock::now();
       const registration::Observation obs{&s.frame.depth, s.scene.camera, s.scene.X_CK};
       for (const auto& cluster : seg.clusters)
-        benchmark::DoNotOptimize(registration::RegisterTouching(cluster, Library(), obs));
+        for (const auto& r : registration::RegisterTouching(cluster, Library(), obs))
+          stages += r.times;
       const auto t2 = Clock::now();
       segment_ms += Ms(t0, t1), register_ms += Ms(t1, t2);
       objects += static_cast<int64_t>(s.scene.objects.size());
@@ -75,6 +79,10 @@ void Localize(benchmark::State& state, double clutter) {
   state.counters["segment_ms_per_object"] = segment_ms / n;
   state.counters["register_ms_per_object"] = register_ms / n;
   state.counters["total_ms_per_object"] = (segment_ms + register_ms) / n;
+  state.counters["search_ms_per_object"] = stages.search / n;
+  state.counters["icp_ms_per_object"] = stages.icp / n;
+  state.counters["verify_ms_per_object"] = stages.verify / n;
+  state.counters["features_ms_per_object"] = stages.features / n;
   state.counters["objects_per_scene"] = n / static_cast<double>(state.iterations() * shots.size());
 }
 

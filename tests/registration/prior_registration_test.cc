@@ -275,5 +275,33 @@ TEST(RegisterTouching, SplitsTwoTouchingCaps) {
   }
 }
 
+// A part tilted out of every resting pose (as if leaning on something), its lowest point on the
+// belt: the FPFH fallback must find it with the right model and its centre of mass to 2 mm, or say
+// "unknown", never report a wrong model. (The bracket, a thin plate, is not found: few features.)
+TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  for (const std::string name : {"extrusion-b", "closure-tall-head-45", "bracket-t"}) {
+    const int mi = ModelIndex(models, name);
+    core::Pose X = Lying(models, mi, 0, 0.02, -0.01, 0.7).X_CO;
+    core::Pose tilt = core::Pose::Identity();
+    tilt.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    X = tilt * X;
+    X.translation().z() -= (X * library.model(mi).samples.positions).row(2).minCoeff();
+    const Scan scan = MakeScan(models, {{mi, 0, X}}, 9);
+    ASSERT_EQ(scan.clusters.size(), 1u) << name;
+    const PriorRegistration r = RegisterByFeatures(scan.clusters[0], library, scan.observation());
+    EXPECT_TRUE(r.by_features);
+    if (name == "bracket-t") {
+      EXPECT_FALSE(r.found && r.model != mi) << "reported as " << library.model(r.model).name;
+      continue;
+    }
+    ASSERT_TRUE(r.found) << name << ": " << r.reason;
+    EXPECT_EQ(r.model, mi) << name << " reported as " << library.model(r.model).name;
+    const Eigen::Vector3d com = models[static_cast<size_t>(mi)].center_of_mass;
+    EXPECT_LT((r.X_CO * com - X * com).norm(), 2e-3) << name;
+  }
+}
+
 }  // namespace
 }  // namespace stablegrasp::registration
