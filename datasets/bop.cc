@@ -278,7 +278,8 @@ std::map<int, std::string> ListBopModels(const std::string& dir) {
   return out;
 }
 
-std::map<int, ProductModel> ReadBopModels(const std::string& models_dir) {
+std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
+                                          std::vector<std::string>* skipped) {
   std::map<int, ProductModel> out;
   std::error_code ec;
   const json info = fs::exists(fs::path(models_dir) / "models_info.json")
@@ -290,7 +291,13 @@ std::map<int, ProductModel> ReadBopModels(const std::string& models_dir) {
     const int id = std::stoi(n.substr(4, 6));
     ProductModel m;
     m.name = "obj_" + Id6(id);
-    m.mesh = LoadMesh(e.path().string(), LengthUnit::kMillimetre);
+    try {
+      m.mesh = LoadMesh(e.path().string(), LengthUnit::kMillimetre);
+    } catch (const core::InputError& error) {
+      if (skipped == nullptr) throw;
+      skipped->push_back(n + ": " + error.what());
+      continue;
+    }
     const std::string key = std::to_string(id);
     if (info.contains(key)) {
       const json& i = info[key];

@@ -69,7 +69,9 @@ std::map<int, std::string> ListBopModels(const std::string& dataset_dir);
 
 /// The models of a BOP models folder (obj_NNNNNN.ply in mm, models_info.json for names and
 /// symmetries: a continuous one about z, discrete ones), by obj_id.
-/// @throws core::InputError for a folder without models or a model that fails to load.
-std::map<int, ProductModel> ReadBopModels(const std::string& models_dir);
+/// @throws core::InputError for a folder without models, or a model that fails to load when
+/// `skipped` is null; otherwise such a model is left out and "obj_NNNNNN.ply: why" appended there.
+std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
+                                          std::vector<std::string>* skipped = nullptr);
 
 }  // namespace stablegrasp::datasets

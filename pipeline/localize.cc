@@ -50,7 +50,11 @@ std::string DefaultCacheDir() {
 
 LoadedModels LoadModels(const std::string& dir) {
   LoadedModels out;
-  for (auto& [id, model] : datasets::ReadBopModels(dir)) {
+  std::vector<std::string> unreadable;
+  auto models = datasets::ReadBopModels(dir, &unreadable);
+  for (const std::string& why : unreadable)
+    std::fprintf(stderr, "warning: model skipped (its products will be unknown): %s\n", why.c_str());
+  for (auto& [id, model] : models) {
     try {
       out.prepared.push_back(datasets::PrepareModel(std::move(model)));
       out.ids.push_back(id);

@@ -1,6 +1,7 @@
 // `stablegrasp localize` and `evaluate` on a small generated dataset, including broken scenes.
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -58,6 +59,61 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   const auto e = Json(dir.File("out/evaluation.json"));
   EXPECT_EQ(e["objects"].get<int>(), 6);
   EXPECT_LE(e["identified"].get<int>(), 6);
+}
+
+// The bad inputs in one dataset: an all-zero (all-invalid) depth image, a product whose
+// model fails to load (its cluster is then from no known model), and a calibration made for
+// another camera. Each is a clear per-scene or per-object error; the rest goes on.
+TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
+  testing::TempDir dir;
+  ASSERT_EQ(testing::RunCli("generate --out " + dir.File("ds") +
+                            " --scenes 2 --seed 12 --objects 3")
+                .code,
+            0);
+  // Scene 1: every depth pixel 0 (16-bit PNG, valid file, no returns).
+  const cv::Mat zero(480, 640, CV_16UC1, cv::Scalar(0));
+  ASSERT_TRUE(cv::imwrite(dir.File("ds/test/000001/depth/000000.png"), zero));
+  // The model of scene 0's first product: corrupt.
+  const auto gt = Json(dir.File("ds/test/000000/scene_gt.json"));
+  const int broken = gt["0"][0]["obj_id"].get<int>();
+  char name[32];
+  std::snprintf(name, sizeof(name), "ds/models/obj_%06d.ply", broken);
+  dir.Write(std::string(name), "ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n");
+  const auto r =
+      testing::RunCli("localize --dataset " + dir.File("ds") + " --out " + dir.File("out"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("obj_"), std::string::npos) << "the broken model is named: " << r.out;
+  const auto s0 = Json(dir.File("out/scenes/000000.json"));
+  EXPECT_TRUE(s0["ok"].get<bool>()) << s0.dump();
+  bool unknown = false;
+  for (const auto& o : s0["objects"]) {
+    if (o["found"].get<bool>()) {
+      EXPECT_NE(o["obj_id"].get<int>(), broken) << "a model that did not load was reported";
+    } else {
+      unknown = true;
+      EXPECT_FALSE(o["reason"].get<std::string>().empty());
+    }
+  }
+  EXPECT_TRUE(unknown) << "the product of the broken model should be unknown: " << s0.dump();
+  const auto s1 = Json(dir.File("out/scenes/000001.json"));
+  EXPECT_FALSE(s1["ok"].get<bool>());
+  EXPECT_NE(s1["error"].get<std::string>().find("no valid depth"), std::string::npos) << s1.dump();
+  // Another camera's calibration: every scene refused, with the reason.
+  ASSERT_EQ(testing::RunCli("generate --out " + dir.File("hd") + " --scenes 1 --seed 2 --camera 1280x720")
+                .code,
+            0);
+  const std::string hd = dir.File("hd/test/000000");
+  ASSERT_EQ(testing::RunCli("calibrate --image " + hd + "/gray/000000.png --board " + hd +
+                            "/scene_cell.json --intrinsics " + hd + "/scene_camera.json --out " +
+                            dir.File("hd.json"))
+                .code,
+            0);
+  const auto m = testing::RunCli("localize --dataset " + dir.File("ds") + " --calibration " +
+                                 dir.File("hd.json") + " --out " + dir.File("out_hd"));
+  EXPECT_EQ(m.code, 1) << m.out;
+  const auto h0 = Json(dir.File("out_hd/scenes/000000.json"));
+  EXPECT_FALSE(h0["ok"].get<bool>());
+  EXPECT_NE(h0["error"].get<std::string>().find("another camera"), std::string::npos) << h0.dump();
 }
 
 TEST(LocalizeCli, EmptyModelsFolderIsAnInputError) {
