@@ -9,6 +9,7 @@
 #include <unistd.h>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "datasets/surface_nodes.h"
 
@@ -46,7 +47,57 @@ NearestGrid::NearestGrid(const core::Points3& points, double max_distance, doubl
   }
 }
 
+Eigen::Vector2d TopViewSize(const Eigen::Matrix2Xd& xy, double trim) {
+  const Eigen::Index n = xy.cols();
+  if (n == 0) return Eigen::Vector2d::Zero();
+  std::vector<double> proj(static_cast<size_t>(n));
+  const size_t lo = static_cast<size_t>(trim * static_cast<double>(n - 1));
+  const size_t hi = static_cast<size_t>((1 - trim) * static_cast<double>(n - 1));
+  double longest = 0, shortest = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 18; ++k) {
+    const double a = k * std::numbers::pi / 18;
+    const Eigen::Vector2d d(std::cos(a), std::sin(a));
+    for (Eigen::Index i = 0; i < n; ++i) proj[static_cast<size_t>(i)] = d.dot(xy.col(i));
+    double extent;
+    if (trim > 0) {
+      std::nth_element(proj.begin(), proj.begin() + static_cast<long>(lo), proj.end());
+      const double low = proj[lo];
+      std::nth_element(proj.begin(), proj.begin() + static_cast<long>(hi), proj.end());
+      extent = proj[hi] - low;
+    } else {
+      const auto [mn, mx] = std::minmax_element(proj.begin(), proj.end());
+      extent = *mx - *mn;
+    }
+    longest = std::max(longest, extent), shortest = std::min(shortest, extent);
+  }
+  return {longest, shortest};
+}
+
 namespace {
+
+/// The model's RestView of every resting pose (from its samples; cheap, so not cached).
+void ComputeRestViews(LibraryModel& m) {
+  const core::Points3& P = m.samples.positions;
+  m.rest_views.clear();
+  for (const datasets::RestingPose& rest : m.resting_poses) {
+    const core::Pose X0 = datasets::PlaceOnPlane(rest, 0, 0, 0);
+    RestView v;
+    v.top = (rest.R_CO * P).row(2).maxCoeff() + rest.height;
+    Eigen::Matrix2Xd footprint(2, (P.cols() + 2) / 3);
+    v.seen_points.resize(3, footprint.cols()), v.seen_normals.resize(3, footprint.cols());
+    int all = 0, seen = 0;
+    for (Eigen::Index i = 0; i < P.cols(); i += 3) {
+      const Eigen::Vector3d q = X0 * P.col(i);
+      footprint.col(all++) = q.head<2>();
+      if (q.z() < kSeenMinHeight) continue;
+      v.seen_points.col(seen) = q, v.seen_normals.col(seen) = X0.linear() * m.samples.normals.col(i);
+      ++seen;
+    }
+    v.size = TopViewSize(footprint.leftCols(all));
+    v.seen_points.conservativeResize(3, seen), v.seen_normals.conservativeResize(3, seen);
+    m.rest_views.push_back(std::move(v));
+  }
+}
 
 template <typename T>
 void Put(std::ostream& out, const T& v) {
@@ -171,6 +222,7 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
            models_[i].samples.normals.cols() == models_[i].samples.positions.cols() &&
            models_[i].grid.Read(in) && GetFeatures(in, models_[i].features);
     if (ok) {
+      for (LibraryModel& m : models_) ComputeRestViews(m);
       from_cache_ = true;
       return;
     }
@@ -182,6 +234,7 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     models_[i].grid = NearestGrid(models_[i].samples.positions, kGridDistance);
     models_[i].features =
         ComputeFeatures(models_[i].samples.positions, models_[i].samples.normals, features);
+    ComputeRestViews(models_[i]);
   }
   if (cache_file_.empty()) return;
   // Written beside, then renamed: a reader never sees half a file.

@@ -51,6 +51,22 @@ class NearestGrid {
   std::vector<int32_t> nearest_;
 };
 
+/// Top-view size of points (m): the largest and the smallest extent over 18 directions (every 10
+/// degrees), each between the `trim` and 1 - `trim` quantiles of the projections.
+Eigen::Vector2d TopViewSize(const Eigen::Matrix2Xd& xy, double trim = 0);
+
+/// m: samples lower than this above the belt are cut by the segmentation (its min_height).
+inline constexpr double kSeenMinHeight = 0.006;
+
+/// A model lying in one of its resting poses at x = y = yaw = 0 (PlaceOnPlane), as registration
+/// uses it for every scan.
+struct RestView {
+  double top{0};                            ///< m, the highest sample above the belt.
+  Eigen::Vector2d size{Eigen::Vector2d::Zero()};  ///< TopViewSize of every third sample.
+  core::Points3 seen_points;   ///< Every third sample at least kSeenMinHeight high, and ...
+  core::Points3 seen_normals;  ///< ... its normal: the camera can see only these.
+};
+
 struct LibraryModel {
   int obj_id{0};  ///< BOP id (index + 1).
   std::string name;
@@ -59,6 +75,7 @@ struct LibraryModel {
   double diameter{0};  ///< m, bounding-box diagonal (an upper bound of the BOP diameter).
   NearestGrid grid;
   PointFeatures features;  ///< FPFH of the thinned samples (object frame), for the fallback.
+  std::vector<RestView> rest_views;  ///< One per resting pose.
   std::unique_ptr<datasets::Raycaster>
       caster;  ///< The mesh in its own frame, for verification renders.
 };

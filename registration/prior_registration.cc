@@ -42,39 +42,8 @@ double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose
 /// grid score so far are abandoned (they are cut at local_search_ratio anyway).
 constexpr double kAbandonShare = 0.5;
 
-/// Top-view size of points: the largest and the smallest extent over 18 directions (every 10
-/// degrees), each between the `trim` and 1 - `trim` quantiles of the projections.
-Eigen::Vector2d TopViewSize(const Eigen::Matrix2Xd& xy, double trim) {
-  const Eigen::Index n = xy.cols();
-  if (n == 0) return Eigen::Vector2d::Zero();
-  std::vector<double> proj(static_cast<size_t>(n));
-  const size_t lo = static_cast<size_t>(trim * static_cast<double>(n - 1));
-  const size_t hi = static_cast<size_t>((1 - trim) * static_cast<double>(n - 1));
-  double longest = 0, shortest = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < 18; ++k) {
-    const double a = k * std::numbers::pi / 18;
-    const Eigen::Vector2d d(std::cos(a), std::sin(a));
-    for (Eigen::Index i = 0; i < n; ++i) proj[static_cast<size_t>(i)] = d.dot(xy.col(i));
-    double extent;
-    if (trim > 0) {
-      std::nth_element(proj.begin(), proj.begin() + static_cast<long>(lo), proj.end());
-      const double low = proj[lo];
-      std::nth_element(proj.begin(), proj.begin() + static_cast<long>(hi), proj.end());
-      extent = proj[hi] - low;
-    } else {
-      const auto [mn, mx] = std::minmax_element(proj.begin(), proj.end());
-      extent = *mx - *mn;
-    }
-    longest = std::max(longest, extent), shortest = std::min(shortest, extent);
-  }
-  return {longest, shortest};
-}
-
 /// m: how much larger than the part's footprint a cluster may look (rim pixels, lateral noise).
 constexpr double kSizeTolerance = 0.006;
-
-/// Model samples lower than this (m above the belt) are cut by the segmentation (min_height).
-constexpr double kVisibleMinHeight = 0.006;
 
 /// One point-to-plane step in x and y only (model normals, correspondences within 6 mm, the step
 /// at most 6 mm).
@@ -155,7 +124,7 @@ PriorRegistration EvaluatePose(const perception::Cloud& cluster, const std::vect
       ++inliers, sse += d2;
   e.fitness = static_cast<double>(inliers) / cluster.size();
   e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-  const Verification ver = VerifyByRendering(m, X, obs, pixels, 0.006, p.sensor);
+  const Verification ver = VerifyByRendering(m, X, obs, pixels, kDepthTolerance, p.sensor);
   e.explained = ver.explained, e.contradicted = ver.contradicted, e.missed = ver.missed;
   e.score = ver.likelihood;
   return e;
@@ -355,7 +324,7 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
 core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation& obs,
                          const std::vector<int>& pixels, const Eigen::Vector3d& centre,
                          const datasets::DepthNoiseParams& sensor) {
-  double best = VerifyByRendering(m, X, obs, pixels, 0.006, sensor).likelihood;
+  double best = VerifyByRendering(m, X, obs, pixels, kDepthTolerance, sensor).likelihood;
   double step = 0.002, angle = 2 * std::numbers::pi / 180;
   for (int level = 0; level < 4; ++level, step /= 2, angle /= 2) {
     bool improved = true;
@@ -373,7 +342,7 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
           dX.translation() = centre - dX.linear() * centre;
         }
         const core::Pose Y = dX * X;
-        const double l = VerifyByRendering(m, Y, obs, pixels, 0.006, sensor).likelihood;
+        const double l = VerifyByRendering(m, Y, obs, pixels, kDepthTolerance, sensor).likelihood;
         if (l > best) best = l, X = Y, improved = true;
       }
     }
@@ -438,27 +407,18 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const int rests = std::min<int>(p.max_resting_poses, static_cast<int>(m.resting_poses.size()));
     for (int r = 0; r < rests; ++r) {
       const datasets::RestingPose& rest = m.resting_poses[static_cast<size_t>(r)];
+      const RestView& view0 = m.rest_views[static_cast<size_t>(r)];
       // Height prior: the part's top in this resting pose must match the cluster's top.
-      const double top = (rest.R_CO * m.samples.positions).row(2).maxCoeff() + rest.height;
-      if (std::abs(top - cluster_top) > p.max_height_difference) continue;
-      // The model's samples the camera may see in this resting pose: above the segmentation's
-      // height cut (kVisibleMinHeight); which of them face the camera depends on the yaw.
-      const core::Pose X0 = datasets::PlaceOnPlane(rest, 0, 0, 0);
-      core::Points3 seen_p(3, m.samples.positions.cols()), seen_n(3, m.samples.positions.cols());
-      Eigen::Matrix2Xd footprint(2, (m.samples.positions.cols() + 2) / 3);
-      int seen = 0, all = 0;
-      for (Eigen::Index i = 0; i < m.samples.positions.cols(); i += 3) {
-        const Eigen::Vector3d q = X0 * m.samples.positions.col(i);
-        footprint.col(all++) = q.head<2>();
-        if (q.z() < kVisibleMinHeight) continue;
-        seen_p.col(seen) = q, seen_n.col(seen) = X0.linear() * m.samples.normals.col(i), ++seen;
-      }
+      if (std::abs(view0.top - cluster_top) > p.max_height_difference) continue;
+      // The samples the camera may see (which of them face it depends on the yaw).
+      const core::Points3& seen_p = view0.seen_points;
+      const core::Points3& seen_n = view0.seen_normals;
+      const Eigen::Index seen = seen_p.cols();
       if (seen == 0) continue;
       // Size prior: a cluster longer or wider (top view) than the part lying so is not this part
       // (a cluster may be smaller: occluded, or a fragment of it).
-      const Eigen::Vector2d model_size = TopViewSize(footprint.leftCols(all), 0);
-      if (cluster_size.x() > model_size.x() + kSizeTolerance ||
-          cluster_size.y() > model_size.y() + kSizeTolerance)
+      if (cluster_size.x() > view0.size.x() + kSizeTolerance ||
+          cluster_size.y() > view0.size.y() + kSizeTolerance)
         continue;
       for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
         const double a = yaw * std::numbers::pi / 180;
@@ -468,7 +428,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         const Eigen::Vector3d view = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitZ()) * view_dir;
         Eigen::Vector2d facing = Eigen::Vector2d::Zero();
         int count = 0;
-        for (int i = 0; i < seen; ++i)
+        for (Eigen::Index i = 0; i < seen; ++i)
           if (seen_n.col(i).dot(view) > 0.05) facing += seen_p.col(i).head<2>(), ++count;
         if (count == 0) continue;
         X.translation().head<2>() += centroid - Eigen::Rotation2Dd(a) * (facing / count);

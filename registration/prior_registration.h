@@ -149,9 +149,12 @@ struct Verification {
   double likelihood{0};
   int rendered{0};
 };
+/// m: observed and rendered depth agree within this (`explained`; about 3 sigma at 1 m).
+inline constexpr double kDepthTolerance = 0.006;
 Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO,
                                const Observation& observation,
-                               const std::vector<int>& cluster_pixels, double tolerance = 0.006,
+                               const std::vector<int>& cluster_pixels,
+                               double tolerance = kDepthTolerance,
                                const datasets::DepthNoiseParams& sensor = {});
 
 /// Refines a pose in x, y and the yaw (about `centre_C`) by pattern search on the likelihood of
