@@ -60,4 +60,19 @@ inline CliResult RunCli(const std::string& args) {
   return r;
 }
 
+/// A calibration.json made for another camera (1280x720) than the default datasets' (640x480):
+/// a one-scene dataset under `dir`/hd, calibrated from its tag image. Its path, or "" (with the CLI
+/// output in `error`) when generating or calibrating failed.
+inline std::string OtherCameraCalibration(const TempDir& dir, std::string* error) {
+  const CliResult g =
+      RunCli("generate --out " + dir.File("hd") + " --scenes 1 --seed 2 --camera 1280x720");
+  if (g.code != 0) return *error = g.out, "";
+  const std::string hd = dir.File("hd/test/000000");
+  const CliResult c = RunCli("calibrate --image " + hd + "/gray/000000.png --board " + hd +
+                             "/scene_cell.json --intrinsics " + hd + "/scene_camera.json --out " +
+                             dir.File("hd_calibration.json"));
+  if (c.code != 0) return *error = c.out, "";
+  return dir.File("hd_calibration.json");
+}
+
 }  // namespace stablegrasp::testing

@@ -99,17 +99,11 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
   EXPECT_FALSE(s1["ok"].get<bool>());
   EXPECT_NE(s1["error"].get<std::string>().find("no valid depth"), std::string::npos) << s1.dump();
   // Another camera's calibration: every scene refused, with the reason.
-  ASSERT_EQ(testing::RunCli("generate --out " + dir.File("hd") + " --scenes 1 --seed 2 --camera 1280x720")
-                .code,
-            0);
-  const std::string hd = dir.File("hd/test/000000");
-  ASSERT_EQ(testing::RunCli("calibrate --image " + hd + "/gray/000000.png --board " + hd +
-                            "/scene_cell.json --intrinsics " + hd + "/scene_camera.json --out " +
-                            dir.File("hd.json"))
-                .code,
-            0);
+  std::string error;
+  const std::string other = testing::OtherCameraCalibration(dir, &error);
+  ASSERT_FALSE(other.empty()) << error;
   const auto m = testing::RunCli("localize --dataset " + dir.File("ds") + " --calibration " +
-                                 dir.File("hd.json") + " --out " + dir.File("out_hd"));
+                                 other + " --out " + dir.File("out_hd"));
   EXPECT_EQ(m.code, 1) << m.out;
   const auto h0 = Json(dir.File("out_hd/scenes/000000.json"));
   EXPECT_FALSE(h0["ok"].get<bool>());

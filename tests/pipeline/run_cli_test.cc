@@ -137,18 +137,11 @@ TEST_F(RunCli, BadScenesAreReportedWhileTheOthersGoOn) {
 
 TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
   testing::TempDir d;
-  ASSERT_EQ(testing::RunCli("generate --out " + d.File("hd") +
-                            " --scenes 1 --seed 2 --camera 1280x720")
-                .code,
-            0);
-  const std::string hd = d.File("hd/test/000000");
-  ASSERT_EQ(testing::RunCli("calibrate --image " + hd + "/gray/000000.png --board " + hd +
-                            "/scene_cell.json --intrinsics " + hd + "/scene_camera.json --out " +
-                            d.File("hd_calibration.json"))
-                .code,
-            0);
-  const auto r = testing::RunCli("run --dataset " + dir_->File("ds") + " --calibration " +
-                                 d.File("hd_calibration.json") + " --out " + d.File("out"));
+  std::string error;
+  const std::string other = testing::OtherCameraCalibration(d, &error);
+  ASSERT_FALSE(other.empty()) << error;
+  const auto r = testing::RunCli("run --dataset " + dir_->File("ds") + " --calibration " + other +
+                                 " --out " + d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   const json s0 = Json(d.File("out/scenes/000000.json"));
   EXPECT_NE(s0["error"].get<std::string>().find("another camera"), std::string::npos) << s0.dump();
