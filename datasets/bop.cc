@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 
 #include "core/error.h"
 #include "datasets/json_io.h"
@@ -161,26 +162,127 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
   const fs::path root(dir);
   const std::string key = std::to_string(im_id);
   std::vector<GroundTruth> out;
-  if (fs::exists(root / "scene_gt.json")) {
-    const json gts = ReadJson(root / "scene_gt.json");
-    const json infos = fs::exists(root / "scene_gt_info.json")
-                           ? ReadJson(root / "scene_gt_info.json")
-                           : json::object();
-    const json cell =
-        fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
-    if (gts.contains(key)) {
-      size_t i = 0;
-      for (const auto& g : gts[key]) {
-        GroundTruth truth;
-        truth.obj_id = g.at("obj_id").get<int>();
-        truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
-        if (infos.contains(key) && i < infos[key].size())
-          truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
-        if (cell.contains("objects") && i < cell["objects"].size())
-          truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
-        out.push_back(truth);
-        ++i;
-      }
+  if (!fs::exists(root / "scene_gt.json")) return out;
+  const json gts = ReadJson(root / "scene_gt.json");
+  const json infos = fs::exists(root / "scene_gt_info.json") ? ReadJson(root / "scene_gt_info.json")
+                                                             : json::object();
+  const json cell =
+      fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
+  try {
+    if (!gts.is_object() || !gts.contains(key)) return out;
+    size_t i = 0;
+    for (const auto& g : gts.at(key)) {
+      GroundTruth truth;
+      truth.obj_id = g.at("obj_id").get<int>();
+      truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
+      if (infos.is_object() && infos.contains(key) && i < infos[key].size())
+        truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
+      if (cell.is_object() && cell.contains("objects") && i < cell["objects"].size())
+        truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
+      out.push_back(truth);
+      ++i;
+    }
+  } catch (const json::exception& e) {
+    throw core::InputError("malformed ground truth in '" + (root / "scene_gt.json").string() +
+                           "' (image " + key + "): " + e.what());
+  }
+  return out;
+}
+
+std::optional<core::Pose> ReadTrueCameraPose(const std::string& dir) {
+  const fs::path file = fs::path(dir) / "scene_cell.json";
+  if (!fs::exists(file)) return std::nullopt;
+  const json c = ReadJson(file);
+  try {
+    if (!c.is_object() || !c.contains("X_CK")) return std::nullopt;
+    return PoseFromJson(c.at("X_CK"));
+  } catch (const json::exception& e) {
+    throw core::InputError("corrupt X_CK in '" + file.string() + "': " + e.what());
+  }
+}
+
+std::string BopImage::name() const { return Id6(scene_id) + "_" + Id6(im_id); }
+
+namespace {
+
+/// A scene or image id: a folder name or a JSON key of digits only.
+std::optional<int> ParseId(const std::string& s) {
+  if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return std::nullopt;
+  return std::stoi(s);
+}
+
+}  // namespace
+
+BopImageList ListSceneImages(const std::string& scene_dir) {
+  BopImageList out;
+  const fs::path dir = fs::path(scene_dir).lexically_normal();
+  std::string name = dir.filename().string();
+  if (name.empty()) name = dir.parent_path().filename().string();
+  const auto id = ParseId(name);
+  if (!id) {
+    out.problems.push_back({name, "scene folder name '" + name + "' is not a scene id"});
+    return out;
+  }
+  try {
+    const json cams = ReadJson(fs::path(scene_dir) / "scene_camera.json");
+    core::ThrowInputErrorUnless(
+        cams.is_object(), "scene_camera.json in '" + scene_dir + "' is not an object of images");
+    std::vector<int> ims;
+    for (const auto& [key, value] : cams.items()) {
+      const auto im = ParseId(key);
+      if (im)
+        ims.push_back(*im);
+      else
+        out.problems.push_back({Id6(*id), "scene_camera.json in '" + scene_dir + "' has a key '" +
+                                              key + "' that is not an image id"});
+    }
+    std::sort(ims.begin(), ims.end());
+    for (int im : ims) out.images.push_back({scene_dir, *id, im});
+  } catch (const core::InputError& e) {
+    out.problems.push_back({Id6(*id), e.what()});
+  }
+  return out;
+}
+
+BopImageList ListBopImages(const std::string& dataset_dir, const std::string& split,
+                           const std::string& targets_file) {
+  BopImageList out;
+  std::map<int, std::string> scenes;       // by id
+  std::map<int, std::vector<int>> listed;  // scene id -> image ids
+  for (const std::string& dir : ListBopScenes(dataset_dir, split)) {
+    BopImageList one = ListSceneImages(dir);
+    for (auto& problem : one.problems) out.problems.push_back(std::move(problem));
+    const auto id = ParseId(fs::path(dir).filename().string());
+    if (!id) continue;
+    scenes[*id] = dir;
+    for (const BopImage& image : one.images) listed[*id].push_back(image.im_id);
+  }
+  if (targets_file.empty()) {
+    for (const auto& [id, ims] : listed)
+      for (int im : ims) out.images.push_back({scenes[id], id, im});
+    return out;
+  }
+  const json targets = ReadJson(targets_file);
+  core::ThrowInputErrorUnless(targets.is_array(), "the targets file '" + targets_file +
+                                                      "' is not a list of {scene_id, im_id}");
+  std::set<std::pair<int, int>> wanted;
+  try {
+    for (const auto& t : targets)
+      wanted.insert({t.at("scene_id").get<int>(), t.at("im_id").get<int>()});
+  } catch (const json::exception& e) {
+    throw core::InputError("malformed targets file '" + targets_file + "': " + e.what());
+  }
+  for (const auto& [scene, im] : wanted) {
+    const std::string name = Id6(scene) + "_" + Id6(im);
+    if (!scenes.count(scene)) {
+      out.problems.push_back({name, "the targets name scene " + std::to_string(scene) +
+                                        ", which is not in '" + dataset_dir + "/" + split + "'"});
+    } else if (!std::binary_search(listed[scene].begin(), listed[scene].end(), im)) {
+      out.problems.push_back({name, "the targets name image " + std::to_string(im) +
+                                        ", which scene_camera.json of scene " +
+                                        std::to_string(scene) + " does not list"});
+    } else {
+      out.images.push_back({scenes[scene], scene, im});
     }
   }
   return out;
@@ -191,11 +293,12 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
   SceneView view;
   view.scene_dir = dir;
   view.im_id = im_id;
-  try {
-    view.scene_id = std::stoi(root.filename().string());
-  } catch (...) {
-    view.scene_id = 0;
-  }
+  const std::string folder = root.lexically_normal().filename().string();
+  const auto scene_id =
+      ParseId(folder.empty() ? root.lexically_normal().parent_path().filename().string() : folder);
+  core::ThrowInputErrorUnless(scene_id.has_value(),
+                              "scene folder name '" + folder + "' is not a scene id (digits)");
+  view.scene_id = *scene_id;
   const std::string key = std::to_string(im_id);
   const json cams = ReadJson(root / "scene_camera.json");
   if (!cams.contains(key))
@@ -208,6 +311,11 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
     view.depth_scale = cam.value("depth_scale", 1.0);
     if (cam.contains("cam_dist"))
       view.camera.distortion = cam["cam_dist"].get<std::array<double, 5>>();
+    if (cam.contains("cam_R_w2c") && cam.contains("cam_t_w2c"))
+      view.X_WK = PoseFromBop(cam["cam_R_w2c"], cam["cam_t_w2c"]).inverse();
+    core::ThrowInputErrorUnless(
+        view.depth_scale > 0 && std::isfinite(view.depth_scale),
+        "depth_scale of image " + key + " in '" + dir + "' is not positive");
   } catch (const json::exception& e) {
     throw core::InputError("corrupt camera entry in '" + (root / "scene_camera.json").string() +
                            "': " + e.what());
@@ -245,13 +353,11 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
       const json& b = c.at("belt");
       cell.belt = {b.at("width"), b.at("length"), b.at("rail_height"), b.at("rail_width"),
                    b.at("floor_depth")};
-      cell.X_CK = PoseFromJson(c.at("X_CK"));
       view.cell = cell;
     } catch (const json::exception& e) {
       throw core::InputError("corrupt '" + (root / "scene_cell.json").string() + "': " + e.what());
     }
   }
-  view.ground_truth = ReadBopGroundTruth(dir, im_id);
   return view;
 }
 
@@ -272,8 +378,8 @@ std::map<int, std::string> ListBopModels(const std::string& dir) {
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(fs::path(dir) / "models", ec)) {
     const std::string n = e.path().filename().string();
-    if (n.rfind("obj_", 0) == 0 && e.path().extension() == ".ply")
-      out[std::stoi(n.substr(4, 6))] = e.path().string();
+    if (n.rfind("obj_", 0) != 0 || e.path().extension() != ".ply") continue;
+    if (const auto id = ParseId(e.path().stem().string().substr(4))) out[*id] = e.path().string();
   }
   return out;
 }
@@ -288,7 +394,13 @@ std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
   for (const auto& e : fs::directory_iterator(models_dir, ec)) {
     const std::string n = e.path().filename().string();
     if (n.rfind("obj_", 0) != 0 || e.path().extension() != ".ply") continue;
-    const int id = std::stoi(n.substr(4, 6));
+    const auto parsed = ParseId(e.path().stem().string().substr(4));
+    if (!parsed) {
+      if (skipped == nullptr) throw core::InputError("model file '" + n + "' has no numeric id");
+      skipped->push_back(n + ": no numeric id in the name");
+      continue;
+    }
+    const int id = *parsed;
     ProductModel m;
     m.name = "obj_" + Id6(id);
     try {

@@ -32,37 +32,71 @@ struct GroundTruth {
   double visib_fract{-1};
 };
 
-/// The cell extras of a scene (scene_cell.json).
+/// The cell's configuration as a scene's scene_cell.json gives it: the tag board and the belt.
+/// Never a pose of the truth (its X_CK and objects are ground truth: ReadTrueCameraPose,
+/// ReadBopGroundTruth).
 struct CellInfo {
   TagBoard board;
   Belt belt;
-  core::Pose X_CK{core::Pose::Identity()};
 };
 
-/// One view of a scene as read back.
+/// One view of a scene as read back: observations only (what a sensor and the cell's
+/// configuration give), never the truth.
 struct SceneView {
   std::string scene_dir;
   int scene_id{0};
   int im_id{0};
   core::CameraIntrinsics camera;
-  double depth_scale{1.0};                ///< mm per depth unit.
-  core::DepthImage depth;                 ///< m.
-  core::GrayImage gray;                   ///< From gray/ (or rgb/ converted); empty when absent.
-  std::vector<GroundTruth> ground_truth;  ///< Empty when scene_gt.json is absent.
+  double depth_scale{1.0};  ///< mm per depth unit.
+  core::DepthImage depth;   ///< m.
+  core::GrayImage gray;     ///< From gray/ (or rgb/ converted); empty when absent.
   std::optional<CellInfo> cell;
+  /// The camera's pose in the dataset's world, when scene_camera.json gives it (cam_R_w2c,
+  /// cam_t_w2c): a calibration the dataset publishes.
+  std::optional<core::Pose> X_WK;
 };
 
 /// The ground truth of view `im_id` (scene_gt.json, scene_gt_info.json, scene_cell.json objects);
-/// empty when the scene has no scene_gt.json. Needs no image.
+/// empty when the scene has no scene_gt.json. Needs no image. For evaluation only.
+/// @throws core::InputError for a malformed file, naming it.
 std::vector<GroundTruth> ReadBopGroundTruth(const std::string& scene_dir, int im_id = 0);
 
-/// Reads view `im_id` of a scene folder (ours or a public BOP dataset's).
+/// The generator's true camera pose in the cell (scene_cell.json's X_CK), when there is one. For
+/// evaluation and named ablations only. @throws core::InputError for a malformed file.
+std::optional<core::Pose> ReadTrueCameraPose(const std::string& scene_dir);
+
+/// Reads view `im_id` of a scene folder (ours or a public BOP dataset's): scene_camera.json's
+/// entry for that image (cam_K, depth_scale, cam_dist, cam_R_w2c / cam_t_w2c), depth/, gray/ or
+/// rgb/ (png, jpg, tif), scene_cell.json's configuration. The scene id is the folder's name.
 /// @throws core::InputError for missing or corrupt files, naming the file.
 SceneView ReadBopScene(const std::string& scene_dir, int im_id = 0);
 
 /// The scene folders of a dataset split, sorted. @throws core::InputError if there are none.
 std::vector<std::string> ListBopScenes(const std::string& dataset_dir,
                                        const std::string& split = "test");
+
+/// One image of a dataset.
+struct BopImage {
+  std::string scene_dir;
+  int scene_id{0};
+  int im_id{0};
+  std::string name() const;  ///< "{scene_id:06d}_{im_id:06d}", the name of its outputs.
+};
+struct BopImageList {
+  std::vector<BopImage> images;  ///< By scene id, then image id.
+  /// Images or scenes that cannot be processed, each with why: a scene folder whose name is not
+  /// a number or whose scene_camera.json is corrupt, a target naming a scene or image that does
+  /// not exist. A batch reports them and goes on.
+  std::vector<std::pair<std::string, std::string>> problems;  ///< (name, why)
+};
+/// Every image a scene folder's scene_camera.json lists.
+BopImageList ListSceneImages(const std::string& scene_dir);
+
+/// Every image listed in each scene's scene_camera.json of the split or, with `targets_file`
+/// (BOP's test_targets_bop19.json: [{scene_id, im_id, ...}]), only those.
+/// @throws core::InputError when the split has no scenes or the targets file is unreadable.
+BopImageList ListBopImages(const std::string& dataset_dir, const std::string& split = "test",
+                           const std::string& targets_file = "");
 
 /// Model files by obj_id from models/ (obj_NNNNNN.ply).
 std::map<int, std::string> ListBopModels(const std::string& dataset_dir);

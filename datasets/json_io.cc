@@ -1,5 +1,6 @@
 #include "datasets/json_io.h"
 
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 
@@ -24,9 +25,21 @@ void WriteJsonFile(const std::string& path, const json& j) {
     std::cout << j.dump(2) << "\n";
     return;
   }
-  std::ofstream f(path);
-  f << j.dump(2) << "\n";
-  if (!f) throw core::InputError("cannot write '" + path + "'");
+  // Written beside and renamed: a killed run never leaves half a file under the real name.
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream f(partial);
+    f << j.dump(2) << "\n";
+    f.close();
+    if (!f) {
+      std::remove(partial.c_str());
+      throw core::InputError("cannot write '" + path + "'");
+    }
+  }
+  if (std::rename(partial.c_str(), path.c_str()) != 0) {
+    std::remove(partial.c_str());
+    throw core::InputError("cannot write '" + path + "'");
+  }
 }
 
 json VectorToJson(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }

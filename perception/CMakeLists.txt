@@ -1,5 +1,5 @@
 stablegrasp_library(perception
-  SOURCES tag_detection.cc cell_calibration.cc intrinsics_calibration.cc point_cloud.cc segmentation.cc
+  SOURCES tag_detection.cc cell_calibration.cc intrinsics_calibration.cc point_cloud.cc segmentation.cc sensor_profile.cc
   PUBLIC_DEPS stablegrasp::datasets
   PRIVATE_DEPS apriltag::apriltag apriltag::apriltag-utils opencv::core opencv::calib3d
                pcl_common pcl_search pcl_kdtree pcl_sample_consensus pcl_segmentation pcl_features)

@@ -1,45 +1,125 @@
 #pragma once
-/// @file Belt-plane segmentation, clustering and normals of a scan in the cell frame (PCL, confined
-/// to segmentation.cc).
+/// @file Segmentation of a depth image on its pixel grid: the support plane (belt or table), the
+/// points above it, surfaces cut at depth edges and concave creases, and clusters of touching
+/// surfaces, with normals. PCL (the plane's RANSAC) stays inside segmentation.cc.
 
+#include <limits>
 #include <string>
 #include <vector>
 
+#include "core/camera.h"
+#include "core/image.h"
+#include "core/types.h"
+#include "datasets/scene.h"
 #include "perception/point_cloud.h"
+#include "perception/sensor_profile.h"
 
 namespace stablegrasp::perception {
 
 struct SegmentationParams {
-  double plane_distance{0.004};   ///< m, RANSAC inlier distance to the belt plane.
-  double max_plane_tilt_deg{10};  ///< The belt normal may deviate this much from the cell's z.
+  // The support plane.
+  double plane_distance{0.004};   ///< m, RANSAC inlier distance to the plane.
+  double max_plane_tilt_deg{10};  ///< The plane's normal may deviate this much from the cell's z.
   int ransac_iterations{300};
-  double min_height{0.006};  ///< m, keep points at least this far above the plane (3 sigma of the
-                             ///< noise at 1 m) ...
-  double max_height{0.25};   ///< ... and at most this far.
-  double belt_half_width{0.19};      ///< m, keep |y| below this (inside the rails) ...
-  double belt_half_length{0.6};      ///< ... and |x| below this.
-  double cluster_tolerance{0.0035};  ///< m, Euclidean clustering distance ...
-  /// ... measured with heights scaled by this: products stand apart on the belt seen from above,
-  /// while one product's faces at different heights (a cap and its head) stay one cluster.
-  double cluster_z_scale{0.1};
+  /// m, keep points at least this far above the plane (3 sigma of the noise at 1 m) ...
+  double min_height{0.006};
+  double max_height{0.35};  ///< ... and at most this far (the largest products are 0.3 m).
+  /// m, when finite: keep |y| below this (inside a belt's rails) and |x| below the length (the
+  /// cell configuration's belt); infinite for a table.
+  double belt_half_width{std::numeric_limits<double>::infinity()};
+  double belt_half_length{std::numeric_limits<double>::infinity()};
+  /// Keeps the points inside a belt of this width and length (m) centred on the cell's origin,
+  /// 5 mm clear of its rails.
+  void LimitToBelt(double width, double length) {
+    belt_half_width = width / 2 - 0.005, belt_half_length = length / 2;
+  }
+  /// Keep only points above the plane's own region: the convex hull (top view) of the largest
+  /// connected patch of plane pixels, grown by `region_margin` (m).
+  bool bound_by_plane_region{true};
+  double region_margin{0.01};
+
+  // Surfaces on the pixel grid.
+  SensorProfile sensor;  ///< The noise the thresholds allow for.
+  /// Neighbouring pixels are one surface unless their depths differ by more than a surface this
+  /// steep (seen from the camera) and 4 sigma of the noise: a depth edge (or flying pixels).
+  double max_surface_slope_deg{78};
+  /// Surfaces across a gap of up to this many pixels without depth (dropouts) are one cluster
+  /// when their depths are continuous.
+  int max_gap_px{3};
+  /// Concave creases (where a stacked box meets the one below, or two touching products) cut the
+  /// surfaces: a pixel is on a crease when its depth lies behind the chord between two points
+  /// `crease_arm` (m) away on either side (in inverse depth, linear on a plane) by more than
+  /// crease_ratio x the arm plus the test's own noise: measured on the support plane (99th
+  /// percentile, scaled to each depth by the sensor's sigma), else 2 quantisation steps and 1.2
+  /// sigma of the sensor profile.
+  double crease_arm{0.012};
+  double crease_ratio{0.12};
+  int crease_dilation{2};  ///< Pixels a crease is grown by (closing gaps in its line).
+  bool cut_creases{true};  ///< false: surfaces only end at depth edges (clusters = segments).
+  /// m^2: a surface smaller than this joins the neighbour it shares most border with, or is
+  /// dropped (flying pixels, noise); a cluster smaller than this is dropped and counted.
+  double min_segment_area{4e-5};
+  /// A cluster needs at least this many points (registration works on points).
   int min_cluster_points{30};
-  int max_cluster_points{250000};
-  double normal_radius{
-      0.005};  ///< m, normal estimation radius (about a quarter of the smallest part).
+  double normal_radius{0.005};  ///< m, radius of the normals' neighbourhood.
+  bool compute_normals{true};   ///< false: clusters without normals (segment only).
+};
+
+/// `base` limited to the points inside a cell configuration's belt (LimitToBelt).
+inline SegmentationParams ForBelt(const datasets::Belt& belt, SegmentationParams base = {}) {
+  base.LimitToBelt(belt.width, belt.length);
+  return base;
+}
+
+/// One surface found on the image: a convex part of a product, in the best case a whole product.
+struct Segment {
+  int cluster{-1};  ///< The cluster (index into Segmentation::clusters) it belongs to.
+  int pixels{0};
+  double area{0};  ///< m^2, of the surface seen (pixel footprints at their depth).
+  Eigen::Vector3d centroid_C{Eigen::Vector3d::Zero()};
+  double height{0};  ///< m, the highest point above the plane (98th percentile).
 };
 
 struct Segmentation {
   bool belt_found{false};
   std::string reason;                 ///< Why nothing could be segmented, empty on success.
-  Eigen::Vector4d plane{0, 0, 1, 0};  ///< Belt plane in the cell: n . p + d = 0, n up.
-  int plane_inliers{0};               ///< Points of the whole cloud within plane_distance.
-  std::vector<Cloud> clusters;  ///< Cell frame, normals oriented towards the camera, largest first.
+  Eigen::Vector4d plane{0, 0, 1, 0};  ///< Support plane in the cell: n . p + d = 0, n up.
+  int plane_inliers{0};               ///< Valid pixels within plane_distance of it.
+  double plane_rms{0};  ///< m, RMS distance of the plane's own patch to it (the sensor's noise).
+  /// Cell frame, normals oriented towards the camera, each a connected group of surfaces
+  /// (touching products stay together), largest first.
+  std::vector<Cloud> clusters;
+  std::vector<Segment> segments;  ///< The surfaces, ordered by cluster, then largest first.
+  /// Per pixel: 0 = none, k >= 1 = segments[k - 1].
+  core::Image<int32_t> segment_labels;
+  int small_clusters_dropped{0};  ///< Clusters under min_segment_area or min_cluster_points.
+  /// m, the crease test's noise measured on the plane at its median depth (-1: too little plane
+  /// in view, the sensor profile's allowance used).
+  double crease_noise{-1};
 };
 
-/// Finds the belt plane (RANSAC, near-horizontal), keeps the points above it and inside the belt,
-/// clusters them and estimates normals. `cloud_C` is in the cell frame; `camera_C` is the camera
-/// position there (normals are turned towards it). Expected failures are values with a reason.
-Segmentation SegmentScene(const Cloud& cloud_C, const Eigen::Vector3d& camera_C,
-                          const SegmentationParams& params = {});
+/// The cluster labels of a segmentation: 0 = none, k >= 1 = clusters[k - 1].
+core::Image<int32_t> ClusterLabels(const Segmentation& segmentation);
+
+/// Segments a depth image (m) seen by `camera` at X_CK in the cell: the support plane (RANSAC,
+/// within max_plane_tilt of the cell's z), the points above it and inside its region, surfaces
+/// split at depth edges and concave creases, and clusters of surfaces that touch. Expected
+/// failures (no valid pixel, no plane) are values with a reason.
+/// @throws core::InputError when the image and the intrinsics differ in size.
+Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntrinsics& camera,
+                          const core::Pose& X_CK, const SegmentationParams& params = {});
+
+/// A cell frame measured from the depth alone: the dominant plane facing the camera (its normal
+/// within max_tilt_deg of the optical axis) becomes z = 0 with z towards the camera, x along the
+/// camera's x projected on it, the origin below the image centre.
+struct PlaneFrame {
+  bool found{false};
+  std::string reason;
+  core::Pose X_CK{core::Pose::Identity()};
+  int inliers{0};
+};
+PlaneFrame EstimatePlaneFrame(const core::DepthImage& depth, const core::CameraIntrinsics& camera,
+                              double plane_distance = 0.004, double max_tilt_deg = 75,
+                              int ransac_iterations = 300);
 
 }  // namespace stablegrasp::perception

@@ -91,21 +91,44 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
                                 const LocalizeParams& p) {
   SceneLocalization out;
   const auto seg_start = Clock::now();
+  const bool fit = p.sensor == "fit";
+  out.sensor = perception::SensorProfile::Named(fit ? "kinect-v1" : p.sensor);
   perception::SegmentationParams sp = p.segmentation;
-  if (view.cell)
-    sp.belt_half_width = view.cell->belt.width / 2 - 0.005,
-    sp.belt_half_length = view.cell->belt.length / 2;
-  out.segmentation = perception::SegmentScene(
-      perception::Transform(perception::DepthToCloud(view.depth, view.camera), X_CK),
-      X_CK.translation(), sp);
+  sp.sensor = out.sensor;
+  if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
+  out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp);
   out.segment_ms = Ms(seg_start);
+  if (fit && out.segmentation.belt_found) {
+    // The plane's residuals at its distance from the camera give the axial noise there.
+    const Eigen::Vector4d& q = out.segmentation.plane;
+    const double distance = std::abs(q.head<3>().dot(X_CK.translation()) + q.w());
+    out.sensor = perception::SensorProfile::Fit(out.sensor, distance, out.segmentation.plane_rms,
+                                                0.5 * (view.camera.fx + view.camera.fy));
+  }
+  registration::PriorRegistrationParams rp = p.registration;
+  rp.sensor = out.sensor;
   const registration::Observation obs{&view.depth, view.camera, X_CK};
   const auto reg_start = Clock::now();
   const auto& clusters = out.segmentation.clusters;
   for (size_t c = 0; c < clusters.size(); ++c) {
     const auto t0 = Clock::now();
-    const std::vector<registration::PriorRegistration> results =
-        registration::RegisterTouching(clusters[c], library, obs, p.registration);
+    std::vector<registration::PriorRegistration> results;
+    if (p.time_budget_ms > 0 && Ms(reg_start) >= p.time_budget_ms) {
+      registration::PriorRegistration cut;
+      cut.reason = "not registered: the image's time budget (--time-budget-ms " +
+                   std::to_string(static_cast<int>(p.time_budget_ms)) + ") ran out";
+      cut.budget_cut = true;
+      results.push_back(cut);
+    } else {
+      if (p.time_budget_ms > 0) {
+        // This cluster may use its share of what is left, and at least a tenth of the budget.
+        const double left = p.time_budget_ms - Ms(reg_start);
+        rp.deadline = t0 + std::chrono::microseconds(static_cast<int64_t>(
+                               1e3 * std::max(left / static_cast<double>(clusters.size() - c),
+                                              std::min(left, 0.1 * p.time_budget_ms))));
+      }
+      results = registration::RegisterTouching(clusters[c], library, obs, rp);
+    }
     const double ms = Ms(t0) / static_cast<double>(results.size());
     for (size_t part = 0; part < results.size(); ++part)
       out.objects.push_back({static_cast<int>(c), static_cast<int>(part),
@@ -147,86 +170,118 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
     o["X_KO"] = datasets::PoseToJson(X_CK.inverse() * r.X_CO);
   }
   if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
+  if (r.budget_cut) o["budget_cut"] = true;
   return o;
+}
+
+std::vector<std::string> ModelScaleWarnings(const LoadedModels& models) {
+  std::vector<std::string> out;
+  for (size_t i = 0; i < models.prepared.size(); ++i) {
+    const core::TriangleMesh& m = models.prepared[i].model.mesh;
+    const double size = (m.vertices.rowwise().maxCoeff() - m.vertices.rowwise().minCoeff()).norm();
+    if (size < 0.005 || size > 2.0) {
+      char buf[300];
+      std::snprintf(buf, sizeof(buf),
+                    "model %d (%s) is %.4g m across: are its file's units right (BOP models "
+                    "are in mm)?",
+                    models.ids[i], models.prepared[i].model.name.c_str(), size);
+      out.push_back(buf);
+    }
+  }
+  return out;
 }
 
 LocalizeSummary LocalizeDataset(const LocalizeParams& p,
                                 const std::function<void(int, int)>& progress) {
   const auto start = Clock::now();
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
-  const std::vector<std::string> scenes = datasets::ListBopScenes(p.dataset_dir, p.split);
+  const datasets::BopImageList images = datasets::ListBopImages(p.dataset_dir, p.split, p.targets);
   const LoadedModels models = LoadModels(
-      p.models_dir.empty() ? (fs::path(p.dataset_dir) / "models").string() : p.models_dir);
+      !p.models_dir.empty() ? p.models_dir
+                            : (fs::path(p.dataset_dir) / (p.models_eval ? "models_eval" : "models"))
+                                  .string());
+  for (const std::string& w : ModelScaleWarnings(models))
+    std::fprintf(stderr, "warning: %s\n", w.c_str());
   const registration::ModelLibrary library(models.prepared, 0.0015, models.ids, p.cache_dir);
-  std::optional<perception::CellCalibration> calibration;
-  if (!p.calibration.empty()) calibration = ReadCalibration(p.calibration);
-
-  fs::create_directories(fs::path(p.out_dir) / "scenes");
-  std::ofstream csv(fs::path(p.out_dir) / "poses_bop19.csv");
-  if (!csv) throw core::InputError("cannot write into '" + p.out_dir + "'");
-  csv << "scene_id,im_id,obj_id,score,R,t,time\n";
-  LocalizeSummary summary;
-  for (size_t s = 0; s < scenes.size(); ++s) {
-    const auto scene_start = Clock::now();
-    json j = {{"scene_dir", scenes[s]}, {"ok", false}};
-    try {
-      const datasets::SceneView view = datasets::ReadBopScene(scenes[s]);
-      j["scene_id"] = view.scene_id;
-      j["im_id"] = view.im_id;
-      core::Pose X_CK;
-      if (calibration) {
-        const std::string mismatch = view.camera.Mismatch(calibration->camera);
-        core::ThrowInputErrorUnless(mismatch.empty(),
-                                    "the calibration was made for another camera (" + mismatch +
-                                        ", calibration vs scene)");
-        X_CK = calibration->X_CK;
-        j["cell_frame"] = "calibration";
-      } else {
-        core::ThrowInputErrorUnless(
-            view.cell.has_value(),
-            "no cell frame: pass --calibration or give the scene a scene_cell.json");
-        X_CK = view.cell->X_CK;
-        j["cell_frame"] = "scene_cell.json";
-      }
-      const double load_ms = Ms(scene_start);
-      const SceneLocalization loc = LocalizeScene(view, X_CK, library, p);
-      const perception::Segmentation& seg = loc.segmentation;
-      j["belt"] = {{"found", seg.belt_found},
-                   {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}},
-                   {"inliers", seg.plane_inliers}};
-      if (!seg.reason.empty()) j["segmentation"] = seg.reason;
-      json objects = json::array();
-      for (const LocalizedObject& o : loc.objects) {
-        objects.push_back(LocalizedObjectToJson(o, library, X_CK));
-        summary.objects++;
-        summary.objects_found += o.registration.found ? 1 : 0;
-      }
-      const double seconds = Ms(scene_start) / 1e3;
-      csv << BopRows(view, loc, library, X_CK, seconds);
-      j["objects"] = objects;
-      j["timings_ms"] = {{"load", load_ms},
-                         {"segment", loc.segment_ms},
-                         {"register", loc.register_ms},
-                         {"total", 1e3 * seconds}};
-      j["ok"] = seg.belt_found;
-      if (!seg.belt_found) j["error"] = seg.reason;
-    } catch (const core::InputError& e) {
-      j["error"] = e.what();
-    }
-    if (!j["ok"].get<bool>()) summary.scenes_failed++;
-    summary.scenes++;
-    datasets::WriteJsonFile(
-        (fs::path(p.out_dir) / "scenes" / (fs::path(scenes[s]).filename().string() + ".json"))
-            .string(),
-        j);
-    if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(scenes.size()));
+  CellFrameParams frame = p.frame;
+  if (!p.calibration.empty()) {
+    frame.calibration = ReadCalibration(p.calibration);
+    frame.calibration_path = p.calibration;
   }
+  perception::SensorProfile::Named(p.sensor == "fit" ? "kinect-v1" : p.sensor);  // valid name?
+
+  const fs::path labels_dir = fs::path(p.out_dir) / "labels";
+  fs::create_directories(labels_dir);
+  LocalizeSummary summary;
+  std::vector<std::string> rows(images.images.size());
+  size_t next = 0;
+  const BatchSummary batch = ForEachImage(
+      images, p.out_dir,
+      [&](const datasets::BopImage& image) {
+        const auto image_start = Clock::now();
+        const size_t row = next++;
+        const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
+        CellFrame cell = ChooseCellFrame(view, frame);
+        const double load_ms = Ms(image_start);
+        SceneLocalization loc = LocalizeScene(view, cell.X_CK, library, p);
+        if (!loc.segmentation.belt_found && p.frame.source == "auto" && cell.source == "world") {
+          // The dataset's world is not level with the table: measure the plane instead.
+          CellFrame plane = PlaneCellFrame(view, frame.plane_distance);
+          plane.report["note"] = "the world frame (cam_R_w2c) shows no horizontal plane";
+          cell = plane;
+          loc = LocalizeScene(view, cell.X_CK, library, p);
+        }
+        const perception::Segmentation& seg = loc.segmentation;
+        json j = {{"cell_frame", cell.report}, {"X_CK", datasets::PoseToJson(cell.X_CK)}};
+        j["belt"] = {{"found", seg.belt_found},
+                     {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}},
+                     {"inliers", seg.plane_inliers},
+                     {"rms_mm", 1e3 * seg.plane_rms}};
+        j["sensor"] = {{"profile", loc.sensor.name},
+                       {"sigma_at_1m_mm", 1e3 * loc.sensor.Sigma(1.0, view.camera.fx)}};
+        if (!seg.belt_found) {
+          j["ok"] = false;
+          j["error"] = seg.reason;
+          return j;
+        }
+        if (!seg.reason.empty()) j["segmentation"] = seg.reason;
+        j["small_clusters_dropped"] = seg.small_clusters_dropped;
+        WriteLabelPng((labels_dir / (image.name() + ".png")).string(),
+                      perception::ClusterLabels(seg));
+        json objects = json::array();
+        int cut = 0;
+        for (const LocalizedObject& o : loc.objects) {
+          objects.push_back(LocalizedObjectToJson(o, library, cell.X_CK));
+          summary.objects++;
+          summary.objects_found += o.registration.found ? 1 : 0;
+          cut += o.registration.budget_cut ? 1 : 0;
+        }
+        const double seconds = Ms(image_start) / 1e3;
+        rows[row] = BopRows(view, loc, library, cell.X_CK, seconds);
+        j["objects"] = objects;
+        j["budget_cut"] = cut;
+        j["timings_ms"] = {{"load", load_ms},
+                           {"segment", loc.segment_ms},
+                           {"register", loc.register_ms},
+                           {"total", 1e3 * seconds}};
+        return j;
+      },
+      progress);
+  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
+  for (const std::string& r : rows) csv += r;
+  WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
+  summary.scenes = batch.images;
+  summary.scenes_failed = batch.failed;
+  summary.failures = batch.failures;
   summary.seconds = Ms(start) / 1e3;
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
-                          {{"scenes", summary.scenes},
-                           {"scenes_failed", summary.scenes_failed},
+                          {{"images", summary.scenes},
+                           {"images_failed", summary.scenes_failed},
+                           {"failures", summary.failures},
                            {"clusters", summary.objects},
                            {"found", summary.objects_found},
+                           {"cell_frame", p.frame.source},
+                           {"sensor", p.sensor},
                            {"seconds", summary.seconds}});
   return summary;
 }
@@ -296,17 +351,28 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
   PoseEvaluation ev;
   std::vector<double> rot, trans, add, adds, mssd;
   json per_object = json::array();
-  for (const std::string& scene_dir : datasets::ListBopScenes(dataset_dir, split)) {
-    const std::vector<datasets::GroundTruth> truth = datasets::ReadBopGroundTruth(scene_dir);
-    const fs::path result =
-        fs::path(results_dir) / "scenes" / (fs::path(scene_dir).filename().string() + ".json");
+  json failures = json::array();
+  for (const datasets::BopImage& image : datasets::ListBopImages(dataset_dir, split).images) {
+    const std::string& scene_dir = image.scene_dir;
+    std::vector<datasets::GroundTruth> truth;
+    try {
+      truth = datasets::ReadBopGroundTruth(scene_dir, image.im_id);
+    } catch (const core::InputError& e) {  // that image's evaluation only
+      failures.push_back({{"image", image.name()}, {"error", e.what()}});
+      continue;
+    }
+    const fs::path result = fs::path(results_dir) / "scenes" / (image.name() + ".json");
     std::vector<std::pair<int, core::Pose>> estimates;
     if (fs::exists(result)) {
       const json r = datasets::ReadJsonFile(result.string());
-      if (r.contains("objects"))
-        for (const auto& o : r["objects"])
-          if (o.value("found", false))
-            estimates.emplace_back(o["obj_id"].get<int>(), datasets::PoseFromJson(o["X_KO"]));
+      try {
+        if (r.contains("objects"))
+          for (const auto& o : r["objects"])
+            if (o.value("found", false))
+              estimates.emplace_back(o.at("obj_id").get<int>(), datasets::PoseFromJson(o.at("X_KO")));
+      } catch (const json::exception& e) {
+        throw core::InputError("malformed result '" + result.string() + "': " + e.what());
+      }
     }
     for (const auto& gt : truth) {
       ev.objects++;
@@ -324,7 +390,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
         const double d = (estimates[e].second.translation() - gt.X_KO.translation()).norm();
         if (d < best_d) best_d = d, best = static_cast<int>(e);
       }
-      json record = {{"scene_dir", fs::path(scene_dir).filename().string()},
+      json record = {{"image", image.name()},
                      {"obj_id", gt.obj_id},
                      {"estimated_obj_id",
                       best < 0 ? json(nullptr) : json(estimates[static_cast<size_t>(best)].first)}};
@@ -393,6 +459,9 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
                                           {"recalled", c.recalled}};
   }
   ev.table += "\n";
+  for (const auto& f : failures)
+    ev.table += "  not evaluated " + f["image"].get<std::string>() + ": " +
+                f["error"].get<std::string>() + "\n";
   datasets::WriteJsonFile(
       (fs::path(results_dir) / "evaluation.json").string(),
       {{"objects", ev.objects},
@@ -406,6 +475,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
        {"mean_adds_mm", ev.mean_adds_mm},
        {"mean_mssd_mm", ev.mean_mssd_mm},
        {"per_model", per_model_json},
+       {"failures", failures},
        {"per_object", per_object}});
   return ev;
 }

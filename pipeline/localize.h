@@ -11,6 +11,8 @@
 #include "datasets/bop.h"
 #include "datasets/scene.h"
 #include "perception/segmentation.h"
+#include "pipeline/batch.h"
+#include "pipeline/cell_frame.h"
 #include "registration/prior_registration.h"
 
 namespace stablegrasp::pipeline {
@@ -20,10 +22,20 @@ std::string DefaultCacheDir();
 
 struct LocalizeParams {
   std::string dataset_dir;
-  std::string models_dir;   ///< Default: dataset_dir/models.
-  std::string calibration;  ///< calibration.json; default: each scene's scene_cell.json.
+  std::string models_dir;   ///< Default: dataset_dir/models (models_eval/ with models_eval).
+  bool models_eval{false};  ///< BOP's models_eval/ instead of models/.
+  std::string calibration;  ///< calibration.json (a fixed camera); see frame.source.
   std::string out_dir;
   std::string split{"test"};
+  std::string targets;  ///< BOP test_targets_bop19.json: only those images.
+  /// Where each image's cell frame comes from (auto: calibration, tags, world, plane).
+  CellFrameParams frame;
+  /// The depth sensor registration's likelihood and segmentation's thresholds assume:
+  /// a perception::SensorProfile name, or "fit" (kinect-v1 scaled to the support plane's noise).
+  std::string sensor{"kinect-v1"};
+  /// ms per image shared among its clusters (largest first); a cluster registered after the
+  /// budget ran out is reported as cut, not registered. <= 0: no budget.
+  double time_budget_ms{1000};
   /// Where the model library is cached (DefaultCacheDir() unless set); "" disables the cache.
   std::string cache_dir{DefaultCacheDir()};
   perception::SegmentationParams segmentation;
@@ -31,11 +43,12 @@ struct LocalizeParams {
 };
 
 struct LocalizeSummary {
-  int scenes{0};
+  int scenes{0};  ///< Images processed (or that failed).
   int scenes_failed{0};
   int objects{0};
   int objects_found{0};
   double seconds{0};
+  nlohmann::json failures = nlohmann::json::array();  ///< [{image, error}]
 };
 
 /// The models of a BOP models folder, prepared for registration and planning (a model that fails
@@ -46,6 +59,11 @@ struct LoadedModels {
 };
 /// @throws core::InputError when no model is usable.
 LoadedModels LoadModels(const std::string& models_dir);
+
+/// Warnings for models whose size is far from what the scans show: a models_info diameter that
+/// is not a positive number, or a mesh under 5 mm or over 2 m across (a file in metres read as
+/// millimetres, or the reverse), each naming the model.
+std::vector<std::string> ModelScaleWarnings(const LoadedModels& models);
 
 /// One product found (or a cluster that matched nothing) in a scan.
 struct LocalizedObject {
@@ -59,12 +77,14 @@ struct LocalizedObject {
 
 struct SceneLocalization {
   perception::Segmentation segmentation;
+  perception::SensorProfile sensor;
   std::vector<LocalizedObject> objects;
   double segment_ms{0}, register_ms{0};
 };
 
 /// Segments one scan (cell frame through X_CK; the belt size from the scene's cell info when it
-/// has one) and registers every cluster, splitting touching products.
+/// has one) and registers every cluster, splitting touching products. The sensor profile
+/// (params.sensor, "fit" from the plane's residuals) is recorded in `sensor`.
 SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
                                 const registration::ModelLibrary& library,
                                 const LocalizeParams& params);
@@ -97,9 +117,12 @@ struct PoseErrors {
 PoseErrors ComparePoses(const core::Points3& points, const datasets::Symmetry& symmetry,
                         const core::Pose& X_estimate, const core::Pose& X_truth);
 
-/// Localizes every scene: one JSON per scene under out_dir/scenes/, out_dir/poses_bop19.csv
-/// (scene_id,im_id,obj_id,score,R,t,time in BOP's units: mm, s) and out_dir/summary.json. A scene
-/// that fails (missing files, no belt, no cell frame) is reported in its JSON and the others go on.
+/// Localizes every image (ListBopImages: every image of every scene, or the targets): one JSON
+/// per image out_dir/scenes/{scene:06d}_{im:06d}.json, its cluster labels out_dir/labels/ (same
+/// name, uint16 PNG: k = the k-th cluster of the JSON), out_dir/poses_bop19.csv
+/// (scene_id,im_id,obj_id,score,R,t,time in BOP's units: mm, s) and out_dir/summary.json. An image
+/// that fails (missing files, no plane, no cell frame) is reported in its JSON and the summary,
+/// and the others go on.
 /// @throws core::InputError for an unreadable dataset or models folder.
 LocalizeSummary LocalizeDataset(const LocalizeParams& params,
                                 const std::function<void(int, int)>& progress = {});
@@ -114,8 +137,9 @@ struct PoseEvaluation {
   std::string table;  ///< For the screen.
 };
 
-/// Compares out_dir/scenes/*.json with the dataset's ground truth (BOP definitions of ADD, ADD-S,
-/// MSSD; symmetries from models_info.json) and writes out_dir/evaluation.json.
+/// Compares out_dir/scenes/*.json with the dataset's ground truth, image by image (BOP
+/// definitions of ADD, ADD-S, MSSD; symmetries from models_info.json) and writes
+/// out_dir/evaluation.json. An image whose ground truth is malformed is listed in "failures".
 PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir,
                              const std::string& split = "test");
 

@@ -17,7 +17,9 @@
 #include "datasets/products.h"
 #include "datasets/raycaster.h"
 #include "perception/cell_calibration.h"
+#include "pipeline/batch.h"
 #include "pipeline/calibration_io.h"
+#include "pipeline/cell_frame.h"
 #include "pipeline/figures.h"
 #include "pipeline/grasp_json.h"
 
@@ -37,49 +39,6 @@ struct PlanningModel {
   double mass{0};  ///< kg
   core::Points3 error_points;  ///< Vertices for pose errors.
 };
-
-/// The cell frame of one scene and where it came from.
-struct SceneCalibration {
-  core::Pose X_CK{core::Pose::Identity()};
-  json report;
-};
-
-SceneCalibration CalibrateScene(const datasets::SceneView& view,
-                                const std::optional<perception::CellCalibration>& given,
-                                const std::string& given_path,
-                                const perception::TagDetectorParams& detector_params) {
-  SceneCalibration out;
-  if (given) {
-    const std::string mismatch = view.camera.Mismatch(given->camera);
-    core::ThrowInputErrorUnless(mismatch.empty(), "the calibration '" + given_path +
-                                                      "' was made for another camera (" +
-                                                      mismatch + ", calibration vs scene)");
-    out.X_CK = given->X_CK;
-    out.report = {{"source", given_path}, {"reliable", given->reliable}};
-    return out;
-  }
-  core::ThrowInputErrorUnless(!view.gray.data.empty(),
-                              "no calibration: the scene has no tag image (gray/ or rgb/); pass "
-                              "--calibration");
-  core::ThrowInputErrorUnless(view.cell.has_value(),
-                              "no calibration: the scene has no board description "
-                              "(scene_cell.json); pass --calibration");
-  perception::TagDetectorParams dp = detector_params;
-  dp.family = view.cell->board.family;
-  const perception::TagDetector detector(dp);
-  const perception::TagDetections detections = detector.Detect(view.gray);
-  const perception::CellCalibration c =
-      perception::CalibrateCell(detections, view.cell->board, view.camera);
-  core::ThrowInputErrorUnless(c.solved, "calibration from the tag image failed: " + c.reason);
-  out.X_CK = c.X_CK;
-  out.report = {{"source", "tag image"},
-                {"reliable", c.reliable},
-                {"tags", c.tags_used.size()},
-                {"rms_px", c.rms_px},
-                {"position_sigma_mm", 1e3 * c.position_sigma.norm()}};
-  if (!c.reliable) out.report["warning"] = c.reason;
-  return out;
-}
 
 core::Pose Translation(const Eigen::Vector3d& t) {
   core::Pose X = core::Pose::Identity();
@@ -112,6 +71,8 @@ struct ObjectContext {
   core::Pose X_CK{core::Pose::Identity()};
   core::Pose X_RC{core::Pose::Identity()};
   std::set<const datasets::GroundTruth*>* matched_truths{nullptr};
+  /// The image's ground truth, read apart from the scan; only the robustness report uses it.
+  const std::vector<datasets::GroundTruth>* truth{nullptr};
 };
 
 /// Plans, verifies and reports one object. `geometry` is its id in the access scene.
@@ -268,13 +229,13 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   if (!outcome.grasped) j["grasp_reason"] = outcome.reason;
 
   // Robustness at the true pose (generated data): the same CAD contacts, the true centre of mass.
-  if (r.found && !ctx.view->ground_truth.empty()) {
+  if (r.found && !ctx.truth->empty()) {
     const int obj_id = ctx.library->model(r.model).obj_id;
     const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
     const datasets::GroundTruth* truth = nullptr;
     core::Pose X_CO_true = core::Pose::Identity();
     double nearest = 0.5 * ctx.library->model(r.model).diameter;
-    for (const auto& gt : ctx.view->ground_truth) {
+    for (const auto& gt : *ctx.truth) {
       if (gt.obj_id != obj_id || ctx.matched_truths->count(&gt) > 0) continue;
       const core::Pose X = gt.X_CO ? *gt.X_CO : ctx.X_CK * gt.X_KO;
       const double d = (X.translation() - r.X_CO.translation()).norm();
@@ -342,15 +303,15 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
   core::ThrowInputErrorUnless(p.dataset_dir.empty() != p.scene_dir.empty(),
                               "give either --dataset or --scene");
   core::ThrowInputErrorUnless(p.fingers >= 3 && p.fingers <= 5, "--fingers must be 3, 4 or 5");
-  std::vector<std::string> scenes;
+  datasets::BopImageList images;
   std::string models_dir = p.models_dir;
   if (!p.dataset_dir.empty()) {
-    scenes = datasets::ListBopScenes(p.dataset_dir, p.split);
+    images = datasets::ListBopImages(p.dataset_dir, p.split, p.localize.targets);
     if (models_dir.empty()) models_dir = (fs::path(p.dataset_dir) / "models").string();
   } else {
     core::ThrowInputErrorUnless(fs::is_directory(p.scene_dir),
                                 "scene folder '" + p.scene_dir + "' does not exist");
-    scenes = {p.scene_dir};
+    images = datasets::ListSceneImages(p.scene_dir);
     if (models_dir.empty())
       models_dir = (fs::path(p.scene_dir).lexically_normal().parent_path().parent_path() /
                     "models")
@@ -366,32 +327,51 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
     planning[i].mass = p.density * std::abs(datasets::ComputeMassProperties(mesh).volume);
     planning[i].error_points = PoseErrorPoints(mesh);
   }
-  std::optional<perception::CellCalibration> calibration;
-  if (!p.calibration.empty()) calibration = ReadCalibration(p.calibration);
+  CellFrameParams frame = p.localize.frame;
+  frame.detector = p.detector;
+  if (!p.calibration.empty()) {
+    frame.calibration = ReadCalibration(p.calibration);
+    frame.calibration_path = p.calibration;
+  }
   std::optional<core::Pose> X_RC = ReadRobotBase(p.cell_config);
   if (!X_RC) X_RC = ReadRobotBase(p.calibration);
 
   fs::create_directories(fs::path(p.out_dir) / "scenes");
+  fs::create_directories(fs::path(p.out_dir) / "labels");
   if (p.figures) fs::create_directories(fs::path(p.out_dir) / "figures");
-  std::ofstream csv(fs::path(p.out_dir) / "poses_bop19.csv");
-  if (!csv) throw core::InputError("cannot write into '" + p.out_dir + "'");
-  csv << "scene_id,im_id,obj_id,score,R,t,time\n";
+  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
 
   RunSummary summary;
+  for (const auto& [name, why] : images.problems) {
+    summary.scenes++, summary.scenes_failed++;
+    summary.scene_errors.push_back(name + ": " + why);
+    datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (name + ".json")).string(),
+                            {{"ok", false}, {"error", why}});
+  }
   summary.min_ssm_share = p.min_ssm_share;
   json stage_totals = json::object();
-  for (size_t s = 0; s < scenes.size(); ++s) {
+  for (size_t s = 0; s < images.images.size(); ++s) {
+    const datasets::BopImage& image = images.images[s];
     const auto scene_start = Clock::now();
-    const std::string name = fs::path(scenes[s]).lexically_normal().filename().string();
-    json j = {{"scene_dir", scenes[s]}, {"ok", false}};
+    const std::string name = image.name();
+    json j = {{"scene_dir", image.scene_dir},
+              {"scene_id", image.scene_id},
+              {"im_id", image.im_id},
+              {"ok", false}};
     try {
-      const datasets::SceneView view = datasets::ReadBopScene(scenes[s]);
-      j["scene_id"] = view.scene_id;
-      j["im_id"] = view.im_id;
+      const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
+      // The truth, read apart and only for the robustness report; a malformed file costs the
+      // report, never the grasps.
+      std::vector<datasets::GroundTruth> truth;
+      try {
+        truth = datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
+      } catch (const core::InputError& e) {
+        j["ground_truth_error"] = e.what();
+      }
       json timings;
       timings["load"] = Ms(scene_start);
       const auto cal_start = Clock::now();
-      const SceneCalibration cal = CalibrateScene(view, calibration, p.calibration, p.detector);
+      const CellFrame cal = ChooseCellFrame(view, frame);
       timings["calibrate"] = Ms(cal_start);
       j["calibration"] = cal.report;
       j["X_CK"] = datasets::PoseToJson(cal.X_CK);
@@ -406,6 +386,8 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                    {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}}};
       if (!seg.belt_found) throw core::InputError(seg.reason);
       if (!seg.reason.empty()) j["segmentation"] = seg.reason;
+      WriteLabelPng((fs::path(p.out_dir) / "labels" / (name + ".png")).string(),
+                    perception::ClusterLabels(seg));
 
       // One Embree scene for the scan: belt, rails and every product as registered (a model-free
       // product as the box from its visible points down to the belt).
@@ -421,10 +403,14 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       ctx.X_RC = X_RC.value_or(core::Pose::Identity());
       ctx.access.scene = &caster;
       ctx.access.belt_height = -seg.plane.w() / seg.plane.z();
-      const datasets::Belt belt = view.cell ? view.cell->belt : datasets::Belt{};
-      for (const auto& mesh : datasets::BeltMeshes(belt))
-        ctx.access.belt_geometries.push_back(
-            caster.Add(mesh, Translation({0, 0, ctx.access.belt_height})));
+      // The belt and rails of the cell's configuration; without one, a table (the plane only).
+      const std::vector<core::TriangleMesh> support =
+          view.cell ? datasets::BeltMeshes(view.cell->belt)
+                    : std::vector<core::TriangleMesh>{datasets::MakeBox({6.0, 6.0, 0.01})};
+      const core::Pose support_pose =
+          Translation({0, 0, ctx.access.belt_height - (view.cell ? 0.0 : 0.005)});
+      for (const auto& mesh : support)
+        ctx.access.belt_geometries.push_back(caster.Add(mesh, support_pose));
       std::vector<int> geometry(loc.objects.size(), -1);
       for (size_t o = 0; o < loc.objects.size(); ++o) {
         const registration::PriorRegistration& r = loc.objects[o].registration;
@@ -449,6 +435,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       std::vector<ObjectOutcome> outcomes;
       std::set<const datasets::GroundTruth*> matched;
       ctx.matched_truths = &matched;
+      ctx.truth = &truth;
       double access_ms = 0, plan_ms = 0;
       for (size_t o = 0; o < loc.objects.size(); ++o) {
         ObjectOutcome outcome;
@@ -494,7 +481,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       }
       const double seconds = Ms(scene_start) / 1e3;
       timings["total"] = 1e3 * seconds;
-      csv << BopRows(view, loc, library, cal.X_CK, seconds);
+      csv += BopRows(view, loc, library, cal.X_CK, seconds);
       j["objects"] = objects;
       j["timings_ms"] = timings;
       // Counted once the scene is through, so a failed scene adds nothing half-way.
@@ -506,7 +493,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
         summary.robust += outcome.robust.value_or(false) ? 1 : 0;
         summary.outcomes.push_back(std::move(outcome));
       }
-      summary.ground_truth_objects += static_cast<int>(view.ground_truth.size());
+      summary.ground_truth_objects += static_cast<int>(truth.size());
       j["ok"] = true;
     } catch (const core::InputError& e) {
       j["error"] = e.what();
@@ -518,8 +505,9 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
     if (!j["ok"].get<bool>()) summary.scenes_failed++;
     summary.scenes++;
     datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (name + ".json")).string(), j);
-    if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(scenes.size()));
+    if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(images.images.size()));
   }
+  WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.seconds = Ms(start) / 1e3;
   json mean_stage = json::object();
   const int ok_scenes = summary.scenes - summary.scenes_failed;

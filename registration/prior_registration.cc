@@ -168,7 +168,7 @@ std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observati
 
 Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
                                const Observation& obs, const std::vector<int>& cluster_pixels,
-                               double tol, const datasets::DepthNoiseParams& sensor) {
+                               double tol, const perception::SensorProfile& sensor) {
   Verification v;
   // The render covers the whole posed model (and a margin of belt around it): a model larger than
   // the product it is placed on is contradicted where the belt is seen around that product.
@@ -204,7 +204,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
     missed += inside && covered[k] ? 0 : 1;
   }
   // Lateral jitter: a pixel's sample comes from itself or a 4- or 8-neighbour with these weights.
-  const double w0 = datasets::LateralCentreWeight(sensor), w1 = (1 - w0) / 2;
+  const double w0 = sensor.LateralCentreWeight(), w1 = (1 - w0) / 2;
   const double w[3] = {w1, w0, w1};
   constexpr double kCap = 9;  // (3 sigma)^2: the cost of a pixel the prediction cannot explain
   auto cost = [&](double z_obs, double z_pred, double sigma) {
@@ -229,7 +229,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
             lo = std::min(lo, predicted[j]), hi = std::max(hi, predicted[j]);
           }
         if (near_model) {
-          const double sigma = datasets::DepthSigma(predicted[k], obs.camera.fx, sensor);
+          const double sigma = sensor.Sigma(predicted[k], obs.camera.fx);
           // Seen nearer than every prediction and not the cluster's: something else occludes it.
           const bool occluded = !in_cluster[k] && z_obs < lo - 3 * sigma;
           double cost_model = 0;
@@ -323,7 +323,7 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
 
 core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation& obs,
                          const std::vector<int>& pixels, const Eigen::Vector3d& centre,
-                         const datasets::DepthNoiseParams& sensor) {
+                         const perception::SensorProfile& sensor) {
   double best = VerifyByRendering(m, X, obs, pixels, kDepthTolerance, sensor).likelihood;
   double step = 0.002, angle = 2 * std::numbers::pi / 180;
   for (int level = 0; level < 4; ++level, step /= 2, angle /= 2) {
@@ -398,10 +398,15 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     return Y;
   };
   const auto search_start = core::Clock::now();
+  auto expired = [&] { return p.deadline && core::Clock::now() > *p.deadline; };
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   std::vector<std::vector<Hypothesis>> model_hyps(static_cast<size_t>(library.size()));
   double best_coarse = 0, best_raw = 0;
   for (int mi = 0; mi < library.size(); ++mi) {
+    if (mi > 0 && expired()) {  // the models not searched yet stay untried
+      out.budget_cut = true;
+      break;
+    }
     const LibraryModel& m = library.model(mi);
     std::vector<Hypothesis> hyps;
     const int rests = std::min<int>(p.max_resting_poses, static_cast<int>(m.resting_poses.size()));
@@ -510,6 +515,10 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const LibraryModel& m = library.model(mi);
     for (const Hypothesis& hyp : model_hyps[static_cast<size_t>(mi)]) {
       if (hyp.score < p.refine_score_ratio * best_coarse) continue;
+      if (!refined.empty() && expired()) {
+        out.budget_cut = true;
+        break;
+      }
       PriorRegistration e = evaluate(
           mi, icp(icp_points, m, hyp.X_CO));
       e.resting_pose = hyp.rest;
@@ -528,7 +537,12 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   const size_t finalists =
       std::min(refined.size(), static_cast<size_t>(std::max(1, p.image_refine_candidates)));
   double best = -std::numeric_limits<double>::infinity();
+  const bool cut = out.budget_cut;
   for (size_t k = 0; k < finalists; ++k) {
+    if (k > 0 && expired()) {
+      out.budget_cut = true;
+      break;
+    }
     const PriorRegistration& c = refined[k].result;
     const LibraryModel& m = library.model(c.model);
     core::Pose X = c.X_CO;
@@ -544,8 +558,13 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     best_score[static_cast<size_t>(c.model)] =
         std::max(best_score[static_cast<size_t>(c.model)], e.score);
     const double key = e.score + (refined[k].key - c.score);
-    if (key > best) best = key, out = std::move(e);
+    if (key > best) {
+      const bool was_cut = out.budget_cut;
+      best = key, out = std::move(e);
+      out.budget_cut = was_cut;
+    }
   }
+  out.budget_cut = out.budget_cut || cut;
   for (int mi = 0; mi < library.size(); ++mi)
     if (mi != out.model)
       out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
@@ -616,6 +635,11 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   };
   PriorRegistration whole = reg(cluster, p);
   if (whole.found) return shared({whole});
+  auto expired = [&] { return p.deadline && core::Clock::now() > *p.deadline; };
+  if (expired()) {
+    whole.budget_cut = true;
+    return shared({whole});
+  }
   // What neither a resting pose nor a split explains may be a part that does not lie on the belt
   // (leaning, tilted). Trying this before the split would find such a part whole, but it costs
   // 2.5x the time on touching products (every touching cluster would pay for it).
@@ -651,7 +675,12 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
         rest.push_back(i);
     return rest;
   };
+  bool cut = false;
   while (static_cast<int>(found.size()) < max_parts && remaining.size() >= kMinPartPoints) {
+    if (expired()) {
+      cut = true;
+      break;
+    }
     std::vector<PriorRegistration> candidates;
     std::vector<std::vector<int>> candidate_points;  // indices into `remaining`; empty: all
     if (!found.empty()) {
@@ -689,13 +718,20 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     remaining = perception::Subset(remaining, rest);
   }
   if (found.empty()) {
-    fallback(cluster, whole);
+    if (!cut && !expired()) fallback(cluster, whole);
+    whole.budget_cut = whole.budget_cut || cut;
     return shared({whole});
   }
   if (remaining.size() >= kMinPartPoints &&
       remaining.size() > static_cast<int>(0.1 * cluster.size())) {
-    PriorRegistration rest = reg(remaining, p);
-    if (!rest.found) fallback(remaining, rest);
+    PriorRegistration rest;
+    if (cut || expired()) {
+      rest.budget_cut = true;
+      rest.reason = "the time budget ran out";
+    } else {
+      rest = reg(remaining, p);
+      if (!rest.found && !expired()) fallback(remaining, rest);
+    }
     if (!rest.found)
       rest.reason = std::to_string(remaining.size()) + " of the cluster's points left unexplained (" +
                     rest.reason + ")";

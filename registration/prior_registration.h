@@ -5,7 +5,10 @@
 
 #include <string>
 
-#include "datasets/sensor_noise.h"
+#include <optional>
+
+#include "core/process.h"
+#include "perception/sensor_profile.h"
 #include "perception/point_cloud.h"
 #include "registration/feature_registration.h"
 #include "registration/model_library.h"
@@ -60,8 +63,12 @@ struct PriorRegistrationParams {
   /// Its RANSAC (the inlier distance is inlier_distance above). A view shows under half of a part,
   /// so a quarter of the model's feature points within the distance is enough to keep a sample.
   FeatureAlignParams features{.min_inlier_fraction = 0.25};
-  /// The depth sensor the likelihood assumes (noise sigma, lateral jitter); Kinect-like.
-  datasets::DepthNoiseParams sensor;
+  /// The depth sensor the likelihood assumes (noise sigma, lateral jitter); Kinect v1 unless set.
+  perception::SensorProfile sensor;
+  /// When set, the registration stops trying more hypotheses (models, refinements, parts of a
+  /// touching cluster) once this time has passed, keeps the best verified so far and says so
+  /// (PriorRegistration::budget_cut).
+  std::optional<core::Clock::time_point> deadline;
 };
 
 /// The scan the cluster came from, for verification by rendering.
@@ -97,6 +104,7 @@ struct PriorRegistration {
   double score{0};            ///< The likelihood of the verification (Verification::likelihood).
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
   bool by_features{false};    ///< Found by the 6-DoF feature fallback, not a resting pose.
+  bool budget_cut{false};     ///< The time budget ended the search early.
   RegistrationTimes times;
 };
 
@@ -155,14 +163,14 @@ Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO
                                const Observation& observation,
                                const std::vector<int>& cluster_pixels,
                                double tolerance = kDepthTolerance,
-                               const datasets::DepthNoiseParams& sensor = {});
+                               const perception::SensorProfile& sensor = {});
 
 /// Refines a pose in x, y and the yaw (about `centre_C`) by pattern search on the likelihood of
 /// VerifyByRendering, in steps from 2 mm and 2 degrees down to a quarter millimetre and degree.
 /// Depth-only ICP leaves a flat-topped part's outline loosely aligned; the silhouette settles it.
 core::Pose RefineOnImage(const LibraryModel& model, core::Pose X_CO, const Observation& observation,
                          const std::vector<int>& cluster_pixels, const Eigen::Vector3d& centre_C,
-                         const datasets::DepthNoiseParams& sensor = {});
+                         const perception::SensorProfile& sensor = {});
 
 /// The sorted, unique pixel indices (y * width + x) of a cluster: the pixels its points came
 /// from, or where they project when the cloud carries none.

@@ -28,6 +28,7 @@
 #include "pipeline/paper_table.h"
 #include "pipeline/plan_job.h"
 #include "pipeline/run.h"
+#include "pipeline/segment.h"
 
 namespace {
 
@@ -355,26 +356,74 @@ int main(int argc, char** argv) {
   report->add_option("--scenes", report_scenes, "Scenes per setting")->capture_default_str();
   report->add_option("--seed", report_seed, "Random seed")->capture_default_str();
 
-  // localize / evaluate
+  // localize / evaluate / segment
+  // Options of every command that walks a dataset's images.
+  const std::string sensors = [] {
+    std::string s;
+    for (const auto& n : perception::SensorProfile::Names()) s += (s.empty() ? "" : "|") + n;
+    return s;
+  }();
+  auto add_image_options = [&](CLI::App* cmd, std::string& split, std::string& targets,
+                               sg::pipeline::CellFrameParams& frame) {
+    cmd->add_option("--split", split, "Dataset split")->capture_default_str();
+    cmd->add_option("--targets", targets,
+                    "Only the images of this BOP targets file (test_targets_bop19.json)");
+    cmd->add_option("--cell-frame", frame.source,
+                    std::string("Where each image's cell frame comes from: ") +
+                        sg::pipeline::kCellFrameSources +
+                        " (auto: --calibration, else the tag image with scene_cell.json's board, "
+                        "else BOP's cam_R_w2c/cam_t_w2c, else the support plane in the depth; "
+                        "oracle: the generator's true pose, for ablations only)")
+        ->capture_default_str();
+  };
   sg::pipeline::LocalizeParams loc;
   auto* localize = app.add_subcommand(
-      "localize", "Find, identify and pose the products in every scan of a dataset");
+      "localize", "Find, identify and pose the products in every image of a dataset");
   localize->footer(kExitCodes);
   localize->add_option("--dataset", loc.dataset_dir, "BOP-layout dataset")->required();
   localize->add_option("--models", loc.models_dir, "Models folder [default: DATASET/models]");
+  localize->add_flag("--models-eval", loc.models_eval, "Use DATASET/models_eval (BOP) instead");
   localize->add_option("--calibration", loc.calibration,
-                       "calibration.json [default: each scene's scene_cell.json]");
+                       "calibration.json: a fixed camera's pose in the cell");
   localize->add_option("--out", loc.out_dir, "Output folder")->required();
-  localize->add_option("--split", loc.split, "Dataset split")->capture_default_str();
+  add_image_options(localize, loc.split, loc.targets, loc.frame);
+  localize->add_option("--sensor", loc.sensor, "Depth sensor profile (" + sensors + ")")
+      ->capture_default_str();
+  localize->add_option("--time-budget-ms", loc.time_budget_ms,
+                       "Per image, shared among its clusters (0: none)")
+      ->capture_default_str();
   bool loc_no_cache = false;
   localize->add_option("--cache-dir", loc.cache_dir, "Model-library cache")->capture_default_str();
   localize->add_flag("--no-cache", loc_no_cache, "Build the model library without the cache");
-  std::string eval_dataset, eval_results;
+  std::string eval_dataset, eval_results, eval_split = "test";
   auto* evaluate = app.add_subcommand(
-      "evaluate", "Pose metrics (ADD, ADD-S, MSSD, recall, identification) against ground truth");
+      "evaluate",
+      "Against ground truth: pose metrics (ADD, ADD-S, MSSD, recall, identification) where the "
+      "dataset has poses and models, segmentation where it has labelled segments");
   evaluate->footer(kExitCodes);
   evaluate->add_option("--dataset", eval_dataset, "Dataset with ground truth")->required();
-  evaluate->add_option("--results", eval_results, "Output folder of localize")->required();
+  evaluate->add_option("--results", eval_results, "Output folder of localize, run or segment")
+      ->required();
+  evaluate->add_option("--split", eval_split, "Dataset split")->capture_default_str();
+
+  sg::pipeline::SegmentParams seg;
+  auto* segment = app.add_subcommand(
+      "segment", "The support plane and the segments of every image of a dataset (label PNGs)");
+  segment->footer(kExitCodes);
+  segment->add_option("--dataset", seg.dataset_dir, "BOP-layout dataset")->required();
+  segment->add_option("--out", seg.out_dir, "Output folder")->required();
+  std::string seg_calibration;
+  segment->add_option("--calibration", seg_calibration,
+                      "calibration.json: a fixed camera's pose in the cell");
+  add_image_options(segment, seg.split, seg.targets, seg.frame);
+  segment->add_option("--mode", seg.mode,
+                      "convex: surfaces cut at depth edges and concave creases (a stacked box "
+                      "apart); connected: touching surfaces together")
+      ->check(CLI::IsMember({"convex", "connected"}))
+      ->capture_default_str();
+  std::string seg_sensor = "kinect-v1";
+  segment->add_option("--sensor", seg_sensor, "Depth sensor profile for the thresholds")
+      ->capture_default_str();
 
   // run / demo
   sg::pipeline::RunParams run_params;
@@ -411,7 +460,13 @@ int main(int argc, char** argv) {
   run->add_option("--models", run_params.models_dir,
                   "Models folder [default: DATASET/models, or SCENE/../../models]");
   run->add_option("--out", run_params.out_dir, "Output folder")->required();
-  run->add_option("--split", run_params.split, "Dataset split")->capture_default_str();
+  add_image_options(run, run_params.split, run_params.localize.targets,
+                    run_params.localize.frame);
+  run->add_option("--sensor", run_params.localize.sensor, "Depth sensor profile (" + sensors + ")")
+      ->capture_default_str();
+  run->add_option("--time-budget-ms", run_params.localize.time_budget_ms,
+                  "Registration time per image, shared among its clusters (0: none)")
+      ->capture_default_str();
   add_run_options(run);
   std::string demo_out = "stablegrasp_demo";
   int demo_scenes = 3;
@@ -540,10 +595,30 @@ int main(int argc, char** argv) {
       ProgressBar bar("localize");
       const auto r = sg::pipeline::LocalizeDataset(loc, std::ref(bar));
       std::printf(
-          "%d scenes (%d failed), %d clusters, %d identified and posed, %.1f s; wrote "
+          "%d images (%d failed), %d clusters, %d identified and posed, %.1f s; wrote "
           "%s/poses_bop19.csv\n",
           r.scenes, r.scenes_failed, r.objects, r.objects_found, r.seconds, loc.out_dir.c_str());
+      for (const auto& f : r.failures)
+        std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
+                    f["error"].get<std::string>().c_str());
       return r.scenes_failed == 0 ? kExitOk : kExitNoGrasp;
+    }
+    if (segment->parsed()) {
+      if (!seg_calibration.empty()) {
+        seg.frame.calibration = sg::pipeline::ReadCalibration(seg_calibration);
+        seg.frame.calibration_path = seg_calibration;
+      }
+      seg.segmentation.sensor =
+          perception::SensorProfile::Named(seg_sensor == "fit" ? "kinect-v1" : seg_sensor);
+      ProgressBar bar("segment");
+      const auto r = sg::pipeline::SegmentDataset(seg, std::ref(bar));
+      std::printf("%d images (%d failed), %.1f s (%.1f ms per image); wrote %s/labels/\n",
+                  r.images, r.failed, r.seconds, 1e3 * r.seconds / std::max(1, r.images),
+                  seg.out_dir.c_str());
+      for (const auto& f : r.failures)
+        std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
+                    f["error"].get<std::string>().c_str());
+      return r.failed == 0 ? kExitOk : kExitNoGrasp;
     }
     if (run->parsed() || demo->parsed()) {
       run_params.figures = !run_no_figures;
@@ -582,7 +657,20 @@ int main(int argc, char** argv) {
       return r.scenes_failed == 0 && r.grasped == r.objects ? kExitOk : kExitNoGrasp;
     }
     if (evaluate->parsed()) {
-      std::cout << sg::pipeline::EvaluatePoses(eval_dataset, eval_results).table;
+      namespace fs = std::filesystem;
+      bool any = false;
+      if (fs::is_directory(fs::path(eval_dataset) / "models")) {
+        std::cout << sg::pipeline::EvaluatePoses(eval_dataset, eval_results, eval_split).table;
+        any = true;
+      }
+      if (fs::is_directory(fs::path(eval_results) / "labels")) {
+        const auto s = sg::pipeline::EvaluateSegmentation(eval_dataset, eval_results, eval_split);
+        if (s.images > 0 || s.missing > 0) std::cout << s.table, any = true;
+      }
+      if (!any)
+        throw sg::core::InputError("nothing to evaluate: '" + eval_dataset +
+                                   "' has no models/ for poses and '" + eval_results +
+                                   "' no labels/ to score against labelled segments");
       return kExitOk;
     }
     if (product->parsed()) {

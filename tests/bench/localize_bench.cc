@@ -61,10 +61,8 @@ void Localize(benchmark::State& state, double clutter) {
   for (auto _ : state) {
     for (const Shot& s : shots) {
       const auto t0 = Clock::now();
-      const auto seg = perception::SegmentScene(
-          perception::Transform(perception::DepthToCloud(s.frame.depth, s.scene.camera),
-                                s.scene.X_CK),
-          s.scene.X_CK.translation());
+      const auto seg = perception::SegmentScene(s.frame.depth, s.scene.camera, s.scene.X_CK,
+                                                perception::ForBelt(s.scene.belt));
       const auto t1 = Clock::now();
       const registration::Observation obs{&s.frame.depth, s.scene.camera, s.scene.X_CK};
       for (const auto& cluster : seg.clusters)

@@ -43,9 +43,8 @@ void BM_Segment(benchmark::State& state) {
   int64_t objects = 0;
   for (auto _ : state) {
     const Shot& s = Shots()[i++ % Shots().size()];
-    const auto cloud = perception::Transform(
-        perception::DepthToCloud(s.frame.depth, s.scene.camera), s.scene.X_CK);
-    const auto seg = perception::SegmentScene(cloud, s.scene.X_CK.translation());
+    const auto seg = perception::SegmentScene(s.frame.depth, s.scene.camera, s.scene.X_CK,
+                                              perception::ForBelt(s.scene.belt));
     objects += static_cast<int64_t>(seg.clusters.size());
   }
   state.counters["clusters_per_scene"] =
@@ -53,10 +52,8 @@ void BM_Segment(benchmark::State& state) {
   // Quality over the whole set, outside the timing.
   int exact = 0;
   for (const Shot& s : Shots()) {
-    const auto seg = perception::SegmentScene(
-        perception::Transform(perception::DepthToCloud(s.frame.depth, s.scene.camera),
-                              s.scene.X_CK),
-        s.scene.X_CK.translation());
+    const auto seg = perception::SegmentScene(s.frame.depth, s.scene.camera, s.scene.X_CK,
+                                              perception::ForBelt(s.scene.belt));
     std::map<int, int> visible;
     for (int l : s.frame.labels.data)
       if (l >= 0) ++visible[l];

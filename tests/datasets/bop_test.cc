@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 
 #include "core/error.h"
@@ -48,17 +49,23 @@ TEST(Bop, BackProjectedDepthLiesOnTheModelAtTheGroundTruthPose) {
   WriteBopScene(dir.File("ds/test/000000"), scene, frame);
 
   const SceneView view = ReadBopScene(dir.File("ds/test/000000"));
-  ASSERT_EQ(view.ground_truth.size(), scene.objects.size());
+  const std::vector<GroundTruth> truth = ReadBopGroundTruth(dir.File("ds/test/000000"));
+  ASSERT_EQ(truth.size(), scene.objects.size());
   ASSERT_TRUE(view.cell.has_value());
-  EXPECT_TRUE(view.cell->X_CK.isApprox(scene.X_CK, 1e-9));
+  const std::optional<core::Pose> X_CK = ReadTrueCameraPose(dir.File("ds/test/000000"));
+  ASSERT_TRUE(X_CK.has_value());
+  EXPECT_TRUE(X_CK->isApprox(scene.X_CK, 1e-9));
+  // BOP's world-to-camera pose is ours cell-to-camera: the view carries it as the dataset's.
+  ASSERT_TRUE(view.X_WK.has_value());
+  EXPECT_TRUE(view.X_WK->isApprox(scene.X_CK, 1e-6));
   EXPECT_EQ(view.cell->board.tags.size(), scene.board.tags.size());
   EXPECT_EQ(ListBopModels(dir.File("ds")).size(), models.size());
   std::vector<double> residuals;
-  for (size_t i = 0; i < view.ground_truth.size(); ++i) {
-    const GroundTruth& gt = view.ground_truth[i];
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const GroundTruth& gt = truth[i];
     const core::TriangleMesh& mesh = models[static_cast<size_t>(gt.obj_id - 1)].model.mesh;
     EXPECT_TRUE(gt.X_CO->isApprox(scene.objects[i].X_CO, 1e-9));
-    EXPECT_TRUE((view.cell->X_CK * gt.X_KO).isApprox(*gt.X_CO, 1e-6));
+    EXPECT_TRUE((*X_CK * gt.X_KO).isApprox(*gt.X_CO, 1e-6));
     const core::Pose X_OK_ = gt.X_KO.inverse();  // X_OK is a macro of <unistd.h>
     int used = 0;
     for (int y = 0; y < view.depth.height && used < 60; y += 2)
@@ -79,46 +86,116 @@ TEST(Bop, BackProjectedDepthLiesOnTheModelAtTheGroundTruthPose) {
   EXPECT_LT(residuals[residuals.size() / 2], 0.5e-3);
 }
 
-TEST(Bop, ReadsAPublicBopSceneWithoutOurExtras) {
-  // As public BOP datasets lay out a scene: no size in scene_camera.json, rgb/ as jpg, no
-  // scene_cell.json.
+/// A public-BOP-like scene folder `dir` (no scene_cell.json, rgb/ as jpg, no size in
+/// scene_camera.json) with images `ims` of 640x480 at 0.8 m; the depth of `missing` is left out.
+void WritePublicScene(const testing::TempDir& dir, const std::string& scene,
+                      const std::vector<int>& ims, int missing = -1) {
+  std::string cams = "{", gts = "{";
+  for (size_t i = 0; i < ims.size(); ++i) {
+    const std::string key = "\"" + std::to_string(ims[i]) + "\"";
+    cams += (i ? "," : "") + key + R"(: {"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": )" +
+            (i == 0 ? "1.0" : "0.1") + "}";
+    gts += (i ? "," : "") + key +
+           R"(: [{"cam_R_m2c": [1,0,0,0,1,0,0,0,1], "cam_t_m2c": [10, -20, 800], "obj_id": 5}])";
+  }
+  dir.Write(scene + "/scene_camera.json", cams + "}");
+  dir.Write(scene + "/scene_gt.json", gts + "}");
+  std::filesystem::create_directories(dir.File(scene + "/depth"));
+  std::filesystem::create_directories(dir.File(scene + "/rgb"));
+  Scene s;
+  s.camera = core::CameraIntrinsics::Preset("640x480");
+  for (size_t i = 0; i < ims.size(); ++i) {
+    SceneFrame frame;
+    frame.depth = core::DepthImage(640, 480, 0.8f);
+    frame.gray = core::GrayImage(640, 480, 90);
+    frame.labels = core::LabelImage(640, 480, -1);
+    WriteBopScene(dir.File("ours"), s, frame, i == 0 ? 1.0 : 0.1);  // borrow our PNG writer
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d", ims[i]);
+    if (ims[i] != missing)
+      std::filesystem::rename(dir.File("ours/depth/000000.png"),
+                              dir.File(scene + "/depth/" + name + ".png"));
+    std::filesystem::copy_file(dir.File("ours/gray/000000.png"),
+                               dir.File(scene + "/rgb/" + name + ".jpg"),
+                               std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::remove_all(dir.File("ours"));
+  }
+}
+
+TEST(Bop, ReadsEveryImageOfAPublicBopSceneWithItsOwnIntrinsicsAndScale) {
   testing::TempDir dir;
-  dir.Write("scene_camera.json",
-            R"({"0": {"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": 1.0}})");
-  dir.Write(
-      "scene_gt.json",
-      R"({"0": [{"cam_R_m2c": [1,0,0,0,1,0,0,0,1], "cam_t_m2c": [10, -20, 800], "obj_id": 5}]})");
-  std::filesystem::create_directories(dir.File("depth"));
-  std::filesystem::create_directories(dir.File("rgb"));
-  Scene scene;
-  scene.camera = core::CameraIntrinsics::Preset("640x480");
-  SceneFrame frame;
-  frame.depth = core::DepthImage(640, 480, 0.8f);
-  frame.gray = core::GrayImage(640, 480, 90);
-  frame.labels = core::LabelImage(640, 480, -1);
-  WriteBopScene(dir.File("ours"), scene, frame,
-                1.0);  // borrow our writer for the PNG, then move it
-  std::filesystem::rename(dir.File("ours/depth/000000.png"), dir.File("depth/000000.png"));
-  std::filesystem::copy_file(dir.File("ours/gray/000000.png"),
-                             dir.File("rgb/000000.jpg"));  // OpenCV reads by content
-  const SceneView v = ReadBopScene(dir.File(""));
-  EXPECT_EQ(v.camera.width, 640);
-  EXPECT_DOUBLE_EQ(v.camera.fx, 572.4);
-  EXPECT_NEAR(v.depth.at(10, 10), 0.8, 1e-3);
-  EXPECT_EQ(v.gray.width, 640);
-  ASSERT_EQ(v.ground_truth.size(), 1u);
-  EXPECT_EQ(v.ground_truth[0].obj_id, 5);
-  EXPECT_NEAR(v.ground_truth[0].X_KO.translation().z(), 0.8, 1e-12);
-  EXPECT_FALSE(v.cell.has_value());
-  EXPECT_FALSE(v.ground_truth[0].X_CO.has_value());
+  WritePublicScene(dir, "ds/test/000048", {3, 10});
+  const BopImageList list = ListBopImages(dir.File("ds"));
+  ASSERT_EQ(list.images.size(), 2u);
+  EXPECT_TRUE(list.problems.empty());
+  EXPECT_EQ(list.images[0].scene_id, 48);
+  EXPECT_EQ(list.images[0].im_id, 3);
+  EXPECT_EQ(list.images[1].im_id, 10);
+  EXPECT_EQ(list.images[1].name(), "000048_000010");
+  for (const BopImage& image : list.images) {
+    const SceneView v = ReadBopScene(image.scene_dir, image.im_id);
+    EXPECT_EQ(v.scene_id, 48);
+    EXPECT_EQ(v.im_id, image.im_id);
+    EXPECT_EQ(v.camera.width, 640);
+    EXPECT_DOUBLE_EQ(v.camera.fx, 572.4);
+    // Image 3 at depth_scale 1 and image 10 at 0.1: each read with its own scale.
+    EXPECT_DOUBLE_EQ(v.depth_scale, image.im_id == 3 ? 1.0 : 0.1);
+    EXPECT_NEAR(v.depth.at(10, 10), 0.8, 1e-3);
+    EXPECT_EQ(v.gray.width, 640);
+    EXPECT_FALSE(v.cell.has_value());
+    EXPECT_FALSE(v.X_WK.has_value());
+    const std::vector<GroundTruth> truth = ReadBopGroundTruth(image.scene_dir, image.im_id);
+    ASSERT_EQ(truth.size(), 1u);
+    EXPECT_EQ(truth[0].obj_id, 5);
+    EXPECT_NEAR(truth[0].X_KO.translation().z(), 0.8, 1e-12);
+    EXPECT_FALSE(truth[0].X_CO.has_value());
+  }
+  EXPECT_THROW(ReadBopScene(list.images[0].scene_dir, 4), core::InputError);  // not listed
+}
+
+TEST(Bop, TargetsPickImagesAndNameTheMissingOnes) {
+  testing::TempDir dir;
+  WritePublicScene(dir, "ds/test/000001", {0, 1, 2});
+  dir.Write("targets.json", R"([{"scene_id": 1, "im_id": 2, "obj_id": 5, "inst_count": 1},
+                                 {"scene_id": 1, "im_id": 2, "obj_id": 7, "inst_count": 1},
+                                 {"scene_id": 1, "im_id": 9, "obj_id": 5, "inst_count": 1},
+                                 {"scene_id": 4, "im_id": 0, "obj_id": 5, "inst_count": 1}])");
+  const BopImageList list = ListBopImages(dir.File("ds"), "test", dir.File("targets.json"));
+  ASSERT_EQ(list.images.size(), 1u);  // image 2 once, though named for two objects
+  EXPECT_EQ(list.images[0].im_id, 2);
+  ASSERT_EQ(list.problems.size(), 2u);
+  EXPECT_EQ(list.problems[0].first, "000001_000009");
+  EXPECT_NE(list.problems[1].second.find("scene 4"), std::string::npos);
+  dir.Write("bad_targets.json", R"({"scene_id": 1})");
+  EXPECT_THROW(ListBopImages(dir.File("ds"), "test", dir.File("bad_targets.json")),
+               core::InputError);
+}
+
+TEST(Bop, AMissingDepthFailsOnlyItsImageAndAFolderThatIsNoIdIsReported) {
+  testing::TempDir dir;
+  WritePublicScene(dir, "ds/test/000002", {0, 1}, /*missing=*/1);
+  WritePublicScene(dir, "ds/test/extra", {0});
+  const BopImageList list = ListBopImages(dir.File("ds"));
+  ASSERT_EQ(list.images.size(), 2u);
+  ASSERT_EQ(list.problems.size(), 1u);
+  EXPECT_EQ(list.problems[0].first, "extra");
+  EXPECT_NO_THROW(ReadBopScene(list.images[0].scene_dir, 0));
+  try {
+    ReadBopScene(list.images[1].scene_dir, 1);
+    ADD_FAILURE();
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("000001.png"), std::string::npos) << e.what();
+  }
+  dir.Write("ds/test/000002/scene_gt.json", R"({"0": [{"obj_id": 5}]})");
+  EXPECT_THROW(ReadBopGroundTruth(dir.File("ds/test/000002"), 0), core::InputError);
 }
 
 TEST(Bop, MissingAndCorruptFilesAreNamed) {
   testing::TempDir dir;
   EXPECT_THROW(ReadBopScene(dir.File("nothing")), core::InputError);
-  dir.Write("scene_camera.json", "{ not json");
+  dir.Write("000003/scene_camera.json", "{ not json");
   try {
-    ReadBopScene(dir.File(""));
+    ReadBopScene(dir.File("000003"));
     ADD_FAILURE();
   } catch (const core::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("scene_camera.json"), std::string::npos);

@@ -5,7 +5,9 @@
 #include <map>
 
 #include "core/error.h"
+#include "datasets/raycaster.h"
 #include "datasets/scene.h"
+#include "datasets/sensor_noise.h"
 
 namespace stablegrasp::perception {
 namespace {
@@ -45,8 +47,7 @@ TEST_P(SegmentGenerated, OneCleanClusterPerSeparatedProductAndTheBeltAtZero) {
     datasets::DepthNoiseParams noise;
     noise.enabled = GetParam();
     const datasets::SceneFrame frame = datasets::RenderScene(scene, Models(), noise, rng);
-    const Cloud cloud_C = Transform(DepthToCloud(frame.depth, scene.camera), scene.X_CK);
-    const Segmentation seg = SegmentScene(cloud_C, scene.X_CK.translation());
+    const Segmentation seg = SegmentScene(frame.depth, scene.camera, scene.X_CK, ForBelt(scene.belt));
     ASSERT_TRUE(seg.belt_found) << seg.reason;
     EXPECT_GT(seg.plane.z(), std::cos(0.5 * M_PI / 180));  // within half a degree of horizontal
     EXPECT_LT(std::abs(seg.plane.w()), 0.002);             // and at z = 0 within 2 mm
@@ -91,19 +92,120 @@ INSTANTIATE_TEST_SUITE_P(Noise, SegmentGenerated, ::testing::Values(false, true)
 
 TEST(Segmentation, EmptyDepthAndNoBeltAreReported) {
   const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("640x480");
-  const Segmentation empty =
-      SegmentScene(DepthToCloud(core::DepthImage(k.width, k.height, 0.0f), k), {0, 0, 1});
+  // Camera 0.8 m above the cell origin looking straight down (x right = cell x, y down = -y).
+  core::Pose X_CK = core::Pose::Identity();
+  X_CK.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  X_CK.translation() = Eigen::Vector3d(0, 0, 0.8);
+  const Segmentation empty = SegmentScene(core::DepthImage(k.width, k.height, 0.0f), k, X_CK);
   EXPECT_FALSE(empty.belt_found);
   EXPECT_EQ(empty.reason, "no valid depth pixels");
-  // A wall (vertical plane) only: no near-horizontal plane.
-  Cloud wall;
-  wall.points.resize(3, 2000);
-  for (int i = 0; i < 2000; ++i)
-    wall.points.col(i) = Eigen::Vector3d(0.3, -0.2 + 0.0002 * i, 0.01 * (i % 37));
-  wall.pixels.assign(2000, 0);
-  const Segmentation none = SegmentScene(wall, {0, 0, 1});
+  // A wall (a plane seen edge-on from the cell: vertical) only: no near-horizontal plane.
+  core::Pose X_CK_wall = core::Pose::Identity();
+  X_CK_wall.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical axis along the cell's x
+  const Segmentation none =
+      SegmentScene(core::DepthImage(k.width, k.height, 0.9f), k, X_CK_wall);
   EXPECT_FALSE(none.belt_found);
   EXPECT_NE(none.reason.find("no belt"), std::string::npos);
+  EXPECT_THROW(SegmentScene(core::DepthImage(320, 240, 0.9f), k, X_CK), core::InputError);
+}
+
+
+// A table with three boxes: B stacked on A, and C (taller) touching A's side. Seen obliquely.
+struct BoxScene {
+  core::CameraIntrinsics camera = core::CameraIntrinsics::Preset("640x480");
+  core::Pose X_CK;
+  datasets::RenderedView view;
+};
+core::Pose Translation(double x, double y, double z) {
+  core::Pose X = core::Pose::Identity();
+  X.translation() = Eigen::Vector3d(x, y, z);
+  return X;
+}
+BoxScene MakeBoxScene(const Eigen::Vector3d& eye) {
+  BoxScene s;
+  const Eigen::Vector3d z = (-eye).normalized();
+  const Eigen::Vector3d x = (Eigen::Vector3d::UnitX() - z.x() * z).normalized();
+  s.X_CK.linear() << x, z.cross(x), z;
+  s.X_CK.translation() = eye;
+  datasets::Raycaster caster;
+  caster.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));        // 0: table
+  caster.Add(datasets::MakeBox({0.16, 0.12, 0.06}), Translation(0, 0, 0.03));       // 1: A
+  caster.Add(datasets::MakeBox({0.08, 0.07, 0.05}), Translation(0.02, 0, 0.085));   // 2: B on A
+  caster.Add(datasets::MakeBox({0.06, 0.10, 0.10}), Translation(0.11, 0.0, 0.05));  // 3: C by A
+  caster.Commit();
+  s.view = datasets::RenderView(caster, s.camera, s.X_CK);
+  return s;
+}
+core::Image<int32_t> BoxTruth(const datasets::RenderedView& view, const core::DepthImage& depth) {
+  core::Image<int32_t> t(view.labels.width, view.labels.height, 0);
+  for (size_t i = 0; i < t.data.size(); ++i)
+    t.data[i] = view.labels.data[i] >= 1 && depth.data[i] > 0 ? view.labels.data[i] : 0;
+  return t;
+}
+
+class StackedBoxes : public ::testing::TestWithParam<bool> {};
+
+TEST_P(StackedBoxes, CreasesCutTheStackAndTheTouchingBoxWhileTheClusterHoldsThemAll) {
+  const BoxScene s = MakeBoxScene({0.05, -0.45, 0.75});
+  core::DepthImage depth = s.view.depth;
+  if (GetParam()) {
+    core::Rng rng(5);
+    depth = datasets::ApplyDepthNoise(s.view, s.camera, datasets::DepthNoiseParams{}, rng);
+  }
+  const Segmentation seg = SegmentScene(depth, s.camera, s.X_CK);
+  ASSERT_TRUE(seg.belt_found) << seg.reason;
+  ASSERT_EQ(seg.clusters.size(), 1u);  // the three boxes touch
+  const core::Image<int32_t> truth = BoxTruth(s.view, depth);
+  // Every box is one segment of its own: matched at IoU >= 0.8, none merged with another.
+  std::map<int, int> size;
+  for (int l : truth.data) if (l > 0) ++size[l];
+  ASSERT_EQ(size.size(), 3u);
+  for (const auto& [box, pixels] : size) {
+    std::map<int, int> overlap;
+    for (size_t i = 0; i < truth.data.size(); ++i)
+      if (truth.data[i] == box && seg.segment_labels.data[i] > 0) ++overlap[seg.segment_labels.data[i]];
+    int best = 0, best_n = 0;
+    for (const auto& [l, n] : overlap) if (n > best_n) best = l, best_n = n;
+    ASSERT_GT(best, 0) << "box " << box;
+    int predicted = 0;
+    for (int l : seg.segment_labels.data) predicted += l == best ? 1 : 0;
+    const double iou = static_cast<double>(best_n) / (pixels + predicted - best_n);
+    EXPECT_GE(iou, 0.8) << "box " << box << (GetParam() ? " (noise)" : "");
+  }
+  // Without the crease cut, the three are one surface: the test can fail.
+  SegmentationParams no_creases;
+  no_creases.cut_creases = false;
+  const Segmentation merged = SegmentScene(depth, s.camera, s.X_CK, no_creases);
+  EXPECT_EQ(merged.segments.size(), 1u);
+  // The cluster's normals face the camera and are unit.
+  for (int i = 0; i < seg.clusters[0].size(); ++i) {
+    EXPECT_NEAR(seg.clusters[0].normals.col(i).norm(), 1, 1e-6);
+    EXPECT_GE(seg.clusters[0].normals.col(i).dot(s.X_CK.translation() - seg.clusters[0].points.col(i)), -1e-6);
+  }
+}
+INSTANTIATE_TEST_SUITE_P(Noise, StackedBoxes, ::testing::Values(false, true));
+
+TEST(PlaneFrame, RecoversTheTableFromTheDepthAlone) {
+  const BoxScene s = MakeBoxScene({0.1, -0.5, 0.7});
+  core::Rng rng(9);
+  const core::DepthImage depth =
+      datasets::ApplyDepthNoise(s.view, s.camera, datasets::DepthNoiseParams{}, rng);
+  const PlaneFrame f = EstimatePlaneFrame(depth, s.camera);
+  ASSERT_TRUE(f.found) << f.reason;
+  // The table's normal in the camera frame, and the camera's height above it.
+  const Eigen::Vector3d n_true = s.X_CK.linear().transpose() * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d n_est = f.X_CK.linear().transpose() * Eigen::Vector3d::UnitZ();
+  EXPECT_LT(std::acos(std::min(1.0, n_true.dot(n_est))) * 180 / M_PI, 0.5);
+  EXPECT_NEAR(f.X_CK.translation().z(), 0.7, 0.003);
+  // Segmenting in that frame finds the plane at z = 0.
+  const Segmentation seg = SegmentScene(depth, s.camera, f.X_CK);
+  ASSERT_TRUE(seg.belt_found);
+  EXPECT_LT(std::abs(seg.plane.w()), 0.002);
+  EXPECT_EQ(seg.clusters.size(), 1u);
+  // No plane in view: a clear reason.
+  const PlaneFrame none = EstimatePlaneFrame(core::DepthImage(640, 480, 0.0f), s.camera);
+  EXPECT_FALSE(none.found);
+  EXPECT_FALSE(none.reason.empty());
 }
 
 }  // namespace

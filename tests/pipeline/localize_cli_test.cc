@@ -30,7 +30,7 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   const auto r =
       testing::RunCli("localize --dataset " + dir.File("ds") + " --out " + dir.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;  // some scenes failed
-  const auto s0 = Json(dir.File("out/scenes/000000.json"));
+  const auto s0 = Json(dir.File("out/scenes/000000_000000.json"));
   EXPECT_TRUE(s0["ok"].get<bool>()) << s0.dump();
   // Every cluster is reported with its scores, found or not (quality is measured by
   // registration_test and the README numbers, not here).
@@ -45,7 +45,7 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   for (const char* key : {"timings_ms", "belt", "objects", "cell_frame"})
     EXPECT_TRUE(s0.contains(key)) << key;
   for (const char* scene : {"000001", "000002"}) {
-    const auto j = Json(dir.File(std::string("out/scenes/") + scene + ".json"));
+    const auto j = Json(dir.File(std::string("out/scenes/") + scene + "_000000.json"));
     EXPECT_FALSE(j["ok"].get<bool>());
     EXPECT_FALSE(j["error"].get<std::string>().empty());
   }
@@ -83,7 +83,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
       testing::RunCli("localize --dataset " + dir.File("ds") + " --out " + dir.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("obj_"), std::string::npos) << "the broken model is named: " << r.out;
-  const auto s0 = Json(dir.File("out/scenes/000000.json"));
+  const auto s0 = Json(dir.File("out/scenes/000000_000000.json"));
   EXPECT_TRUE(s0["ok"].get<bool>()) << s0.dump();
   bool unknown = false;
   for (const auto& o : s0["objects"]) {
@@ -95,7 +95,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
     }
   }
   EXPECT_TRUE(unknown) << "the product of the broken model should be unknown: " << s0.dump();
-  const auto s1 = Json(dir.File("out/scenes/000001.json"));
+  const auto s1 = Json(dir.File("out/scenes/000001_000000.json"));
   EXPECT_FALSE(s1["ok"].get<bool>());
   EXPECT_NE(s1["error"].get<std::string>().find("no valid depth"), std::string::npos) << s1.dump();
   // Another camera's calibration: every scene refused, with the reason.
@@ -105,7 +105,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
   const auto m = testing::RunCli("localize --dataset " + dir.File("ds") + " --calibration " +
                                  other + " --out " + dir.File("out_hd"));
   EXPECT_EQ(m.code, 1) << m.out;
-  const auto h0 = Json(dir.File("out_hd/scenes/000000.json"));
+  const auto h0 = Json(dir.File("out_hd/scenes/000000_000000.json"));
   EXPECT_FALSE(h0["ok"].get<bool>());
   EXPECT_NE(h0["error"].get<std::string>().find("another camera"), std::string::npos) << h0.dump();
 }

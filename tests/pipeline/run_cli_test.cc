@@ -52,9 +52,9 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   EXPECT_NE(r.out.find("grasped"), std::string::npos) << r.out;
   int grasped = 0, robust = 0;
   for (const char* scene : {"000000", "000001"}) {
-    const json j = Json(dir_->File(std::string("out/scenes/") + scene + ".json"));
+    const json j = Json(dir_->File(std::string("out/scenes/") + scene + "_000000.json"));
     ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
-    EXPECT_EQ(j["calibration"]["source"], "tag image");
+    EXPECT_EQ(j["calibration"]["source"], "tags");
     for (const char* stage : {"calibrate", "segment", "register", "accessibility", "plan", "total"})
       EXPECT_TRUE(j["timings_ms"].contains(stage)) << stage;
     ASSERT_GE(j["objects"].size(), 3u);
@@ -92,15 +92,15 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   std::string header;
   std::getline(csv, header);
   EXPECT_EQ(header, "scene_id,im_id,obj_id,score,R,t,time");
-  EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_overlay.png")));
-  EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_object0_top.png")));
+  EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_overlay.png")));
+  EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_object0_top.png")));
   // The same seed gives the same grasps.
   ASSERT_NE(testing::RunCli("run --scene " + dir_->File("ds/test/000000") + " --cell " + cell +
                             " --no-figures --out " + dir_->File("again"))
                 .code,
             3);
-  const json a = Json(dir_->File("out/scenes/000000.json"));
-  const json b = Json(dir_->File("again/scenes/000000.json"));
+  const json a = Json(dir_->File("out/scenes/000000_000000.json"));
+  const json b = Json(dir_->File("again/scenes/000000_000000.json"));
   ASSERT_EQ(a["objects"].size(), b["objects"].size());
   for (size_t i = 0; i < a["objects"].size(); ++i)
     EXPECT_EQ(a["objects"][i].value("contacts", json()), b["objects"][i].value("contacts", json()));
@@ -123,13 +123,13 @@ TEST_F(RunCli, BadScenesAreReportedWhileTheOthersGoOn) {
   }
   const auto r = testing::RunCli("run --dataset " + d.File("ds") + " --out " + d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
-  const json s0 = Json(d.File("out/scenes/000000.json"));
+  const json s0 = Json(d.File("out/scenes/000000_000000.json"));
   EXPECT_FALSE(s0["ok"].get<bool>());
   EXPECT_FALSE(s0["error"].get<std::string>().empty());
-  const json s1 = Json(d.File("out/scenes/000001.json"));
+  const json s1 = Json(d.File("out/scenes/000001_000000.json"));
   EXPECT_FALSE(s1["ok"].get<bool>());
   EXPECT_NE(s1["error"].get<std::string>().find("tag image"), std::string::npos) << s1.dump();
-  const json s2 = Json(d.File("out/scenes/000002.json"));
+  const json s2 = Json(d.File("out/scenes/000002_000000.json"));
   EXPECT_TRUE(s2["ok"].get<bool>()) << s2.dump();
   EXPECT_EQ(s2["objects"].size(), 0u);
   EXPECT_EQ(Json(d.File("out/summary.json"))["scenes_failed"].get<int>(), 2);
@@ -143,7 +143,7 @@ TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
   const auto r = testing::RunCli("run --dataset " + dir_->File("ds") + " --calibration " + other +
                                  " --out " + d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
-  const json s0 = Json(d.File("out/scenes/000000.json"));
+  const json s0 = Json(d.File("out/scenes/000000_000000.json"));
   EXPECT_NE(s0["error"].get<std::string>().find("another camera"), std::string::npos) << s0.dump();
 }
 
@@ -158,7 +158,7 @@ TEST_F(RunCli, EmptyModelsFolderAndUnreachableNodesAreClearErrors) {
   const auto big = testing::RunCli("run --scene " + dir_->File("ds/test/000000") +
                                    " --fingertip-radius 0.05 --no-figures --out " + d.File("big"));
   EXPECT_EQ(big.code, 1) << big.out;
-  const json s = Json(d.File("big/scenes/000000.json"));
+  const json s = Json(d.File("big/scenes/000000_000000.json"));
   ASSERT_TRUE(s["ok"].get<bool>()) << s.dump();
   for (const json& o : s["objects"]) {
     EXPECT_FALSE(o.value("grasped", false));

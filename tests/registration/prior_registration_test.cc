@@ -101,9 +101,8 @@ TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
     datasets::DepthNoiseParams none;
     none.enabled = false;
     const auto frame = datasets::RenderScene(scene, models, none, rng);
-    const auto seg = perception::SegmentScene(
-        perception::Transform(perception::DepthToCloud(frame.depth, scene.camera), scene.X_CK),
-        scene.X_CK.translation());
+    const auto seg = perception::SegmentScene(frame.depth, scene.camera, scene.X_CK,
+                                              perception::ForBelt(scene.belt));
     ASSERT_EQ(seg.clusters.size(), 1u) << seg.reason;
     const PriorRegistration r = RegisterWithRestingPrior(seg.clusters[0], library,
                                                          {&frame.depth, scene.camera, scene.X_CK});
@@ -131,11 +130,8 @@ Scan MakeScan(const std::vector<datasets::PreparedModel>& models,
   s.scene = datasets::ComposeScene(models, p, rng);
   s.scene.objects = objects;
   s.frame = datasets::RenderScene(s.scene, models, datasets::DepthNoiseParams{}, rng);
-  s.clusters = perception::SegmentScene(perception::Transform(perception::DepthToCloud(
-                                                                  s.frame.depth, s.scene.camera),
-                                                              s.scene.X_CK),
-                                        s.scene.X_CK.translation())
-                   .clusters;
+  s.clusters = perception::SegmentScene(s.frame.depth, s.scene.camera, s.scene.X_CK,
+                                         perception::ForBelt(s.scene.belt)).clusters;
   return s;
 }
 

@@ -1,0 +1,40 @@
+#pragma once
+/// @file The image loop every dataset command shares: one error policy (an image that fails gets
+/// an `error` in its JSON and in the summary's failure list; the batch goes on) and per-image
+/// outputs written beside and renamed.
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "core/image.h"
+#include "datasets/bop.h"
+
+namespace stablegrasp::pipeline {
+
+struct BatchSummary {
+  int images{0};
+  int failed{0};
+  nlohmann::json failures = nlohmann::json::array();  ///< [{image, error}]
+  double seconds{0};
+};
+
+/// Calls `process` on every image of `list`, in order, and writes what it returns (ok: true
+/// added) to out_dir/scenes/{scene:06d}_{im:06d}.json; an image whose `process` throws
+/// core::InputError, or that the list could not give (list.problems), gets {"ok": false,
+/// "error": why} there instead. `process` may set "ok": false itself (with an "error").
+/// `progress(done, total)` after each image.
+BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string& out_dir,
+                          const std::function<nlohmann::json(const datasets::BopImage&)>& process,
+                          const std::function<void(int, int)>& progress = {});
+
+/// A text file, written beside and renamed. @throws core::InputError if it cannot be written.
+void WriteTextFile(const std::string& path, const std::string& text);
+
+/// A label image as a 16-bit PNG (0 = none), written beside and renamed.
+/// @throws core::InputError if it cannot be written or a label exceeds 65535.
+void WriteLabelPng(const std::string& path, const core::Image<int32_t>& labels);
+/// @throws core::InputError for a missing or unreadable (or not 8/16-bit single-channel) PNG.
+core::Image<int32_t> ReadLabelPng(const std::string& path);
+
+}  // namespace stablegrasp::pipeline

@@ -1,0 +1,225 @@
+#include "pipeline/segment.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+
+#include "core/error.h"
+#include "core/process.h"
+#include "datasets/bop.h"
+#include "datasets/json_io.h"
+
+namespace stablegrasp::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+std::string Id6(int id) {
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "%06d", id);
+  return buf;
+}
+}  // namespace
+
+core::Image<int32_t> SegmentationLabels(const perception::Segmentation& s,
+                                        const std::string& mode) {
+  return mode == "connected" ? perception::ClusterLabels(s) : s.segment_labels;
+}
+
+json SegmentationToJson(const perception::Segmentation& s, const std::string& mode) {
+  json j = {{"plane_found", s.belt_found},
+            {"plane", {s.plane[0], s.plane[1], s.plane[2], s.plane[3]}},
+            {"plane_inliers", s.plane_inliers},
+            {"plane_rms_mm", 1e3 * s.plane_rms},
+            {"labels", mode},
+            {"small_clusters_dropped", s.small_clusters_dropped}};
+  if (!s.reason.empty()) j["reason"] = s.reason;
+  json clusters = json::array();
+  if (mode == "connected") {
+    for (size_t c = 0; c < s.clusters.size(); ++c) {
+      double area = 0, height = 0;
+      int segments = 0;
+      for (const auto& seg : s.segments)
+        if (seg.cluster == static_cast<int>(c))
+          area += seg.area, height = std::max(height, seg.height), ++segments;
+      const Eigen::Vector3d centroid = s.clusters[c].points.rowwise().mean();
+      clusters.push_back({{"label", c + 1},
+                          {"pixels", s.clusters[c].size()},
+                          {"centroid", datasets::VectorToJson(centroid)},
+                          {"height", height},
+                          {"area_m2", area},
+                          {"surfaces", segments}});
+    }
+  } else {
+    for (size_t k = 0; k < s.segments.size(); ++k) {
+      const perception::Segment& seg = s.segments[k];
+      clusters.push_back({{"label", k + 1},
+                          {"pixels", seg.pixels},
+                          {"centroid", datasets::VectorToJson(seg.centroid_C)},
+                          {"height", seg.height},
+                          {"area_m2", seg.area},
+                          {"connected_group", seg.cluster + 1}});
+    }
+  }
+  j["clusters"] = clusters;
+  return j;
+}
+
+BatchSummary SegmentDataset(const SegmentParams& p, const std::function<void(int, int)>& progress) {
+  core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
+  core::ThrowInputErrorUnless(p.mode == "convex" || p.mode == "connected",
+                              "--mode must be convex or connected, not '" + p.mode + "'");
+  const datasets::BopImageList list = datasets::ListBopImages(p.dataset_dir, p.split, p.targets);
+  const fs::path labels_dir = fs::path(p.out_dir) / "labels";
+  fs::create_directories(labels_dir);
+  BatchSummary summary = ForEachImage(
+      list, p.out_dir,
+      [&](const datasets::BopImage& image) {
+        const auto start = core::Clock::now();
+        const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
+        const CellFrame frame = ChooseCellFrame(view, p.frame);
+        perception::SegmentationParams sp = p.segmentation;
+        sp.compute_normals = false;  // labels and statistics need none
+        if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
+        const auto seg_start = core::Clock::now();
+        const perception::Segmentation seg =
+            perception::SegmentScene(view.depth, view.camera, frame.X_CK, sp);
+        const double seg_ms = core::MillisecondsSince(seg_start);
+        core::ThrowInputErrorUnless(seg.belt_found, seg.reason);
+        WriteLabelPng((labels_dir / (image.name() + ".png")).string(),
+                      SegmentationLabels(seg, p.mode));
+        json j = SegmentationToJson(seg, p.mode);
+        j["cell_frame"] = frame.report;
+        j["X_CK"] = datasets::PoseToJson(frame.X_CK);
+        j["timings_ms"] = {{"segment", seg_ms}, {"total", core::MillisecondsSince(start)}};
+        return j;
+      },
+      progress);
+  datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
+                          {{"images", summary.images},
+                           {"failed", summary.failed},
+                           {"failures", summary.failures},
+                           {"seconds", summary.seconds},
+                           {"labels", p.mode}});
+  return summary;
+}
+
+SegmentationScore& SegmentationScore::operator+=(const SegmentationScore& o) {
+  segments += o.segments, matched += o.matched, iou_sum += o.iou_sum;
+  over_segmented += o.over_segmented, under_segmented += o.under_segmented;
+  predicted += o.predicted;
+  return *this;
+}
+
+SegmentationScore ScoreSegmentation(const core::Image<int32_t>& truth,
+                                    const core::Image<int32_t>& predicted) {
+  core::ThrowInputErrorUnless(truth.width == predicted.width && truth.height == predicted.height,
+                              "the label image is " + std::to_string(predicted.width) + "x" +
+                                  std::to_string(predicted.height) + " but the truth is " +
+                                  std::to_string(truth.width) + "x" + std::to_string(truth.height));
+  std::map<int, int> g_size, p_size;
+  std::map<std::pair<int, int>, int> both;
+  for (size_t i = 0; i < truth.data.size(); ++i) {
+    const int g = truth.data[i], q = predicted.data[i];
+    if (g > 0) ++g_size[g];
+    if (q > 0) ++p_size[q];
+    if (g > 0 && q > 0) ++both[{g, q}];
+  }
+  SegmentationScore s;
+  s.segments = static_cast<int>(g_size.size());
+  s.predicted = static_cast<int>(p_size.size());
+  std::map<int, double> best_iou;
+  std::map<int, int> parts_of_truth, truths_covered;
+  for (const auto& [gq, n] : both) {
+    const auto [g, q] = gq;
+    const double iou = static_cast<double>(n) / (g_size[g] + p_size[q] - n);
+    best_iou[g] = std::max(best_iou[g], iou);
+    if (2 * n > p_size[q] && 10 * n >= g_size[g]) ++parts_of_truth[g];
+    if (2 * n >= g_size[g]) ++truths_covered[q];
+  }
+  for (const auto& [g, iou] : best_iou) {
+    s.iou_sum += iou;
+    s.matched += iou >= 0.5 ? 1 : 0;
+  }
+  for (const auto& [g, parts] : parts_of_truth) s.over_segmented += parts >= 2 ? 1 : 0;
+  for (const auto& [q, covered] : truths_covered) s.under_segmented += covered >= 2 ? 1 : 0;
+  return s;
+}
+
+core::Image<int32_t> ReadTruthSegments(const std::string& scene_dir, int im_id) {
+  const fs::path root(scene_dir);
+  const fs::path labels = root / "labels" / (Id6(im_id) + ".png");
+  if (fs::exists(labels)) {
+    core::Image<int32_t> l = ReadLabelPng(labels.string());
+    for (int32_t& v : l.data) v = v >= 10 ? v : 0;  // 1-9: the table
+    return l;
+  }
+  core::Image<int32_t> out;
+  std::error_code ec;
+  std::vector<fs::path> masks;
+  for (const auto& e : fs::directory_iterator(root / "mask_visib", ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind(Id6(im_id) + "_", 0) == 0 && e.path().extension() == ".png")
+      masks.push_back(e.path());
+  }
+  std::sort(masks.begin(), masks.end());
+  for (size_t k = 0; k < masks.size(); ++k) {
+    const core::Image<int32_t> m = ReadLabelPng(masks[k].string());
+    if (out.empty()) out = core::Image<int32_t>(m.width, m.height, 0);
+    core::ThrowInputErrorUnless(m.width == out.width && m.height == out.height,
+                                "mask '" + masks[k].string() + "' has another size");
+    for (size_t i = 0; i < m.data.size(); ++i)
+      if (m.data[i] > 0) out.data[i] = static_cast<int32_t>(k + 1);
+  }
+  return out;
+}
+
+SegmentationEvaluation EvaluateSegmentation(const std::string& dataset_dir,
+                                            const std::string& results_dir,
+                                            const std::string& split) {
+  SegmentationEvaluation ev;
+  const datasets::BopImageList list = datasets::ListBopImages(dataset_dir, split);
+  for (const datasets::BopImage& image : list.images) {
+    const core::Image<int32_t> truth = ReadTruthSegments(image.scene_dir, image.im_id);
+    if (truth.empty()) continue;
+    const fs::path labels = fs::path(results_dir) / "labels" / (image.name() + ".png");
+    if (!fs::exists(labels)) {
+      ev.missing++;
+      ev.per_image.push_back({{"image", image.name()}, {"error", "no label image"}});
+      continue;
+    }
+    const SegmentationScore s = ScoreSegmentation(truth, ReadLabelPng(labels.string()));
+    ev.images++;
+    ev.pooled += s;
+    ev.per_image.push_back({{"image", image.name()},
+                            {"segments", s.segments},
+                            {"matched", s.matched},
+                            {"mean_iou", s.mean_iou()},
+                            {"over_segmented", s.over_segmented},
+                            {"under_segmented", s.under_segmented},
+                            {"predicted", s.predicted}});
+  }
+  const SegmentationScore& t = ev.pooled;
+  char buf[400];
+  std::snprintf(buf, sizeof(buf),
+                "segmentation: %d images (%d without labels) | truth segments %d | matched at IoU "
+                ">= 0.5: %d (%.1f %%) | mean IoU %.3f | over-segmented %d | under-segmented %d\n",
+                ev.images, ev.missing, t.segments, t.matched, 100 * t.recall(), t.mean_iou(),
+                t.over_segmented, t.under_segmented);
+  ev.table = buf;
+  datasets::WriteJsonFile((fs::path(results_dir) / "segmentation_evaluation.json").string(),
+                          {{"images", ev.images},
+                           {"images_without_labels", ev.missing},
+                           {"segments", t.segments},
+                           {"matched_iou_0.5", t.matched},
+                           {"segment_recall", t.recall()},
+                           {"mean_iou", t.mean_iou()},
+                           {"over_segmented", t.over_segmented},
+                           {"under_segmented", t.under_segmented},
+                           {"per_image", ev.per_image}});
+  return ev;
+}
+
+}  // namespace stablegrasp::pipeline
