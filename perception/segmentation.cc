@@ -163,6 +163,36 @@ PlaneFrame EstimatePlaneFrame(const core::DepthImage& depth, const core::CameraI
   return out;
 }
 
+core::Points3 EstimateNormals(const core::Points3& points, const Eigen::Vector3d& viewpoint,
+                              double radius) {
+  core::Points3 out(3, points.cols());
+  if (points.cols() == 0) return out;
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  cloud->reserve(static_cast<size_t>(points.cols()));
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    cloud->push_back(pcl::PointXYZ(static_cast<float>(points(0, i)),
+                                   static_cast<float>(points(1, i)),
+                                   static_cast<float>(points(2, i))));
+  auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
+  tree->setInputCloud(cloud);
+  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+  ne.setInputCloud(cloud);
+  ne.setSearchMethod(tree);
+  ne.setRadiusSearch(radius);
+  ne.setViewPoint(static_cast<float>(viewpoint.x()), static_cast<float>(viewpoint.y()),
+                  static_cast<float>(viewpoint.z()));
+  pcl::PointCloud<pcl::Normal> normals;
+  ne.compute(normals);
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const auto& n = normals[static_cast<size_t>(i)];
+    const Eigen::Vector3d v(n.normal_x, n.normal_y, n.normal_z);
+    out.col(i) = v.allFinite() && v.norm() > 0.5
+                     ? v.normalized()
+                     : Eigen::Vector3d((viewpoint - points.col(i)).normalized());  // too few
+  }
+  return out;
+}
+
 Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntrinsics& k,
                           const core::Pose& X_CK, const SegmentationParams& p) {
   Segmentation out;
@@ -530,39 +560,22 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
     return out;
   }
 
-  // Normals (PCL's, as a radius search over every point above the plane, turned towards the
-  // camera): the feature registration downstream is sensitive to how they are estimated.
+  // Normals (PCL's, a radius search over every point above the plane, turned towards the
+  // camera), when asked for: only the feature fallback and model-free grasps use them.
   const Eigen::Vector3d camera_C = X_CK.translation();
   std::vector<Eigen::Vector3d> normal_of(g.size(), Eigen::Vector3d::Zero());
   if (p.compute_normals) {
     std::vector<size_t> above;
-    auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
     for (size_t i = 0; i < g.size(); ++i)
-      if (cand[i]) {
-        above.push_back(i);
-        cloud->push_back(pcl::PointXYZ(static_cast<float>(P[i].x()), static_cast<float>(P[i].y()),
-                                       static_cast<float>(P[i].z())));
-      }
-    auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
-    tree->setInputCloud(cloud);
-    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-    ne.setInputCloud(cloud);
-    ne.setSearchMethod(tree);
-    ne.setRadiusSearch(p.normal_radius);
-    ne.setViewPoint(static_cast<float>(camera_C.x()), static_cast<float>(camera_C.y()),
-                    static_cast<float>(camera_C.z()));
-    pcl::PointCloud<pcl::Normal> normals;
-    ne.compute(normals);
-    for (size_t k = 0; k < above.size(); ++k) {
-      const auto& n = normals[k];
-      const Eigen::Vector3d v(n.normal_x, n.normal_y, n.normal_z);
-      normal_of[above[k]] =
-          v.allFinite() && v.norm() > 0.5 ? v.normalized() : Eigen::Vector3d::Zero();
-    }
+      if (cand[i]) above.push_back(i);
+    core::Points3 pts(3, static_cast<Eigen::Index>(above.size()));
+    for (size_t k = 0; k < above.size(); ++k) pts.col(static_cast<Eigen::Index>(k)) = P[above[k]];
+    const core::Points3 normals = EstimateNormals(pts, camera_C, p.normal_radius);
+    for (size_t k = 0; k < above.size(); ++k)
+      normal_of[above[k]] = normals.col(static_cast<Eigen::Index>(k));
   }
   auto normal_at = [&](size_t i) -> Eigen::Vector3d {
-    const Eigen::Vector3d& n = normal_of[i];
-    return n.squaredNorm() > 0 ? n : (camera_C - P[i]).normalized();  // too few neighbours
+    return normal_of[i];
   };
   for (size_t c = 0; c < kept.size(); ++c) {
     Cloud cloud;

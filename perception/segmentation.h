@@ -62,7 +62,10 @@ struct SegmentationParams {
   /// A cluster needs at least this many points (registration works on points).
   int min_cluster_points{30};
   double normal_radius{0.005};  ///< m, radius of the normals' neighbourhood.
-  bool compute_normals{true};   ///< false: clusters without normals (segment only).
+  /// Clusters with normals (EstimateNormals over all points above the plane). Registration
+  /// computes a cluster's normals itself when it needs them (the feature fallback), so the
+  /// default leaves them out: on a 1000 px focal camera they cost half a second per image.
+  bool compute_normals{false};
 };
 
 /// `base` limited to the points inside a cell configuration's belt (LimitToBelt).
@@ -86,8 +89,8 @@ struct Segmentation {
   Eigen::Vector4d plane{0, 0, 1, 0};  ///< Support plane in the cell: n . p + d = 0, n up.
   int plane_inliers{0};               ///< Valid pixels within plane_distance of it.
   double plane_rms{0};  ///< m, RMS distance of the plane's own patch to it (the sensor's noise).
-  /// Cell frame, normals oriented towards the camera, each a connected group of surfaces
-  /// (touching products stay together), largest first.
+  /// Cell frame (normals towards the camera when compute_normals), each a connected group of
+  /// surfaces (touching products stay together), largest first.
   std::vector<Cloud> clusters;
   std::vector<Segment> segments;  ///< The surfaces, ordered by cluster, then largest first.
   /// Per pixel: 0 = none, k >= 1 = segments[k - 1].
@@ -97,6 +100,11 @@ struct Segmentation {
   /// in view, the sensor profile's allowance used).
   double crease_noise{-1};
 };
+
+/// Unit normals of `points` (PCL's radius search, `radius` m), turned towards `viewpoint`; where a
+/// point has too few neighbours, the direction to the viewpoint.
+core::Points3 EstimateNormals(const core::Points3& points, const Eigen::Vector3d& viewpoint,
+                              double radius = 0.005);
 
 /// The cluster labels of a segmentation: 0 = none, k >= 1 = clusters[k - 1].
 core::Image<int32_t> ClusterLabels(const Segmentation& segmentation);

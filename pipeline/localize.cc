@@ -110,10 +110,34 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   const registration::Observation obs{&view.depth, view.camera, X_CK};
   const auto reg_start = Clock::now();
   const auto& clusters = out.segmentation.clusters;
+  // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
+  // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
+  double smallest_face = std::numeric_limits<double>::infinity();
+  for (int mi = 0; mi < library.size(); ++mi) {
+    const core::Points3& s = library.model(mi).samples.positions;
+    Eigen::Vector3d e = s.rowwise().maxCoeff() - s.rowwise().minCoeff();
+    std::sort(e.data(), e.data() + 3);
+    smallest_face = std::min(smallest_face, e[0] * e[1]);
+  }
+  std::vector<double> area(clusters.size(), 0.0);
+  for (const perception::Segment& s : out.segmentation.segments)
+    area[static_cast<size_t>(s.cluster)] += s.area;
+  // The budget is the image's: what segmentation took is spent.
+  const double budget = p.time_budget_ms - out.segment_ms;
   for (size_t c = 0; c < clusters.size(); ++c) {
     const auto t0 = Clock::now();
     std::vector<registration::PriorRegistration> results;
-    if (p.time_budget_ms > 0 && Ms(reg_start) >= p.time_budget_ms) {
+    if (area[c] < p.min_cluster_share * smallest_face) {
+      registration::PriorRegistration small;
+      char buf[200];
+      std::snprintf(buf, sizeof(buf),
+                    "skipped: %.0f mm^2 seen, too small to be any model (under %.0f %% of the "
+                    "smallest model face, %.0f mm^2)",
+                    1e6 * area[c], 100 * p.min_cluster_share, 1e6 * smallest_face);
+      small.reason = buf;
+      small.skipped = true;
+      results.push_back(small);
+    } else if (p.time_budget_ms > 0 && Ms(reg_start) >= budget) {
       registration::PriorRegistration cut;
       cut.reason = "not registered: the image's time budget (--time-budget-ms " +
                    std::to_string(static_cast<int>(p.time_budget_ms)) + ") ran out";
@@ -122,7 +146,7 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
     } else {
       if (p.time_budget_ms > 0) {
         // This cluster may use its share of what is left, and at least a tenth of the budget.
-        const double left = p.time_budget_ms - Ms(reg_start);
+        const double left = budget - Ms(reg_start);
         rp.deadline = t0 + std::chrono::microseconds(static_cast<int64_t>(
                                1e3 * std::max(left / static_cast<double>(clusters.size() - c),
                                               std::min(left, 0.1 * p.time_budget_ms))));
@@ -161,7 +185,10 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
               {"icp", r.times.icp},
               {"verify", r.times.verify},
               {"features", r.times.features}}}};
-  if (!r.by_features && r.resting_pose >= 0) o["resting_pose"] = r.resting_pose;
+  if (!r.by_features && r.resting_pose >= 0) {
+    o["resting_pose"] = r.resting_pose;
+    o["tilt_deg"] = r.tilt_deg;
+  }
   if (r.model >= 0) {
     const registration::LibraryModel& m = library.model(r.model);
     o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);
@@ -171,6 +198,7 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
   }
   if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
   if (r.budget_cut) o["budget_cut"] = true;
+  if (r.skipped) o["skipped"] = true;
   return o;
 }
 
@@ -249,17 +277,19 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
         WriteLabelPng((labels_dir / (image.name() + ".png")).string(),
                       perception::ClusterLabels(seg));
         json objects = json::array();
-        int cut = 0;
+        int cut = 0, skipped = 0;
         for (const LocalizedObject& o : loc.objects) {
           objects.push_back(LocalizedObjectToJson(o, library, cell.X_CK));
           summary.objects++;
           summary.objects_found += o.registration.found ? 1 : 0;
           cut += o.registration.budget_cut ? 1 : 0;
+          skipped += o.registration.skipped ? 1 : 0;
         }
         const double seconds = Ms(image_start) / 1e3;
         rows[row] = BopRows(view, loc, library, cell.X_CK, seconds);
         j["objects"] = objects;
         j["budget_cut"] = cut;
+        j["skipped_small"] = skipped;
         j["timings_ms"] = {{"load", load_ms},
                            {"segment", loc.segment_ms},
                            {"register", loc.register_ms},

@@ -36,6 +36,9 @@ struct LocalizeParams {
   /// ms per image shared among its clusters (largest first); a cluster registered after the
   /// budget ran out is reported as cut, not registered. <= 0: no budget.
   double time_budget_ms{1000};
+  /// Clusters seeing less than this share of the smallest face of every model's bounding box are
+  /// skipped (reported, not registered).
+  double min_cluster_share{0.1};
   /// Where the model library is cached (DefaultCacheDir() unless set); "" disables the cache.
   std::string cache_dir{DefaultCacheDir()};
   perception::SegmentationParams segmentation;

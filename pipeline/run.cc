@@ -111,7 +111,9 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     // Model-free: the visible points with their normals; the centre of mass under the visible
     // top, half way down to the belt.
     nodes_C.positions = cluster->points;
-    nodes_C.normals = cluster->normals;
+    nodes_C.normals = cluster->normals.cols() == cluster->size()
+                          ? cluster->normals
+                          : perception::EstimateNormals(cluster->points, ctx.X_CK.translation());
     const Eigen::Vector3d mean = cluster->points.rowwise().mean();
     problem.center_of_mass = {mean.x(), mean.y(),
                               ctx.access.belt_height + 0.5 * (mean.z() - ctx.access.belt_height)};

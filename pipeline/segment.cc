@@ -81,7 +81,6 @@ BatchSummary SegmentDataset(const SegmentParams& p, const std::function<void(int
         const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
         const CellFrame frame = ChooseCellFrame(view, p.frame);
         perception::SegmentationParams sp = p.segmentation;
-        sp.compute_normals = false;  // labels and statistics need none
         if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
         const auto seg_start = core::Clock::now();
         const perception::Segmentation seg =

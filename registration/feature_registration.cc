@@ -69,9 +69,10 @@ PointFeatures ComputeFeatures(const core::Points3& points, const core::Points3& 
   return out;
 }
 
-FeatureAlignment AlignFeatures(const PointFeatures& source, const PointFeatures& target,
-                               const FeatureAlignParams& params) {
-  FeatureAlignment out;
+std::vector<FeatureAlignment> AlignFeatures(const PointFeatures& source,
+                                            const PointFeatures& target,
+                                            const FeatureAlignParams& params) {
+  std::vector<FeatureAlignment> out;
   if (source.points.cols() < 3 || target.points.cols() < 3) return out;
   auto to_features = [](const PointFeatures& f) {
     auto c = pcl::make_shared<pcl::PointCloud<pcl::FPFHSignature33>>();
@@ -86,19 +87,29 @@ FeatureAlignment AlignFeatures(const PointFeatures& source, const PointFeatures&
   align.setSourceFeatures(to_features(source));
   align.setInputTarget(ToPcl(target.points, target.normals));
   align.setTargetFeatures(to_features(target));
-  align.setMaximumIterations(params.iterations);
   align.setNumberOfSamples(3);
   align.setCorrespondenceRandomness(params.correspondence_randomness);
   align.setSimilarityThreshold(static_cast<float>(params.similarity_threshold));
   align.setMaxCorrespondenceDistance(params.inlier_distance);
   align.setInlierFraction(static_cast<float>(params.min_inlier_fraction));
-  std::srand(params.seed);
-  pcl::PointCloud<PointN> aligned;
-  align.align(aligned);
-  out.converged = align.hasConverged();
-  out.X_TS.matrix() = align.getFinalTransformation().cast<double>();
-  const double inliers = static_cast<double>(align.getInliers().size());
-  out.inlier_fraction = inliers / static_cast<double>(source.points.cols());
+  // The iterations run in `runs` parts with seeds seed, seed + 1, ... (stopping early once the
+  // deadline has passed); each part's alignment is a candidate: RANSAC's own inlier count does not
+  // tell a part from its flipped twin as well as the caller's verification does.
+  const int runs = std::max(1, params.runs);
+  align.setMaximumIterations(std::max(1, params.iterations / runs));
+  for (int c = 0; c < runs; ++c) {
+    if (c > 0 && params.deadline && core::Clock::now() > *params.deadline) break;
+    std::srand(params.seed + static_cast<unsigned>(c));
+    pcl::PointCloud<PointN> aligned;
+    align.align(aligned);
+    if (!align.hasConverged()) continue;
+    FeatureAlignment a;
+    a.converged = true;
+    a.X_TS.matrix() = align.getFinalTransformation().cast<double>();
+    a.inlier_fraction = static_cast<double>(align.getInliers().size()) /
+                        static_cast<double>(source.points.cols());
+    out.push_back(a);
+  }
   return out;
 }
 

@@ -5,6 +5,10 @@
 
 #include <Eigen/Core>
 
+#include <optional>
+#include <vector>
+
+#include "core/process.h"
 #include "core/types.h"
 
 namespace stablegrasp::registration {
@@ -37,6 +41,9 @@ struct FeatureAlignParams {
   double similarity_threshold{0.85};  ///< Edge-length ratio for the pre-rejection of a sample.
   double inlier_distance{0.004};      ///< m.
   double min_inlier_fraction{0.3};    ///< Of the model's (visible half of) points.
+  int runs{8};  ///< Parts the iterations are split into, each with its own seed.
+  /// When set, no part starts after it.
+  std::optional<core::Clock::time_point> deadline;
   unsigned seed{1};                   ///< PCL draws with std::rand: seeded here, so repeatable.
 };
 
@@ -47,8 +54,10 @@ struct FeatureAlignment {
 };
 
 /// Aligns `source` to `target` (RANSAC over feature correspondences, pre-rejected by edge
-/// lengths, scored by inliers). Not thread-safe: it seeds std::rand.
-FeatureAlignment AlignFeatures(const PointFeatures& source, const PointFeatures& target,
-                               const FeatureAlignParams& params = {});
+/// lengths, scored by inliers) in `runs` seeded parts: the converged alignment of each part, for
+/// the caller to verify. Not thread-safe: it seeds std::rand.
+std::vector<FeatureAlignment> AlignFeatures(const PointFeatures& source,
+                                            const PointFeatures& target,
+                                            const FeatureAlignParams& params = {});
 
 }  // namespace stablegrasp::registration

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/process.h"
+#include "perception/segmentation.h"
 #include "registration/feature_registration.h"
 
 namespace stablegrasp::registration {
@@ -274,6 +275,18 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
 
 /// m: how far a feature-aligned pose's lowest point may be from the belt.
 constexpr double kBeltContact = 0.003;
+/// Points a cluster is thinned to before its features are computed.
+constexpr int kFeaturePoints = 4000;
+
+/// m, the mean distance between consecutive points (of a cluster in pixel order: about the pixel
+/// footprint), for a normal radius that holds enough neighbours after thinning.
+double MeanSpacing(const core::Points3& points) {
+  if (points.cols() < 2) return 0;
+  std::vector<double> d;
+  for (Eigen::Index i = 1; i < points.cols(); ++i) d.push_back((points.col(i) - points.col(i - 1)).norm());
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
 /// The likelihood score a feature-aligned pose needs (a right resting pose scores about 0.8).
 constexpr double kFeatureMinScore = 0.7;
 
@@ -281,34 +294,53 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
                                      const Observation& obs, const PriorRegistrationParams& p) {
   const auto start = core::Clock::now();
   PriorRegistration out;
-  if (cluster.size() < 10 || cluster.normals.cols() != cluster.size()) {
+  if (cluster.size() < 10) {
     out.by_features = true;
-    out.reason = cluster.size() < 10 ? "cluster too small to register"
-                                     : "the cluster has no normals for features";
+    out.reason = "cluster too small to register";
     return out;
   }
-  const PointFeatures target = ComputeFeatures(cluster.points, cluster.normals);
+  // Features are computed on voxels of a few millimetres: a dense cluster (a large part, a long
+  // focal length) is thinned to about kFeaturePoints evenly first, normals included.
+  const int stride = std::max(1, cluster.size() / kFeaturePoints);
+  core::Points3 points = cluster.points, normals = cluster.normals;
+  if (stride > 1) {
+    std::vector<Eigen::Index> keep;
+    for (Eigen::Index i = 0; i < cluster.points.cols(); i += stride) keep.push_back(i);
+    points = cluster.points(Eigen::all, keep);
+    if (normals.cols() == cluster.size()) normals = cluster.normals(Eigen::all, keep);
+  }
+  if (normals.cols() != points.cols())
+    normals = perception::EstimateNormals(points, obs.X_CK.translation(),
+                                          std::max(0.005, 2.5 * MeanSpacing(points)));
+  const PointFeatures target = ComputeFeatures(points, normals);
   const std::vector<int> pixels = ClusterPixels(cluster, obs);
   const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
   double best = -std::numeric_limits<double>::infinity();
   for (int mi = 0; mi < library.size(); ++mi) {
+    if (p.deadline && core::Clock::now() > *p.deadline) {
+      out.budget_cut = true;
+      break;
+    }
     const LibraryModel& m = library.model(mi);
     if (m.features.empty() || cluster_length > m.diameter + kSizeTolerance) continue;
     FeatureAlignParams ap = p.features;
     ap.inlier_distance = p.inlier_distance;
-    const FeatureAlignment a = AlignFeatures(m.features, target, ap);
-    if (!a.converged) continue;
-    const core::Pose X =
-        Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations, /*planar=*/false);
-    // A free pose must still be physically there: on the belt (lowest point within a few
-    // millimetres of it, not through it).
-    const double lowest = (X * m.samples.positions).row(2).minCoeff();
-    if (lowest < -kBeltContact || lowest > kBeltContact) continue;
-    PriorRegistration e = EvaluatePose(cluster, pixels, m, mi, X, obs, p);
-    if (e.score > best) best = e.score, out = std::move(e);
+    ap.deadline = p.deadline;
+    for (const FeatureAlignment& a : AlignFeatures(m.features, target, ap)) {
+      const core::Pose X =
+          Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations, /*planar=*/false);
+      // A free pose must still be physically there: on the belt (lowest point within a few
+      // millimetres of it, not through it).
+      const double lowest = (X * m.samples.positions).row(2).minCoeff();
+      if (lowest < -kBeltContact || lowest > kBeltContact) continue;
+      PriorRegistration e = EvaluatePose(cluster, pixels, m, mi, X, obs, p);
+      if (e.score > best) best = e.score, out = std::move(e);
+    }
   }
   out.by_features = true;
+  const bool cut = out.budget_cut;
   Decide(out, p);
+  out.budget_cut = cut;
   // Six free degrees fit fragments of other parts more easily: a stricter bar.
   if (out.found && (out.score < kFeatureMinScore || out.missed > 0.5 * p.max_missed)) {
     out.found = false;
@@ -323,12 +355,14 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
 
 core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation& obs,
                          const std::vector<int>& pixels, const Eigen::Vector3d& centre,
-                         const perception::SensorProfile& sensor) {
+                         const perception::SensorProfile& sensor,
+                         std::optional<core::Clock::time_point> deadline) {
   double best = VerifyByRendering(m, X, obs, pixels, kDepthTolerance, sensor).likelihood;
   double step = 0.002, angle = 2 * std::numbers::pi / 180;
   for (int level = 0; level < 4; ++level, step /= 2, angle /= 2) {
     bool improved = true;
     for (int round = 0; improved && round < 6; ++round) {
+      if (deadline && core::Clock::now() > *deadline) return X;  // the best so far
       improved = false;
       for (int d = 0; d < 6; ++d) {  // +-x, +-y, +-yaw
         const double sign = d % 2 == 0 ? 1 : -1;
@@ -391,9 +425,10 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     times.verify += core::MillisecondsSince(t0);
     return e;
   };
-  auto icp = [&](const core::Points3& pts, const LibraryModel& m, const core::Pose& X) {
+  auto icp = [&](const core::Points3& pts, const LibraryModel& m, const core::Pose& X,
+                 bool planar) {
     const auto t0 = core::Clock::now();
-    const core::Pose Y = Icp(pts, m, X, p.inlier_distance, p.icp_iterations, p.planar_icp);
+    const core::Pose Y = Icp(pts, m, X, p.inlier_distance, p.icp_iterations, planar);
     times.icp += core::MillisecondsSince(t0);
     return Y;
   };
@@ -414,7 +449,12 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       const datasets::RestingPose& rest = m.resting_poses[static_cast<size_t>(r)];
       const RestView& view0 = m.rest_views[static_cast<size_t>(r)];
       // Height prior: the part's top in this resting pose must match the cluster's top.
-      if (std::abs(view0.top - cluster_top) > p.max_height_difference) continue;
+      // A cluster may lack its top (occluded, or dark and unseen by the sensor): a cluster
+      // lower than the part by up to max_top_missing of its height is still tried.
+      if (cluster_top > view0.top + p.max_height_difference ||
+          cluster_top < view0.top - std::max(p.max_height_difference,
+                                             p.max_top_missing * view0.top))
+        continue;
       // The samples the camera may see (which of them face it depends on the yaw).
       const core::Points3& seen_p = view0.seen_points;
       const core::Points3& seen_n = view0.seen_normals;
@@ -422,8 +462,9 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       if (seen == 0) continue;
       // Size prior: a cluster longer or wider (top view) than the part lying so is not this part
       // (a cluster may be smaller: occluded, or a fragment of it).
-      if (cluster_size.x() > view0.size.x() + kSizeTolerance ||
-          cluster_size.y() > view0.size.y() + kSizeTolerance)
+      const double size_tolerance = std::max(kSizeTolerance, p.relative_tolerance * m.diameter);
+      if (cluster_size.x() > view0.size.x() + size_tolerance ||
+          cluster_size.y() > view0.size.y() + size_tolerance)
         continue;
       for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
         const double a = yaw * std::numbers::pi / 180;
@@ -520,7 +561,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         break;
       }
       PriorRegistration e = evaluate(
-          mi, icp(icp_points, m, hyp.X_CO));
+          mi, icp(icp_points, m, hyp.X_CO, p.planar_icp));
       e.resting_pose = hyp.rest;
       best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], e.score);
       // The resting pose's probability breaks near-ties: views that fit about equally well are
@@ -547,11 +588,11 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const LibraryModel& m = library.model(c.model);
     core::Pose X = c.X_CO;
     if (icp_stride > 1)
-      X = icp(cluster.points, m, X);
+      X = icp(cluster.points, m, X, p.planar_icp);
     const auto refine_start = core::Clock::now();
     if (p.image_refine_candidates > 0)
       X = RefineOnImage(m, X, obs, pixels, Eigen::Vector3d(centroid.x(), centroid.y(), 0),
-                        p.sensor);
+                        p.sensor, p.deadline);
     times.verify += core::MillisecondsSince(refine_start);
     PriorRegistration e = evaluate(c.model, X);
     e.resting_pose = c.resting_pose;
@@ -565,6 +606,28 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     }
   }
   out.budget_cut = out.budget_cut || cut;
+  // A real part leans a few degrees (on a neighbour, a seam) and a measured plane has an error:
+  // the winner is refined with all six degrees of freedom, and kept when its tilt from the
+  // resting pose stays within max_tilt_deg, its height within max_lift, and the likelihood
+  // improves.
+  if (p.max_tilt_deg > 0 && out.model >= 0 && !expired()) {
+    const LibraryModel& m = library.model(out.model);
+    const core::Pose X6 = icp(cluster.points, m, out.X_CO, /*planar=*/false);
+    const Eigen::Vector3d up = (X6.linear() * out.X_CO.linear().transpose()).col(2);
+    const double tilt = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180 / std::numbers::pi;
+    const double lift = std::abs(X6.translation().z() - out.X_CO.translation().z());
+    if (tilt <= p.max_tilt_deg && lift <= std::max(p.max_height_difference, 0.05 * m.diameter)) {
+      PriorRegistration e = evaluate(out.model, X6);
+      if (e.score > out.score + 0.005) {
+        e.resting_pose = out.resting_pose;
+        e.budget_cut = out.budget_cut;
+        e.tilt_deg = tilt;
+        best_score[static_cast<size_t>(out.model)] =
+            std::max(best_score[static_cast<size_t>(out.model)], e.score);
+        out = std::move(e);
+      }
+    }
+  }
   for (int mi = 0; mi < library.size(); ++mi)
     if (mi != out.model)
       out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);

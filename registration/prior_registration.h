@@ -24,6 +24,13 @@ struct PriorRegistrationParams {
   /// m: a resting pose whose top differs from the cluster's (98th percentile) top by more is not
   /// tried (it cannot be the product; a partly occluded top only lowers the cluster's).
   double max_height_difference{0.008};
+  /// ... but a cluster lower than the part by up to this share of its height is tried (the top of
+  /// a real part may be occluded or too dark for the sensor; 0.3 changes nothing for parts under
+  /// 27 mm, where max_height_difference is larger).
+  double max_top_missing{0.3};
+  /// Size tolerances scale with the model: at least this share of its diameter (a 6 mm floor
+  /// otherwise, for 20-60 mm parts).
+  double relative_tolerance{0.03};
   int score_points{150};  ///< Cluster points used for the coarse score.
   double inlier_distance{
       0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
@@ -34,6 +41,9 @@ struct PriorRegistrationParams {
   /// ICP moves only x, y and the yaw, keeping the resting pose (products lie on the belt); false
   /// frees all six degrees of freedom.
   bool planar_icp{true};
+  /// Degrees: after the resting-pose search the winner is refined in 6-DoF and kept when it tilts
+  /// at most this far from its resting pose (and explains the depth better); 0 turns it off.
+  double max_tilt_deg{8};
   /// Weight of log(resting-pose probability) added to the score when choosing among hypotheses.
   double rest_prior_weight{0.01};
   int refine_candidates{10};  ///< Hypotheses (poses) refined by ICP per model: the best yaw of
@@ -105,6 +115,8 @@ struct PriorRegistration {
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
   bool by_features{false};    ///< Found by the 6-DoF feature fallback, not a resting pose.
   bool budget_cut{false};     ///< The time budget ended the search early.
+  double tilt_deg{0};         ///< The 6-DoF refinement's tilt from the resting pose (0: none).
+  bool skipped{false};        ///< Not tried: too small to be any model (localize).
   RegistrationTimes times;
 };
 
@@ -168,9 +180,11 @@ Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO
 /// Refines a pose in x, y and the yaw (about `centre_C`) by pattern search on the likelihood of
 /// VerifyByRendering, in steps from 2 mm and 2 degrees down to a quarter millimetre and degree.
 /// Depth-only ICP leaves a flat-topped part's outline loosely aligned; the silhouette settles it.
+/// Past `deadline` it returns the best pose so far.
 core::Pose RefineOnImage(const LibraryModel& model, core::Pose X_CO, const Observation& observation,
                          const std::vector<int>& cluster_pixels, const Eigen::Vector3d& centre_C,
-                         const perception::SensorProfile& sensor = {});
+                         const perception::SensorProfile& sensor = {},
+                         std::optional<core::Clock::time_point> deadline = std::nullopt);
 
 /// The sorted, unique pixel indices (y * width + x) of a cluster: the pixels its points came
 /// from, or where they project when the cloud carries none.

@@ -1,4 +1,5 @@
-// Depth to cloud, belt plane, clustering and normals on generated 640x480 scans with Kinect noise.
+// Segmentation (plane, surfaces, clusters; no normals) on generated 640x480 scans with Kinect
+// noise, and on the 45 real Kinect scans of ../shared/real/osd-learn in the plane's own frame.
 // Run: build/tests/bench/segmentation_bench. Also reports how often every visible product (>= 60
 // pixels) became exactly one cluster, for separated products (default 4 mm gaps).
 
@@ -9,7 +10,11 @@
 #include <cstdio>
 #include <map>
 
+#include <filesystem>
+
+#include "datasets/bop.h"
 #include "datasets/scene.h"
+#include "pipeline/cell_frame.h"
 #include "perception/segmentation.h"
 
 namespace {
@@ -73,6 +78,52 @@ void BM_Segment(benchmark::State& state) {
       static_cast<double>(exact) / static_cast<double>(Shots().size());
 }
 BENCHMARK(BM_Segment)->Unit(benchmark::kMillisecond);
+
+// The real scans (read once, outside the timing), each in its plane frame: the segmentation of
+// `stablegrasp segment` (the frame's own plane fit is timed apart).
+struct RealShot {
+  datasets::SceneView view;
+  core::Pose X_CK;
+};
+const std::vector<RealShot>& RealShots() {
+  static const std::vector<RealShot> shots = [] {
+    std::vector<RealShot> out;
+    const std::filesystem::path dir =
+        std::filesystem::path(STABLEGRASP_SOURCE_DIR) / ".." / "shared" / "real" / "osd-learn";
+    if (!std::filesystem::exists(dir / "test")) return out;
+    for (const auto& image : datasets::ListBopImages(dir.string()).images) {
+      RealShot s{datasets::ReadBopScene(image.scene_dir, image.im_id), {}};
+      s.X_CK = pipeline::PlaneCellFrame(s.view).X_CK;
+      out.push_back(std::move(s));
+    }
+    return out;
+  }();
+  return shots;
+}
+void BM_SegmentOsd(benchmark::State& state) {
+  if (RealShots().empty()) {
+    state.SkipWithError("../shared/real/osd-learn is not beside the project");
+    return;
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    const RealShot& s = RealShots()[i++ % RealShots().size()];
+    benchmark::DoNotOptimize(perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK));
+  }
+}
+BENCHMARK(BM_SegmentOsd)->Unit(benchmark::kMillisecond);
+void BM_PlaneFrameOsd(benchmark::State& state) {
+  if (RealShots().empty()) {
+    state.SkipWithError("../shared/real/osd-learn is not beside the project");
+    return;
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    const RealShot& s = RealShots()[i++ % RealShots().size()];
+    benchmark::DoNotOptimize(perception::EstimatePlaneFrame(s.view.depth, s.view.camera));
+  }
+}
+BENCHMARK(BM_PlaneFrameOsd)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -47,7 +47,10 @@ TEST_P(SegmentGenerated, OneCleanClusterPerSeparatedProductAndTheBeltAtZero) {
     datasets::DepthNoiseParams noise;
     noise.enabled = GetParam();
     const datasets::SceneFrame frame = datasets::RenderScene(scene, Models(), noise, rng);
-    const Segmentation seg = SegmentScene(frame.depth, scene.camera, scene.X_CK, ForBelt(scene.belt));
+    SegmentationParams with_normals;
+    with_normals.compute_normals = true;
+    const Segmentation seg =
+        SegmentScene(frame.depth, scene.camera, scene.X_CK, ForBelt(scene.belt, with_normals));
     ASSERT_TRUE(seg.belt_found) << seg.reason;
     EXPECT_GT(seg.plane.z(), std::cos(0.5 * M_PI / 180));  // within half a degree of horizontal
     EXPECT_LT(std::abs(seg.plane.w()), 0.002);             // and at z = 0 within 2 mm
@@ -152,7 +155,9 @@ TEST_P(StackedBoxes, CreasesCutTheStackAndTheTouchingBoxWhileTheClusterHoldsThem
     core::Rng rng(5);
     depth = datasets::ApplyDepthNoise(s.view, s.camera, datasets::DepthNoiseParams{}, rng);
   }
-  const Segmentation seg = SegmentScene(depth, s.camera, s.X_CK);
+  SegmentationParams with_normals;
+  with_normals.compute_normals = true;
+  const Segmentation seg = SegmentScene(depth, s.camera, s.X_CK, with_normals);
   ASSERT_TRUE(seg.belt_found) << seg.reason;
   ASSERT_EQ(seg.clusters.size(), 1u);  // the three boxes touch
   const core::Image<int32_t> truth = BoxTruth(s.view, depth);
