@@ -145,11 +145,16 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
       results.push_back(cut);
     } else {
       if (p.time_budget_ms > 0) {
-        // This cluster may use its share of what is left, and at least a tenth of the budget.
+        // This cluster may use its share of what is left by its points among the clusters still
+        // to come (a touching cluster of four products needs more than a single one), and at
+        // least a tenth of the budget.
+        double points_left = 0;
+        for (size_t d = c; d < clusters.size(); ++d)
+          points_left += area[d] >= p.min_cluster_share * smallest_face ? clusters[d].size() : 0;
         const double left = budget - Ms(reg_start);
+        const double share = left * clusters[c].size() / std::max(1.0, points_left);
         rp.deadline = t0 + std::chrono::microseconds(static_cast<int64_t>(
-                               1e3 * std::max(left / static_cast<double>(clusters.size() - c),
-                                              std::min(left, 0.1 * p.time_budget_ms))));
+                               1e3 * std::max(share, std::min(left, 0.1 * p.time_budget_ms))));
       }
       results = registration::RegisterTouching(clusters[c], library, obs, rp);
     }

@@ -33,8 +33,10 @@ struct LocalizeParams {
   /// The depth sensor registration's likelihood and segmentation's thresholds assume:
   /// a perception::SensorProfile name, or "fit" (kinect-v1 scaled to the support plane's noise).
   std::string sensor{"kinect-v1"};
-  /// ms per image shared among its clusters (largest first); a cluster registered after the
-  /// budget ran out is reported as cut, not registered. <= 0: no budget.
+  /// ms per image (segmentation included) shared among its clusters by their points, largest
+  /// first; each keeps its best verified pose when its share runs out (budget_cut), and a cluster
+  /// reached after the budget is reported as cut, not registered. <= 0: no budget (then the
+  /// results do not depend on the machine's speed).
   double time_budget_ms{1000};
   /// Clusters seeing less than this share of the smallest face of every model's bounding box are
   /// skipped (reported, not registered).
