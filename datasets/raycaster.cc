@@ -142,18 +142,21 @@ PixelBox ProjectedBox(const core::CameraIntrinsics& k, const core::Pose& X_AK,
 }
 
 void CastPixelBox(const Raycaster& scene, const core::CameraIntrinsics& k, const core::Pose& X_AK,
-                  const PixelBox& box, const std::function<void(int, int, const RayHit&)>& hit) {
-  const int w = box.x1 - box.x0;
+                  const PixelBox& box, const std::function<void(int, int, const RayHit&)>& hit,
+                  int stride) {
+  const int s = std::max(1, stride);
+  const int w = (box.x1 - box.x0 + s - 1) / s;
   if (w <= 0 || box.y1 <= box.y0) return;
   Eigen::Matrix3Xf o(3, w), d(3, w);
   o.colwise() = X_AK.translation().cast<float>();
   std::vector<RayHit> hits;
-  for (int y = box.y0; y < box.y1; ++y) {
-    for (int i = 0; i < w; ++i) d.col(i) = (X_AK.linear() * k.Ray({box.x0 + i, y})).cast<float>();
+  for (int y = box.y0; y < box.y1; y += s) {
+    for (int i = 0; i < w; ++i)
+      d.col(i) = (X_AK.linear() * k.Ray({box.x0 + i * s, y})).cast<float>();
     scene.Cast(o, d, hits);  // d has z_K = 1, so the hit distance is the depth
     for (int i = 0; i < w; ++i)
       if (hits[static_cast<size_t>(i)].geometry >= 0)
-        hit(box.x0 + i, y, hits[static_cast<size_t>(i)]);
+        hit(box.x0 + i * s, y, hits[static_cast<size_t>(i)]);
   }
 }
 

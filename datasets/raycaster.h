@@ -69,11 +69,12 @@ struct PixelBox {
 PixelBox ProjectedBox(const core::CameraIntrinsics& camera, const core::Pose& X_AK,
                       const core::Points3& points_A, int margin, int stride = 1);
 
-/// Casts the pixel rays of a camera at X_AK over `box` against `scene` (built in frame A) and calls
-/// hit(x, y, ray_hit) for every pixel that hits; ray_hit.distance is the depth (z in the camera).
+/// Casts the pixel rays of a camera at X_AK over `box` (every `stride`-th pixel in x and y, from
+/// its corner) against `scene` (built in frame A) and calls hit(x, y, ray_hit) for every pixel
+/// that hits; ray_hit.distance is the depth (z in the camera).
 void CastPixelBox(const Raycaster& scene, const core::CameraIntrinsics& camera,
                   const core::Pose& X_AK, const PixelBox& box,
-                  const std::function<void(int, int, const RayHit&)>& hit);
+                  const std::function<void(int, int, const RayHit&)>& hit, int stride = 1);
 
 /// Renders the view of a camera at X_CK (pixel centres; distortion respected through Ray()).
 RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera,

@@ -167,6 +167,9 @@ std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observati
   return out;
 }
 
+/// Pixels of the render box compared one by one; a larger box is compared on a coarser grid.
+constexpr double kFullBoxPixels = 20000;
+
 Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
                                const Observation& obs, const std::vector<int>& cluster_pixels,
                                double tol, const perception::SensorProfile& sensor) {
@@ -176,32 +179,46 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
   const core::Pose pose_OK = X_CO.inverse() * obs.X_CK;  // X_OK: a macro of <unistd.h>
   const datasets::PixelBox box =
       datasets::ProjectedBox(obs.camera, pose_OK, m.samples.positions, 3, 4);
-  const int box_w = box.x1 - box.x0, box_h = box.y1 - box.y0;
+  // A large part seen close (a 200 mm box at 1,000 px focal length covers 10^5 pixels) is
+  // compared on every s-th pixel in x and y: s = 1 up to kFullBoxPixels pixels, so that one
+  // comparison stays a few milliseconds. With s > 1 the lateral jitter is left out (it acts on one
+  // pixel's rim, which the coarse grid does not resolve).
+  const int full_w = box.x1 - box.x0, full_h = box.y1 - box.y0;
+  const int s = std::max(
+      1, static_cast<int>(std::ceil(std::sqrt(std::max(0.0, static_cast<double>(full_w) * full_h) /
+                                              kFullBoxPixels))));
+  const int box_w = (full_w + s - 1) / s, box_h = (full_h + s - 1) / s;
   const size_t area = static_cast<size_t>(std::max(0, box_w * box_h));
   std::vector<uint8_t> covered(area, 0), in_cluster(area, 0);
   // Predicted depth: the model where it is seen, else the belt (z = 0 in the cell).
   std::vector<float> predicted(area, 0.0f), belt(area, 0.0f);
-  datasets::CastPixelBox(*m.caster, obs.camera, pose_OK, box,
-                         [&](int x, int y, const datasets::RayHit& h) {
-                           const size_t k = static_cast<size_t>((y - box.y0) * box_w + x - box.x0);
-                           covered[k] = 1;
-                           predicted[k] = static_cast<float>(h.distance);
-                         });
+  datasets::CastPixelBox(
+      *m.caster, obs.camera, pose_OK, box,
+      [&](int x, int y, const datasets::RayHit& h) {
+        const size_t k = static_cast<size_t>((y - box.y0) / s * box_w + (x - box.x0) / s);
+        covered[k] = 1;
+        predicted[k] = static_cast<float>(h.distance);
+      },
+      s);
   const Eigen::Matrix3d R_CK = obs.X_CK.linear();
   const double camera_height = obs.X_CK.translation().z();
   for (int by = 0; by < box_h; ++by)
     for (int bx = 0; bx < box_w; ++bx) {
       const size_t k = static_cast<size_t>(by * box_w + bx);
-      const double down = (R_CK * obs.camera.Ray(Eigen::Vector2d(box.x0 + bx, box.y0 + by))).z();
+      const double down =
+          (R_CK * obs.camera.Ray(Eigen::Vector2d(box.x0 + s * bx, box.y0 + s * by))).z();
       belt[k] = down < -1e-9 ? static_cast<float>(camera_height / -down) : 1e3f;
       if (!covered[k]) predicted[k] = belt[k];
     }
   int missed = 0;
+  double on_grid = 0;  // cluster pixels the coarse grid stands for (outside the box: 1 / s^2 each)
   for (const int pixel : cluster_pixels) {
     const int x = pixel % obs.camera.width, y = pixel / obs.camera.width;
     const bool inside = x >= box.x0 && x < box.x1 && y >= box.y0 && y < box.y1;
-    const size_t k = static_cast<size_t>((y - box.y0) * box_w + x - box.x0);
-    if (inside) in_cluster[k] = 1;
+    const size_t k = static_cast<size_t>((y - box.y0) / s * box_w + (x - box.x0) / s);
+    const bool grid = (x - box.x0) % s == 0 && (y - box.y0) % s == 0;
+    if (inside && grid) in_cluster[k] = 1;
+    on_grid += inside ? (grid ? 1.0 : 0.0) : 1.0 / (s * s);
     missed += inside && covered[k] ? 0 : 1;
   }
   // Lateral jitter: a pixel's sample comes from itself or a 4- or 8-neighbour with these weights.
@@ -218,7 +235,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
     for (int bx = 0; bx < box_w; ++bx) {
       const size_t k = static_cast<size_t>(by * box_w + bx);
       const bool border = bx == 0 || by == 0 || bx == box_w - 1 || by == box_h - 1;
-      const double z_obs = obs.depth->at(box.x0 + bx, box.y0 + by);
+      const double z_obs = obs.depth->at(box.x0 + s * bx, box.y0 + s * by);
       // Likelihood against the bare belt, over pixels whose neighbourhood the model touches.
       if (!border && z_obs > 0) {
         bool near_model = false;
@@ -235,7 +252,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
           const bool occluded = !in_cluster[k] && z_obs < lo - 3 * sigma;
           double cost_model = 0;
           if (occluded) {
-          } else if (hi - lo < 0.5 * sigma) {  // flat neighbourhood: the jitter changes nothing
+          } else if (s > 1 || hi - lo < 0.5 * sigma) {  // flat: the jitter changes nothing
             cost_model = cost(z_obs, predicted[k], sigma);
           } else {
             double p = 0;
@@ -251,7 +268,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
           gain += (belt_occluded ? 0 : cost(z_obs, belt[k], sigma)) - cost_model;
         }
       }
-      // Explained and contradicted over the silhouette's interior (a thin part is mostly rim).
+  // Explained and contradicted over the silhouette's interior (a thin part is mostly rim).
       if (!covered[k] || border || !covered[k - 1] || !covered[k + 1] ||
           !covered[k - static_cast<size_t>(box_w)] || !covered[k + static_cast<size_t>(box_w)])
         continue;
@@ -268,7 +285,8 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
   if (!cluster_pixels.empty()) {
     const double n = static_cast<double>(cluster_pixels.size());
     v.missed = missed / n;
-    v.likelihood = gain / (kCap * n);
+    // Per cluster pixel on the grid compared (all of them when s = 1).
+    v.likelihood = gain / (kCap * (s == 1 ? n : std::max(1.0, on_grid)));
   }
   return v;
 }
@@ -277,6 +295,10 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
 constexpr double kBeltContact = 0.003;
 /// Points a cluster is thinned to before its features are computed.
 constexpr int kFeaturePoints = 4000;
+/// Samples of a resting pose's view that place a grid hypothesis at most (more: an even share).
+constexpr Eigen::Index kFacingSamples = 4000;
+/// Points of a cluster the final ICP steps use at most.
+constexpr int kPolishPoints = 4000;
 
 /// m, the mean distance between consecutive points (of a cluster in pixel order: about the pixel
 /// footprint), for a normal radius that holds enough neighbours after thinning.
@@ -417,6 +439,15 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   core::Points3 icp_points(3, (cluster.size() + icp_stride - 1) / icp_stride);
   for (int i = 0, j = 0; i < cluster.size(); i += icp_stride)
     icp_points.col(j++) = cluster.points.col(i);
+  // The polish (and the 6-DoF refinement) use every point of a cluster up to kPolishPoints, an even
+  // share of a denser one (a large part close to a long-focal camera has 10^4-10^5).
+  const int polish_stride = std::max(1, cluster.size() / kPolishPoints);
+  core::Points3 polish_points = cluster.points;
+  if (polish_stride > 1) {
+    std::vector<Eigen::Index> keep;
+    for (Eigen::Index i = 0; i < cluster.points.cols(); i += polish_stride) keep.push_back(i);
+    polish_points = cluster.points(Eigen::all, keep);
+  }
   // Fitness and RMSE over the whole cluster, verification by rendering, and the score.
   RegistrationTimes times;
   auto evaluate = [&](int mi, const core::Pose& X) {
@@ -460,6 +491,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       const core::Points3& seen_n = view0.seen_normals;
       const Eigen::Index seen = seen_p.cols();
       if (seen == 0) continue;
+      const Eigen::Index seen_stride = std::max<Eigen::Index>(1, seen / kFacingSamples);
       // Size prior: a cluster longer or wider (top view) than the part lying so is not this part
       // (a cluster may be smaller: occluded, or a fragment of it).
       const double size_tolerance = std::max(kSizeTolerance, p.relative_tolerance * m.diameter);
@@ -474,7 +506,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         const Eigen::Vector3d view = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitZ()) * view_dir;
         Eigen::Vector2d facing = Eigen::Vector2d::Zero();
         int count = 0;
-        for (Eigen::Index i = 0; i < seen; ++i)
+        // (An even share of the samples of a large model: the centroid is the same.)
+        for (Eigen::Index i = 0; i < seen; i += seen_stride)
           if (seen_n.col(i).dot(view) > 0.05) facing += seen_p.col(i).head<2>(), ++count;
         if (count == 0) continue;
         X.translation().head<2>() += centroid - Eigen::Rotation2Dd(a) * (facing / count);
@@ -588,7 +621,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const LibraryModel& m = library.model(c.model);
     core::Pose X = c.X_CO;
     if (icp_stride > 1)
-      X = icp(cluster.points, m, X, p.planar_icp);
+      X = icp(polish_points, m, X, p.planar_icp);
     const auto refine_start = core::Clock::now();
     if (p.image_refine_candidates > 0)
       X = RefineOnImage(m, X, obs, pixels, Eigen::Vector3d(centroid.x(), centroid.y(), 0),
@@ -612,7 +645,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   // improves.
   if (p.max_tilt_deg > 0 && out.model >= 0 && !expired()) {
     const LibraryModel& m = library.model(out.model);
-    const core::Pose X6 = icp(cluster.points, m, out.X_CO, /*planar=*/false);
+    const core::Pose X6 = icp(polish_points, m, out.X_CO, /*planar=*/false);
     const Eigen::Vector3d up = (X6.linear() * out.X_CO.linear().transpose()).col(2);
     const double tilt = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180 / std::numbers::pi;
     const double lift = std::abs(X6.translation().z() - out.X_CO.translation().z());
@@ -698,6 +731,10 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   };
   PriorRegistration whole = reg(cluster, p);
   if (whole.found) return shared({whole});
+  // The parts of a split are registered without the allowance for a missing top: a fragment of
+  // an unknown product is lower than most models and, allowed to be, fits pieces of them.
+  PriorRegistrationParams split = p;
+  split.max_top_missing = 0;
   auto expired = [&] { return p.deadline && core::Clock::now() > *p.deadline; };
   if (expired()) {
     whole.budget_cut = true;
@@ -720,7 +757,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // The candidates' search is narrower (fewer resting poses, hypotheses and ICP points): it only
   // has to tell which part is a product. On seeds 22 and 32 this kept recall and cut the time by
   // 2.5x.
-  PriorRegistrationParams quick = p;
+  PriorRegistrationParams quick = split;
   quick.image_refine_candidates = 0;
   quick.refine_candidates = std::min(p.refine_candidates, 4);
   quick.max_resting_poses = std::min(p.max_resting_poses, 8);
@@ -773,7 +810,8 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     PriorRegistration chosen = candidates[static_cast<size_t>(best)];
     const std::vector<int>& idx = candidate_points[static_cast<size_t>(best)];
     if (p.image_refine_candidates > 0) {
-      const PriorRegistration again = reg(idx.empty() ? remaining : perception::Subset(remaining, idx), p);
+      const PriorRegistration again =
+          reg(idx.empty() ? remaining : perception::Subset(remaining, idx), split);
       if (again.found) chosen = again;
     }
     const std::vector<int> rest = unexplained(chosen);
@@ -792,7 +830,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
       rest.budget_cut = true;
       rest.reason = "the time budget ran out";
     } else {
-      rest = reg(remaining, p);
+      rest = reg(remaining, split);
       if (!rest.found && !expired()) fallback(remaining, rest);
     }
     if (!rest.found)

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "datasets/bop.h"
+#include "datasets/mesh_io.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp {
@@ -28,7 +30,7 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
                 fs::copy_options::overwrite_existing);  // 8-bit: unreadable as 16-bit depth
   fs::remove(dir.File("ds/test/000002/depth/000000.png"));
   const auto r =
-      testing::RunCli("localize --dataset " + dir.File("ds") + " --out " + dir.File("out"));
+      testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --out " + dir.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;  // some scenes failed
   const auto s0 = Json(dir.File("out/scenes/000000_000000.json"));
   EXPECT_TRUE(s0["ok"].get<bool>()) << s0.dump();
@@ -80,7 +82,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
   std::snprintf(name, sizeof(name), "ds/models/obj_%06d.ply", broken);
   dir.Write(std::string(name), "ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n");
   const auto r =
-      testing::RunCli("localize --dataset " + dir.File("ds") + " --out " + dir.File("out"));
+      testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --out " + dir.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("obj_"), std::string::npos) << "the broken model is named: " << r.out;
   const auto s0 = Json(dir.File("out/scenes/000000_000000.json"));
@@ -102,7 +104,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
   std::string error;
   const std::string other = testing::OtherCameraCalibration(dir, &error);
   ASSERT_FALSE(other.empty()) << error;
-  const auto m = testing::RunCli("localize --dataset " + dir.File("ds") + " --calibration " +
+  const auto m = testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --calibration " +
                                  other + " --out " + dir.File("out_hd"));
   EXPECT_EQ(m.code, 1) << m.out;
   const auto h0 = Json(dir.File("out_hd/scenes/000000_000000.json"));
@@ -114,10 +116,61 @@ TEST(LocalizeCli, EmptyModelsFolderIsAnInputError) {
   testing::TempDir dir;
   ASSERT_EQ(testing::RunCli("generate --out " + dir.File("ds") + " --scenes 1 --seed 2").code, 0);
   fs::create_directories(dir.File("empty"));
-  const auto r = testing::RunCli("localize --dataset " + dir.File("ds") + " --models " +
+  const auto r = testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --models " +
                                  dir.File("empty") + " --out " + dir.File("o"));
   EXPECT_EQ(r.code, 3) << r.out;
   EXPECT_NE(r.out.find("no models"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace stablegrasp
+
+namespace stablegrasp {
+namespace {
+
+// A dataset as a public one comes (no scene_cell.json) localized in the support plane measured
+// from the depth alone; a model written in metres is named in a warning; label images match the
+// JSON's clusters.
+TEST(LocalizeCli, WithoutACellFileInThePlanesFrameAndAModelInMetres) {
+  testing::TempDir dir;
+  ASSERT_EQ(testing::RunCli("generate --out " + dir.File("ds") +
+                            " --scenes 2 --seed 11 --products closures --objects 2")
+                .code,
+            0);
+  for (const char* s : {"000000", "000001"})
+    fs::remove(dir.File(std::string("ds/test/") + s + "/scene_cell.json"));
+  const auto r = testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --out " +
+                                 dir.File("out") + " --cell-frame plane");
+  EXPECT_EQ(r.code, 0) << r.out;
+  for (const char* s : {"000000", "000001"}) {
+    const auto j = Json(dir.File(std::string("out/scenes/") + s + "_000000.json"));
+    ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
+    EXPECT_EQ(j["cell_frame"]["source"], "plane");
+    const cv::Mat labels = cv::imread(dir.File(std::string("out/labels/") + s + "_000000.png"),
+                                      cv::IMREAD_ANYDEPTH);
+    ASSERT_FALSE(labels.empty());
+    double most = 0;
+    cv::minMaxLoc(labels, nullptr, &most);
+    int clusters = 0;
+    for (const auto& o : j["objects"]) clusters = std::max(clusters, o["cluster"].get<int>() + 1);
+    EXPECT_EQ(static_cast<int>(most), clusters);
+  }
+  const auto ev =
+      testing::RunCli("evaluate --dataset " + dir.File("ds") + " --results " + dir.File("out"));
+  ASSERT_EQ(ev.code, 0) << ev.out;
+  const auto e = Json(dir.File("out/evaluation.json"));
+  EXPECT_EQ(e["objects"].get<int>(), 4);
+  EXPECT_GE(e["recalled_mssd_0.1d"].get<int>(), 3) << e.dump();  // without any cell information
+  // A model file in metres (as read, a thousandth of its size): a warning that names it.
+  const auto models = datasets::ReadBopModels(dir.File("ds/models"));
+  const int id = models.begin()->first;
+  char name[64];
+  std::snprintf(name, sizeof(name), "ds/models/obj_%06d.ply", id);
+  datasets::SaveMesh(dir.File(name), models.begin()->second.mesh, datasets::LengthUnit::kMetre);
+  const auto m = testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --out " +
+                                 dir.File("out_m") + " --cell-frame plane");
+  EXPECT_NE(m.out.find("warning: model " + std::to_string(id)), std::string::npos) << m.out;
+  EXPECT_NE(m.out.find("units"), std::string::npos) << m.out;
 }
 
 }  // namespace

@@ -46,7 +46,7 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   X_RC.linear() = Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   X_RC.translation() = Eigen::Vector3d(1.0, 0, 0);
   const std::string cell = dir_->Write("cell.json", json({{"X_RC", datasets::PoseToJson(X_RC)}}).dump());
-  const auto r = testing::RunCli("run --dataset " + dir_->File("ds") + " --cell " + cell +
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --cell " + cell +
                                  " --out " + dir_->File("out"));
   ASSERT_TRUE(r.code == 0 || r.code == 1) << r.out;
   EXPECT_NE(r.out.find("grasped"), std::string::npos) << r.out;
@@ -95,7 +95,7 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_overlay.png")));
   EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_object0_top.png")));
   // The same seed gives the same grasps.
-  ASSERT_NE(testing::RunCli("run --scene " + dir_->File("ds/test/000000") + " --cell " + cell +
+  ASSERT_NE(testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") + " --cell " + cell +
                             " --no-figures --out " + dir_->File("again"))
                 .code,
             3);
@@ -121,7 +121,7 @@ TEST_F(RunCli, BadScenesAreReportedWhileTheOthersGoOn) {
     const auto frame = datasets::RenderScene(scene, models, datasets::DepthNoiseParams{}, rng);
     datasets::WriteBopScene(d.File("ds/test/000002"), scene, frame);
   }
-  const auto r = testing::RunCli("run --dataset " + d.File("ds") + " --out " + d.File("out"));
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + d.File("ds") + " --out " + d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   const json s0 = Json(d.File("out/scenes/000000_000000.json"));
   EXPECT_FALSE(s0["ok"].get<bool>());
@@ -140,7 +140,7 @@ TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
   std::string error;
   const std::string other = testing::OtherCameraCalibration(d, &error);
   ASSERT_FALSE(other.empty()) << error;
-  const auto r = testing::RunCli("run --dataset " + dir_->File("ds") + " --calibration " + other +
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --calibration " + other +
                                  " --out " + d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   const json s0 = Json(d.File("out/scenes/000000_000000.json"));
@@ -150,12 +150,12 @@ TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
 TEST_F(RunCli, EmptyModelsFolderAndUnreachableNodesAreClearErrors) {
   testing::TempDir d;
   fs::create_directories(d.File("empty"));
-  const auto r = testing::RunCli("run --dataset " + dir_->File("ds") + " --models " +
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --models " +
                                  d.File("empty") + " --out " + d.File("o"));
   EXPECT_EQ(r.code, 3) << r.out;
   EXPECT_NE(r.out.find("no models"), std::string::npos) << r.out;
   // A fingertip wider than any product: nothing is reachable, every object says why.
-  const auto big = testing::RunCli("run --scene " + dir_->File("ds/test/000000") +
+  const auto big = testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") +
                                    " --fingertip-radius 0.05 --no-figures --out " + d.File("big"));
   EXPECT_EQ(big.code, 1) << big.out;
   const json s = Json(d.File("big/scenes/000000_000000.json"));
