@@ -25,11 +25,15 @@ void WriteJsonFile(const std::string& path, const json& j) {
     std::cout << j.dump(2) << "\n";
     return;
   }
+  WriteTextFile(path, j.dump(2) + "\n");
+}
+
+void WriteTextFile(const std::string& path, const std::string& text) {
   // Written beside and renamed: a killed run never leaves half a file under the real name.
   const std::string partial = path + ".partial";
   {
-    std::ofstream f(partial);
-    f << j.dump(2) << "\n";
+    std::ofstream f(partial, std::ios::binary);
+    f << text;
     f.close();
     if (!f) {
       std::remove(partial.c_str());

@@ -11,8 +11,12 @@ namespace stablegrasp::datasets {
 
 /// @throws core::InputError for a missing file or invalid JSON, naming the file.
 nlohmann::json ReadJsonFile(const std::string& path);
-/// Pretty-printed; "-" writes to standard output. @throws core::InputError if it cannot write.
+/// Pretty-printed; "-" writes to standard output. Written beside and renamed (WriteTextFile).
+/// @throws core::InputError if it cannot write.
 void WriteJsonFile(const std::string& path, const nlohmann::json& j);
+/// A text file written beside (path.partial) and renamed, so that a killed run never leaves half
+/// a file under the real name. @throws core::InputError if it cannot write.
+void WriteTextFile(const std::string& path, const std::string& text);
 
 /// A vector as [x, y, z].
 nlohmann::json VectorToJson(const Eigen::Vector3d& v);

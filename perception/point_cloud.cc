@@ -6,12 +6,16 @@
 
 namespace stablegrasp::perception {
 
-Cloud DepthToCloud(const core::DepthImage& depth, const core::CameraIntrinsics& k) {
+void CheckDepthSize(const core::DepthImage& depth, const core::CameraIntrinsics& k) {
   k.Validate();
   core::ThrowInputErrorUnless(depth.width == k.width && depth.height == k.height,
                               "depth image is " + std::to_string(depth.width) + "x" +
                                   std::to_string(depth.height) + " but the intrinsics are for " +
                                   std::to_string(k.width) + "x" + std::to_string(k.height));
+}
+
+Cloud DepthToCloud(const core::DepthImage& depth, const core::CameraIntrinsics& k) {
+  CheckDepthSize(depth, k);
   std::vector<int> pixels;
   for (int i = 0; i < static_cast<int>(depth.data.size()); ++i) {
     const float z = depth.data[static_cast<size_t>(i)];

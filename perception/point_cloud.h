@@ -17,6 +17,10 @@ struct Cloud {
   int size() const { return static_cast<int>(points.cols()); }
 };
 
+/// @throws core::InputError when the image and the intrinsics differ in size (or the intrinsics
+/// are invalid).
+void CheckDepthSize(const core::DepthImage& depth, const core::CameraIntrinsics& camera);
+
 /// Back-projects every valid pixel (finite depth > 0) through the intrinsics (distortion removed):
 /// the cloud in the camera frame K. @throws core::InputError when the image and intrinsics sizes
 /// differ.

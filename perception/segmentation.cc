@@ -92,11 +92,7 @@ struct Grid {
 };
 
 Grid MakeGrid(const core::DepthImage& depth, const core::CameraIntrinsics& k) {
-  k.Validate();
-  core::ThrowInputErrorUnless(depth.width == k.width && depth.height == k.height,
-                              "depth image is " + std::to_string(depth.width) + "x" +
-                                  std::to_string(depth.height) + " but the intrinsics are for " +
-                                  std::to_string(k.width) + "x" + std::to_string(k.height));
+  CheckDepthSize(depth, k);
   Grid g;
   g.width = k.width, g.height = k.height;
   const size_t n = static_cast<size_t>(g.width) * g.height;

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -49,23 +48,6 @@ BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string&
   }
   summary.seconds = core::MillisecondsSince(start) / 1e3;
   return summary;
-}
-
-void WriteTextFile(const std::string& path, const std::string& text) {
-  const std::string partial = path + ".partial";
-  {
-    std::ofstream f(partial, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) {
-      std::remove(partial.c_str());
-      throw core::InputError("cannot write '" + path + "'");
-    }
-  }
-  if (std::rename(partial.c_str(), path.c_str()) != 0) {
-    std::remove(partial.c_str());
-    throw core::InputError("cannot write '" + path + "'");
-  }
 }
 
 void WriteLabelPng(const std::string& path, const core::Image<int32_t>& labels) {

@@ -28,9 +28,6 @@ BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string&
                           const std::function<nlohmann::json(const datasets::BopImage&)>& process,
                           const std::function<void(int, int)>& progress = {});
 
-/// A text file, written beside and renamed. @throws core::InputError if it cannot be written.
-void WriteTextFile(const std::string& path, const std::string& text);
-
 /// A label image as a 16-bit PNG (0 = none), written beside and renamed.
 /// @throws core::InputError if it cannot be written or a label exceeds 65535.
 void WriteLabelPng(const std::string& path, const core::Image<int32_t>& labels);

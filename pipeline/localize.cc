@@ -304,7 +304,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
       progress);
   std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
   for (const std::string& r : rows) csv += r;
-  WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
+  datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.scenes = batch.images;
   summary.scenes_failed = batch.failed;
   summary.failures = batch.failures;

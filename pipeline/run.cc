@@ -509,7 +509,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
     datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (name + ".json")).string(), j);
     if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(images.images.size()));
   }
-  WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
+  datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.seconds = Ms(start) / 1e3;
   json mean_stage = json::object();
   const int ok_scenes = summary.scenes - summary.scenes_failed;

@@ -100,28 +100,26 @@ const std::vector<RealShot>& RealShots() {
   }();
   return shots;
 }
-void BM_SegmentOsd(benchmark::State& state) {
+/// Runs `stage` on the real scans in turn.
+template <typename Stage>
+void OverRealShots(benchmark::State& state, Stage&& stage) {
   if (RealShots().empty()) {
     state.SkipWithError("../shared/real/osd-learn is not beside the project");
     return;
   }
   size_t i = 0;
-  for (auto _ : state) {
-    const RealShot& s = RealShots()[i++ % RealShots().size()];
-    benchmark::DoNotOptimize(perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK));
-  }
+  for (auto _ : state) benchmark::DoNotOptimize(stage(RealShots()[i++ % RealShots().size()]));
+}
+void BM_SegmentOsd(benchmark::State& state) {
+  OverRealShots(state, [](const RealShot& s) {
+    return perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK);
+  });
 }
 BENCHMARK(BM_SegmentOsd)->Unit(benchmark::kMillisecond);
 void BM_PlaneFrameOsd(benchmark::State& state) {
-  if (RealShots().empty()) {
-    state.SkipWithError("../shared/real/osd-learn is not beside the project");
-    return;
-  }
-  size_t i = 0;
-  for (auto _ : state) {
-    const RealShot& s = RealShots()[i++ % RealShots().size()];
-    benchmark::DoNotOptimize(perception::EstimatePlaneFrame(s.view.depth, s.view.camera));
-  }
+  OverRealShots(state, [](const RealShot& s) {
+    return perception::EstimatePlaneFrame(s.view.depth, s.view.camera);
+  });
 }
 BENCHMARK(BM_PlaneFrameOsd)->Unit(benchmark::kMillisecond);
 
