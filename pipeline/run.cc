@@ -536,7 +536,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
 std::string SummaryTable(const RunSummary& s) {
   std::ostringstream out;
   char line[400];
-  std::snprintf(line, sizeof(line), "%-8s %3s %-22s %9s %8s %8s %9s %11s %8s  %s\n", "scene", "obj",
+  std::snprintf(line, sizeof(line), "%-13s %3s %-22s %9s %8s %8s %9s %11s %8s  %s\n", "image", "obj",
                 "model", "rot[deg]", "t[mm]", "SSM[mm]", "epsilon", "accessible", "time[ms]",
                 "grasp");
   out << line;
@@ -550,7 +550,7 @@ std::string SummaryTable(const RunSummary& s) {
     std::string grasp = o.grasped ? "ok" : "NO: " + o.reason;
     if (o.grasped && o.robust.has_value()) grasp += *o.robust ? ", robust" : ", NOT robust at truth";
     if (grasp.size() > 70) grasp = grasp.substr(0, 67) + "...";
-    std::snprintf(line, sizeof(line), "%-8s %3d %-22s %9s %8s %8.2f %9.4f %5d/%-5d %8.1f  %s\n",
+    std::snprintf(line, sizeof(line), "%-13s %3d %-22s %9s %8s %8.2f %9.4f %5d/%-5d %8.1f  %s\n",
                   o.scene.c_str(), o.index, o.model.c_str(),
                   opt(o.rotation_error_deg, "%.2f").c_str(),
                   opt(o.translation_error_mm, "%.2f").c_str(), 1e3 * o.ssm, o.epsilon,
