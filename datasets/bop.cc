@@ -385,7 +385,8 @@ std::map<int, std::string> ListBopModels(const std::string& dir) {
 }
 
 std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
-                                          std::vector<std::string>* skipped) {
+                                          std::vector<std::string>* skipped,
+                                          std::vector<std::string>* warnings) {
   std::map<int, ProductModel> out;
   std::error_code ec;
   const json info = fs::exists(fs::path(models_dir) / "models_info.json")
@@ -417,7 +418,14 @@ std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
       if (i.contains("symmetries_continuous"))
         for (const auto& c : i["symmetries_continuous"]) {
           const auto axis = c.at("axis").get<std::vector<double>>();
-          if (axis.size() == 3 && std::abs(axis[2]) > 0.999) m.symmetry.continuous_z = true;
+          const auto offset = c.value("offset", std::vector<double>{0, 0, 0});
+          const bool about_z = axis.size() == 3 && std::abs(axis[2]) > 0.999 &&
+                               offset.size() == 3 && std::abs(offset[0]) < 1e-6 &&
+                               std::abs(offset[1]) < 1e-6;
+          if (about_z) m.symmetry.continuous_z = true;
+          else if (warnings != nullptr)
+            warnings->push_back(n + ": its continuous symmetry is not about the z axis through "
+                                    "the origin; pose errors will ignore it");
         }
       if (i.contains("symmetries_discrete"))
         for (const auto& d : i["symmetries_discrete"]) {

@@ -105,7 +105,10 @@ std::map<int, std::string> ListBopModels(const std::string& dataset_dir);
 /// symmetries: a continuous one about z, discrete ones), by obj_id.
 /// @throws core::InputError for a folder without models, or a model that fails to load when
 /// `skipped` is null; otherwise such a model is left out and "obj_NNNNNN.ply: why" appended there.
+/// Models whose models_info.json entry holds something not used (a continuous symmetry about
+/// another axis) are read, and "obj_NNNNNN.ply: why" appended to `warnings` when given.
 std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
-                                          std::vector<std::string>* skipped = nullptr);
+                                          std::vector<std::string>* skipped = nullptr,
+                                          std::vector<std::string>* warnings = nullptr);
 
 }  // namespace stablegrasp::datasets

@@ -50,10 +50,11 @@ std::string DefaultCacheDir() {
 
 LoadedModels LoadModels(const std::string& dir) {
   LoadedModels out;
-  std::vector<std::string> unreadable;
-  auto models = datasets::ReadBopModels(dir, &unreadable);
+  std::vector<std::string> unreadable, notes;
+  auto models = datasets::ReadBopModels(dir, &unreadable, &notes);
   for (const std::string& why : unreadable)
     std::fprintf(stderr, "warning: model skipped (its products will be unknown): %s\n", why.c_str());
+  for (const std::string& why : notes) std::fprintf(stderr, "warning: %s\n", why.c_str());
   for (auto& [id, model] : models) {
     try {
       out.prepared.push_back(datasets::PrepareModel(std::move(model)));

@@ -365,6 +365,10 @@ int main(int argc, char** argv) {
   }();
   auto add_image_options = [&](CLI::App* cmd, std::string& split, std::string& targets,
                                sg::pipeline::CellFrameParams& frame) {
+    auto* oracle = cmd->add_flag_callback(
+        "--oracle-camera-pose", [&frame] { frame.source = "oracle"; },
+        "Ablations only: the generator's true camera pose (= --cell-frame oracle; named in the "
+        "summary)");
     cmd->add_option("--split", split, "Dataset split")->capture_default_str();
     cmd->add_option("--targets", targets,
                     "Only the images of this BOP targets file (test_targets_bop19.json)");
@@ -374,7 +378,8 @@ int main(int argc, char** argv) {
                         " (auto: --calibration, else the tag image with scene_cell.json's board, "
                         "else BOP's cam_R_w2c/cam_t_w2c, else the support plane in the depth; "
                         "oracle: the generator's true pose, for ablations only)")
-        ->capture_default_str();
+        ->capture_default_str()
+        ->excludes(oracle);
   };
   sg::pipeline::LocalizeParams loc;
   auto* localize = app.add_subcommand(

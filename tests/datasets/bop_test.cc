@@ -190,6 +190,24 @@ TEST(Bop, AMissingDepthFailsOnlyItsImageAndAFolderThatIsNoIdIsReported) {
   EXPECT_THROW(ReadBopGroundTruth(dir.File("ds/test/000002"), 0), core::InputError);
 }
 
+TEST(Bop, AContinuousSymmetryAboutAnotherAxisIsNamedNotSilentlyDropped) {
+  testing::TempDir dir;
+  WriteBopModels(dir.File("ds"), {PrepareModel({"cylinder", MakeCylinder(0.015, 0.02), {}})});
+  dir.Write("ds/models/models_info.json",
+            R"({"1": {"diameter": 30, "symmetries_continuous": [{"axis": [1, 0, 0], "offset": [0, 0, 0]}]}})");
+  std::vector<std::string> skipped, warnings;
+  const auto models = ReadBopModels(dir.File("ds/models"), &skipped, &warnings);
+  ASSERT_EQ(models.size(), 1u);
+  EXPECT_FALSE(models.begin()->second.symmetry.continuous_z);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("obj_000001"), std::string::npos) << warnings[0];
+  dir.Write("ds/models/models_info.json",
+            R"({"1": {"diameter": 30, "symmetries_continuous": [{"axis": [0, 0, 1], "offset": [0, 0, 0]}]}})");
+  warnings.clear();
+  EXPECT_TRUE(ReadBopModels(dir.File("ds/models"), &skipped, &warnings).begin()->second.symmetry.continuous_z);
+  EXPECT_TRUE(warnings.empty());
+}
+
 TEST(Bop, MissingAndCorruptFilesAreNamed) {
   testing::TempDir dir;
   EXPECT_THROW(ReadBopScene(dir.File("nothing")), core::InputError);
