@@ -43,7 +43,7 @@ struct FeatureAlignParams {
   double min_inlier_fraction{0.3};    ///< Of the model's (visible half of) points.
   int runs{8};  ///< Parts the iterations are split into, each with its own seed.
   /// When set, no part starts after it.
-  std::optional<core::Clock::time_point> deadline;
+  std::optional<core::Clock::time_point> deadline{};
   unsigned seed{1};                   ///< PCL draws with std::rand: seeded here, so repeatable.
 };
 

@@ -78,7 +78,7 @@ struct PriorRegistrationParams {
   /// When set, the registration stops trying more hypotheses (models, refinements, parts of a
   /// touching cluster) once this time has passed, keeps the best verified so far and says so
   /// (PriorRegistration::budget_cut).
-  std::optional<core::Clock::time_point> deadline;
+  std::optional<core::Clock::time_point> deadline{};
 };
 
 /// The scan the cluster came from, for verification by rendering.
