@@ -4,6 +4,7 @@
 #include <malloc.h>
 
 #include <chrono>
+#include <optional>
 
 namespace stablegrasp::core {
 
@@ -12,6 +13,11 @@ using Clock = std::chrono::steady_clock;
 /// Milliseconds of wall time since `start`.
 inline double MillisecondsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+/// Whether an optional deadline is set and has passed.
+inline bool Past(const std::optional<Clock::time_point>& deadline) {
+  return deadline && Clock::now() > *deadline;
 }
 
 /// Keeps large buffers (a scan's cloud is 7 MB) in the heap instead of fresh mmap()s, and freed

@@ -98,7 +98,7 @@ std::vector<FeatureAlignment> AlignFeatures(const PointFeatures& source,
   const int runs = std::max(1, params.runs);
   align.setMaximumIterations(std::max(1, params.iterations / runs));
   for (int c = 0; c < runs; ++c) {
-    if (c > 0 && params.deadline && core::Clock::now() > *params.deadline) break;
+    if (c > 0 && core::Past(params.deadline)) break;
     std::srand(params.seed + static_cast<unsigned>(c));
     pcl::PointCloud<PointN> aligned;
     align.align(aligned);

@@ -300,9 +300,19 @@ constexpr Eigen::Index kFacingSamples = 4000;
 /// Points of a cluster the final ICP steps use at most.
 constexpr int kPolishPoints = 4000;
 
-/// m, the mean distance between consecutive points (of a cluster in pixel order: about the pixel
-/// footprint), for a normal radius that holds enough neighbours after thinning.
-double MeanSpacing(const core::Points3& points) {
+/// The indices 0, k, 2k, ... of n items with k = max(1, n / most): every item up to `most`, an
+/// even share of more (at most twice `most`).
+std::vector<Eigen::Index> EvenShare(Eigen::Index n, Eigen::Index most) {
+  const Eigen::Index k = std::max<Eigen::Index>(1, n / std::max<Eigen::Index>(1, most));
+  std::vector<Eigen::Index> out;
+  out.reserve(static_cast<size_t>((n + k - 1) / k));
+  for (Eigen::Index i = 0; i < n; i += k) out.push_back(i);
+  return out;
+}
+
+/// m, the median distance between consecutive points (of a cluster in pixel order: about the
+/// pixel footprint), for a normal radius that holds enough neighbours after thinning.
+double MedianSpacing(const core::Points3& points) {
   if (points.cols() < 2) return 0;
   std::vector<double> d;
   for (Eigen::Index i = 1; i < points.cols(); ++i) d.push_back((points.col(i) - points.col(i - 1)).norm());
@@ -323,24 +333,20 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
   }
   // Features are computed on voxels of a few millimetres: a dense cluster (a large part, a long
   // focal length) is thinned to about kFeaturePoints evenly first, normals included.
-  const int stride = std::max(1, cluster.size() / kFeaturePoints);
-  core::Points3 points = cluster.points, normals = cluster.normals;
-  if (stride > 1) {
-    std::vector<Eigen::Index> keep;
-    for (Eigen::Index i = 0; i < cluster.points.cols(); i += stride) keep.push_back(i);
-    points = cluster.points(Eigen::all, keep);
-    if (normals.cols() == cluster.size()) normals = cluster.normals(Eigen::all, keep);
-  }
-  if (normals.cols() != points.cols())
+  const std::vector<Eigen::Index> keep = EvenShare(cluster.size(), kFeaturePoints);
+  const core::Points3 points = cluster.points(Eigen::all, keep);
+  core::Points3 normals;
+  if (cluster.normals.cols() == cluster.size()) normals = cluster.normals(Eigen::all, keep);
+  else
     normals = perception::EstimateNormals(points, obs.X_CK.translation(),
-                                          std::max(0.005, 2.5 * MeanSpacing(points)));
+                                          std::max(0.005, 2.5 * MedianSpacing(points)));
   const PointFeatures target = ComputeFeatures(points, normals);
   const std::vector<int> pixels = ClusterPixels(cluster, obs);
   const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
   double best = -std::numeric_limits<double>::infinity();
   for (int mi = 0; mi < library.size(); ++mi) {
-    if (p.deadline && core::Clock::now() > *p.deadline) {
-      out.budget_cut = true;
+    if (core::Past(p.deadline)) {
+      out.budget_cut = true;  // Decide below leaves it
       break;
     }
     const LibraryModel& m = library.model(mi);
@@ -360,9 +366,7 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
     }
   }
   out.by_features = true;
-  const bool cut = out.budget_cut;
   Decide(out, p);
-  out.budget_cut = cut;
   // Six free degrees fit fragments of other parts more easily: a stricter bar.
   if (out.found && (out.score < kFeatureMinScore || out.missed > 0.5 * p.max_missed)) {
     out.found = false;
@@ -384,7 +388,7 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
   for (int level = 0; level < 4; ++level, step /= 2, angle /= 2) {
     bool improved = true;
     for (int round = 0; improved && round < 6; ++round) {
-      if (deadline && core::Clock::now() > *deadline) return X;  // the best so far
+      if (core::Past(deadline)) return X;  // the best so far
       improved = false;
       for (int d = 0; d < 6; ++d) {  // +-x, +-y, +-yaw
         const double sign = d % 2 == 0 ? 1 : -1;
@@ -419,9 +423,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     return out;
   }
   // Coarse-score subsample.
-  const int stride = std::max(1, cluster.size() / p.score_points);
-  core::Points3 sample(3, (cluster.size() + stride - 1) / stride);
-  for (int i = 0, j = 0; i < cluster.size(); i += stride) sample.col(j++) = cluster.points.col(i);
+  const core::Points3 sample = cluster.points(Eigen::all, EvenShare(cluster.size(), p.score_points));
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
   const Eigen::Vector3d view_dir =
       (obs.X_CK.translation() - cluster.points.rowwise().mean()).normalized();
@@ -435,19 +437,13 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   const Eigen::Vector2d cluster_size = TopViewSize(cluster.points.topRows<2>(), 0.01);
   const std::vector<int> pixels = ClusterPixels(cluster, obs);
   // ICP of every hypothesis on at most icp_points points; the chosen pose is polished on all.
-  const int icp_stride = std::max(1, cluster.size() / std::max(1, p.icp_points));
-  core::Points3 icp_points(3, (cluster.size() + icp_stride - 1) / icp_stride);
-  for (int i = 0, j = 0; i < cluster.size(); i += icp_stride)
-    icp_points.col(j++) = cluster.points.col(i);
+  const bool thinned_icp = cluster.size() / std::max(1, p.icp_points) > 1;
+  const core::Points3 icp_points =
+      cluster.points(Eigen::all, EvenShare(cluster.size(), p.icp_points));
   // The polish (and the 6-DoF refinement) use every point of a cluster up to kPolishPoints, an even
   // share of a denser one (a large part close to a long-focal camera has 10^4-10^5).
-  const int polish_stride = std::max(1, cluster.size() / kPolishPoints);
-  core::Points3 polish_points = cluster.points;
-  if (polish_stride > 1) {
-    std::vector<Eigen::Index> keep;
-    for (Eigen::Index i = 0; i < cluster.points.cols(); i += polish_stride) keep.push_back(i);
-    polish_points = cluster.points(Eigen::all, keep);
-  }
+  const core::Points3 polish_points =
+      cluster.points(Eigen::all, EvenShare(cluster.size(), kPolishPoints));
   // Fitness and RMSE over the whole cluster, verification by rendering, and the score.
   RegistrationTimes times;
   auto evaluate = [&](int mi, const core::Pose& X) {
@@ -464,13 +460,14 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     return Y;
   };
   const auto search_start = core::Clock::now();
-  auto expired = [&] { return p.deadline && core::Clock::now() > *p.deadline; };
+  auto expired = [&] { return core::Past(p.deadline); };
+  bool cut = false;  // the budget ended a search early
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   std::vector<std::vector<Hypothesis>> model_hyps(static_cast<size_t>(library.size()));
   double best_coarse = 0, best_raw = 0;
   for (int mi = 0; mi < library.size(); ++mi) {
     if (mi > 0 && expired()) {  // the models not searched yet stay untried
-      out.budget_cut = true;
+      cut = true;
       break;
     }
     const LibraryModel& m = library.model(mi);
@@ -590,7 +587,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     for (const Hypothesis& hyp : model_hyps[static_cast<size_t>(mi)]) {
       if (hyp.score < p.refine_score_ratio * best_coarse) continue;
       if (!refined.empty() && expired()) {
-        out.budget_cut = true;
+        cut = true;
         break;
       }
       PriorRegistration e = evaluate(
@@ -611,17 +608,15 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   const size_t finalists =
       std::min(refined.size(), static_cast<size_t>(std::max(1, p.image_refine_candidates)));
   double best = -std::numeric_limits<double>::infinity();
-  const bool cut = out.budget_cut;
   for (size_t k = 0; k < finalists; ++k) {
     if (k > 0 && expired()) {
-      out.budget_cut = true;
+      cut = true;
       break;
     }
     const PriorRegistration& c = refined[k].result;
     const LibraryModel& m = library.model(c.model);
     core::Pose X = c.X_CO;
-    if (icp_stride > 1)
-      X = icp(polish_points, m, X, p.planar_icp);
+    if (thinned_icp) X = icp(polish_points, m, X, p.planar_icp);
     const auto refine_start = core::Clock::now();
     if (p.image_refine_candidates > 0)
       X = RefineOnImage(m, X, obs, pixels, Eigen::Vector3d(centroid.x(), centroid.y(), 0),
@@ -632,17 +627,12 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     best_score[static_cast<size_t>(c.model)] =
         std::max(best_score[static_cast<size_t>(c.model)], e.score);
     const double key = e.score + (refined[k].key - c.score);
-    if (key > best) {
-      const bool was_cut = out.budget_cut;
-      best = key, out = std::move(e);
-      out.budget_cut = was_cut;
-    }
+    if (key > best) best = key, out = std::move(e);
   }
-  out.budget_cut = out.budget_cut || cut;
   // A real part leans a few degrees (on a neighbour, a seam) and a measured plane has an error:
   // the winner is refined with all six degrees of freedom, and kept when its tilt from the
-  // resting pose stays within max_tilt_deg, its height within max_lift, and the likelihood
-  // improves.
+  // resting pose stays within max_tilt_deg, its height within the height tolerance (or 5 % of
+  // the diameter), and the likelihood improves.
   if (p.max_tilt_deg > 0 && out.model >= 0 && !expired()) {
     const LibraryModel& m = library.model(out.model);
     const core::Pose X6 = icp(polish_points, m, out.X_CO, /*planar=*/false);
@@ -653,7 +643,6 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       PriorRegistration e = evaluate(out.model, X6);
       if (e.score > out.score + 0.005) {
         e.resting_pose = out.resting_pose;
-        e.budget_cut = out.budget_cut;
         e.tilt_deg = tilt;
         best_score[static_cast<size_t>(out.model)] =
             std::max(best_score[static_cast<size_t>(out.model)], e.score);
@@ -665,6 +654,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     if (mi != out.model)
       out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
   Decide(out, p);
+  out.budget_cut = cut;
   out.times = times;
   return out;
 }
@@ -735,7 +725,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // an unknown product is lower than most models and, allowed to be, fits pieces of them.
   PriorRegistrationParams split = p;
   split.max_top_missing = 0;
-  auto expired = [&] { return p.deadline && core::Clock::now() > *p.deadline; };
+  auto expired = [&] { return core::Past(p.deadline); };
   if (expired()) {
     whole.budget_cut = true;
     return shared({whole});
