@@ -227,21 +227,32 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   // Depth continuity between pixels `d` apart: a surface steeper than max_surface_slope seen
   // from the camera, or 4 sigma of the noise and a quantisation step, is an edge.
   // Per pixel (at the nearer of the two depths): the step a surface at the slope limit makes per
-  // pixel, and the noise allowance; and the crease test's noise allowance.
+  // pixel, and the noise allowance.
   const double slope = std::tan(p.max_surface_slope_deg * kDeg);
-  std::vector<float> slope_step(g.size(), 0.0f), noise_tol(g.size(), 0.0f),
-      crease_noise(g.size(), 0.0f);
+  std::vector<float> slope_step(g.size(), 0.0f), noise_tol(g.size(), 0.0f);
   for (size_t i = 0; i < g.size(); ++i) {
     if (!g.valid[i]) continue;
-    const double z = g.z[i], sigma = p.sensor.Sigma(z, f), step = p.sensor.Step(z, f);
+    const double z = g.z[i];
     slope_step[i] = static_cast<float>(z / f * slope);
-    noise_tol[i] = static_cast<float>(4 * sigma + step);
-    crease_noise[i] = static_cast<float>(2 * step + 1.2 * sigma);
+    noise_tol[i] = static_cast<float>(4 * p.sensor.Sigma(z, f) + p.sensor.Step(z, f));
   }
   auto continuous = [&](size_t a, size_t b, double d) {
     const float za = g.z[a], zb = g.z[b];
     const size_t m = za < zb ? a : b;
     return std::abs(za - zb) <= static_cast<float>(d) * slope_step[m] + noise_tol[m];
+  };
+  // Joins every pixel of `member` with its right and lower neighbours of `member` when their
+  // depths are continuous.
+  auto unite_continuous = [&](UnionFind& uf, auto&& member) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const size_t i = static_cast<size_t>(y) * W + x;
+        if (!member(i)) continue;
+        if (x + 1 < W && member(i + 1) && continuous(i, i + 1, 1))
+          uf.Unite(static_cast<int>(i), static_cast<int>(i + 1));
+        if (y + 1 < H && member(i + W) && continuous(i, i + W, 1))
+          uf.Unite(static_cast<int>(i), static_cast<int>(i + W));
+      }
   };
 
   // The plane's own region: its largest connected patch of pixels, as a top-view hull.
@@ -249,15 +260,7 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   std::vector<size_t> plane_samples;  // every 4th pixel of the plane's largest patch
   {
     UnionFind uf(N);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        const size_t i = static_cast<size_t>(y) * W + x;
-        if (!on_plane[i]) continue;
-        if (x + 1 < W && on_plane[i + 1] && continuous(i, i + 1, 1))
-          uf.Unite(static_cast<int>(i), static_cast<int>(i + 1));
-        if (y + 1 < H && on_plane[i + W] && continuous(i, i + W, 1))
-          uf.Unite(static_cast<int>(i), static_cast<int>(i + W));
-      }
+    unite_continuous(uf, [&](size_t i) { return on_plane[i] != 0; });
     std::vector<int> size(static_cast<size_t>(N), 0);
     int best = -1;
     for (int i = 0; i < N; ++i)
@@ -306,7 +309,7 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   }
 
   // Depth smoothed along rows then columns (5 taps, only over continuous neighbours): the crease
-  // test and the normals see less of the sensor's quantisation.
+  // test sees less of the sensor's quantisation.
   std::vector<float> zs = g.z;
   {
     std::vector<float> tmp(g.size(), 0.0f);
@@ -336,8 +339,8 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   }
 
   // Concave creases: the smoothed depth behind the chord (in inverse depth) between two points
-  // crease_arm away, in any of four directions. `concavity` is the largest of the four and,
-  // through `arm`, the arm's length (m) it was measured over.
+  // crease_arm away, in any of four directions. `concavity` gives the largest of the four, less
+  // noise_scale x crease_ratio x the arm, in `excess`; false when no direction could be tested.
   const int dirs[4][2] = {{1, 0}, {0, 1}, {1, 1}, {1, -1}};
   auto concavity = [&](size_t i, double noise_scale, double* excess) {
     const int x = static_cast<int>(i % static_cast<size_t>(W)),
@@ -387,8 +390,11 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
       if (!cand[i]) continue;
       double e = 0;
       if (!concavity(i, 1.0, &e)) continue;
-      const double noise = measured > 0 ? measured * p.sensor.Sigma(zs[i], f) / reference_sigma
-                                        : static_cast<double>(crease_noise[i]);
+      const double z = g.z[i];
+      const double noise = measured > 0
+                               ? measured * p.sensor.Sigma(zs[i], f) / reference_sigma
+                               : static_cast<float>(2 * p.sensor.Step(z, f) +
+                                                    1.2 * p.sensor.Sigma(z, f));
       crease[i] = e > noise ? 1 : 0;
     }
   // Grown by crease_dilation pixels, so that a crease line with a gap still cuts (the breadth-
@@ -425,15 +431,7 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   std::vector<int> label(g.size(), -1);
   {
     UnionFind uf(N);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        const size_t i = static_cast<size_t>(y) * W + x;
-        if (!cand[i] || crease[i]) continue;
-        if (x + 1 < W && cand[i + 1] && !crease[i + 1] && continuous(i, i + 1, 1))
-          uf.Unite(static_cast<int>(i), static_cast<int>(i + 1));
-        if (y + 1 < H && cand[i + W] && !crease[i + W] && continuous(i, i + W, 1))
-          uf.Unite(static_cast<int>(i), static_cast<int>(i + W));
-      }
+    unite_continuous(uf, [&](size_t i) { return cand[i] && !crease[i]; });
     std::vector<size_t> queue;
     queue.reserve(static_cast<size_t>(candidates));
     for (size_t i = 0; i < g.size(); ++i)
@@ -451,7 +449,8 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
       }
     }
   }
-  // Compact ids, sizes and the borders between surfaces.
+  // Compact ids, areas and the borders between surfaces.
+  auto footprint = [&](size_t i) { return std::pow(g.z[i] / f, 2); };  // m^2 a pixel sees
   int S = 0;
   {
     std::vector<int> ids(g.size(), -1);
@@ -463,16 +462,13 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
     }
   }
   std::vector<double> area(static_cast<size_t>(S), 0.0);
-  std::vector<int> pixels(static_cast<size_t>(S), 0);
   std::map<std::pair<int, int>, int> border;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const size_t i = static_cast<size_t>(y) * W + x;
       const int l = label[i];
       if (l < 0) continue;
-      const double px = g.z[i] / f;
-      area[static_cast<size_t>(l)] += px * px;
-      pixels[static_cast<size_t>(l)]++;
+      area[static_cast<size_t>(l)] += footprint(i);
       for (const size_t j : {i + 1, i + static_cast<size_t>(W)}) {
         if ((j == i + 1 && x + 1 >= W) || j >= g.size()) continue;
         const int m = label[j];
@@ -542,7 +538,7 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   std::vector<std::vector<int>> kept;
   for (auto& [root, px] : cluster_pixels) {
     double a = 0;
-    for (int i : px) a += std::pow(g.z[static_cast<size_t>(i)] / f, 2);
+    for (int i : px) a += footprint(static_cast<size_t>(i));
     if (a < p.min_segment_area || static_cast<int>(px.size()) < p.min_cluster_points) {
       out.small_clusters_dropped++;
       continue;
@@ -570,9 +566,6 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
     for (size_t k = 0; k < above.size(); ++k)
       normal_of[above[k]] = normals.col(static_cast<Eigen::Index>(k));
   }
-  auto normal_at = [&](size_t i) -> Eigen::Vector3d {
-    return normal_of[i];
-  };
   for (size_t c = 0; c < kept.size(); ++c) {
     Cloud cloud;
     const auto& px = kept[c];
@@ -584,7 +577,7 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
       const size_t i = static_cast<size_t>(px[j]);
       const auto col = static_cast<Eigen::Index>(j);
       cloud.points.col(col) = P[i];
-      if (p.compute_normals) cloud.normals.col(col) = normal_at(i);
+      if (p.compute_normals) cloud.normals.col(col) = normal_of[i];
       surfaces[segments.Find(label[i])].push_back(static_cast<int>(j));
     }
     std::vector<std::vector<int>> parts;
@@ -598,7 +591,7 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
       std::vector<float> heights;
       for (int j : idx) {
         const size_t i = static_cast<size_t>(px[static_cast<size_t>(j)]);
-        s.area += std::pow(g.z[i] / f, 2);
+        s.area += footprint(i);
         s.centroid_C += P[i];
         heights.push_back(h[i]);
         out.segment_labels.data[i] = static_cast<int32_t>(out.segments.size() + 1);
