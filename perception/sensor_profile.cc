@@ -25,7 +25,7 @@ double SensorProfile::LateralCentreWeight() const {
 SensorProfile SensorProfile::Named(const std::string& name) {
   SensorProfile p;
   p.name = name;
-  if (name == "kinect-v1") return p;
+  if (name == "kinect-v1" || name == "fit") return p;  // fit: scaled by Fit() once measured
   if (name == "realsense-d435") {
     p.sigma_0 = 0.001, p.sigma_2 = 0.0025, p.baseline_subpixel = 0.05 * 10,
     p.lateral_sigma_px = 0.5;

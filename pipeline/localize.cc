@@ -93,7 +93,7 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   SceneLocalization out;
   const auto seg_start = Clock::now();
   const bool fit = p.sensor == "fit";
-  out.sensor = perception::SensorProfile::Named(fit ? "kinect-v1" : p.sensor);
+  out.sensor = perception::SensorProfile::Named(p.sensor);
   perception::SegmentationParams sp = p.segmentation;
   sp.sensor = out.sensor;
   if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
@@ -242,18 +242,16 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
     frame.calibration = ReadCalibration(p.calibration);
     frame.calibration_path = p.calibration;
   }
-  perception::SensorProfile::Named(p.sensor == "fit" ? "kinect-v1" : p.sensor);  // valid name?
+  perception::SensorProfile::Named(p.sensor);  // an unknown name fails before any image
 
   const fs::path labels_dir = fs::path(p.out_dir) / "labels";
   fs::create_directories(labels_dir);
   LocalizeSummary summary;
-  std::vector<std::string> rows(images.images.size());
-  size_t next = 0;
+  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";  // rows in image order
   const BatchSummary batch = ForEachImage(
       images, p.out_dir,
       [&](const datasets::BopImage& image) {
         const auto image_start = Clock::now();
-        const size_t row = next++;
         const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
         CellFrame cell = ChooseCellFrame(view, frame);
         const double load_ms = Ms(image_start);
@@ -292,7 +290,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
           skipped += o.registration.skipped ? 1 : 0;
         }
         const double seconds = Ms(image_start) / 1e3;
-        rows[row] = BopRows(view, loc, library, cell.X_CK, seconds);
+        csv += BopRows(view, loc, library, cell.X_CK, seconds);
         j["objects"] = objects;
         j["budget_cut"] = cut;
         j["skipped_small"] = skipped;
@@ -303,16 +301,14 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
         return j;
       },
       progress);
-  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
-  for (const std::string& r : rows) csv += r;
   datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.scenes = batch.images;
   summary.scenes_failed = batch.failed;
   summary.failures = batch.failures;
   summary.seconds = Ms(start) / 1e3;
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
-                          {{"images", summary.scenes},
-                           {"images_failed", summary.scenes_failed},
+                          {{"scenes", summary.scenes},  // images, as in run's summary
+                           {"scenes_failed", summary.scenes_failed},
                            {"failures", summary.failures},
                            {"clusters", summary.objects},
                            {"found", summary.objects_found},

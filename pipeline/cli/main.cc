@@ -613,8 +613,7 @@ int main(int argc, char** argv) {
         seg.frame.calibration = sg::pipeline::ReadCalibration(seg_calibration);
         seg.frame.calibration_path = seg_calibration;
       }
-      seg.segmentation.sensor =
-          perception::SensorProfile::Named(seg_sensor == "fit" ? "kinect-v1" : seg_sensor);
+      seg.segmentation.sensor = perception::SensorProfile::Named(seg_sensor);
       ProgressBar bar("segment");
       const auto r = sg::pipeline::SegmentDataset(seg, std::ref(bar));
       std::printf("%d images (%d failed), %.1f s (%.1f ms per image); wrote %s/labels/\n",
