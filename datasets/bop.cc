@@ -211,13 +211,18 @@ std::optional<int> ParseId(const std::string& s) {
   return std::stoi(s);
 }
 
+/// A scene folder's name (a trailing slash allowed).
+std::string SceneFolderName(const std::string& scene_dir) {
+  const fs::path dir = fs::path(scene_dir).lexically_normal();
+  const std::string name = dir.filename().string();
+  return name.empty() ? dir.parent_path().filename().string() : name;
+}
+
 }  // namespace
 
 BopImageList ListSceneImages(const std::string& scene_dir) {
   BopImageList out;
-  const fs::path dir = fs::path(scene_dir).lexically_normal();
-  std::string name = dir.filename().string();
-  if (name.empty()) name = dir.parent_path().filename().string();
+  const std::string name = SceneFolderName(scene_dir);
   const auto id = ParseId(name);
   if (!id) {
     out.problems.push_back({name, "scene folder name '" + name + "' is not a scene id"});
@@ -247,19 +252,15 @@ BopImageList ListSceneImages(const std::string& scene_dir) {
 BopImageList ListBopImages(const std::string& dataset_dir, const std::string& split,
                            const std::string& targets_file) {
   BopImageList out;
-  std::map<int, std::string> scenes;       // by id
-  std::map<int, std::vector<int>> listed;  // scene id -> image ids
+  std::map<int, std::vector<BopImage>> scenes;  // by scene id, images by id
   for (const std::string& dir : ListBopScenes(dataset_dir, split)) {
     BopImageList one = ListSceneImages(dir);
     for (auto& problem : one.problems) out.problems.push_back(std::move(problem));
-    const auto id = ParseId(fs::path(dir).filename().string());
-    if (!id) continue;
-    scenes[*id] = dir;
-    for (const BopImage& image : one.images) listed[*id].push_back(image.im_id);
+    if (const auto id = ParseId(SceneFolderName(dir))) scenes[*id] = std::move(one.images);
   }
   if (targets_file.empty()) {
-    for (const auto& [id, ims] : listed)
-      for (int im : ims) out.images.push_back({scenes[id], id, im});
+    for (auto& [id, images] : scenes)
+      for (BopImage& image : images) out.images.push_back(std::move(image));
     return out;
   }
   const json targets = ReadJson(targets_file);
@@ -274,16 +275,20 @@ BopImageList ListBopImages(const std::string& dataset_dir, const std::string& sp
   }
   for (const auto& [scene, im] : wanted) {
     const std::string name = Id6(scene) + "_" + Id6(im);
-    if (!scenes.count(scene)) {
+    const auto it = scenes.find(scene);
+    if (it == scenes.end()) {
       out.problems.push_back({name, "the targets name scene " + std::to_string(scene) +
                                         ", which is not in '" + dataset_dir + "/" + split + "'"});
-    } else if (!std::binary_search(listed[scene].begin(), listed[scene].end(), im)) {
+      continue;
+    }
+    const auto found = std::find_if(it->second.begin(), it->second.end(),
+                                    [im = im](const BopImage& b) { return b.im_id == im; });
+    if (found == it->second.end())
       out.problems.push_back({name, "the targets name image " + std::to_string(im) +
                                         ", which scene_camera.json of scene " +
                                         std::to_string(scene) + " does not list"});
-    } else {
-      out.images.push_back({scenes[scene], scene, im});
-    }
+    else
+      out.images.push_back(*found);
   }
   return out;
 }
@@ -293,9 +298,8 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
   SceneView view;
   view.scene_dir = dir;
   view.im_id = im_id;
-  const std::string folder = root.lexically_normal().filename().string();
-  const auto scene_id =
-      ParseId(folder.empty() ? root.lexically_normal().parent_path().filename().string() : folder);
+  const std::string folder = SceneFolderName(dir);
+  const auto scene_id = ParseId(folder);
   core::ThrowInputErrorUnless(scene_id.has_value(),
                               "scene folder name '" + folder + "' is not a scene id (digits)");
   view.scene_id = *scene_id;
