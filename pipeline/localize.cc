@@ -89,7 +89,7 @@ core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh) {
 
 SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
                                 const registration::ModelLibrary& library,
-                                const LocalizeParams& p) {
+                                const LocalizeParams& p, double spent_ms) {
   SceneLocalization out;
   const auto seg_start = Clock::now();
   const bool fit = p.sensor == "fit";
@@ -123,8 +123,14 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   std::vector<double> area(clusters.size(), 0.0);
   for (const perception::Segment& s : out.segmentation.segments)
     area[static_cast<size_t>(s.cluster)] += s.area;
-  // The budget is the image's: what segmentation took is spent.
-  const double budget = p.time_budget_ms - out.segment_ms;
+  // The budget is the image's: what reading it and segmentation took is spent. Registration aims
+  // kDeadlineSlack early: what runs after a deadline is seen (the last render, the pose's
+  // evaluation, writing the results) takes a few milliseconds.
+  constexpr double kDeadlineSlack = 0.95;
+  const double budget = kDeadlineSlack * p.time_budget_ms - spent_ms - out.segment_ms;
+  if (p.time_budget_ms > 0)
+    rp.max_product_ms = kDeadlineSlack * p.max_product_share * p.time_budget_ms;
+
   for (size_t c = 0; c < clusters.size(); ++c) {
     const auto t0 = Clock::now();
     std::vector<registration::PriorRegistration> results;
@@ -154,8 +160,8 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
           points_left += area[d] >= p.min_cluster_share * smallest_face ? clusters[d].size() : 0;
         const double left = budget - Ms(reg_start);
         const double share = left * clusters[c].size() / std::max(1.0, points_left);
-        rp.deadline = t0 + std::chrono::microseconds(static_cast<int64_t>(
-                               1e3 * std::max(share, std::min(left, 0.1 * p.time_budget_ms))));
+        const double ms = std::max(share, std::min(left, 0.1 * p.time_budget_ms));
+        rp.deadline = t0 + std::chrono::microseconds(static_cast<int64_t>(1e3 * ms));
       }
       results = registration::RegisterTouching(clusters[c], library, obs, rp);
     }
@@ -255,13 +261,13 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
         const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
         CellFrame cell = ChooseCellFrame(view, frame);
         const double load_ms = Ms(image_start);
-        SceneLocalization loc = LocalizeScene(view, cell.X_CK, library, p);
+        SceneLocalization loc = LocalizeScene(view, cell.X_CK, library, p, load_ms);
         if (!loc.segmentation.belt_found && p.frame.source == "auto" && cell.source == "world") {
           // The dataset's world is not level with the table: measure the plane instead.
           CellFrame plane = PlaneCellFrame(view, frame.plane_distance);
           plane.report["note"] = "the world frame (cam_R_w2c) shows no horizontal plane";
           cell = plane;
-          loc = LocalizeScene(view, cell.X_CK, library, p);
+          loc = LocalizeScene(view, cell.X_CK, library, p, Ms(image_start));
         }
         const perception::Segmentation& seg = loc.segmentation;
         json j = {{"cell_frame", cell.report}, {"X_CK", datasets::PoseToJson(cell.X_CK)}};

@@ -33,11 +33,14 @@ struct LocalizeParams {
   /// The depth sensor registration's likelihood and segmentation's thresholds assume:
   /// a perception::SensorProfile name, or "fit" (kinect-v1 scaled to the support plane's noise).
   std::string sensor{"kinect-v1"};
-  /// ms per image (segmentation included) shared among its clusters by their points, largest
-  /// first; each keeps its best verified pose when its share runs out (budget_cut), and a cluster
-  /// reached after the budget is reported as cut, not registered. <= 0: no budget (then the
-  /// results do not depend on the machine's speed).
+  /// ms per image (reading it, its cell frame and segmentation included) shared among its
+  /// clusters by their points, largest first; each keeps its best verified pose when its share
+  /// runs out (budget_cut), and a cluster reached after the budget is reported as cut, not
+  /// registered. <= 0: no budget (then the results do not depend on the machine's speed).
   double time_budget_ms{1000};
+  /// Share of the budget one product may take at most (the whole cluster's search, then each
+  /// product split off a touching cluster: registration's max_product_ms).
+  double max_product_share{0.2};
   /// Clusters seeing less than this share of the smallest face of every model's bounding box are
   /// skipped (reported, not registered).
   double min_cluster_share{0.1};
@@ -89,10 +92,11 @@ struct SceneLocalization {
 
 /// Segments one scan (cell frame through X_CK; the belt size from the scene's cell info when it
 /// has one) and registers every cluster, splitting touching products. The sensor profile
-/// (params.sensor, "fit" from the plane's residuals) is recorded in `sensor`.
+/// (params.sensor, "fit" from the plane's residuals) is recorded in `sensor`. `spent_ms` of the
+/// image's time budget went before (reading it, its cell frame).
 SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
                                 const registration::ModelLibrary& library,
-                                const LocalizeParams& params);
+                                const LocalizeParams& params, double spent_ms = 0);
 
 /// The JSON of one object: cluster, part, points, found, fitness, inlier_rmse, verification,
 /// score, runner_up_score, time_ms, and when a model was tried obj_id (null unless found),

@@ -46,6 +46,14 @@ constexpr double kAbandonShare = 0.5;
 /// m: how much larger than the part's footprint a cluster may look (rim pixels, lateral noise).
 constexpr double kSizeTolerance = 0.006;
 
+/// A tilted pose replaces the resting one only when its likelihood is higher by this much (noise
+/// alone moves the optimum by a fraction of a degree and the score by less).
+constexpr double kTiltGain = 0.005;
+/// The tilt is searched only for a resting-pose winner with at least this share of min_fitness
+/// and at most this multiple of max_contradicted.
+constexpr double kTiltMinFitnessShare = 0.9;
+constexpr double kTiltMaxContradictedFactor = 3;
+
 /// One point-to-plane step in x and y only (model normals, correspondences within 6 mm, the step
 /// at most 6 mm).
 void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO) {
@@ -71,9 +79,15 @@ void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO
 /// `planar` only x, y and the yaw move (the part keeps its resting pose on the belt); otherwise all
 /// six. Steps are damped, so a symmetry's free rotation (a round cap's yaw) stays put instead of
 /// making the normal equations singular.
+/// With `on_belt` (and not planar) the part tilts freely but its lowest sample keeps its height
+/// (a leaning part still touches the belt), and only model samples facing `camera_C` take
+/// correspondences (a cluster point near an edge otherwise pulls at the hidden side).
 core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau,
-               int iterations, bool planar) {
+               int iterations, bool planar, bool on_belt = false,
+               const Eigen::Vector3d& camera_C = Eigen::Vector3d::Zero()) {
   const Eigen::Vector3d c = pts_C.rowwise().mean();
+  auto lowest = [&](const core::Pose& Y) { return (Y * m.samples.positions).row(2).minCoeff(); };
+  const double bottom = on_belt ? lowest(X_CO) : 0;
   for (int it = 0; it < iterations; ++it) {
     const core::Pose X_OC = X_CO.inverse();
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
@@ -85,10 +99,12 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
       if (j < 0) continue;
       const Eigen::Vector3d q = X_CO * m.samples.positions.col(j) - c;  // model point, cell
       const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(j);
+      if (on_belt && n.dot(camera_C - c - q) <= 0) continue;
       // Minimise sum (n . (p - (dR q + dt)))^2 over the small motion (w, dt) of the model.
       Eigen::Matrix<double, 6, 1> J;
       J << q.cross(n), n;
       if (planar) J(0) = J(1) = J(5) = 0;
+      if (on_belt) J(5) = 0;
       const double r = n.dot(pts_C.col(i) - c - q);
       A += J * J.transpose();
       b += J * r;
@@ -105,6 +121,7 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
     if (angle > 0) dX.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
     dX.translation() = c - dX.linear() * c + x.tail<3>();
     X_CO = dX * X_CO;
+    if (on_belt) X_CO.translation().z() += bottom - lowest(X_CO);
     if (x.head<3>().norm() < 1e-6 && x.tail<3>().norm() < 1e-7) break;
   }
   return X_CO;
@@ -355,6 +372,10 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
     ap.inlier_distance = p.inlier_distance;
     ap.deadline = p.deadline;
     for (const FeatureAlignment& a : AlignFeatures(m.features, target, ap)) {
+      if (core::Past(p.deadline)) {
+        out.budget_cut = true;
+        break;
+      }
       const core::Pose X =
           Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations, /*planar=*/false);
       // A free pose must still be physically there: on the belt (lowest point within a few
@@ -379,18 +400,38 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
   return out;
 }
 
+double TiltDeg(const core::Pose& X, const core::Pose& X0) {
+  const Eigen::Vector3d up = (X.linear() * X0.linear().transpose()).col(2);
+  return std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180 / std::numbers::pi;
+}
+
 core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation& obs,
                          const std::vector<int>& pixels, const Eigen::Vector3d& centre,
                          const perception::SensorProfile& sensor,
-                         std::optional<core::Clock::time_point> deadline) {
+                         std::optional<core::Clock::time_point> deadline, double max_tilt_deg) {
   double best = VerifyByRendering(m, X, obs, pixels, kDepthTolerance, sensor).likelihood;
+  const bool tilt = max_tilt_deg > 0;
+  const core::Pose X0 = X;
+  const core::Points3& samples = m.samples.positions;
+  const Eigen::Vector3d centre_O = samples.rowwise().mean();
+  auto lowest = [&](const core::Pose& Y) { return (Y * samples).row(2).minCoeff(); };
+  const double bottom = tilt ? lowest(X) : 0;
+  // Moves: shifts in x and y, the yaw and, with tilts, turns about four horizontal axes through
+  // the part's centre (with the yaw about that centre too).
+  std::vector<Eigen::Vector3d> axes{Eigen::Vector3d::UnitZ()};
+  if (tilt)
+    axes.insert(axes.end(), {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+                             Eigen::Vector3d(1, 1, 0).normalized(),
+                             Eigen::Vector3d(1, -1, 0).normalized()});
+  const int directions = 4 + 2 * static_cast<int>(axes.size());
+  const int levels = tilt ? 3 : 4;
   double step = 0.002, angle = 2 * std::numbers::pi / 180;
-  for (int level = 0; level < 4; ++level, step /= 2, angle /= 2) {
+  for (int level = 0; level < levels; ++level, step /= 2, angle /= 2) {
     bool improved = true;
     for (int round = 0; improved && round < 6; ++round) {
-      if (core::Past(deadline)) return X;  // the best so far
       improved = false;
-      for (int d = 0; d < 6; ++d) {  // +-x, +-y, +-yaw
+      for (int d = 0; d < directions; ++d) {
+        if (core::Past(deadline)) return X;  // the best so far (a render of a large part is ms)
         const double sign = d % 2 == 0 ? 1 : -1;
         core::Pose dX = core::Pose::Identity();
         if (d < 2) {
@@ -398,10 +439,16 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
         } else if (d < 4) {
           dX.translation().y() = sign * step;
         } else {
-          dX.linear() = Eigen::AngleAxisd(sign * angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-          dX.translation() = centre - dX.linear() * centre;
+          const Eigen::Vector3d c = tilt ? Eigen::Vector3d(X * centre_O) : centre;
+          dX.linear() = Eigen::AngleAxisd(sign * angle, axes[static_cast<size_t>((d - 4) / 2)])
+                            .toRotationMatrix();
+          dX.translation() = c - dX.linear() * c;
         }
-        const core::Pose Y = dX * X;
+        core::Pose Y = dX * X;
+        if (tilt && d >= 4) {
+          if (TiltDeg(Y, X0) > max_tilt_deg) continue;
+          Y.translation().z() += bottom - lowest(Y);
+        }
         const double l = VerifyByRendering(m, Y, obs, pixels, kDepthTolerance, sensor).likelihood;
         if (l > best) best = l, X = Y, improved = true;
       }
@@ -630,18 +677,29 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     if (key > best) best = key, out = std::move(e);
   }
   // A real part leans a few degrees (on a neighbour, a seam) and a measured plane has an error:
-  // the winner is refined with all six degrees of freedom, and kept when its tilt from the
-  // resting pose stays within max_tilt_deg, its height within the height tolerance (or 5 % of
-  // the diameter), and the likelihood improves.
-  if (p.max_tilt_deg > 0 && out.model >= 0 && !expired()) {
+  // the winner is tilted with its lowest point kept on the belt, and the tilted pose is kept when
+  // its tilt from the resting pose stays within max_tilt_deg and the likelihood improves.
+  // Only a winner near acceptance is tried: a lean moves a part's points by a few millimetres,
+  // it does not rescue a pose that leaves most of them unexplained (a touching cluster taken
+  // whole, an unknown product), and the search costs a hundred renders.
+  const bool near = out.fitness >= kTiltMinFitnessShare * p.min_fitness &&
+                    out.contradicted <= kTiltMaxContradictedFactor * p.max_contradicted;
+  if (p.max_tilt_deg > 0 && out.model >= 0 && near && !expired()) {
     const LibraryModel& m = library.model(out.model);
-    const core::Pose X6 = icp(polish_points, m, out.X_CO, /*planar=*/false);
-    const Eigen::Vector3d up = (X6.linear() * out.X_CO.linear().transpose()).col(2);
-    const double tilt = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180 / std::numbers::pi;
-    const double lift = std::abs(X6.translation().z() - out.X_CO.translation().z());
-    if (tilt <= p.max_tilt_deg && lift <= std::max(p.max_height_difference, 0.05 * m.diameter)) {
+    const auto refine_start = core::Clock::now();
+    // Point-to-plane ICP on the camera-facing samples tilts it most of the way (kept unless it
+    // tilts too far: a lying round part rolls freely about its axis), the image settles it.
+    core::Pose Xi = Icp(polish_points, m, out.X_CO, p.inlier_distance, p.icp_iterations,
+                        /*planar=*/false, /*on_belt=*/true, obs.X_CK.translation());
+    if (TiltDeg(Xi, out.X_CO) > p.max_tilt_deg) Xi = out.X_CO;
+    const core::Pose X6 = RefineOnImage(m, Xi, obs, pixels,
+                                        Eigen::Vector3d(centroid.x(), centroid.y(), 0), p.sensor,
+                                        p.deadline, p.max_tilt_deg);
+    times.verify += core::MillisecondsSince(refine_start);
+    const double tilt = TiltDeg(X6, out.X_CO);
+    if (tilt > 0 && tilt <= p.max_tilt_deg) {
       PriorRegistration e = evaluate(out.model, X6);
-      if (e.score > out.score + 0.005) {
+      if (e.score > out.score + kTiltGain) {
         e.resting_pose = out.resting_pose;
         e.tilt_deg = tilt;
         best_score[static_cast<size_t>(out.model)] =
@@ -707,8 +765,21 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const ModelLibrary& library, const Observation& obs,
                                                 const PriorRegistrationParams& p, int max_parts) {
   RegistrationTimes total;  // of every registration below, shared among the results
+  // Each product has max_product_ms: the search until the first product is found (the whole
+  // cluster, then its split, then the feature fallback), and then until each next one.
+  std::optional<core::Clock::time_point> window;
+  auto open_window = [&] {
+    if (p.max_product_ms > 0)
+      window = core::Clock::now() +
+               std::chrono::microseconds(static_cast<int64_t>(1e3 * p.max_product_ms));
+  };
+  open_window();
+  auto limited = [&](PriorRegistrationParams params) {
+    if (window && (!params.deadline || *window < *params.deadline)) params.deadline = window;
+    return params;
+  };
   auto reg = [&](const perception::Cloud& points, const PriorRegistrationParams& params) {
-    PriorRegistration r = RegisterWithRestingPrior(points, library, obs, params);
+    PriorRegistration r = RegisterWithRestingPrior(points, library, obs, limited(params));
     total += r.times;
     return r;
   };
@@ -725,7 +796,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // an unknown product is lower than most models and, allowed to be, fits pieces of them.
   PriorRegistrationParams split = p;
   split.max_top_missing = 0;
-  auto expired = [&] { return core::Past(p.deadline); };
+  auto expired = [&] { return core::Past(limited(p).deadline); };
   if (expired()) {
     whole.budget_cut = true;
     return shared({whole});
@@ -735,7 +806,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // 2.5x the time on touching products (every touching cluster would pay for it).
   auto fallback = [&](const perception::Cloud& points, PriorRegistration& result) {
     if (!p.feature_fallback) return;
-    PriorRegistration f = RegisterByFeatures(points, library, obs, p);
+    PriorRegistration f = RegisterByFeatures(points, library, obs, limited(p));
     total += f.times;
     if (f.found) result = std::move(f);
   };
@@ -753,6 +824,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   quick.max_resting_poses = std::min(p.max_resting_poses, 8);
   quick.coarse_shift_iterations = 0;
   quick.icp_points = std::min(p.icp_points, 200);
+  quick.max_tilt_deg = 0;  // the chosen one's points get the tilt refinement too
   std::vector<PriorRegistration> found;
   perception::Cloud remaining = cluster;
   auto unexplained = [&](const PriorRegistration& r) {
@@ -807,6 +879,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     const std::vector<int> rest = unexplained(chosen);
     found.push_back(std::move(chosen));
     remaining = perception::Subset(remaining, rest);
+    open_window();
   }
   if (found.empty()) {
     if (!cut && !expired()) fallback(cluster, whole);

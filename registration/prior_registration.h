@@ -79,6 +79,9 @@ struct PriorRegistrationParams {
   /// touching cluster) once this time has passed, keeps the best verified so far and says so
   /// (PriorRegistration::budget_cut).
   std::optional<core::Clock::time_point> deadline{};
+  /// RegisterTouching: each product's search (the whole cluster's first, then each product split
+  /// off it) ends after this many ms, or at the deadline if sooner; 0: no limit.
+  double max_product_ms{0};
 };
 
 /// The scan the cluster came from, for verification by rendering.
@@ -180,11 +183,18 @@ Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO
 /// Refines a pose in x, y and the yaw (about `centre_C`) by pattern search on the likelihood of
 /// VerifyByRendering, in steps from 2 mm and 2 degrees down to a quarter millimetre and degree.
 /// Depth-only ICP leaves a flat-topped part's outline loosely aligned; the silhouette settles it.
-/// Past `deadline` it returns the best pose so far.
+/// With `max_tilt_deg` > 0 the search also tilts the part about the cell's x and y axes through
+/// its centre, its lowest point kept at the height it had (a part leaning on a neighbour or a seam
+/// still touches the belt), up to that tilt from the starting pose. Past `deadline` it returns the
+/// best pose so far.
 core::Pose RefineOnImage(const LibraryModel& model, core::Pose X_CO, const Observation& observation,
                          const std::vector<int>& cluster_pixels, const Eigen::Vector3d& centre_C,
                          const perception::SensorProfile& sensor = {},
-                         std::optional<core::Clock::time_point> deadline = std::nullopt);
+                         std::optional<core::Clock::time_point> deadline = std::nullopt,
+                         double max_tilt_deg = 0);
+
+/// Degrees between the up axes (cell z) of two poses of one part: how far `X_CO` tilts from `X0_CO`.
+double TiltDeg(const core::Pose& X_CO, const core::Pose& X0_CO);
 
 /// The sorted, unique pixel indices (y * width + x) of a cluster: the pixels its points came
 /// from, or where they project when the cloud carries none.

@@ -397,6 +397,9 @@ int main(int argc, char** argv) {
   localize->add_option("--time-budget-ms", loc.time_budget_ms,
                        "Per image, shared among its clusters (0: none)")
       ->capture_default_str();
+  localize->add_option("--max-tilt-deg", loc.registration.max_tilt_deg,
+                       "Largest lean from a resting pose the refinement may find (0: none)")
+      ->capture_default_str();
   bool loc_no_cache = false;
   localize->add_option("--cache-dir", loc.cache_dir, "Model-library cache")->capture_default_str();
   localize->add_flag("--no-cache", loc_no_cache, "Build the model library without the cache");
@@ -471,6 +474,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   run->add_option("--time-budget-ms", run_params.localize.time_budget_ms,
                   "Registration time per image, shared among its clusters (0: none)")
+      ->capture_default_str();
+  run->add_option("--max-tilt-deg", run_params.localize.registration.max_tilt_deg,
+                  "Largest lean from a resting pose the refinement may find (0: none)")
       ->capture_default_str();
   add_run_options(run);
   std::string demo_out = "stablegrasp_demo";

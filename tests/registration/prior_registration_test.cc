@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <numbers>
 
@@ -296,6 +297,57 @@ TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
     EXPECT_EQ(r.model, mi) << name << " reported as " << library.model(r.model).name;
     const Eigen::Vector3d com = models[static_cast<size_t>(mi)].center_of_mass;
     EXPECT_LT((r.X_CO * com - X * com).norm(), 2e-3) << name;
+  }
+}
+
+// A part leaning a few degrees (on a neighbour, a seam, a plane fitted with an error), its lowest
+// point on the belt: the resting-pose search finds its rest, the bounded tilt refinement takes
+// the lean out and reports it. Its centre of mass is right to 1.5 mm and its axis (the object's z,
+// the symmetry axis of the round and faceted caps) to 3 degrees; without the refinement
+// (max_tilt_deg 0) the axis stays off by the whole lean. The smooth blob's orientation is barely
+// observable: only its centre of mass is checked.
+TEST(PriorRegistration, TakesALeanOfAFewDegreesOut) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  const std::vector<std::string> names{"extrusion-b", "closure-faceted-36", "bracket-t",
+                                       "blob-a",      "closure-round-30",   "extrusion-a"};
+  auto axis_error_deg = [](const core::Pose& a, const core::Pose& b) {
+    const double c = a.linear().col(2).dot(b.linear().col(2));
+    return std::acos(std::clamp(c, -1.0, 1.0)) * 180 / std::numbers::pi;
+  };
+  for (size_t k = 0; k < names.size(); ++k) {
+    const std::string& name = names[k];
+    const double lean_deg = 4 + 0.5 * static_cast<double>(k % 5);
+    const double heading = 0.7 + 1.1 * static_cast<double>(k);  // of the lean's axis, radians
+    const int mi = ModelIndex(models, name);
+    ASSERT_GE(mi, 0) << name;
+    const LibraryModel& lm = library.model(mi);
+    core::Pose X = Lying(models, mi, 0, 0.01, -0.01, 0.4).X_CO;
+    const Eigen::Vector3d centre = X * lm.samples.positions.rowwise().mean();
+    core::Pose lean = core::Pose::Identity();
+    lean.linear() = Eigen::AngleAxisd(lean_deg * std::numbers::pi / 180,
+                                      Eigen::Vector3d(std::cos(heading), std::sin(heading), 0))
+                        .toRotationMatrix();
+    lean.translation() = centre - lean.linear() * centre;
+    X = lean * X;
+    X.translation().z() -= (X * lm.samples.positions).row(2).minCoeff();
+    const Scan scan = MakeScan(models, {{mi, 0, X}}, 13);
+    ASSERT_EQ(scan.clusters.size(), 1u) << name;
+    const Eigen::Vector3d com = models[static_cast<size_t>(mi)].center_of_mass;
+    const PriorRegistration r =
+        RegisterWithRestingPrior(scan.clusters[0], library, scan.observation());
+    ASSERT_TRUE(r.found) << name << ": " << r.reason;
+    EXPECT_EQ(r.model, mi) << name;
+    EXPECT_LT((r.X_CO * com - X * com).norm(), 1.5e-3) << name;
+    if (name == "blob-a") continue;
+    EXPECT_NEAR(r.tilt_deg, lean_deg, 2.0) << name;
+    EXPECT_LT(axis_error_deg(r.X_CO, X), 3.0) << name;
+    PriorRegistrationParams upright;
+    upright.max_tilt_deg = 0;
+    const PriorRegistration u =
+        RegisterWithRestingPrior(scan.clusters[0], library, scan.observation(), upright);
+    EXPECT_EQ(u.tilt_deg, 0) << name;
+    EXPECT_GT(axis_error_deg(u.X_CO, X), lean_deg - 1.5) << name;
   }
 }
 
