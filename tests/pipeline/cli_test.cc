@@ -98,10 +98,31 @@ TEST(Cli, NoForceClosureIsAnExplicitResultWithExitCode1) {
   EXPECT_EQ(j["contacts"].size(), 3u);
 }
 
+// table1 prints the paper's nine rows (three products, 3-5 fingers); the GA never ends below the
+// SSM it started from and every row is force-closed.
 TEST(Cli, ExportsProductsAndPrintsTable1) {
   testing::TempDir dir;
   EXPECT_EQ(Cli("product --name irregular-1 --out " + dir.File("p.ply")).code, 0);
   EXPECT_EQ(Cli("plan --mesh " + dir.File("p.ply") + " --quiet").code, 0);
+  const auto t = Cli("table1 --seed 1");
+  ASSERT_EQ(t.code, 0) << t.out;
+  std::istringstream lines(t.out);
+  std::string line;
+  int rows = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream in(line);
+    std::string product, closure;
+    int fingers = 0, nodes = 0;
+    double initial = 0, final_ssm = 0, epsilon = 0;
+    if (!(in >> product >> fingers >> nodes >> initial >> final_ssm >> epsilon >> closure)) continue;
+    ++rows;
+    EXPECT_GE(fingers, 3) << line;
+    EXPECT_LE(fingers, 5) << line;
+    EXPECT_GE(final_ssm, initial) << line;
+    EXPECT_GT(epsilon, 0) << line;
+    EXPECT_EQ(closure, "yes") << line;
+  }
+  EXPECT_EQ(rows, 9) << t.out;
 }
 
 }  // namespace

@@ -59,8 +59,11 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
       testing::RunCli("evaluate --dataset " + dir.File("ds") + " --results " + dir.File("out"));
   EXPECT_EQ(ev.code, 0) << ev.out;
   const auto e = Json(dir.File("out/evaluation.json"));
+  // Six true objects, four of them in the two broken scenes: scene 0's two are identified and
+  // posed (MSSD < 0.1 d), no more.
   EXPECT_EQ(e["objects"].get<int>(), 6);
-  EXPECT_LE(e["identified"].get<int>(), 6);
+  EXPECT_EQ(e["identified"].get<int>(), 2);
+  EXPECT_EQ(e["recalled_mssd_0.1d"].get<int>(), 2);
 }
 
 // The bad inputs in one dataset: an all-zero (all-invalid) depth image, a product whose

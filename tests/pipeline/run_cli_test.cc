@@ -48,7 +48,7 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   const std::string cell = dir_->Write("cell.json", json({{"X_RC", datasets::PoseToJson(X_RC)}}).dump());
   const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --cell " + cell +
                                  " --out " + dir_->File("out"));
-  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.out;
+  ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("grasped"), std::string::npos) << r.out;
   int grasped = 0, robust = 0;
   for (const char* scene : {"000000", "000001"}) {
