@@ -126,9 +126,8 @@ TEST(Planner, PaperEq2CriterionPlansAndIsVerifiedBy6DHull) {
   const GraspProblem rings = testing::CylinderRings(kR, 60, 5, 0.03, 3);
   const PlanResult tilted = PlanGrasp(rings, params);
   EXPECT_TRUE(tilted.best.closure);
-  if (!tilted.force_closure) {
-    EXPECT_NE(tilted.reason.find("wrench-hull"), std::string::npos) << tilted.reason;
-  }
+  EXPECT_FALSE(tilted.force_closure);
+  EXPECT_NE(tilted.reason.find("wrench-hull"), std::string::npos) << tilted.reason;
   EXPECT_TRUE(PlanGrasp(rings, {}).force_closure);
 }
 
