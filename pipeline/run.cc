@@ -381,8 +381,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                               : json("R = C: no robot base given (pass --cell with X_RC)");
       j["X_RC"] = datasets::PoseToJson(X_RC.value_or(core::Pose::Identity()));
       const SceneLocalization loc =
-          LocalizeScene(view, cal.X_CK, library, p.localize,
-                        timings["load"].get<double>() + timings["calibrate"].get<double>());
+          LocalizeScene(view, cal.X_CK, library, p.localize, Ms(scene_start));
       const perception::Segmentation& seg = loc.segmentation;
       timings["segment"] = loc.segment_ms;
       timings["register"] = loc.register_ms;

@@ -54,6 +54,11 @@ constexpr double kTiltGain = 0.005;
 constexpr double kTiltMinFitnessShare = 0.9;
 constexpr double kTiltMaxContradictedFactor = 3;
 
+/// m, the height of the lowest sample of `m` posed at X_CO (its contact with the belt at z = 0).
+double LowestZ(const LibraryModel& m, const core::Pose& X_CO) {
+  return (X_CO * m.samples.positions).row(2).minCoeff();
+}
+
 /// One point-to-plane step in x and y only (model normals, correspondences within 6 mm, the step
 /// at most 6 mm).
 void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO) {
@@ -86,8 +91,7 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
                int iterations, bool planar, bool on_belt = false,
                const Eigen::Vector3d& camera_C = Eigen::Vector3d::Zero()) {
   const Eigen::Vector3d c = pts_C.rowwise().mean();
-  auto lowest = [&](const core::Pose& Y) { return (Y * m.samples.positions).row(2).minCoeff(); };
-  const double bottom = on_belt ? lowest(X_CO) : 0;
+  const double bottom = on_belt ? LowestZ(m, X_CO) : 0;
   for (int it = 0; it < iterations; ++it) {
     const core::Pose X_OC = X_CO.inverse();
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
@@ -121,7 +125,7 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
     if (angle > 0) dX.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
     dX.translation() = c - dX.linear() * c + x.tail<3>();
     X_CO = dX * X_CO;
-    if (on_belt) X_CO.translation().z() += bottom - lowest(X_CO);
+    if (on_belt) X_CO.translation().z() += bottom - LowestZ(m, X_CO);
     if (x.head<3>().norm() < 1e-6 && x.tail<3>().norm() < 1e-7) break;
   }
   return X_CO;
@@ -380,7 +384,7 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
           Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations, /*planar=*/false);
       // A free pose must still be physically there: on the belt (lowest point within a few
       // millimetres of it, not through it).
-      const double lowest = (X * m.samples.positions).row(2).minCoeff();
+      const double lowest = LowestZ(m, X);
       if (lowest < -kBeltContact || lowest > kBeltContact) continue;
       PriorRegistration e = EvaluatePose(cluster, pixels, m, mi, X, obs, p);
       if (e.score > best) best = e.score, out = std::move(e);
@@ -412,10 +416,8 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
   double best = VerifyByRendering(m, X, obs, pixels, kDepthTolerance, sensor).likelihood;
   const bool tilt = max_tilt_deg > 0;
   const core::Pose X0 = X;
-  const core::Points3& samples = m.samples.positions;
-  const Eigen::Vector3d centre_O = samples.rowwise().mean();
-  auto lowest = [&](const core::Pose& Y) { return (Y * samples).row(2).minCoeff(); };
-  const double bottom = tilt ? lowest(X) : 0;
+  const Eigen::Vector3d centre_O = m.samples.positions.rowwise().mean();
+  const double bottom = tilt ? LowestZ(m, X) : 0;
   // Moves: shifts in x and y, the yaw and, with tilts, turns about four horizontal axes through
   // the part's centre (with the yaw about that centre too).
   std::vector<Eigen::Vector3d> axes{Eigen::Vector3d::UnitZ()};
@@ -447,7 +449,7 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
         core::Pose Y = dX * X;
         if (tilt && d >= 4) {
           if (TiltDeg(Y, X0) > max_tilt_deg) continue;
-          Y.translation().z() += bottom - lowest(Y);
+          Y.translation().z() += bottom - LowestZ(m, Y);
         }
         const double l = VerifyByRendering(m, Y, obs, pixels, kDepthTolerance, sensor).likelihood;
         if (l > best) best = l, X = Y, improved = true;
@@ -472,6 +474,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   // Coarse-score subsample.
   const core::Points3 sample = cluster.points(Eigen::all, EvenShare(cluster.size(), p.score_points));
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
+  const Eigen::Vector3d centroid_C(centroid.x(), centroid.y(), 0);  // on the belt
   const Eigen::Vector3d view_dir =
       (obs.X_CK.translation() - cluster.points.rowwise().mean()).normalized();
   std::vector<double> heights(static_cast<size_t>(cluster.size()));
@@ -598,8 +601,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
           turn.linear() = Eigen::AngleAxisd(sign * dyaw * std::numbers::pi / 180,
                                             Eigen::Vector3d::UnitZ())
                               .toRotationMatrix();
-          const Eigen::Vector3d c(centroid.x(), centroid.y(), 0);
-          turn.translation() = c - turn.linear() * c;
+          turn.translation() = centroid_C - turn.linear() * centroid_C;
           const core::Pose X = turn * start;
           const double score = Score(sample, m, X, p.inlier_distance);
           if (score > hyp.score) hyp.score = score, hyp.X_CO = X, hyp.yaw_deg = start_yaw + sign * dyaw;
@@ -666,8 +668,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     if (thinned_icp) X = icp(polish_points, m, X, p.planar_icp);
     const auto refine_start = core::Clock::now();
     if (p.image_refine_candidates > 0)
-      X = RefineOnImage(m, X, obs, pixels, Eigen::Vector3d(centroid.x(), centroid.y(), 0),
-                        p.sensor, p.deadline);
+      X = RefineOnImage(m, X, obs, pixels, centroid_C, p.sensor, p.deadline);
     times.verify += core::MillisecondsSince(refine_start);
     PriorRegistration e = evaluate(c.model, X);
     e.resting_pose = c.resting_pose;
@@ -692,9 +693,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     core::Pose Xi = Icp(polish_points, m, out.X_CO, p.inlier_distance, p.icp_iterations,
                         /*planar=*/false, /*on_belt=*/true, obs.X_CK.translation());
     if (TiltDeg(Xi, out.X_CO) > p.max_tilt_deg) Xi = out.X_CO;
-    const core::Pose X6 = RefineOnImage(m, Xi, obs, pixels,
-                                        Eigen::Vector3d(centroid.x(), centroid.y(), 0), p.sensor,
-                                        p.deadline, p.max_tilt_deg);
+    const core::Pose X6 =
+        RefineOnImage(m, Xi, obs, pixels, centroid_C, p.sensor, p.deadline, p.max_tilt_deg);
     times.verify += core::MillisecondsSince(refine_start);
     const double tilt = TiltDeg(X6, out.X_CO);
     if (tilt > 0 && tilt <= p.max_tilt_deg) {
@@ -774,8 +774,9 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                std::chrono::microseconds(static_cast<int64_t>(1e3 * p.max_product_ms));
   };
   open_window();
+  auto deadline = [&] { return window && (!p.deadline || *window < *p.deadline) ? window : p.deadline; };
   auto limited = [&](PriorRegistrationParams params) {
-    if (window && (!params.deadline || *window < *params.deadline)) params.deadline = window;
+    params.deadline = deadline();
     return params;
   };
   auto reg = [&](const perception::Cloud& points, const PriorRegistrationParams& params) {
@@ -796,7 +797,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // an unknown product is lower than most models and, allowed to be, fits pieces of them.
   PriorRegistrationParams split = p;
   split.max_top_missing = 0;
-  auto expired = [&] { return core::Past(limited(p).deadline); };
+  auto expired = [&] { return core::Past(deadline()); };
   if (expired()) {
     whole.budget_cut = true;
     return shared({whole});

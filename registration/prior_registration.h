@@ -183,10 +183,11 @@ Verification VerifyByRendering(const LibraryModel& model, const core::Pose& X_CO
 /// Refines a pose in x, y and the yaw (about `centre_C`) by pattern search on the likelihood of
 /// VerifyByRendering, in steps from 2 mm and 2 degrees down to a quarter millimetre and degree.
 /// Depth-only ICP leaves a flat-topped part's outline loosely aligned; the silhouette settles it.
-/// With `max_tilt_deg` > 0 the search also tilts the part about the cell's x and y axes through
-/// its centre, its lowest point kept at the height it had (a part leaning on a neighbour or a seam
-/// still touches the belt), up to that tilt from the starting pose. Past `deadline` it returns the
-/// best pose so far.
+/// With `max_tilt_deg` > 0 the search also tilts the part about four horizontal axes (x, y and
+/// the diagonals) through its centre, its lowest point kept at the height it had (a part leaning
+/// on a neighbour or a seam still touches the belt), up to that tilt from the starting pose; the
+/// yaw then turns about the part's centre too, and the steps stop at half a degree. Past
+/// `deadline` it returns the best pose so far.
 core::Pose RefineOnImage(const LibraryModel& model, core::Pose X_CO, const Observation& observation,
                          const std::vector<int>& cluster_pixels, const Eigen::Vector3d& centre_C,
                          const perception::SensorProfile& sensor = {},

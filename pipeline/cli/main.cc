@@ -381,6 +381,18 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->excludes(oracle);
   };
+  // Options of every command that localizes (localize, run).
+  auto add_localize_options = [&](CLI::App* cmd, sg::pipeline::LocalizeParams& params) {
+    cmd->add_option("--sensor", params.sensor, "Depth sensor profile (" + sensors + ")")
+        ->capture_default_str();
+    cmd->add_option("--time-budget-ms", params.time_budget_ms,
+                    "Per image (reading it and segmentation included), shared among its "
+                    "clusters (0: none)")
+        ->capture_default_str();
+    cmd->add_option("--max-tilt-deg", params.registration.max_tilt_deg,
+                    "Largest lean from a resting pose the refinement may find (0: none)")
+        ->capture_default_str();
+  };
   sg::pipeline::LocalizeParams loc;
   auto* localize = app.add_subcommand(
       "localize", "Find, identify and pose the products in every image of a dataset");
@@ -392,14 +404,7 @@ int main(int argc, char** argv) {
                        "calibration.json: a fixed camera's pose in the cell");
   localize->add_option("--out", loc.out_dir, "Output folder")->required();
   add_image_options(localize, loc.split, loc.targets, loc.frame);
-  localize->add_option("--sensor", loc.sensor, "Depth sensor profile (" + sensors + ")")
-      ->capture_default_str();
-  localize->add_option("--time-budget-ms", loc.time_budget_ms,
-                       "Per image, shared among its clusters (0: none)")
-      ->capture_default_str();
-  localize->add_option("--max-tilt-deg", loc.registration.max_tilt_deg,
-                       "Largest lean from a resting pose the refinement may find (0: none)")
-      ->capture_default_str();
+  add_localize_options(localize, loc);
   bool loc_no_cache = false;
   localize->add_option("--cache-dir", loc.cache_dir, "Model-library cache")->capture_default_str();
   localize->add_flag("--no-cache", loc_no_cache, "Build the model library without the cache");
@@ -470,14 +475,7 @@ int main(int argc, char** argv) {
   run->add_option("--out", run_params.out_dir, "Output folder")->required();
   add_image_options(run, run_params.split, run_params.localize.targets,
                     run_params.localize.frame);
-  run->add_option("--sensor", run_params.localize.sensor, "Depth sensor profile (" + sensors + ")")
-      ->capture_default_str();
-  run->add_option("--time-budget-ms", run_params.localize.time_budget_ms,
-                  "Registration time per image, shared among its clusters (0: none)")
-      ->capture_default_str();
-  run->add_option("--max-tilt-deg", run_params.localize.registration.max_tilt_deg,
-                  "Largest lean from a resting pose the refinement may find (0: none)")
-      ->capture_default_str();
+  add_localize_options(run, run_params.localize);
   add_run_options(run);
   std::string demo_out = "stablegrasp_demo";
   int demo_scenes = 3;
