@@ -362,14 +362,6 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
               {"ok", false}};
     try {
       const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
-      // The truth, read apart and only for the robustness report; a malformed file costs the
-      // report, never the grasps.
-      std::vector<datasets::GroundTruth> truth;
-      try {
-        truth = datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
-      } catch (const core::InputError& e) {
-        j["ground_truth_error"] = e.what();
-      }
       json timings;
       timings["load"] = Ms(scene_start);
       const auto cal_start = Clock::now();
@@ -382,6 +374,14 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       j["X_RC"] = datasets::PoseToJson(X_RC.value_or(core::Pose::Identity()));
       const SceneLocalization loc =
           LocalizeScene(view, cal.X_CK, library, p.localize, Ms(scene_start));
+      // The truth, read apart (after inference: not in its time budget) and only for the
+      // robustness report; a malformed file costs the report, never the grasps.
+      std::vector<datasets::GroundTruth> truth;
+      try {
+        truth = datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
+      } catch (const core::InputError& e) {
+        j["ground_truth_error"] = e.what();
+      }
       const perception::Segmentation& seg = loc.segmentation;
       timings["segment"] = loc.segment_ms;
       timings["register"] = loc.register_ms;
