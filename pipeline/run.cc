@@ -338,28 +338,19 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
   std::optional<core::Pose> X_RC = ReadRobotBase(p.cell_config);
   if (!X_RC) X_RC = ReadRobotBase(p.calibration);
 
-  fs::create_directories(fs::path(p.out_dir) / "scenes");
   fs::create_directories(fs::path(p.out_dir) / "labels");
   if (p.figures) fs::create_directories(fs::path(p.out_dir) / "figures");
   std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
 
   RunSummary summary;
-  for (const auto& [name, why] : images.problems) {
-    summary.scenes++, summary.scenes_failed++;
-    summary.scene_errors.push_back(name + ": " + why);
-    datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (name + ".json")).string(),
-                            {{"ok", false}, {"error", why}});
-  }
   summary.min_ssm_share = p.min_ssm_share;
   json stage_totals = json::object();
-  for (size_t s = 0; s < images.images.size(); ++s) {
-    const datasets::BopImage& image = images.images[s];
+  // A failed image keeps what it had reached in its JSON (its calibration, its belt) beside the
+  // error, so `process` catches here instead of leaving it to ForEachImage.
+  auto process = [&](const datasets::BopImage& image) {
     const auto scene_start = Clock::now();
     const std::string name = image.name();
-    json j = {{"scene_dir", image.scene_dir},
-              {"scene_id", image.scene_id},
-              {"im_id", image.im_id},
-              {"ok", false}};
+    json j = {{"ok", false}};
     try {
       const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
       json timings;
@@ -500,16 +491,17 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       j["ok"] = true;
     } catch (const core::InputError& e) {
       j["error"] = e.what();
-      summary.scene_errors.push_back(name + ": " + e.what());
     } catch (const std::exception& e) {  // a bug or the system (memory, disk): report, go on
       j["error"] = std::string("internal error: ") + e.what();
-      summary.scene_errors.push_back(name + ": internal error: " + e.what());
     }
-    if (!j["ok"].get<bool>()) summary.scenes_failed++;
-    summary.scenes++;
-    datasets::WriteJsonFile((fs::path(p.out_dir) / "scenes" / (name + ".json")).string(), j);
-    if (progress) progress(static_cast<int>(s) + 1, static_cast<int>(images.images.size()));
-  }
+    return j;
+  };
+  const BatchSummary batch = ForEachImage(images, p.out_dir, process, progress);
+  summary.scenes = batch.images;
+  summary.scenes_failed = batch.failed;
+  for (const json& f : batch.failures)
+    summary.scene_errors.push_back(f["image"].get<std::string>() + ": " +
+                                   f["error"].get<std::string>());
   datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.seconds = Ms(start) / 1e3;
   json mean_stage = json::object();
