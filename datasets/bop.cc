@@ -293,6 +293,22 @@ BopImageList ListBopImages(const std::string& dataset_dir, const std::string& sp
   return out;
 }
 
+std::optional<CellInfo> ReadCellInfo(const std::string& scene_dir) {
+  const fs::path file = fs::path(scene_dir) / "scene_cell.json";
+  if (!fs::exists(file)) return std::nullopt;
+  const json c = ReadJson(file);
+  try {
+    CellInfo cell;
+    cell.board = BoardFromJson(c.at("board"), "the board in '" + file.string() + "'");
+    const json& b = c.at("belt");
+    cell.belt = {b.at("width"), b.at("length"), b.at("rail_height"), b.at("rail_width"),
+                 b.at("floor_depth")};
+    return cell;
+  } catch (const json::exception& e) {
+    throw core::InputError("corrupt '" + file.string() + "': " + e.what());
+  }
+}
+
 SceneView ReadBopScene(const std::string& dir, int im_id) {
   const fs::path root(dir);
   SceneView view;
@@ -348,20 +364,7 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
       std::copy(g.ptr<uint8_t>(y), g.ptr<uint8_t>(y) + g.cols, &view.gray.at(0, y));
     break;
   }
-  if (fs::exists(root / "scene_cell.json")) {
-    const json c = ReadJson(root / "scene_cell.json");
-    try {
-      CellInfo cell;
-      cell.board = BoardFromJson(c.at("board"),
-                                 "the board in '" + (root / "scene_cell.json").string() + "'");
-      const json& b = c.at("belt");
-      cell.belt = {b.at("width"), b.at("length"), b.at("rail_height"), b.at("rail_width"),
-                   b.at("floor_depth")};
-      view.cell = cell;
-    } catch (const json::exception& e) {
-      throw core::InputError("corrupt '" + (root / "scene_cell.json").string() + "': " + e.what());
-    }
-  }
+  view.cell = ReadCellInfo(dir);
   return view;
 }
 

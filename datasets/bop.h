@@ -65,6 +65,10 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& scene_dir, int im
 /// evaluation and named ablations only. @throws core::InputError for a malformed file.
 std::optional<core::Pose> ReadTrueCameraPose(const std::string& scene_dir);
 
+/// The cell's configuration from a scene's scene_cell.json (board and belt only; never its truth),
+/// or nothing when the file is absent. @throws core::InputError for a corrupt file.
+std::optional<CellInfo> ReadCellInfo(const std::string& scene_dir);
+
 /// Reads view `im_id` of a scene folder (ours or a public BOP dataset's): scene_camera.json's
 /// entry for that image (cam_K, depth_scale, cam_dist, cam_R_w2c / cam_t_w2c), depth/, gray/ or
 /// rgb/ (png, jpg, tif), scene_cell.json's configuration. The scene id is the folder's name.

@@ -183,7 +183,7 @@ std::vector<FingertipLanding> LandFingertips(const AccessScene& scene,
     const Eigen::Vector3d d = free_path.col(i).normalized(), motion = -d;
     const Eigen::Vector3d planned =
         planned_C.positions.col(i) + p.radius * planned_C.normals.col(i).normalized();
-    const double back = p.approach_distance + p.travel_margin;
+    const double back = p.approach_distance;  // the free path the planner checked
     const Eigen::Vector3d start = planned + back * d;
     const double travel = back + p.travel_margin;
     SweepHit hit = Sweep(*scene.scene, start, motion, p.radius, coarse, travel);

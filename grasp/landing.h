@@ -20,8 +20,9 @@ namespace stablegrasp::grasp {
 struct LandingParams {
   double radius{0.004};            ///< m, the fingertip sphere.
   double approach_distance{0.04};  ///< m, free path the finger needs above its fingertip's centre.
-  /// m: the fingertip starts approach_distance + travel_margin before its planned position and
-  /// travels at most travel_margin beyond it; touching nothing by then is a miss.
+  /// m: the fingertip starts approach_distance before its planned position (the free path the
+  /// planner checked) and travels at most travel_margin beyond it; touching nothing by then is a
+  /// miss. Stopping early, it needs approach_distance free above where it stopped.
   double travel_margin{0.01};
   /// m, the fingertip's compliance: the surface within radius + patch_depth of its centre when it
   /// stops is its contact patch, and the patch's mean outward normal is the contact normal (on an
@@ -34,7 +35,7 @@ enum class Landing : uint8_t {
   kTouched = 0,     ///< Touched a product (which one: FingertipLanding::geometry).
   kMissed,          ///< Touched nothing within its travel.
   kBlockedByBelt,   ///< Met the belt or a rail first.
-  kStartsInside,    ///< Its start, approach_distance + travel_margin back, is inside a solid.
+  kStartsInside,    ///< Its start, approach_distance back, is inside a solid.
   kPathBlocked,     ///< Touched, but the finger's path above its fingertip is not free.
 };
 std::string ToString(Landing landing);

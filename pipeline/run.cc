@@ -21,6 +21,7 @@
 #include "pipeline/calibration_io.h"
 #include "pipeline/cell_frame.h"
 #include "pipeline/figures.h"
+#include "pipeline/grasp_eval.h"
 #include "pipeline/grasp_json.h"
 
 namespace stablegrasp::pipeline {
@@ -71,8 +72,10 @@ struct ObjectContext {
   core::Pose X_CK{core::Pose::Identity()};
   core::Pose X_RC{core::Pose::Identity()};
   std::set<const datasets::GroundTruth*>* matched_truths{nullptr};
-  /// The image's ground truth, read apart from the scan; only the robustness report uses it.
+  /// The image's ground truth, read apart from the scan; only the pose errors and the grasp
+  /// evaluation use it (true_scene: null without ground truth).
   const std::vector<datasets::GroundTruth>* truth{nullptr};
+  const TrueGraspScene* true_scene{nullptr};
 };
 
 /// Plans, verifies and reports one object. `geometry` is its id in the access scene.
@@ -92,16 +95,12 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   problem.hand.fingertip_radius = p.fingertip.radius;
   problem.hand.approach_distance = p.fingertip.approach_distance;
   core::SurfaceNodes nodes_C;
-  core::Points3 nodes_O;  // CAD frame, for the robustness check
-  Eigen::Vector3d com_O = Eigen::Vector3d::Zero();
   if (r.found) {
     const registration::LibraryModel& m = ctx.library->model(r.model);
     const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
-    nodes_O = m.samples.positions;
     nodes_C.positions = r.X_CO * m.samples.positions;
     nodes_C.normals = r.X_CO.linear() * m.samples.normals;
-    com_O = pm.center_of_mass_O;
-    problem.center_of_mass = r.X_CO * com_O;
+    problem.center_of_mass = r.X_CO * pm.center_of_mass_O;
     problem.mass = pm.mass;
     outcome.model = m.name;
     outcome.registered = true;
@@ -230,7 +229,8 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   j["grasped"] = outcome.grasped;
   if (!outcome.grasped) j["grasp_reason"] = outcome.reason;
 
-  // Robustness at the true pose (generated data): the same CAD contacts, the true centre of mass.
+  // Pose errors against the matched true object (one estimate per true object, the nearest of
+  // its model within half a diameter).
   if (r.found && !ctx.truth->empty()) {
     const int obj_id = ctx.library->model(r.model).obj_id;
     const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
@@ -243,41 +243,33 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
       const double d = (X.translation() - r.X_CO.translation()).norm();
       if (d < nearest) nearest = d, truth = &gt, X_CO_true = X;
     }
-    json rob = {{"evaluated", truth != nullptr}};
     if (truth != nullptr) {
-      ctx.matched_truths->insert(truth);  // one estimate per true object
+      ctx.matched_truths->insert(truth);
       const auto& model = ctx.models->prepared[static_cast<size_t>(r.model)].model;
       const PoseErrors e = ComparePoses(pm.error_points, model.symmetry, r.X_CO, X_CO_true);
-      // The true pose among its symmetric equivalents that the estimate stands for.
-      const core::Pose X_CO_truth = X_CO_true * e.symmetry;
       outcome.rotation_error_deg = e.rotation_deg;
       outcome.translation_error_mm = e.translation_mm;
       j["pose_error"] = {{"rotation_deg", e.rotation_deg},
                          {"translation_mm", e.translation_mm},
                          {"mssd_mm", e.mssd_mm}};
-      if (!chosen.empty()) {
-        grasp::GraspProblem at_truth = problem;
-        at_truth.nodes.positions = X_CO_truth * nodes_O(Eigen::all, object_nodes);
-        at_truth.nodes.normals =
-            X_CO_truth.linear() * ctx.library->model(r.model).samples.normals(Eigen::all, object_nodes);
-        at_truth.approach.resize(3, 0);
-        std::vector<int> all(chosen.size());
-        for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-        at_truth.center_of_mass = X_CO_truth * com_O;
-        at_truth.torque_scale = plan.torque_scale;
-        at_truth.mu = p.mu;
-        const grasp::ContactQuality q =
-            grasp::EvaluateContacts(at_truth, all, p.planner.min_epsilon);
-        const double share = plan.best.ssm > 0 ? q.ssm / plan.best.ssm : 0.0;
-        outcome.robust = outcome.grasped && q.force_closure && share >= p.min_ssm_share;
-        rob.update({{"force_closure_at_truth", q.force_closure},
-                    {"epsilon_at_truth", q.hull.epsilon},
-                    {"ssm_at_truth", q.ssm},
-                    {"ssm_share", share},
-                    {"robust", *outcome.robust}});
-      }
     }
-    j["robustness"] = rob;
+  }
+  // The grasp at the truth: its fingertips moved in along their approaches onto the true scene.
+  if (ctx.true_scene != nullptr && static_cast<int>(chosen.size()) >= 3) {
+    PlannedGrasp planned;
+    planned.contacts_C = contacts;
+    planned.free_path_C = approach;
+    planned.ssm = plan.best.ssm;
+    planned.grasped = outcome.grasped;
+    planned.params.landing.radius = p.fingertip.radius;
+    planned.params.landing.approach_distance = p.fingertip.approach_distance;
+    planned.params.mu = problem.mu;
+    planned.params.cone_edges = problem.cone_edges;
+    planned.params.min_epsilon = p.planner.min_epsilon;
+    planned.params.torque_scale = plan.torque_scale;
+    planned.params.gravity = problem.gravity;
+    outcome.at_truth = EvaluateGraspAtTruth(*ctx.true_scene, planned, p.min_ssm_share);
+    j["at_truth"] = GraspAtTruthToJson(*outcome.at_truth, planned);
   }
   if (!figure_path.empty() && !chosen.empty()) {
     const auto fig_start = Clock::now();
@@ -329,6 +321,9 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
     planning[i].mass = p.density * std::abs(datasets::ComputeMassProperties(mesh).volume);
     planning[i].error_points = PoseErrorPoints(mesh);
   }
+  std::map<int, TrueModel> true_models;  // for the evaluation at the truth
+  for (size_t i = 0; i < models.prepared.size(); ++i)
+    true_models[models.ids[i]] = {&models.prepared[i].model.mesh, models.prepared[i].center_of_mass};
   CellFrameParams frame = p.localize.frame;
   frame.detector = p.detector;
   if (!p.calibration.empty()) {
@@ -430,6 +425,14 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       std::set<const datasets::GroundTruth*> matched;
       ctx.matched_truths = &matched;
       ctx.truth = &truth;
+      // The true scene, for the grasps' evaluation at the truth (evaluation only, after inference).
+      std::optional<TrueGraspScene> true_scene;
+      if (!truth.empty()) {
+        true_scene.emplace(truth, true_models,
+                           view.cell ? std::optional<datasets::Belt>(view.cell->belt) : std::nullopt,
+                           ctx.access.belt_height, cal.X_CK);
+        ctx.true_scene = &*true_scene;
+      }
       double access_ms = 0, plan_ms = 0;
       for (size_t o = 0; o < loc.objects.size(); ++o) {
         ObjectOutcome outcome;
@@ -481,13 +484,15 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       // Counted once the scene is through, so a failed scene adds nothing half-way.
       for (auto& [stage, ms] : timings.items())
         stage_totals[stage] = stage_totals.value(stage, 0.0) + ms.get<double>();
+      std::vector<GraspAtTruth> accepted;
       for (ObjectOutcome& outcome : outcomes) {
         summary.objects++;
         summary.grasped += outcome.grasped ? 1 : 0;
-        summary.robust += outcome.robust.value_or(false) ? 1 : 0;
+        if (outcome.grasped && outcome.at_truth) accepted.push_back(*outcome.at_truth);
         summary.outcomes.push_back(std::move(outcome));
       }
       summary.ground_truth_objects += static_cast<int>(truth.size());
+      summary.at_truth.AddImage(static_cast<int>(truth.size()), accepted);
       j["ok"] = true;
     } catch (const core::InputError& e) {
       j["error"] = e.what();
@@ -516,11 +521,11 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
        {"objects", summary.objects},
        {"grasped", summary.grasped},
        {"ground_truth_objects", summary.ground_truth_objects},
-       {"robust", summary.robust},
-       {"robust_share_of_ground_truth",
-        summary.ground_truth_objects > 0
-            ? json(static_cast<double>(summary.robust) / summary.ground_truth_objects)
-            : json(nullptr)},
+       {"holds_at_truth", summary.at_truth.held},
+       {"accessible_at_truth", summary.at_truth.accessible},
+       {"robust", summary.at_truth.robust},
+       {"robust_share_of_ground_truth", summary.at_truth.ToJson()["robust_share"]},
+       {"at_truth", summary.at_truth.ToJson()},
        {"mean_stage_ms_per_scene", mean_stage},
        {"seconds", summary.seconds}});
   return summary;
@@ -541,7 +546,13 @@ std::string SummaryTable(const RunSummary& s) {
   };
   for (const ObjectOutcome& o : s.outcomes) {
     std::string grasp = o.grasped ? "ok" : "NO: " + o.reason;
-    if (o.grasped && o.robust.has_value()) grasp += *o.robust ? ", robust" : ", NOT robust at truth";
+    if (o.grasped && o.at_truth)
+      grasp += o.at_truth->robust       ? ", robust"
+               : o.at_truth->check.holds ? ", holds (SSM kept " +
+                                              std::to_string(static_cast<int>(
+                                                  100 * o.at_truth->check.ssm_kept)) +
+                                              " %)"
+                                         : ", NOT holding at truth: " + o.at_truth->check.reason;
     if (grasp.size() > 70) grasp = grasp.substr(0, 67) + "...";
     std::snprintf(line, sizeof(line), "%-13s %3d %-22s %9s %8s %8.2f %9.4f %5d/%-5d %8.1f  %s\n",
                   o.scene.c_str(), o.index, o.model.c_str(),
@@ -555,16 +566,9 @@ std::string SummaryTable(const RunSummary& s) {
                 "closed)",
                 s.scenes, s.scenes_failed, s.objects, s.grasped);
   out << line;
-  if (s.ground_truth_objects > 0) {
-    std::snprintf(line, sizeof(line),
-                  "; %d of %d ground-truth objects (%.1f %%) still force closed with >= %.0f %% "
-                  "SSM at the true pose",
-                  s.robust, s.ground_truth_objects, 100.0 * s.robust / s.ground_truth_objects,
-                  100 * s.min_ssm_share);
-    out << line;
-  }
   std::snprintf(line, sizeof(line), "; %.1f s\n", s.seconds);
   out << line;
+  out << s.at_truth.Line();
   for (const std::string& e : s.scene_errors) out << "  failed scene " << e << "\n";
   return out.str();
 }

@@ -11,6 +11,7 @@
 #include "grasp/accessibility.h"
 #include "grasp/planner.h"
 #include "perception/tag_detection.h"
+#include "pipeline/grasp_eval.h"
 #include "pipeline/localize.h"
 
 namespace stablegrasp::pipeline {
@@ -34,8 +35,8 @@ struct RunParams {
   double density{1000};  ///< kg/m^3, for the mass behind the finger forces.
   uint64_t seed{1};      ///< Of the planner (the same seed gives the same grasps).
   bool figures{true};    ///< Per-object top views and a scene overlay (PNG).
-  /// A grasp is robust when, at the true pose, it is still force closed and keeps this share of
-  /// its planned SSM (generated data only).
+  /// A grasp is robust when it holds where its fingertips land on the true scene and keeps this
+  /// share of its planned SSM there (data with ground truth only).
   double min_ssm_share{0.8};
   LocalizeParams localize;
   grasp::FingertipParams fingertip;
@@ -55,7 +56,8 @@ struct ObjectOutcome {
   int nodes{0}, accessible{0};
   double time_ms{0};
   std::optional<double> rotation_error_deg, translation_error_mm;  ///< Against ground truth.
-  std::optional<bool> robust;  ///< Still force closed with >= min_ssm_share SSM at the truth.
+  /// Where its fingertips land on the true scene (data with ground truth, a planned grasp).
+  std::optional<GraspAtTruth> at_truth;
   std::string reason;          ///< Why there is no grasp.
 };
 
@@ -65,7 +67,7 @@ struct RunSummary {
   int objects{0};
   int grasped{0};
   int ground_truth_objects{0};  ///< Objects in the ground truth (generated data).
-  int robust{0};                ///< Grasped and robust at the true pose.
+  GraspTruthTally at_truth;     ///< Accepted grasps at the truth, per ground-truth object.
   double seconds{0};
   double min_ssm_share{0.8};  ///< As run with.
   std::vector<ObjectOutcome> outcomes;

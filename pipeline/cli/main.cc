@@ -23,6 +23,7 @@
 #include "pipeline/calibration_io.h"
 #include "pipeline/figures.h"
 #include "pipeline/generate.h"
+#include "pipeline/grasp_eval.h"
 #include "pipeline/grasp_json.h"
 #include "pipeline/localize.h"
 #include "pipeline/paper_table.h"
@@ -412,7 +413,8 @@ int main(int argc, char** argv) {
   auto* evaluate = app.add_subcommand(
       "evaluate",
       "Against ground truth: pose metrics (ADD, ADD-S, MSSD, recall, identification) where the "
-      "dataset has poses and models, segmentation where it has labelled segments");
+      "dataset has poses and models, grasps where the results come from `run` (fingertips landed "
+      "on the true scene), segmentation where it has labelled segments");
   evaluate->footer(kExitCodes);
   evaluate->add_option("--dataset", eval_dataset, "Dataset with ground truth")->required();
   evaluate->add_option("--results", eval_results, "Output folder of localize, run or segment")
@@ -669,6 +671,8 @@ int main(int argc, char** argv) {
       bool any = false;
       if (fs::is_directory(fs::path(eval_dataset) / "models")) {
         std::cout << sg::pipeline::EvaluatePoses(eval_dataset, eval_results, eval_split).table;
+        // The grasps of a `run` folder, where its fingertips land on the true scene.
+        std::cout << sg::pipeline::EvaluateGrasps(eval_dataset, eval_results, eval_split).table;
         any = true;
       }
       if (fs::is_directory(fs::path(eval_results) / "labels")) {

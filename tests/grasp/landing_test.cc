@@ -133,14 +133,14 @@ TEST(Landing, ReportsWhatIsInTheWay) {
   }
   {  // A block above the top face: between start and contact, or around the start.
     CubeScene between(0, 0, false);
-    const int block = between.caster.Add(datasets::MakeBox({0.02, 0.02, 0.02}), At(0, 0, kS + 0.025));
+    const int block = between.caster.Add(datasets::MakeBox({0.02, 0.02, 0.01}), At(0, 0, kS + 0.025));
     between.caster.Commit();
     const auto f = LandFingertips(between.scene.access, One({0, 0, kS}, up), up, lp);
     EXPECT_EQ(ToString(f[0].outcome), "touched");
     EXPECT_EQ(f[0].geometry, block);
     CubeScene around(0, 0, false);
     const int start_block =
-        around.caster.Add(datasets::MakeBox({0.02, 0.02, 0.02}), At(0, 0, kS + 0.054));
+        around.caster.Add(datasets::MakeBox({0.02, 0.02, 0.02}), At(0, 0, kS + 0.044));
     around.caster.Commit();
     const auto g = LandFingertips(around.scene.access, One({0, 0, kS}, up), up, lp);
     EXPECT_EQ(ToString(g[0].outcome), "starts_inside");
@@ -148,7 +148,7 @@ TEST(Landing, ReportsWhatIsInTheWay) {
   }
   {  // Planned 15 mm too low: it lands early, and the finger above it must be free too.
     CubeScene cell(0, 0, false);
-    const double start_z = kS - 0.015 + lp.radius + lp.approach_distance + lp.travel_margin;
+    const double start_z = kS - 0.015 + lp.radius + lp.approach_distance;
     const int block =
         cell.caster.Add(datasets::MakeBox({0.02, 0.02, 0.01}), At(0, 0, start_z + 0.011));
     cell.caster.Commit();

@@ -50,7 +50,7 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
                                  " --out " + dir_->File("out"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("grasped"), std::string::npos) << r.out;
-  int grasped = 0, robust = 0;
+  int grasped = 0, robust = 0, held = 0;
   for (const char* scene : {"000000", "000001"}) {
     const json j = Json(dir_->File(std::string("out/scenes/") + scene + "_000000.json"));
     ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
@@ -61,7 +61,18 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
     for (const json& o : j["objects"]) {
       if (!o.value("grasped", false)) continue;
       ++grasped;
-      robust += o["robustness"].value("robust", false) ? 1 : 0;
+      // Where its fingertips land on the true scene (the truth is read by evaluation only).
+      ASSERT_TRUE(o.contains("at_truth")) << o.dump();
+      const json& t = o["at_truth"];
+      robust += t.value("robust", false) ? 1 : 0;
+      held += t.value("holds_at_truth", false) ? 1 : 0;
+      ASSERT_EQ(t["fingers"].size(), 3u);
+      if (t.value("holds_at_truth", false)) {
+        EXPECT_TRUE(t["accessible_at_truth"].get<bool>());
+        EXPECT_GE(t["epsilon_at_truth"].get<double>(), 1e-4);
+        EXPECT_GT(t["ssm_at_truth"].get<double>(), 0.0);
+        for (const json& f : t["fingers"]) EXPECT_EQ(f["outcome"], "touched");
+      }
       for (const char* key : {"X_CO", "ssm", "epsilon", "accessibility", "grasp", "contacts",
                               "timings_ms", "verification", "fitness"})
         EXPECT_TRUE(o.contains(key)) << key;
@@ -88,6 +99,11 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   }
   EXPECT_GE(grasped, 4);
   EXPECT_GE(robust, 4);
+  EXPECT_GE(held, robust);
+  const json summary = Json(dir_->File("out/summary.json"));
+  EXPECT_EQ(summary["at_truth"]["ground_truth_objects"], summary["ground_truth_objects"]);
+  EXPECT_EQ(summary["holds_at_truth"], summary["at_truth"]["holds_at_truth"]);
+  EXPECT_GE(summary["holds_at_truth"].get<int>(), 4);
   std::ifstream csv(dir_->File("out/poses_bop19.csv"));
   std::string header;
   std::getline(csv, header);
@@ -133,6 +149,42 @@ TEST_F(RunCli, BadScenesAreReportedWhileTheOthersGoOn) {
   EXPECT_TRUE(s2["ok"].get<bool>()) << s2.dump();
   EXPECT_EQ(s2["objects"].size(), 0u);
   EXPECT_EQ(Json(d.File("out/summary.json"))["scenes_failed"].get<int>(), 2);
+}
+
+// The evaluation at the truth must be able to fail: a calibration 15 mm off along the belt and
+// across it moves every planned grasp 15 mm from its product (the rigid-motion metric it replaces
+// stayed "robust" here), and the fingertips land elsewhere or on nothing.
+TEST_F(RunCli, GraspsFromAShiftedCalibrationDoNotHoldAtTheTruth) {
+  testing::TempDir d;
+  const std::string scene = dir_->File("ds/test/000000");
+  const auto good = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
+                                    " --out " + d.File("good"));
+  ASSERT_EQ(good.code, 0) << good.out;
+  const json g = Json(d.File("good/scenes/000000_000000.json"));
+  core::Pose X_CK = Pose(g["X_CK"]);
+  X_CK.translation() += Eigen::Vector3d(0.015, 0.015, 0);
+  const json cams = Json(scene + "/scene_camera.json");
+  const std::string cal = d.Write(
+      "shifted.json", json({{"X_CK", datasets::PoseToJson(X_CK)}, {"intrinsics", cams["0"]}}).dump());
+  const auto bad = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
+                                   " --calibration " + cal + " --out " + d.File("bad"));
+  ASSERT_NE(bad.code, 3) << bad.out;
+  const json sg = Json(d.File("good/summary.json")), sb = Json(d.File("bad/summary.json"));
+  EXPECT_GE(sg["holds_at_truth"].get<int>(), 2) << sg.dump();
+  EXPECT_LE(sb["holds_at_truth"].get<int>(), 1) << sb.dump();
+  EXPECT_GE(sb["grasped"].get<int>(), 2) << sb.dump();  // planned and accepted, yet not holding
+  // `evaluate` on the run folders reads the grasps back and finds the same.
+  for (const char* out : {"good", "bad"}) {
+    const auto e = testing::RunCli("evaluate --dataset " + dir_->File("ds") + " --results " +
+                                   d.File(out));
+    ASSERT_EQ(e.code, 0) << e.out;
+    EXPECT_NE(e.out.find("at the truth"), std::string::npos) << e.out;
+    const json ev = Json(d.File(std::string(out) + "/evaluation.json"))["grasps"];
+    const json summary = Json(d.File(std::string(out) + "/summary.json"));
+    EXPECT_EQ(ev["holds_at_truth"], summary["holds_at_truth"]) << out;
+    EXPECT_EQ(ev["accessible_at_truth"], summary["accessible_at_truth"]) << out;
+    EXPECT_EQ(ev["failures"].size(), 0u);
+  }
 }
 
 TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {

@@ -1,0 +1,269 @@
+#include "pipeline/grasp_eval.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numbers>
+#include <set>
+
+#include "core/error.h"
+#include "core/stats.h"
+#include "datasets/json_io.h"
+#include "datasets/mass_properties.h"
+#include "datasets/products.h"
+#include "datasets/scene.h"
+
+namespace stablegrasp::pipeline {
+namespace {
+
+using nlohmann::json;
+constexpr auto Vec = datasets::VectorToJson;
+
+Eigen::Vector3d VecFromJson(const json& j) {
+  return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()};
+}
+
+}  // namespace
+
+TrueGraspScene::TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
+                               const std::map<int, TrueModel>& models,
+                               const std::optional<datasets::Belt>& belt, double table_height,
+                               const core::Pose& X_CK)
+    : caster_(std::make_unique<datasets::Raycaster>()) {
+  scene_.access.scene = caster_.get();
+  auto add_support = [&](const core::TriangleMesh& mesh, const core::Pose& X) {
+    scene_.access.belt_geometries.push_back(caster_->Add(mesh, X));
+    scene_.center_of_mass.emplace_back();
+    truth_of_geometry_.push_back(-1);
+  };
+  if (belt) {
+    for (const core::TriangleMesh& m : datasets::BeltMeshes(*belt))
+      add_support(m, core::Pose::Identity());
+    scene_.access.belt_height = 0;
+  } else {
+    core::Pose X = core::Pose::Identity();
+    X.translation().z() = table_height - 0.005;
+    add_support(datasets::MakeBox({6.0, 6.0, 0.01}), X);
+    scene_.access.belt_height = table_height;
+  }
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const auto it = models.find(truth[i].obj_id);
+    if (it == models.end() || it->second.mesh == nullptr) {
+      ++missing_;
+      continue;
+    }
+    const core::Pose X_CO = truth[i].X_CO ? *truth[i].X_CO : X_CK * truth[i].X_KO;
+    caster_->Add(*it->second.mesh, X_CO);
+    scene_.center_of_mass.emplace_back(X_CO * it->second.center_of_mass_O);
+    truth_of_geometry_.push_back(static_cast<int>(i));
+    ++objects_;
+  }
+  caster_->Commit();
+}
+
+int TrueGraspScene::TruthIndex(int geometry) const {
+  return geometry >= 0 && static_cast<size_t>(geometry) < truth_of_geometry_.size()
+             ? truth_of_geometry_[static_cast<size_t>(geometry)]
+             : -1;
+}
+
+std::optional<PlannedGrasp> PlannedGraspFromJson(const json& o) {
+  if (!o.contains("contacts") || !o["contacts"].contains("C") || !o.contains("grasp") ||
+      o["grasp"].is_null())
+    return std::nullopt;
+  try {
+    const json& c = o["contacts"]["C"];
+    const json& g = o["grasp"];
+    PlannedGrasp p;
+    const Eigen::Index n = static_cast<Eigen::Index>(c.size());
+    if (n == 0) return std::nullopt;
+    p.contacts_C.positions.resize(3, n);
+    p.contacts_C.normals.resize(3, n);
+    p.free_path_C.resize(3, n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const json& k = c.at(static_cast<size_t>(i));
+      p.contacts_C.positions.col(i) = VecFromJson(k.at("position"));
+      p.contacts_C.normals.col(i) = VecFromJson(k.at("normal"));
+      p.free_path_C.col(i) = -VecFromJson(k.at("approach"));
+    }
+    p.ssm = g.at("ssm").get<double>();
+    p.grasped = o.value("grasped", false);
+    p.params.mu = g.at("mu").get<double>();
+    p.params.cone_edges = g.value("cone_edges", 8);
+    p.params.torque_scale = g.value("torque_scale", 0.0);
+    p.params.min_epsilon = g.value("min_epsilon", 1e-4);
+    if (g.contains("gravity")) p.params.gravity = VecFromJson(g["gravity"]);
+    const json& a = o.at("accessibility");
+    p.params.landing.radius = a.at("fingertip_radius").get<double>();
+    p.params.landing.approach_distance = a.at("approach_distance").get<double>();
+    return p;
+  } catch (const json::exception& e) {
+    throw core::InputError(std::string("malformed grasp in a scene JSON: ") + e.what());
+  }
+}
+
+GraspAtTruth EvaluateGraspAtTruth(const TrueGraspScene& truth, const PlannedGrasp& grasp,
+                                  double min_ssm_share) {
+  GraspAtTruth out;
+  out.check = grasp::CheckGraspHolds(truth.scene(), grasp.contacts_C, grasp.free_path_C,
+                                     grasp.ssm, grasp.params);
+  out.truth_index = truth.TruthIndex(out.check.object);
+  out.robust = out.check.holds && out.check.ssm_kept >= min_ssm_share;
+  return out;
+}
+
+json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned) {
+  const grasp::HoldCheck& h = g.check;
+  json fingers = json::array();
+  for (size_t i = 0; i < h.fingers.size(); ++i) {
+    const grasp::FingertipLanding& f = h.fingers[i];
+    json fj = {{"outcome", grasp::ToString(f.outcome)},
+               {"shortfall_mm", 1e3 * f.shortfall},
+               {"touched", f.geometry >= 0 ? json(f.geometry) : json(nullptr)}};
+    if (f.outcome == grasp::Landing::kTouched || f.outcome == grasp::Landing::kPathBlocked) {
+      const Eigen::Vector3d n0 = planned.contacts_C.normals.col(static_cast<Eigen::Index>(i));
+      fj["contact"] = Vec(f.contact);
+      fj["normal"] = Vec(f.normal);
+      fj["normal_change_deg"] =
+          std::acos(std::clamp(n0.normalized().dot(f.normal), -1.0, 1.0)) * 180 / std::numbers::pi;
+      fj["patch_rays"] = f.patch_rays;
+    }
+    fingers.push_back(fj);
+  }
+  json j = {{"holds_at_truth", h.holds},
+            {"accessible_at_truth", h.accessible && h.landed},
+            {"landed", h.landed},
+            {"truth_index", g.truth_index >= 0 ? json(g.truth_index) : json(nullptr)},
+            {"robust", g.robust},
+            {"planning_mu", planned.params.mu},
+            {"fingers", fingers}};
+  if (h.landed) {
+    j["force_closure_at_truth"] = h.quality.force_closure;
+    j["epsilon_at_truth"] = h.quality.hull.epsilon;
+    j["ssm_at_truth"] = h.quality.ssm;
+    j["ssm_kept"] = h.ssm_kept;
+  }
+  if (!h.reason.empty()) j["reason"] = h.reason;
+  return j;
+}
+
+void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted) {
+  ground_truth_objects += truth_objects;
+  std::set<int> held_set, accessible_set, robust_set;
+  for (const GraspAtTruth& g : accepted) {
+    ++grasps;
+    if (g.check.landed) {
+      ssm_kept.push_back(g.check.ssm_kept);
+      epsilon.push_back(g.check.quality.hull.epsilon);
+    }
+    if (g.truth_index < 0) continue;
+    if (g.check.accessible && g.check.landed) accessible_set.insert(g.truth_index);
+    if (g.check.holds) held_set.insert(g.truth_index);
+    if (g.robust) robust_set.insert(g.truth_index);
+  }
+  held += static_cast<int>(held_set.size());
+  accessible += static_cast<int>(accessible_set.size());
+  robust += static_cast<int>(robust_set.size());
+}
+
+json GraspTruthTally::ToJson() const {
+  auto share = [&](int k) {
+    return ground_truth_objects > 0 ? json(static_cast<double>(k) / ground_truth_objects)
+                                    : json(nullptr);
+  };
+  auto median = [](const std::vector<double>& v) {
+    return v.empty() ? json(nullptr) : json(core::Median(v));
+  };
+  return {{"ground_truth_objects", ground_truth_objects},
+          {"grasps_evaluated", grasps},
+          {"holds_at_truth", held},
+          {"holds_at_truth_share", share(held)},
+          {"accessible_at_truth", accessible},
+          {"accessible_at_truth_share", share(accessible)},
+          {"robust", robust},
+          {"robust_share", share(robust)},
+          {"median_ssm_kept", median(ssm_kept)},
+          {"median_epsilon_at_truth", median(epsilon)}};
+}
+
+std::string GraspTruthTally::Line() const {
+  if (ground_truth_objects == 0) return "";
+  const double n = ground_truth_objects;
+  char buf[400];
+  std::snprintf(buf, sizeof(buf),
+                "at the truth (fingertips landed on the true scene): %d of %d ground-truth objects "
+                "(%.1f %%) held, %d (%.1f %%) reached with nothing in the way, %d (%.1f %%) "
+                "robust; median SSM kept %.2f\n",
+                held, ground_truth_objects, 100 * held / n, accessible, 100 * accessible / n,
+                robust, 100 * robust / n, ssm_kept.empty() ? std::nan("") : core::Median(ssm_kept));
+  return buf;
+}
+
+GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string& results_dir,
+                               const std::string& split, double min_ssm_share) {
+  namespace fs = std::filesystem;
+  GraspEvaluation ev;
+  const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
+  std::map<int, TrueModel> true_models;
+  for (const auto& [id, m] : models)
+    true_models[id] = {&m.mesh, datasets::ComputeMassProperties(m.mesh).center_of_mass};
+  json per_object = json::array(), failures = json::array();
+  for (const datasets::BopImage& image : datasets::ListBopImages(dataset_dir, split).images) {
+    const fs::path result = fs::path(results_dir) / "scenes" / (image.name() + ".json");
+    if (!fs::exists(result)) continue;
+    try {
+      const json r = datasets::ReadJsonFile(result.string());
+      if (!r.contains("objects")) continue;
+      std::vector<std::pair<size_t, PlannedGrasp>> planned;
+      for (size_t o = 0; o < r["objects"].size(); ++o)
+        if (auto g = PlannedGraspFromJson(r["objects"][o]); g && g->contacts_C.size() >= 3)
+          planned.emplace_back(o, std::move(*g));
+      if (planned.empty()) continue;
+      const std::vector<datasets::GroundTruth> truth =
+          datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
+      const std::optional<datasets::CellInfo> cell = datasets::ReadCellInfo(image.scene_dir);
+      double table = 0;
+      if (r.contains("belt") && r["belt"].contains("plane")) {
+        const json& pl = r["belt"]["plane"];
+        table = -pl.at(3).get<double>() / pl.at(2).get<double>();
+      }
+      const core::Pose X_CK =
+          r.contains("X_CK") ? datasets::PoseFromJson(r["X_CK"]) : core::Pose::Identity();
+      const TrueGraspScene scene(truth, true_models,
+                                 cell ? std::optional<datasets::Belt>(cell->belt) : std::nullopt,
+                                 table, X_CK);
+      std::vector<GraspAtTruth> accepted;
+      for (const auto& [o, g] : planned) {
+        const GraspAtTruth at = EvaluateGraspAtTruth(scene, g, min_ssm_share);
+        json record = GraspAtTruthToJson(at, g);
+        record["image"] = image.name();
+        record["object"] = o;
+        record["grasped"] = g.grasped;
+        per_object.push_back(record);
+        if (g.grasped) accepted.push_back(at);
+      }
+      ev.tally.AddImage(static_cast<int>(truth.size()), accepted);
+      ++ev.images;
+    } catch (const core::InputError& e) {  // that image's evaluation only
+      failures.push_back({{"image", image.name()}, {"error", e.what()}});
+    } catch (const json::exception& e) {
+      failures.push_back({{"image", image.name()}, {"error", std::string("malformed: ") + e.what()}});
+    }
+  }
+  if (ev.images == 0 && failures.empty()) return ev;
+  ev.table = ev.tally.Line();
+  for (const auto& f : failures)
+    ev.table += "  grasps not evaluated " + f["image"].get<std::string>() + ": " +
+                f["error"].get<std::string>() + "\n";
+  const fs::path file = fs::path(results_dir) / "evaluation.json";
+  json out = fs::exists(file) ? datasets::ReadJsonFile(file.string()) : json::object();
+  json grasps = ev.tally.ToJson();
+  grasps["images"] = ev.images;
+  grasps["failures"] = failures;
+  grasps["per_object"] = per_object;
+  out["grasps"] = grasps;
+  datasets::WriteJsonFile(file.string(), out);
+  return ev;
+}
+
+}  // namespace stablegrasp::pipeline

@@ -1,0 +1,104 @@
+#pragma once
+/// @file Grasps evaluated at the truth, for `run` on data with ground truth and for `evaluate`:
+/// each planned grasp's fingertips move in along their reported approaches onto the true scene
+/// (the belt and rails, every ground-truth object at its true pose) and the grasp must hold where
+/// they land (grasp::CheckGraspHolds). Evaluation code: it reads the truth, inference never does.
+
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "datasets/bop.h"
+#include "datasets/raycaster.h"
+#include "grasp/landing.h"
+
+namespace stablegrasp::pipeline {
+
+/// What the true scene needs of a model: its mesh (object frame, m) and centre of mass.
+struct TrueModel {
+  const core::TriangleMesh* mesh{nullptr};
+  Eigen::Vector3d center_of_mass_O{Eigen::Vector3d::Zero()};
+};
+
+/// The true scene of one image.
+class TrueGraspScene {
+ public:
+  /// Every object of `truth` at its true cell pose (X_CO where the dataset gives it, else
+  /// X_CK * X_KO with the image's calibrated camera: a public dataset has no cell of its own) on
+  /// the cell's belt and rails, or, without a belt, on a table plane at `table_height`. Objects
+  /// whose obj_id has no model are left out and counted in missing_models().
+  TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
+                 const std::map<int, TrueModel>& models, const std::optional<datasets::Belt>& belt,
+                 double table_height, const core::Pose& X_CK);
+  const grasp::HoldingScene& scene() const { return scene_; }
+  /// The ground-truth index a geometry id stands for; -1 for the belt, rails or table.
+  int TruthIndex(int geometry) const;
+  int objects() const { return objects_; }
+  int missing_models() const { return missing_; }
+
+ private:
+  std::unique_ptr<datasets::Raycaster> caster_;
+  grasp::HoldingScene scene_;
+  std::vector<int> truth_of_geometry_;
+  int objects_{0}, missing_{0};
+};
+
+/// A planned grasp as `run` reports it (cell frame).
+struct PlannedGrasp {
+  core::SurfaceNodes contacts_C;  ///< Planned contacts and outward normals.
+  core::Points3 free_path_C;      ///< Unit, away from each contact (minus the JSON's "approach").
+  double ssm{0};                  ///< m, as planned.
+  bool grasped{false};            ///< run accepted it (force closed, verified).
+  grasp::HoldParams params;       ///< Fingertip, planning mu, cones, min_epsilon, torque scale.
+};
+
+/// The planned grasp of one object of a `run` scene JSON ("contacts"."C", "grasp",
+/// "accessibility"); nothing when the object has no grasp.
+/// @throws core::InputError for a malformed object.
+std::optional<PlannedGrasp> PlannedGraspFromJson(const nlohmann::json& object);
+
+struct GraspAtTruth {
+  grasp::HoldCheck check;
+  int truth_index{-1};  ///< The ground-truth object the fingers touched most; -1 for none.
+  bool robust{false};   ///< Holds and keeps at least min_ssm_share of its planned SSM.
+};
+GraspAtTruth EvaluateGraspAtTruth(const TrueGraspScene& truth, const PlannedGrasp& grasp,
+                                  double min_ssm_share);
+
+/// The object's "at_truth" JSON: holds_at_truth, accessible_at_truth, landed, truth_index,
+/// ssm_at_truth, ssm_kept, epsilon_at_truth, robust, reason, and per finger its landing (outcome,
+/// shortfall_mm, contact, normal, normal_change_deg from the planned normal).
+nlohmann::json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned);
+
+/// Pooled over images, per ground-truth object: held when a grasp that run accepted holds it.
+struct GraspTruthTally {
+  int ground_truth_objects{0};
+  int grasps{0};      ///< Accepted grasps evaluated.
+  int held{0};        ///< Ground-truth objects an accepted grasp holds.
+  int accessible{0};  ///< ... that an accepted grasp's fingers all reach, nothing in the way.
+  int robust{0};      ///< ... that an accepted grasp holds with >= min_ssm_share of its SSM.
+  std::vector<double> ssm_kept, epsilon;  ///< Accepted grasps whose fingers all landed.
+  /// One image: its ground-truth object count and its accepted grasps' evaluations.
+  void AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted);
+  nlohmann::json ToJson() const;
+  std::string Line() const;  ///< For the screen.
+};
+
+struct GraspEvaluation {
+  GraspTruthTally tally;
+  int images{0};  ///< Images whose results held planned grasps.
+  std::string table;  ///< For the screen; empty when no result holds a grasp.
+};
+
+/// The grasps of a `run` output folder (out_dir/scenes/*.json) at the dataset's truth, image by
+/// image as in `run`: the belt from scene_cell.json (configuration), else the table plane the run
+/// found; every planned grasp evaluated, the tally over accepted ones. Adds "grasps" (the tally,
+/// per-object results and failures) to results_dir/evaluation.json. An image whose ground truth
+/// or result is malformed is listed in the failures; the others go on.
+GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string& results_dir,
+                               const std::string& split = "test", double min_ssm_share = 0.8);
+
+}  // namespace stablegrasp::pipeline
