@@ -52,10 +52,19 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
   // contact along the normal): the one across the approach direction through the centre (radius
   // r) and one half a radius behind it (radius 0.87 r). Rings rather than a cylinder from the
   // contact's level: a textured surface (knurls, ribs) would hide its own rim.
-  const int per_node = 1 + 2 * p.rim_rays;
+  // Then the fingertip at the contact itself: rays from its centre towards the contact and 45
+  // degrees off it, reaching a radius plus the clearance; another product or the belt within that
+  // overlaps the fingertip (a contact in the crevice between two touching products). Its own
+  // object is met there by design and does not count.
+  const int capsule_rays = 1 + 2 * p.rim_rays;
+  const int per_node = capsule_rays + 1 + p.rim_rays;
   const Eigen::Index rays = static_cast<Eigen::Index>(which.size()) * per_node;
   Eigen::Matrix3Xf origins(3, rays), directions(3, rays);
   constexpr double kOffSurface = 2e-4;  // m, the axis ray starts this far off the contact
+  // The ring through the centre keeps neighbour_clearance outside the fingertip (poses are
+  // estimates); the one behind stays on the sphere, which a tilted path brings close to its own
+  // object's edge.
+  const double ring_radius = p.radius + p.neighbour_clearance;
   const double lower_radius = std::sqrt(0.75) * p.radius;
   for (size_t c = 0; c < which.size(); ++c) {
     const Eigen::Vector3d normal = nodes.normals.col(which[c]);
@@ -68,11 +77,19 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
     for (int k = 0; k < p.rim_rays; ++k) {
       const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
       const Eigen::Vector3d side = cs.x() * u + cs.y() * v;
-      origins.col(first + 1 + k) = (centre + p.radius * side).cast<float>();
+      origins.col(first + 1 + k) = (centre + ring_radius * side).cast<float>();
       origins.col(first + 1 + p.rim_rays + k) =
           (centre - 0.5 * p.radius * d + lower_radius * side).cast<float>();
     }
-    directions.middleCols(first, per_node).colwise() = d.cast<float>();
+    directions.middleCols(first, capsule_rays).colwise() = d.cast<float>();
+    const Eigen::Index overlap = first + capsule_rays;
+    origins.middleCols(overlap, 1 + p.rim_rays).colwise() = centre.cast<float>();
+    directions.col(overlap) = (-d).cast<float>();
+    for (int k = 0; k < p.rim_rays; ++k) {
+      const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
+      directions.col(overlap + 1 + k) =
+          (std::sqrt(0.5) * (cs.x() * u + cs.y() * v - d)).cast<float>();
+    }
   }
   // One batch, cut into contiguous chunks cast in parallel (Embree queries are thread-safe; the
   // result does not depend on the number of threads).
@@ -99,6 +116,7 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
   const float axis_reach = static_cast<float>(p.radius + p.approach_distance);
   const float rim_reach = static_cast<float>(p.approach_distance);
   const float lower_reach = static_cast<float>(0.5 * p.radius + p.approach_distance);
+  const float overlap_reach = static_cast<float>(p.radius + p.neighbour_clearance);
   std::vector<Access> out(which.size(), Access::kReachable);
   for (size_t c = 0; c < which.size(); ++c) {
     bool belt = false, neighbour = false, self = false;
@@ -106,10 +124,16 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
       const size_t ray = c * static_cast<size_t>(per_node) + static_cast<size_t>(k);
       const datasets::RayHit& h = hits[ray];
       if (h.geometry < 0 || (object_is_proxy && h.geometry == object)) continue;
+      if (k >= capsule_rays) {  // the fingertip at its contact: other geometry only
+        if (h.geometry == object || h.distance > overlap_reach) continue;
+      }
       // A ray that leaves a solid (its first hit faces along it: meshes are outward) started
       // inside it: blocked however far the exit is.
       const bool from_inside = h.normal.dot(directions.col(static_cast<Eigen::Index>(ray))) > 0;
-      const float reach = k == 0 ? axis_reach : k <= p.rim_rays ? rim_reach : lower_reach;
+      const float reach = k == 0              ? axis_reach
+                          : k <= p.rim_rays      ? rim_reach
+                          : k < capsule_rays     ? lower_reach
+                                                 : overlap_reach;
       if (h.distance > reach && !from_inside) continue;
       if (h.geometry == object)
         self = true;

@@ -18,6 +18,9 @@ struct FingertipParams {
   double approach_distance{0.04};    ///< m, free path the fingertip needs beyond the contact.
   int rim_rays{8};                   ///< Rays per ring of the capsule, besides the one on its axis.
   double belt_clearance{0.001};      ///< m, gap the fingertip keeps above the belt.
+  /// m, gap the fingertip keeps from other products at its contact, and the rings of its path
+  /// keep outside its radius (poses are estimates).
+  double neighbour_clearance{0.001};
   /// Threads casting the batch (results do not depend on it); 0 = one per core. One by default:
   /// on this 2-core VM two threads cut 5,000 nodes from 4.0 to 2.8 ms, but starting them made a
   /// scan's few 1,000-node objects slower (8.0 instead of 5.4 ms per scene).
@@ -58,11 +61,14 @@ struct Accessibility {
 };
 
 /// Tests every node (cell frame, outward unit normals) of the object with geometry id `object` in
-/// `scene` (outward-oriented meshes): the fingertip sphere touching the node must clear the belt,
-/// and 1 + 2 rim_rays rays along the approach, from the contact and from two rings on the
-/// fingertip sphere (across the approach through its centre, and half a radius behind), must reach
-/// approach_distance beyond the sphere's centre without a hit (a ray that starts inside a solid is
-/// blocked however far its exit). The approach is the normal, or tilted up when that is blocked
+/// `scene` (outward-oriented meshes): the fingertip sphere touching the node must clear the belt
+/// and, by neighbour_clearance, every other product (1 + rim_rays rays from its centre, towards
+/// the contact and 45 degrees off it), and 1 + 2 rim_rays rays along the approach, from the
+/// contact and from two rings on the fingertip sphere (across the approach through its centre,
+/// and half a radius behind), must reach approach_distance beyond the sphere's centre without a
+/// hit (a ray that starts inside a solid is blocked however far its exit). Rays sample: a thin
+/// edge between them can slip through, so a planned grasp's contacts are checked again by the
+/// finer sweep of grasp::LandFingertips. The approach is the normal, or tilted up when that is blocked
 /// (see FingertipParams). All rays of one attempt go to Embree as one batch.
 /// With `object_is_proxy`, the object's geometry is only a stand-in for the neighbours (a box
 /// around a model-free product's points): its own nodes ignore it.

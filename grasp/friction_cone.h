@@ -1,6 +1,8 @@
 #pragma once
 /// @file Linearised friction cones and primitive contact wrenches.
 
+#include <vector>
+
 #include "core/types.h"
 
 namespace stablegrasp::grasp {
@@ -19,5 +21,9 @@ Eigen::Matrix3Xd FrictionConeEdges(const Eigen::Vector3d& outward_normal, double
 Wrenches PrimitiveWrenches(const core::Points3& positions, const core::Points3& outward_normals,
                            const Eigen::Vector3d& center_of_mass, double mu, int edges,
                            double torque_scale);
+/// The same with each contact's own friction coefficient (`mu[i]` for contact i).
+Wrenches PrimitiveWrenches(const core::Points3& positions, const core::Points3& outward_normals,
+                           const Eigen::Vector3d& center_of_mass, const std::vector<double>& mu,
+                           int edges, double torque_scale);
 
 }  // namespace stablegrasp::grasp

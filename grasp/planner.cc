@@ -123,6 +123,15 @@ class Evaluator {
     return out;
   }
 
+  /// Each contact's friction coefficient (the problem's per-node one, or mu).
+  std::vector<double> Friction(const Nodes& nodes) const {
+    std::vector<double> out(static_cast<size_t>(n_), p_.mu);
+    if (!p_.node_mu.empty())
+      for (int i = 0; i < n_; ++i)
+        out[static_cast<size_t>(i)] = p_.node_mu[static_cast<size_t>(nodes[static_cast<size_t>(i)])];
+    return out;
+  }
+
  private:
   bool HandOk(const Nodes& nodes) const {
     const double lo2 = p_.hand.min_spacing * p_.hand.min_spacing;
@@ -155,10 +164,12 @@ class Evaluator {
   bool Closure(const Nodes& nodes) const {
     const core::Points3 pos = Gather(nodes, p_.nodes.positions);
     const core::Points3 nrm = Gather(nodes, p_.nodes.normals);
-    if (criterion_ == ClosureCriterion::kProjectedCones)
-      return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity, p_.mu, p_.cone_edges);
+    const std::vector<double> mu = Friction(nodes);
+    if (criterion_ == ClosureCriterion::kProjectedCones)  // the smallest cone for all (Eq. 2)
+      return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity,
+                                     *std::min_element(mu.begin(), mu.end()), p_.cone_edges);
     return TestForceClosure(
-               PrimitiveWrenches(pos, nrm, p_.center_of_mass, p_.mu, p_.cone_edges, torque_scale_))
+               PrimitiveWrenches(pos, nrm, p_.center_of_mass, mu, p_.cone_edges, torque_scale_))
         .force_closure;
   }
 
@@ -426,7 +437,10 @@ ContactQuality EvaluateContacts(const GraspProblem& problem, const std::vector<i
   }
   ContactQuality q;
   q.ssm = StaticStabilityMargin(uv, plane.Project(problem.center_of_mass));
-  q.hull = AnalyzeWrenchHull(PrimitiveWrenches(pos, nrm, problem.center_of_mass, problem.mu,
+  std::vector<double> mu(nodes.size(), problem.mu);
+  if (!problem.node_mu.empty())
+    for (size_t i = 0; i < nodes.size(); ++i) mu[i] = problem.node_mu[static_cast<size_t>(nodes[i])];
+  q.hull = AnalyzeWrenchHull(PrimitiveWrenches(pos, nrm, problem.center_of_mass, mu,
                                                problem.cone_edges, ResolveTorqueScale(problem)));
   q.force_closure = q.hull.force_closure && q.hull.epsilon >= min_epsilon;
   return q;
@@ -487,8 +501,9 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
   // Liu's check of the returned grasp: the 6-D wrench hull.
   const core::Points3 pos = eval.Gather(best.nodes, problem.nodes.positions);
   const core::Points3 nrm = eval.Gather(best.nodes, problem.nodes.normals);
-  result.hull = AnalyzeWrenchHull(PrimitiveWrenches(pos, nrm, problem.center_of_mass, problem.mu,
-                                                    problem.cone_edges, result.torque_scale));
+  result.hull = AnalyzeWrenchHull(PrimitiveWrenches(pos, nrm, problem.center_of_mass,
+                                                    eval.Friction(best.nodes), problem.cone_edges,
+                                                    result.torque_scale));
   result.force_closure =
       best.tier == 2 && result.hull.force_closure && result.hull.epsilon >= params.min_epsilon;
   std::ostringstream why;

@@ -28,6 +28,11 @@ void ValidateProblem(const GraspProblem& p) {
   ThrowInputErrorUnless(p.nodes.positions.allFinite() && p.nodes.normals.allFinite(),
                         "surface nodes contain NaN or infinite coordinates");
   ThrowInputErrorUnless(p.center_of_mass.allFinite(), "the centre of mass is not finite");
+  ThrowInputErrorUnless(p.node_mu.empty() || static_cast<int>(p.node_mu.size()) == p.nodes.size(),
+                        "per-node friction needs one value per node");
+  for (const double m : p.node_mu)
+    ThrowInputErrorUnless(std::isfinite(m) && m > 0 && m <= p.mu,
+                          "per-node friction must be in (0, mu], got " + str(m));
   ThrowInputErrorUnless(p.gravity.allFinite() && p.gravity.norm() > 0,
                         "the gravity direction must be non-zero");
   ThrowInputErrorUnless(

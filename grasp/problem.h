@@ -1,6 +1,8 @@
 #pragma once
 /// @file The grasp-planning problem: surface nodes, centre of mass, gravity, friction, hand.
 
+#include <vector>
+
 #include "core/types.h"
 
 namespace stablegrasp::grasp {
@@ -24,6 +26,9 @@ struct GraspProblem {
   Eigen::Vector3d center_of_mass{Eigen::Vector3d::Zero()};  ///< m, same frame as the nodes.
   Eigen::Vector3d gravity{0, 0, -1};  ///< Direction of gravity (normalised on use).
   double mu{0.5};                     ///< Coulomb friction coefficient, > 0.
+  /// Per node, the friction its cone keeps (a fragile footprint keeps less: grasp::Footprint);
+  /// empty means mu at every node. Each in (0, mu].
+  std::vector<double> node_mu;
   int fingers{3};                     ///< 3, 4 or 5.
   int cone_edges{8};                  ///< Edges of the linearised cones, >= 3.
   HandLimits hand;

@@ -16,6 +16,9 @@
 #include "datasets/mass_properties.h"
 #include "datasets/products.h"
 #include "datasets/raycaster.h"
+#include "grasp/depth_clearance.h"
+#include "grasp/footprint.h"
+#include "grasp/landing.h"
 #include "perception/cell_calibration.h"
 #include "pipeline/batch.h"
 #include "pipeline/calibration_io.h"
@@ -39,6 +42,7 @@ struct PlanningModel {
   Eigen::Vector3d center_of_mass_O{Eigen::Vector3d::Zero()};
   double mass{0};  ///< kg
   core::Points3 error_points;  ///< Vertices for pose errors.
+  grasp::Footprint footprint;  ///< Of the library's surface samples, object frame.
 };
 
 core::Pose Translation(const Eigen::Vector3d& t) {
@@ -78,6 +82,97 @@ struct ObjectContext {
   const TrueGraspScene* true_scene{nullptr};
 };
 
+constexpr int kMaxReplans = 3;
+/// m, the gap a fingertip's path keeps from other products in the final check.
+constexpr double kVerifyClearance = 0.001;
+
+struct GraspVerification {
+  std::vector<int> failing;  ///< Fingers that failed; empty when verified.
+  std::string reason;
+  json report;
+};
+
+/// What the planner did not use, for the chosen contacts: the fine sweep of each fingertip onto
+/// the scene it planned in (grasp::LandFingertips; accessibility's capsule rays only sample it),
+/// which must arrive at the contact on its own object first; and the paths against the measured
+/// depth (grasp::CheckDepthClearance), where matter that no model explains blocks them. The
+/// approach paths of two fingers must not cross (the planner's hand limits hold it already).
+GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model_free,
+                              const core::SurfaceNodes& contacts, const core::Points3& approach,
+                              const grasp::FingertipParams& fingertip) {
+  GraspVerification v;
+  constexpr double kLandingTolerance = 0.001;  // m, from the planned contact along the approach
+  grasp::LandingParams lp;
+  lp.radius = fingertip.radius;
+  lp.approach_distance = fingertip.approach_distance;
+  const auto landed = grasp::LandFingertips(ctx.access, contacts, approach, lp);
+  // The same with the fingertip grown by the clearance it keeps from other products (poses are
+  // estimates): its own object may now come a clearance early, nothing else may come first.
+  grasp::LandingParams wide = lp;
+  wide.radius += kVerifyClearance;
+  const auto grown = grasp::LandFingertips(ctx.access, contacts, approach, wide);
+  json sweep = json::array();
+  for (size_t i = 0; i < landed.size(); ++i) {
+    const grasp::FingertipLanding& f = landed[i];
+    const bool on_object = f.outcome == grasp::Landing::kTouched && f.geometry == geometry;
+    // A model-free product's box stays inside its visible points: the fingertip may pass the
+    // planned point onto it or miss it, but nothing else may come first.
+    const bool ok = model_free ? (on_object && f.shortfall <= kLandingTolerance) ||
+                                     f.outcome == grasp::Landing::kMissed
+                               : on_object && std::abs(f.shortfall) <= kLandingTolerance;
+    const grasp::FingertipLanding& g = grown[i];
+    // (The belt is where the plane says: belt_clearance keeps the fingertip off it.)
+    const bool clear = g.outcome == grasp::Landing::kMissed ||
+                       g.outcome == grasp::Landing::kBlockedByBelt ||
+                       (g.outcome == grasp::Landing::kTouched && g.geometry == geometry);
+    sweep.push_back({{"outcome", grasp::ToString(f.outcome)},
+                     {"shortfall_mm", 1e3 * f.shortfall},
+                     {"clearance_ok", clear}});
+    if (ok && clear) continue;
+    v.failing.push_back(static_cast<int>(i));
+    if (v.reason.empty())
+      v.reason = "finger " + std::to_string(i) +
+                 (f.outcome == grasp::Landing::kTouched && f.geometry != geometry
+                      ? " meets another product before its contact"
+                  : f.outcome == grasp::Landing::kBlockedByBelt ? " meets the belt or a rail"
+                  : f.outcome == grasp::Landing::kStartsInside  ? " starts inside a solid"
+                  : f.outcome == grasp::Landing::kPathBlocked   ? " has its path above blocked"
+                  : f.outcome == grasp::Landing::kMissed        ? " does not reach its contact"
+                  : !ok                                         ? " lands off its contact"
+                                                : " passes closer than " +
+                                                      std::to_string(static_cast<int>(
+                                                          std::lround(1e3 * kVerifyClearance))) +
+                                                      " mm to something else") +
+                 " (fine sweep)";
+  }
+  const grasp::DepthClearance depth = grasp::CheckDepthClearance(
+      ctx.view->depth, ctx.view->camera, ctx.X_CK, *ctx.access.scene, contacts, approach,
+      fingertip);
+  for (size_t i = 0; i < depth.blocked_samples.size(); ++i) {
+    if (depth.blocked_samples[i] == 0) continue;
+    if (std::find(v.failing.begin(), v.failing.end(), static_cast<int>(i)) == v.failing.end())
+      v.failing.push_back(static_cast<int>(i));
+    if (v.reason.empty())
+      v.reason = "finger " + std::to_string(i) + "'s path meets measured points no model " +
+                 "explains (" + std::to_string(depth.blocked_samples[i]) + " samples)";
+  }
+  for (Eigen::Index a = 0; a < contacts.positions.cols() && v.failing.empty(); ++a)
+    for (Eigen::Index b = a + 1; b < contacts.positions.cols(); ++b)
+      if (!grasp::ApproachPathsClear(contacts.positions.col(a), contacts.normals.col(a),
+                                     approach.col(a), contacts.positions.col(b),
+                                     contacts.normals.col(b), approach.col(b), fingertip)) {
+        v.failing = {static_cast<int>(a), static_cast<int>(b)};
+        v.reason = "the approach paths of fingers " + std::to_string(a) + " and " +
+                   std::to_string(b) + " cross";
+        break;
+      }
+  v.report = {{"sweep", sweep},
+              {"depth_blocked_samples", depth.blocked_samples},
+              {"depth_samples", depth.samples},
+              {"depth_pixels_rendered", depth.pixels_rendered}};
+  return v;
+}
+
 /// Plans, verifies and reports one object. `geometry` is its id in the access scene.
 json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
                  const perception::Cloud* cluster, int geometry, const std::string& figure_path,
@@ -95,11 +190,15 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   problem.hand.fingertip_radius = p.fingertip.radius;
   problem.hand.approach_distance = p.fingertip.approach_distance;
   core::SurfaceNodes nodes_C;
+  std::vector<double> node_mu;  // per node of nodes_C; empty: problem.mu everywhere
   if (r.found) {
     const registration::LibraryModel& m = ctx.library->model(r.model);
     const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
     nodes_C.positions = r.X_CO * m.samples.positions;
+    // Each node's cone kept against how far the normal its fingertip meets may turn under the
+    // pose's error (grasp::Footprint: wide on and near edges and ribs); full cones without.
     nodes_C.normals = r.X_CO.linear() * m.samples.normals;
+    if (p.footprint) node_mu = grasp::FootprintFriction(pm.footprint, problem.mu);
     problem.center_of_mass = r.X_CO * pm.center_of_mass_O;
     problem.mass = pm.mass;
     outcome.model = m.name;
@@ -113,6 +212,10 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     nodes_C.normals = cluster->normals.cols() == cluster->size()
                           ? cluster->normals
                           : perception::EstimateNormals(cluster->points, ctx.X_CK.translation());
+    if (p.footprint) {
+      const grasp::Footprint fp = grasp::ComputeFootprint(nodes_C);
+      node_mu = grasp::FootprintFriction(fp, problem.mu);
+    }
     const Eigen::Vector3d mean = cluster->points.rowwise().mean();
     problem.center_of_mass = {mean.x(), mean.y(),
                               ctx.access.belt_height + 0.5 * (mean.z() - ctx.access.belt_height)};
@@ -160,44 +263,61 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     outcome.time_ms = object.time_ms + Ms(start);
     return j;
   }
-  problem.nodes.positions = nodes_C.positions(Eigen::all, reachable);
-  problem.nodes.normals = nodes_C.normals(Eigen::all, reachable);
-  problem.approach = access.approach(Eigen::all, reachable);
-  const auto plan_start = Clock::now();
-  const grasp::PlanResult plan = grasp::PlanGrasp(problem, p.planner);
-  timings["plan"] = Ms(plan_start);
-
-  // Verified again: each chosen contact reachable (re-cast), no two approach paths crossing.
-  const auto verify_start = Clock::now();
-  const std::vector<int>& chosen = plan.best.nodes;
+  // Plan, then verify what the planner did not use; a contact that fails takes the nodes within
+  // a fingertip's width of it out, and the planner goes again (kMaxReplans times at most).
+  std::vector<int> usable = reachable;
+  grasp::PlanResult plan;
+  std::vector<int> chosen;
   core::SurfaceNodes contacts;
-  contacts.positions = problem.nodes.positions(Eigen::all, chosen);
-  contacts.normals = problem.nodes.normals(Eigen::all, chosen);
-  const core::Points3 approach = problem.approach(Eigen::all, chosen);
-  // The contacts' indices among all the posed object's nodes (before the accessibility filter).
-  std::vector<int> object_nodes;
-  for (const int c : chosen) object_nodes.push_back(reachable[static_cast<size_t>(c)]);
+  core::Points3 approach;
+  std::vector<int> object_nodes;  // the contacts' indices among all the posed object's nodes
   std::string verify_reason;
-  if (!chosen.empty()) {
-    const grasp::Accessibility again =
-        grasp::ComputeAccessibility(ctx.access, geometry, contacts, p.fingertip, outcome.model_free);
-    if (again.reachable() != static_cast<int>(chosen.size()))
-      verify_reason = "a contact failed the second accessibility check";
-    for (size_t a = 0; a < chosen.size() && verify_reason.empty(); ++a)
-      for (size_t b = a + 1; b < chosen.size(); ++b)
-        if (!grasp::ApproachPathsClear(contacts.positions.col(static_cast<Eigen::Index>(a)),
-                                       contacts.normals.col(static_cast<Eigen::Index>(a)),
-                                       approach.col(static_cast<Eigen::Index>(a)),
-                                       contacts.positions.col(static_cast<Eigen::Index>(b)),
-                                       contacts.normals.col(static_cast<Eigen::Index>(b)),
-                                       approach.col(static_cast<Eigen::Index>(b)),
-                                       p.fingertip)) {
-          verify_reason = "the approach paths of fingers " + std::to_string(a) + " and " +
-                          std::to_string(b) + " cross";
-          break;
-        }
+  json rejected = json::array();
+  double plan_ms = 0, verify_ms = 0;
+  json verification;
+  for (int attempt = 0;; ++attempt) {
+    problem.nodes.positions = nodes_C.positions(Eigen::all, usable);
+    problem.nodes.normals = nodes_C.normals(Eigen::all, usable);
+    problem.approach = access.approach(Eigen::all, usable);
+    problem.node_mu.clear();
+    for (const int i : usable)
+      if (!node_mu.empty()) problem.node_mu.push_back(node_mu[static_cast<size_t>(i)]);
+    const auto plan_start = Clock::now();
+    plan = grasp::PlanGrasp(problem, p.planner);
+    plan_ms += Ms(plan_start);
+    chosen = plan.best.nodes;
+    contacts.positions = problem.nodes.positions(Eigen::all, chosen);
+    contacts.normals = problem.nodes.normals(Eigen::all, chosen);
+    approach = problem.approach(Eigen::all, chosen);
+    object_nodes.clear();
+    for (const int c : chosen) object_nodes.push_back(usable[static_cast<size_t>(c)]);
+    verify_reason.clear();
+    if (!plan.force_closure || chosen.empty()) break;
+    const auto verify_start = Clock::now();
+    const GraspVerification v =
+        VerifyGrasp(ctx, geometry, outcome.model_free, contacts, approach, p.fingertip);
+    verify_ms += Ms(verify_start);
+    verification = v.report;
+    if (v.failing.empty()) break;
+    verify_reason = v.reason;
+    rejected.push_back(v.reason);
+    if (attempt == kMaxReplans) break;
+    std::vector<int> keep;
+    for (const int i : usable) {
+      bool near = false;
+      for (const int f : v.failing)
+        near = near || (nodes_C.positions.col(i) - contacts.positions.col(f)).norm() <
+                           2 * p.fingertip.radius;
+      if (!near) keep.push_back(i);
+    }
+    usable = std::move(keep);
+    if (static_cast<int>(usable.size()) < p.fingers) break;
   }
-  timings["verify"] = Ms(verify_start);
+  verification["replans"] = rejected.size() - (verify_reason.empty() ? 0 : 1);
+  verification["rejected"] = rejected;
+  j["grasp_verification"] = verification;
+  timings["plan"] = plan_ms;
+  timings["verify"] = verify_ms;
   json g = GraspToJson(problem, plan, p.planner);
   g["frame"] = "C";
   g["object_nodes"] = object_nodes;
@@ -211,6 +331,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   // Quality with the full friction coefficient (closure at the planning one implies it).
   grasp::GraspProblem full_friction = problem;
   full_friction.mu = p.mu;
+  full_friction.node_mu.clear();  // the nominal friction, as reported
   const grasp::ContactQuality quality =
       chosen.empty() ? grasp::ContactQuality{}
                      : grasp::EvaluateContacts(full_friction, chosen, p.planner.min_epsilon);
@@ -320,6 +441,8 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
     planning[i].center_of_mass_O = models.prepared[i].center_of_mass;
     planning[i].mass = p.density * std::abs(datasets::ComputeMassProperties(mesh).volume);
     planning[i].error_points = PoseErrorPoints(mesh);
+    if (p.footprint)
+      planning[i].footprint = grasp::ComputeFootprint(library.model(static_cast<int>(i)).samples);
   }
   std::map<int, TrueModel> true_models;  // for the evaluation at the truth
   for (size_t i = 0; i < models.prepared.size(); ++i)

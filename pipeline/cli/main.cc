@@ -442,7 +442,7 @@ int main(int argc, char** argv) {
 
   // run / demo
   sg::pipeline::RunParams run_params;
-  bool run_no_figures = false, run_no_cache = false;
+  bool run_no_figures = false, run_no_cache = false, run_no_footprint = false;
   auto add_run_options = [&](CLI::App* cmd) {
     cmd->add_option("--calibration", run_params.calibration,
                     "calibration.json [default: computed from each scene's tag image]");
@@ -463,6 +463,9 @@ int main(int argc, char** argv) {
                     "m, free path a fingertip needs beyond its contact")
         ->capture_default_str();
     cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
+    cmd->add_flag("--no-footprint", run_no_footprint,
+                  "Plan on the surface samples' own normals with full cones, not on each "
+                  "fingertip's footprint (for comparison)");
     cmd->add_option("--cache-dir", run_params.localize.cache_dir, "Model-library cache")
         ->capture_default_str();
     cmd->add_flag("--no-cache", run_no_cache, "Build the model library without the cache");
@@ -632,6 +635,7 @@ int main(int argc, char** argv) {
     }
     if (run->parsed() || demo->parsed()) {
       run_params.figures = !run_no_figures;
+      run_params.footprint = !run_no_footprint;
       if (run_no_cache) run_params.localize.cache_dir.clear();
       if (demo->parsed()) {
         namespace fs = std::filesystem;

@@ -2,8 +2,11 @@
 // one side, an L bracket's inside corner, and the approach-path test between two fingers.
 
 #include "grasp/accessibility.h"
+#include "grasp/landing.h"
 
 #include <gtest/gtest.h>
+
+#include <iostream>
 
 #include "datasets/products.h"
 #include "datasets/surface_nodes.h"
@@ -22,6 +25,47 @@ core::SurfaceNodes Posed(const core::SurfaceNodes& nodes, const core::Pose& X) {
   out.positions = X * nodes.positions;
   out.normals = X.linear() * nodes.normals;
   return out;
+}
+
+// The fine sweep of grasp::LandFingertips is the reference: a fingertip that accessibility lets in
+// must arrive at its contact, touching its own object first (all but a few sampled between rays). A cube with neighbours touching it:
+// a cylinder against its +x face (a crevice on each side of the line of contact), a lower box
+// against its -y face.
+TEST(Accessibility, ReachableNodesLandOnTheirObjectFirst) {
+  const double s = 0.04;
+  datasets::Raycaster scene;
+  AccessScene access{&scene, {}, 0.0};
+  access.belt_geometries.push_back(
+      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  scene.Add(datasets::MakeCylinder(0.015, 0.05, 96), At(s / 2 + 0.015, 0.004, 0.025));
+  scene.Add(datasets::MakeBox({0.03, 0.02, 0.02}), At(0.01, -s / 2 - 0.01, 0.01));
+  scene.Commit();
+  datasets::NodeParams np;
+  np.spacing = 0.002;
+  const core::SurfaceNodes nodes =
+      Posed(datasets::SampleSurfaceNodes(datasets::MakeBox({s, s, s}), np), At(0, 0, s / 2));
+  const Accessibility a = ComputeAccessibility(access, object, nodes);
+  const std::vector<int> reachable = a.ReachableNodes();
+  ASSERT_GT(reachable.size(), 500u);
+  core::SurfaceNodes chosen;
+  chosen.positions = nodes.positions(Eigen::all, reachable);
+  chosen.normals = nodes.normals(Eigen::all, reachable);
+  const auto landed = LandFingertips(access, chosen, a.approach(Eigen::all, reachable));
+  int wrong = 0;
+  for (size_t k = 0; k < landed.size(); ++k) {
+    const bool ok = landed[k].outcome == Landing::kTouched && landed[k].geometry == object &&
+                    std::abs(landed[k].shortfall) < 1e-4;
+    if (!ok && ++wrong <= 3)
+      std::cout << "node " << chosen.positions.col(static_cast<Eigen::Index>(k)).transpose()
+                    << " normal " << chosen.normals.col(static_cast<Eigen::Index>(k)).transpose()
+                    << ": " << ToString(landed[k].outcome) << " geometry " << landed[k].geometry
+                    << " shortfall " << landed[k].shortfall << "\n";
+  }
+  // The rays sample: a box edge running along the approach can pass between them (2 of 820 nodes
+  // here; 4 without the rays from the fingertip's centre). The planner's chosen contacts are
+  // checked by the sweep itself.
+  EXPECT_LE(wrong, 3) << "of " << landed.size();
 }
 
 // A 40 mm cube on the belt (z = 0) and a second cube 6 mm away on its +x side: closer than a
