@@ -14,7 +14,7 @@ bool DepthClearance::clear() const { return first_blocked() < 0; }
 
 int DepthClearance::first_blocked() const {
   for (size_t i = 0; i < blocked_samples.size(); ++i)
-    if (blocked_samples[i] > 0) return static_cast<int>(i);
+    if (blocked_samples[i] >= min_samples) return static_cast<int>(i);
   return -1;
 }
 
@@ -63,9 +63,11 @@ DepthClearance CheckDepthClearance(const core::DepthImage& depth,
   core::ThrowInputErrorUnless(free_path.cols() == contacts_C.positions.cols(),
                               "depth clearance: contacts and approaches differ in number");
   core::ThrowInputErrorUnless(p.tolerance > 0 && p.step > 0 && p.min_pixels >= 1 &&
-                                  p.min_pixels <= 9,
-                              "depth clearance: tolerance and step > 0, min_pixels in 1..9");
+                                  p.min_pixels <= 9 && p.min_samples >= 1,
+                              "depth clearance: tolerance and step > 0, min_pixels in 1..9, "
+                              "min_samples >= 1");
   DepthClearance out;
+  out.min_samples = p.min_samples;
   out.blocked_samples.assign(static_cast<size_t>(contacts_C.positions.cols()), 0);
   RenderedPixels rendered(model_scene, camera, X_CK);
   const core::Pose X_KC = X_CK.inverse();

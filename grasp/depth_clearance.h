@@ -24,14 +24,19 @@ struct DepthClearanceParams {
   /// A sample counts only when at least this many of the 3 x 3 pixels around its projection are
   /// unexplained: a silhouette a pixel off, or a flying pixel at a depth edge, is not an obstacle.
   int min_pixels{6};
+  /// A finger is blocked when at least this many of its path's samples are (a few stray samples
+  /// where a neighbour's model sits a millimetre off its measured surface are not an obstacle;
+  /// an obstacle the fingertip meets gives tens).
+  int min_samples{8};
 };
 
 struct DepthClearance {
   std::vector<int> blocked_samples;  ///< Per finger, path samples inside unexplained matter.
+  int min_samples{1};                ///< As checked with: a finger with this many is blocked.
   int samples{0};                    ///< Path samples tested, all fingers.
   int pixels_rendered{0};            ///< Model-scene pixels cast for the test.
   bool clear() const;
-  int first_blocked() const;  ///< The first finger with a blocked sample; -1 when clear.
+  int first_blocked() const;  ///< The first finger with min_samples blocked; -1 when clear.
 };
 
 /// Samples each fingertip's path, the capsule from its centre at the contact (contact + radius *

@@ -99,7 +99,9 @@ struct GraspVerification {
 /// approach paths of two fingers must not cross (the planner's hand limits hold it already).
 GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model_free,
                               const core::SurfaceNodes& contacts, const core::Points3& approach,
-                              const grasp::FingertipParams& fingertip) {
+                              const grasp::FingertipParams& fingertip,
+                              const grasp::GraspProblem& problem, double torque_scale,
+                              double min_epsilon) {
   GraspVerification v;
   constexpr double kLandingTolerance = 0.001;  // m, from the planned contact along the approach
   grasp::LandingParams lp;
@@ -145,11 +147,40 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
                                                       " mm to something else") +
                  " (fine sweep)";
   }
+  // Where the fingertips land on the planned scene, the grasp must still close: a sample on an
+  // edge meets the mean of the faces' normals there, not its own (a model's landing only: a
+  // model-free product's box is not its surface).
+  double closure_epsilon = -1;
+  if (v.failing.empty() && !model_free) {
+    grasp::GraspProblem at = problem;
+    at.nodes.positions.resize(3, contacts.positions.cols());
+    at.nodes.normals.resize(3, contacts.positions.cols());
+    std::vector<int> all;
+    int turned = 0;
+    double most = -1;
+    for (size_t i = 0; i < landed.size(); ++i) {
+      at.nodes.positions.col(static_cast<Eigen::Index>(i)) = landed[i].contact;
+      at.nodes.normals.col(static_cast<Eigen::Index>(i)) = landed[i].normal;
+      all.push_back(static_cast<int>(i));
+      const double turn = 1 - landed[i].normal.dot(contacts.normals.col(static_cast<Eigen::Index>(i)));
+      if (turn > most) most = turn, turned = static_cast<int>(i);
+    }
+    at.approach.resize(3, 0);
+    at.node_mu.clear();
+    at.torque_scale = torque_scale;
+    const grasp::ContactQuality q = grasp::EvaluateContacts(at, all, min_epsilon);
+    closure_epsilon = q.hull.epsilon;
+    if (!q.force_closure) {
+      v.failing.push_back(turned);  // the contact whose normal turned most
+      v.reason = "not force closed where the fingertips land on the planned scene (finger " +
+                 std::to_string(turned) + "'s normal turns most)";
+    }
+  }
   const grasp::DepthClearance depth = grasp::CheckDepthClearance(
       ctx.view->depth, ctx.view->camera, ctx.X_CK, *ctx.access.scene, contacts, approach,
       fingertip);
   for (size_t i = 0; i < depth.blocked_samples.size(); ++i) {
-    if (depth.blocked_samples[i] == 0) continue;
+    if (depth.blocked_samples[i] < depth.min_samples) continue;
     if (std::find(v.failing.begin(), v.failing.end(), static_cast<int>(i)) == v.failing.end())
       v.failing.push_back(static_cast<int>(i));
     if (v.reason.empty())
@@ -167,6 +198,7 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
         break;
       }
   v.report = {{"sweep", sweep},
+              {"epsilon_landed", closure_epsilon >= 0 ? json(closure_epsilon) : json(nullptr)},
               {"depth_blocked_samples", depth.blocked_samples},
               {"depth_samples", depth.samples},
               {"depth_pixels_rendered", depth.pixels_rendered}};
@@ -295,7 +327,8 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     if (!plan.force_closure || chosen.empty()) break;
     const auto verify_start = Clock::now();
     const GraspVerification v =
-        VerifyGrasp(ctx, geometry, outcome.model_free, contacts, approach, p.fingertip);
+        VerifyGrasp(ctx, geometry, outcome.model_free, contacts, approach, p.fingertip, problem,
+                    plan.torque_scale, p.planner.min_epsilon);
     verify_ms += Ms(verify_start);
     verification = v.report;
     if (v.failing.empty()) break;

@@ -8,10 +8,14 @@
 #include <fstream>
 #include <numbers>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
+#include "datasets/raycaster.h"
+#include "datasets/products.h"
 #include "datasets/scene.h"
+#include "grasp/landing.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp {
@@ -185,6 +189,108 @@ TEST_F(RunCli, GraspsFromAShiftedCalibrationDoNotHoldAtTheTruth) {
     EXPECT_EQ(ev["accessible_at_truth"], summary["accessible_at_truth"]) << out;
     EXPECT_EQ(ev["failures"].size(), 0u);
   }
+}
+
+/// The contacts of an object's grasp (cell frame) and their free paths (minus "approach").
+void GraspContacts(const json& o, core::SurfaceNodes& contacts, core::Points3& free_path) {
+  const json& c = o["contacts"]["C"];
+  contacts.positions.resize(3, static_cast<Eigen::Index>(c.size()));
+  contacts.normals.resize(3, static_cast<Eigen::Index>(c.size()));
+  free_path.resize(3, static_cast<Eigen::Index>(c.size()));
+  for (size_t k = 0; k < c.size(); ++k) {
+    contacts.positions.col(static_cast<Eigen::Index>(k)) = Vec(c[k]["position"]);
+    contacts.normals.col(static_cast<Eigen::Index>(k)) = Vec(c[k]["normal"]);
+    free_path.col(static_cast<Eigen::Index>(k)) = -Vec(c[k]["approach"]);
+  }
+}
+
+/// Fingers of a grasp whose path meets `obstacle` alone (touches it, or starts inside it).
+int FingersMeeting(const datasets::Raycaster& obstacle, const json& o) {
+  core::SurfaceNodes contacts;
+  core::Points3 free_path;
+  GraspContacts(o, contacts, free_path);
+  grasp::AccessScene scene{&obstacle, {}, -1.0};
+  int n = 0;
+  for (const auto& f : grasp::LandFingertips(scene, contacts, free_path))
+    n += f.outcome == grasp::Landing::kMissed ? 0 : 1;
+  return n;
+}
+
+// Something no model knows, on a finger's path: a post standing on the belt against the product
+// where the first grasp of a clean run sends a fingertip in, put into the scan's depth image only
+// (the run's models and the ground truth know nothing of it). No grasp the run then accepts may
+// send a finger into it; the clean run's grasp does (the oracle can fail); the final check
+// against the depth is what turns the planner's first choices down.
+TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
+  testing::TempDir d;
+  fs::create_directories(d.File("scene"));
+  fs::copy(dir_->File("ds/test/000000"), d.File("scene/000000"), fs::copy_options::recursive);
+  const std::string scene = d.File("scene/000000"), models = dir_->File("ds/models");
+  const auto clean = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
+                                     " --models " + models + " --out " + d.File("clean"));
+  ASSERT_EQ(clean.code, 0) << clean.out;
+  const json c = Json(d.File("clean/scenes/000000_000000.json"));
+  const json* first = nullptr;
+  for (const json& o : c["objects"])
+    if (o.value("grasped", false)) {
+      first = &o;
+      break;
+    }
+  ASSERT_NE(first, nullptr);
+  // The post: 10 mm along the finger's path, 14 mm across, from the belt to 8 mm above the
+  // contact, its near face 1 mm out from the contact.
+  const Eigen::Vector3d p = Vec((*first)["contacts"]["C"][0]["position"]);
+  const Eigen::Vector3d out = -Vec((*first)["contacts"]["C"][0]["approach"]);
+  Eigen::Vector3d along(out.x(), out.y(), 0);
+  ASSERT_GT(along.norm(), 0.3) << "the first finger comes in from above";
+  along.normalize();
+  const double height = p.z() + 0.008;
+  core::Pose X_CP = core::Pose::Identity();
+  X_CP.linear() = Eigen::AngleAxisd(std::atan2(along.y(), along.x()), Eigen::Vector3d::UnitZ())
+                      .toRotationMatrix();
+  X_CP.translation() = p + 0.006 * along;
+  X_CP.translation().z() = height / 2;
+  datasets::Raycaster post;
+  post.Add(datasets::MakeBox({0.010, 0.014, height}), X_CP);
+  post.Commit();
+  ASSERT_GE(FingersMeeting(post, *first), 1) << "the oracle must fail the clean grasp";
+  // Into the depth image: nearer of the scan and the post.
+  const datasets::SceneView view = datasets::ReadBopScene(scene, 0);
+  const auto X_CK = datasets::ReadTrueCameraPose(scene);
+  ASSERT_TRUE(X_CK.has_value());
+  const datasets::RenderedView seen = datasets::RenderView(post, view.camera, *X_CK);
+  const std::string png = scene + "/depth/000000.png";
+  cv::Mat depth = cv::imread(png, cv::IMREAD_ANYDEPTH);
+  ASSERT_EQ(depth.type(), CV_16U);
+  int painted = 0;
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = seen.depth.at(x, y);
+      if (!(z > 0)) continue;
+      const auto units = static_cast<uint16_t>(std::lround(1e3 * z / view.depth_scale));
+      uint16_t& v = depth.at<uint16_t>(y, x);
+      if (v == 0 || units < v) v = units, ++painted;
+    }
+  ASSERT_GT(painted, 50);
+  ASSERT_TRUE(cv::imwrite(png, depth));
+  const auto with = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
+                                    " --models " + models + " --out " + d.File("with"));
+  ASSERT_NE(with.code, 3) << with.out;
+  const json w = Json(d.File("with/scenes/000000_000000.json"));
+  ASSERT_TRUE(w["ok"].get<bool>()) << w.dump();
+  int accepted = 0, depth_rejections = 0;
+  for (const json& o : w["objects"]) {
+    if (o.contains("grasp_verification"))
+      for (const json& r : o["grasp_verification"]["rejected"])
+        depth_rejections += r.get<std::string>().find("no model explains") != std::string::npos;
+    if (!o.value("grasped", false)) continue;
+    ++accepted;
+    EXPECT_EQ(FingersMeeting(post, o), 0) << o["grasp_verification"].dump();
+  }
+  EXPECT_GE(accepted, 2) << with.out;
+  // Touching its product, the post is in that product's cluster, not a model-free box of its
+  // own: the scene the planner sees does not have it, the measured depth does.
+  EXPECT_GE(depth_rejections, 1);
 }
 
 TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
