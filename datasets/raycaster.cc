@@ -55,7 +55,7 @@ int Raycaster::Add(const core::TriangleMesh& mesh, const core::Pose& X_CO) {
 void Raycaster::Commit() { rtcCommitScene(impl_->scene); }
 
 void Raycaster::Cast(const Eigen::Matrix3Xf& o, const Eigen::Matrix3Xf& d,
-                     std::vector<RayHit>& hits, float tnear) const {
+                     std::vector<RayHit>& hits, float tnear, float tfar) const {
   const auto n = static_cast<size_t>(o.cols());
   hits.assign(n, RayHit{});
   RTCIntersectContext context;
@@ -71,7 +71,7 @@ void Raycaster::Cast(const Eigen::Matrix3Xf& o, const Eigen::Matrix3Xf& d,
       rh.ray.org_x = o(0, c), rh.ray.org_y = o(1, c), rh.ray.org_z = o(2, c);
       rh.ray.dir_x = d(0, c), rh.ray.dir_y = d(1, c), rh.ray.dir_z = d(2, c);
       rh.ray.tnear = tnear;
-      rh.ray.tfar = std::numeric_limits<float>::infinity();
+      rh.ray.tfar = tfar;
       rh.ray.mask = 0xFFFFFFFFu;  // this Embree build has ray masks: mask 0 would hit nothing
       rh.ray.time = 0;
       rh.ray.flags = 0;

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -36,9 +37,11 @@ class Raycaster {
   /// Builds the acceleration structure; call after the last Add and before casting.
   void Commit();
 
-  /// Casts rays (cell frame), `tnear` off the origin. `hits` is resized to `origins.cols()`.
+  /// Casts rays (cell frame) from `tnear` to `tfar` along them (a short tfar ends Embree's
+  /// traversal early). `hits` is resized to `origins.cols()`.
   void Cast(const Eigen::Matrix3Xf& origins, const Eigen::Matrix3Xf& directions,
-            std::vector<RayHit>& hits, float tnear = 0.0f) const;
+            std::vector<RayHit>& hits, float tnear = 0.0f,
+            float tfar = std::numeric_limits<float>::infinity()) const;
 
   /// Casts 16 rays sharing one origin as a SIMD packet (4 x 4 pixel tiles are coherent);
   /// `count` <= 16 of them are valid.

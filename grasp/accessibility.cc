@@ -52,12 +52,11 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
   // contact along the normal): the one across the approach direction through the centre (radius
   // r) and one half a radius behind it (radius 0.87 r). Rings rather than a cylinder from the
   // contact's level: a textured surface (knurls, ribs) would hide its own rim.
-  // Then the fingertip at the contact itself: rays from its centre towards the contact and 45
-  // degrees off it, reaching a radius plus the clearance; another product or the belt within that
-  // overlaps the fingertip (a contact in the crevice between two touching products). Its own
-  // object is met there by design and does not count.
+  // Then, for the nodes still free, the fingertip at the contact itself (below): another product
+  // within its radius plus the clearance overlaps it (a contact in the crevice between two
+  // touching products). Its own object is met there by design and does not count.
   const int capsule_rays = 1 + 2 * p.rim_rays;
-  const int per_node = capsule_rays + 1 + p.rim_rays;
+  const int per_node = capsule_rays;
   const Eigen::Index rays = static_cast<Eigen::Index>(which.size()) * per_node;
   Eigen::Matrix3Xf origins(3, rays), directions(3, rays);
   constexpr double kOffSurface = 2e-4;  // m, the axis ray starts this far off the contact
@@ -82,14 +81,6 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
           (centre - 0.5 * p.radius * d + lower_radius * side).cast<float>();
     }
     directions.middleCols(first, capsule_rays).colwise() = d.cast<float>();
-    const Eigen::Index overlap = first + capsule_rays;
-    origins.middleCols(overlap, 1 + p.rim_rays).colwise() = centre.cast<float>();
-    directions.col(overlap) = (-d).cast<float>();
-    for (int k = 0; k < p.rim_rays; ++k) {
-      const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
-      directions.col(overlap + 1 + k) =
-          (std::sqrt(0.5) * (cs.x() * u + cs.y() * v - d)).cast<float>();
-    }
   }
   // One batch, cut into contiguous chunks cast in parallel (Embree queries are thread-safe; the
   // result does not depend on the number of threads).
@@ -116,7 +107,6 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
   const float axis_reach = static_cast<float>(p.radius + p.approach_distance);
   const float rim_reach = static_cast<float>(p.approach_distance);
   const float lower_reach = static_cast<float>(0.5 * p.radius + p.approach_distance);
-  const float overlap_reach = static_cast<float>(p.radius + p.neighbour_clearance);
   std::vector<Access> out(which.size(), Access::kReachable);
   for (size_t c = 0; c < which.size(); ++c) {
     bool belt = false, neighbour = false, self = false;
@@ -124,16 +114,10 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
       const size_t ray = c * static_cast<size_t>(per_node) + static_cast<size_t>(k);
       const datasets::RayHit& h = hits[ray];
       if (h.geometry < 0 || (object_is_proxy && h.geometry == object)) continue;
-      if (k >= capsule_rays) {  // the fingertip at its contact: other geometry only
-        if (h.geometry == object || h.distance > overlap_reach) continue;
-      }
       // A ray that leaves a solid (its first hit faces along it: meshes are outward) started
       // inside it: blocked however far the exit is.
       const bool from_inside = h.normal.dot(directions.col(static_cast<Eigen::Index>(ray))) > 0;
-      const float reach = k == 0              ? axis_reach
-                          : k <= p.rim_rays      ? rim_reach
-                          : k < capsule_rays     ? lower_reach
-                                                 : overlap_reach;
+      const float reach = k == 0 ? axis_reach : k <= p.rim_rays ? rim_reach : lower_reach;
       if (h.distance > reach && !from_inside) continue;
       if (h.geometry == object)
         self = true;
@@ -148,6 +132,39 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
              : self      ? Access::kBlockedBySelf
                          : Access::kReachable;
   }
+  // The fingertip at the contact, for the nodes still free: 1 + rim_rays short rays (Embree stops
+  // at radius + clearance) from its centre, towards the contact and 45 degrees off it.
+  std::vector<size_t> free;
+  for (size_t c = 0; c < which.size(); ++c)
+    if (out[c] == Access::kReachable) free.push_back(c);
+  const int overlap_rays = 1 + p.rim_rays;
+  Eigen::Matrix3Xf o2(3, static_cast<Eigen::Index>(free.size()) * overlap_rays);
+  Eigen::Matrix3Xf d2(3, o2.cols());
+  for (size_t f = 0; f < free.size(); ++f) {
+    const size_t c = free[f];
+    const Eigen::Vector3d d = approach.col(static_cast<Eigen::Index>(c));
+    const Eigen::Vector3d centre =
+        nodes.positions.col(which[c]) + p.radius * nodes.normals.col(which[c]);
+    const Eigen::Vector3d u = TangentOf(d), v = d.cross(u);
+    const Eigen::Index first = static_cast<Eigen::Index>(f) * overlap_rays;
+    o2.middleCols(first, overlap_rays).colwise() = centre.cast<float>();
+    d2.col(first) = (-d).cast<float>();
+    for (int k = 0; k < p.rim_rays; ++k) {
+      const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
+      d2.col(first + 1 + k) = (std::sqrt(0.5) * (cs.x() * u + cs.y() * v - d)).cast<float>();
+    }
+  }
+  std::vector<datasets::RayHit> near;
+  scene.scene->Cast(o2, d2, near, 0.0f, static_cast<float>(p.radius + p.neighbour_clearance));
+  for (size_t f = 0; f < free.size(); ++f)
+    for (int k = 0; k < overlap_rays; ++k) {
+      const datasets::RayHit& h = near[f * static_cast<size_t>(overlap_rays) + static_cast<size_t>(k)];
+      if (h.geometry < 0 || h.geometry == object) continue;
+      const bool belt = std::find(scene.belt_geometries.begin(), scene.belt_geometries.end(),
+                                  h.geometry) != scene.belt_geometries.end();
+      out[free[f]] = belt ? Access::kBlockedByBelt : Access::kBlockedByNeighbour;
+      break;
+    }
   return out;
 }
 
