@@ -24,21 +24,16 @@ Eigen::Matrix3Xd FrictionConeEdges(const Eigen::Vector3d& outward_normal, double
   return cone;
 }
 
-Wrenches PrimitiveWrenches(const core::Points3& positions, const core::Points3& outward_normals,
-                           const Eigen::Vector3d& com, double mu, int edges, double torque_scale) {
-  return PrimitiveWrenches(positions, outward_normals, com,
-                           std::vector<double>(static_cast<size_t>(positions.cols()), mu), edges,
-                           torque_scale);
-}
+namespace {
 
-Wrenches PrimitiveWrenches(const core::Points3& positions, const core::Points3& outward_normals,
-                           const Eigen::Vector3d& com, const std::vector<double>& mu, int edges,
-                           double torque_scale) {
+/// The primitive wrenches with contact i's friction mu_of(i).
+template <typename MuOf>
+Wrenches Primitive(const core::Points3& positions, const core::Points3& outward_normals,
+                   const Eigen::Vector3d& com, MuOf mu_of, int edges, double torque_scale) {
   const auto n = positions.cols();
   Wrenches w(6, n * edges);
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Matrix3Xd cone =
-        FrictionConeEdges(outward_normals.col(i), mu[static_cast<size_t>(i)], edges);
+    const Eigen::Matrix3Xd cone = FrictionConeEdges(outward_normals.col(i), mu_of(i), edges);
     const Eigen::Vector3d r = torque_scale * (positions.col(i) - com);
     for (int j = 0; j < edges; ++j) {
       w.block<3, 1>(0, i * edges + j) = cone.col(j);
@@ -46,6 +41,22 @@ Wrenches PrimitiveWrenches(const core::Points3& positions, const core::Points3& 
     }
   }
   return w;
+}
+
+}  // namespace
+
+Wrenches PrimitiveWrenches(const core::Points3& positions, const core::Points3& outward_normals,
+                           const Eigen::Vector3d& com, double mu, int edges, double torque_scale) {
+  return Primitive(positions, outward_normals, com, [mu](Eigen::Index) { return mu; }, edges,
+                   torque_scale);
+}
+
+Wrenches PrimitiveWrenches(const core::Points3& positions, const core::Points3& outward_normals,
+                           const Eigen::Vector3d& com, const std::vector<double>& mu, int edges,
+                           double torque_scale) {
+  return Primitive(positions, outward_normals, com,
+                   [&mu](Eigen::Index i) { return mu[static_cast<size_t>(i)]; }, edges,
+                   torque_scale);
 }
 
 }  // namespace stablegrasp::grasp

@@ -164,6 +164,14 @@ class Evaluator {
   bool Closure(const Nodes& nodes) const {
     const core::Points3 pos = Gather(nodes, p_.nodes.positions);
     const core::Points3 nrm = Gather(nodes, p_.nodes.normals);
+    if (p_.node_mu.empty()) {
+      if (criterion_ == ClosureCriterion::kProjectedCones)
+        return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity, p_.mu,
+                                       p_.cone_edges);
+      return TestForceClosure(PrimitiveWrenches(pos, nrm, p_.center_of_mass, p_.mu,
+                                                p_.cone_edges, torque_scale_))
+          .force_closure;
+    }
     const std::vector<double> mu = Friction(nodes);
     if (criterion_ == ClosureCriterion::kProjectedCones)  // the smallest cone for all (Eq. 2)
       return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity,

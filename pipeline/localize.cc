@@ -1,6 +1,7 @@
 #include "pipeline/localize.h"
 
 #include <algorithm>
+#include <tuple>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -412,22 +413,36 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
         throw core::InputError("malformed result '" + result.string() + "': " + e.what());
       }
     }
-    for (const auto& gt : truth) {
+    // One estimate per true object and one true object per estimate: the pairs within half the
+    // true object's diameter, nearest first (two true objects never share an estimate).
+    std::vector<double> diameters(truth.size(), 0);
+    std::vector<core::Points3> error_points(truth.size());
+    std::vector<std::tuple<double, size_t, size_t>> pairs;
+    for (size_t g = 0; g < truth.size(); ++g) {
+      const auto it = models.find(truth[g].obj_id);
+      if (it == models.end()) continue;
+      error_points[g] = PoseErrorPoints(it->second.mesh);
+      const core::Points3& pts = error_points[g];
+      for (Eigen::Index i = 0; i < pts.cols(); ++i)
+        diameters[g] = std::max(diameters[g], (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
+      for (size_t e = 0; e < estimates.size(); ++e) {
+        const double d = (estimates[e].second.translation() - truth[g].X_KO.translation()).norm();
+        if (d < 0.5 * diameters[g]) pairs.emplace_back(d, g, e);
+      }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    std::vector<int> match(truth.size(), -1);
+    std::vector<bool> taken(estimates.size(), false);
+    for (const auto& [d, g, e] : pairs)
+      if (match[g] < 0 && !taken[e]) match[g] = static_cast<int>(e), taken[e] = true;
+    for (size_t g = 0; g < truth.size(); ++g) {
+      const datasets::GroundTruth& gt = truth[g];
       ev.objects++;
       const auto it = models.find(gt.obj_id);
       if (it == models.end()) continue;
-      const core::TriangleMesh& mesh = it->second.mesh;
-      const core::Points3 pts = PoseErrorPoints(mesh);
-      double diameter = 0;
-      for (Eigen::Index i = 0; i < pts.cols(); ++i)
-        diameter = std::max(diameter, (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
-      // The estimate nearest to the object (by position), if within half a diameter.
-      int best = -1;
-      double best_d = 0.5 * diameter;
-      for (size_t e = 0; e < estimates.size(); ++e) {
-        const double d = (estimates[e].second.translation() - gt.X_KO.translation()).norm();
-        if (d < best_d) best_d = d, best = static_cast<int>(e);
-      }
+      const core::Points3& pts = error_points[g];
+      const double diameter = diameters[g];
+      const int best = match[g];
       json record = {{"image", image.name()},
                      {"obj_id", gt.obj_id},
                      {"estimated_obj_id",

@@ -144,7 +144,7 @@ struct Hash {
 };
 
 constexpr uint32_t kCacheMagic = 0x53474c42;  // "SGLB"
-constexpr uint32_t kCacheVersion = 2;  // 2: FPFH features
+constexpr uint32_t kCacheVersion = 3;  // 2: FPFH features; 3: the key in the file
 constexpr double kGridDistance = 0.006;  // m, the farthest query (point removal, 1.5 x 4 mm)
 
 }  // namespace
@@ -213,9 +213,12 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     cache_file_ = (std::filesystem::path(cache_dir) / name).string();
     std::ifstream in(cache_file_, std::ios::binary);
     uint32_t magic = 0, version = 0;
-    uint64_t count = 0;
-    bool ok = in && Get(in, magic) && Get(in, version) && Get(in, count) &&
-              magic == kCacheMagic && version == kCacheVersion && count == models_.size();
+    uint64_t stored_key = 0, count = 0;
+    // The key is in the file as well as its name: a file copied or renamed from another
+    // library (other models, other parameters) is not this one's.
+    bool ok = in && Get(in, magic) && Get(in, version) && Get(in, stored_key) && Get(in, count) &&
+              magic == kCacheMagic && version == kCacheVersion && stored_key == key.h &&
+              count == models_.size();
     for (size_t i = 0; ok && i < models_.size(); ++i)
       ok = GetMatrix(in, models_[i].samples.positions) &&
            GetMatrix(in, models_[i].samples.normals) &&
@@ -243,7 +246,8 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
   const std::string partial = cache_file_ + "." + std::to_string(getpid()) + ".partial";
   {
     std::ofstream out(partial, std::ios::binary);
-    Put(out, kCacheMagic), Put(out, kCacheVersion), Put(out, static_cast<uint64_t>(models_.size()));
+    Put(out, kCacheMagic), Put(out, kCacheVersion), Put(out, key.h);
+    Put(out, static_cast<uint64_t>(models_.size()));
     for (const LibraryModel& m : models_) {
       PutMatrix(out, m.samples.positions);
       PutMatrix(out, m.samples.normals);

@@ -8,8 +8,12 @@
 #include <string>
 #include <vector>
 
+#include "core/random.h"
 #include "datasets/products.h"
+#include "grasp/force_closure.h"
+#include "grasp/friction_cone.h"
 #include "pipeline/plan_job.h"
+#include "tests/grasp/reference.h"
 
 namespace {
 
@@ -30,15 +34,19 @@ const grasp::GraspProblem& Problem(const std::string& product, double spacing) {
 void BM_PlanClosure(benchmark::State& state) {
   grasp::GraspProblem p = Problem("closure", 0.00066);
   p.fingers = static_cast<int>(state.range(0));
-  int64_t evaluations = 0;
+  int64_t evaluations = 0, closure_tests = 0;
   uint64_t seed = 1;
   for (auto _ : state) {
     grasp::PlannerParams params;
     params.seed = seed++;
     const grasp::PlanResult r = grasp::PlanGrasp(p, params);
     evaluations += r.evaluations;
+    closure_tests += r.closure_tests;
     benchmark::DoNotOptimize(r.best.ssm);
   }
+  // The lazy closure's saving: closure tests actually run per fitness evaluation.
+  state.counters["closure_tests_per_eval"] =
+      static_cast<double>(closure_tests) / static_cast<double>(std::max<int64_t>(evaluations, 1));
   state.counters["nodes"] = p.nodes.size();
   state.counters["evals_per_s"] =
       benchmark::Counter(static_cast<double>(evaluations), benchmark::Counter::kIsRate);
@@ -81,6 +89,34 @@ BENCHMARK(BM_GaVsRandom)
     ->ArgsProduct({{0, 1, 2}, {3, 5}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
+
+// The in-loop closure test against GLPK on the same LP (max t, W l = 0, sum l = 1, l >= t): 200
+// random 3-contact grasps on a sphere, 8 cone edges (24 primitive wrenches). Arg 0: ours, 1: GLPK.
+void BM_ClosureLp(benchmark::State& state) {
+  core::Rng rng(5);
+  std::vector<grasp::Wrenches> grasps;
+  for (int g = 0; g < 200; ++g) {
+    core::Points3 pos(3, 3), nrm(3, 3);
+    for (int i = 0; i < 3; ++i) {
+      Eigen::Vector3d n(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+      n.normalize();
+      pos.col(i) = 0.02 * n;
+      nrm.col(i) = n;
+    }
+    grasps.push_back(grasp::PrimitiveWrenches(pos, nrm, Eigen::Vector3d::Zero(), 0.5, 8, 50.0));
+  }
+  size_t k = 0;
+  int closed = 0;
+  for (auto _ : state) {
+    const grasp::Wrenches& w = grasps[k++ % grasps.size()];
+    const bool c = state.range(0) == 0 ? grasp::TestForceClosure(w).force_closure
+                                       : testing::ReferenceForceClosure(w);
+    closed += c ? 1 : 0;
+    benchmark::DoNotOptimize(c);
+  }
+  state.counters["closed_share"] = static_cast<double>(closed) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_ClosureLp)->Arg(0)->Arg(1);
 
 }  // namespace
 

@@ -15,6 +15,7 @@ namespace stablegrasp {
 namespace {
 
 namespace fs = std::filesystem;
+using nlohmann::json;
 
 nlohmann::json Json(const std::string& path) { return testing::ReadJson(path); }
 
@@ -113,6 +114,38 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
   const auto h0 = Json(dir.File("out_hd/scenes/000000_000000.json"));
   EXPECT_FALSE(h0["ok"].get<bool>());
   EXPECT_NE(h0["error"].get<std::string>().find("another camera"), std::string::npos) << h0.dump();
+}
+
+// `evaluate` pairs estimates with true objects one to one: two true copies of a product 6 mm
+// apart and one estimate on the first count one identified object, not two (each nearest-match
+// alone would take the same estimate twice).
+TEST(LocalizeCli, EvaluateMatchesEstimatesOneToOne) {
+  testing::TempDir dir;
+  ASSERT_EQ(testing::RunCli("generate --out " + dir.File("ds") + " --scenes 1 --seed 2").code, 0);
+  const std::string gt_file = dir.File("ds/test/000000/scene_gt.json");
+  json gt = testing::ReadJson(gt_file);
+  json first = gt["0"][0];
+  json copy = first;
+  copy["cam_t_m2c"][0] = first["cam_t_m2c"][0].get<double>() + 6.0;  // mm
+  gt["0"] = json::array({first, copy});
+  std::ofstream(gt_file) << gt.dump();
+  fs::remove(dir.File("ds/test/000000/scene_cell.json"));  // its objects would be the old three
+  fs::remove(dir.File("ds/test/000000/scene_gt_info.json"));
+  json X_KO = json::array();
+  for (int r = 0; r < 3; ++r)
+    X_KO.push_back({first["cam_R_m2c"][3 * r], first["cam_R_m2c"][3 * r + 1],
+                    first["cam_R_m2c"][3 * r + 2], first["cam_t_m2c"][r].get<double>() / 1e3});
+  X_KO.push_back({0, 0, 0, 1});
+  testing::TempDir out;
+  out.Write("scenes/000000_000000.json",
+            json({{"objects", {{{"found", true}, {"obj_id", first["obj_id"]}, {"X_KO", X_KO}}}}})
+                .dump());
+  const auto r = testing::RunCli("evaluate --dataset " + dir.File("ds") + " --results " + out.File(""));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const json e = testing::ReadJson(out.File("evaluation.json"));
+  EXPECT_EQ(e["objects"], 2);
+  EXPECT_EQ(e["identified"], 1) << e.dump();
+  EXPECT_EQ(e["recalled_mssd_0.1d"], 1);
 }
 
 TEST(LocalizeCli, EmptyModelsFolderIsAnInputError) {

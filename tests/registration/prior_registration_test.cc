@@ -84,6 +84,18 @@ TEST(ModelLibrary, CacheRoundTripsAndSurvivesDamage) {
   const ModelLibrary rebuilt(models, 0.0015, {}, dir.File("cache"));
   EXPECT_FALSE(rebuilt.from_cache());
   EXPECT_EQ(rebuilt.model(1).samples.positions, built.model(1).samples.positions);
+  // A foreign file under this library's name: another pair of models' cache, as complete and
+  // well-formed as this one's, copied over it. It is not used.
+  auto others = datasets::PrepareCatalogue("closures");
+  others.erase(others.begin(), others.begin() + 2);
+  others.resize(2);
+  const ModelLibrary foreign(others, 0.0015, {}, dir.File("cache"));
+  ASSERT_NE(foreign.cache_file(), built.cache_file());
+  std::filesystem::copy_file(foreign.cache_file(), built.cache_file(),
+                             std::filesystem::copy_options::overwrite_existing);
+  const ModelLibrary again(models, 0.0015, {}, dir.File("cache"));
+  EXPECT_FALSE(again.from_cache());
+  EXPECT_EQ(again.model(0).samples.positions, built.model(0).samples.positions);
 }
 
 // Exact depth of one product at a random resting pose: the prior search must find the model and
