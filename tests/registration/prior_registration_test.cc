@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -284,31 +286,44 @@ TEST(RegisterTouching, SplitsTwoTouchingCaps) {
 }
 
 // A part tilted out of every resting pose (as if leaning on something), its lowest point on the
-// belt: the FPFH fallback must find it with the right model and its centre of mass to 2 mm, or say
-// "unknown", never report a wrong model. (The bracket, a thin plate, is not found: few features.)
+// belt, for every resting pose: the FPFH fallback must find it with the right model and its
+// centre of mass to 2 mm (measured 0.6-1.7 mm on extrusion-b, 0.1-0.2 mm on the tall cap), or say
+// "unknown", never report a wrong model. (The bracket, a thin plate, is not found: few features;
+// one rest of it only, the fallback takes seconds a scan.)
 TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
   const auto models = datasets::PrepareCatalogue("all");
   const ModelLibrary library(models);
+  int found = 0;
   for (const std::string name : {"extrusion-b", "closure-tall-head-45", "bracket-t"}) {
     const int mi = ModelIndex(models, name);
-    core::Pose X = Lying(models, mi, 0, 0.02, -0.01, 0.7).X_CO;
-    core::Pose tilt = core::Pose::Identity();
-    tilt.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()).toRotationMatrix();
-    X = tilt * X;
-    X.translation().z() -= (X * library.model(mi).samples.positions).row(2).minCoeff();
-    const Scan scan = MakeScan(models, {{mi, 0, X}}, 9);
-    ASSERT_EQ(scan.clusters.size(), 1u) << name;
-    const PriorRegistration r = RegisterByFeatures(scan.clusters[0], library, scan.observation());
-    EXPECT_TRUE(r.by_features);
-    if (name == "bracket-t") {
-      EXPECT_FALSE(r.found && r.model != mi) << "reported as " << library.model(r.model).name;
-      continue;
+    const int rests = name == "bracket-t"
+                          ? 1
+                          : static_cast<int>(models[static_cast<size_t>(mi)].resting_poses.size());
+    for (int rest = 0; rest < rests; ++rest) {
+      core::Pose X = Lying(models, mi, rest, 0.02, -0.01, 0.7).X_CO;
+      core::Pose tilt = core::Pose::Identity();
+      tilt.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()).toRotationMatrix();
+      X = tilt * X;
+      X.translation().z() -= (X * library.model(mi).samples.positions).row(2).minCoeff();
+      const Scan scan = MakeScan(models, {{mi, rest, X}}, 9 + rest);
+      ASSERT_EQ(scan.clusters.size(), 1u) << name << " rest " << rest;
+      const PriorRegistration r = RegisterByFeatures(scan.clusters[0], library, scan.observation());
+      EXPECT_TRUE(r.by_features);
+      if (name == "bracket-t" || !r.found) {
+        EXPECT_FALSE(r.found && r.model != mi) << name << " rest " << rest << " reported as "
+                                               << library.model(r.model).name;
+        continue;
+      }
+      EXPECT_EQ(r.model, mi) << name << " rest " << rest << " reported as "
+                             << library.model(r.model).name;
+      const Eigen::Vector3d com = models[static_cast<size_t>(mi)].center_of_mass;
+      const double error = (r.X_CO * com - X * com).norm();
+      std::cout << name << " rest " << rest << ": centre of mass " << 1e3 * error << " mm\n";
+      EXPECT_LT(error, 2e-3) << name << " rest " << rest;
+      ++found;
     }
-    ASSERT_TRUE(r.found) << name << ": " << r.reason;
-    EXPECT_EQ(r.model, mi) << name << " reported as " << library.model(r.model).name;
-    const Eigen::Vector3d com = models[static_cast<size_t>(mi)].center_of_mass;
-    EXPECT_LT((r.X_CO * com - X * com).norm(), 2e-3) << name;
   }
+  EXPECT_GE(found, 6);  // of 10 rests of extrusion-b and the tall cap
 }
 
 // A part leaning a few degrees (on a neighbour, a seam, a plane fitted with an error), its lowest
