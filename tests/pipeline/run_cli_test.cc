@@ -293,6 +293,67 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
   EXPECT_GE(depth_rejections, 1);
 }
 
+// A cell file with a truth in it (a camera pose, objects) is configuration only: the robot base
+// is read from it, the camera's pose still comes from the tags and the objects are ignored.
+TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
+  testing::TempDir d;
+  const std::string scene = dir_->File("ds/test/000000");
+  const auto plain = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
+                                     " --out " + d.File("plain"));
+  ASSERT_EQ(plain.code, 0) << plain.out;
+  core::Pose far = core::Pose::Identity();
+  far.translation() = Eigen::Vector3d(0.5, -0.3, 2.0);
+  core::Pose X_RC = core::Pose::Identity();
+  X_RC.translation() = Eigen::Vector3d(0.7, 0, 0);
+  const std::string cell = d.Write(
+      "cell.json", json({{"X_RC", datasets::PoseToJson(X_RC)},
+                         {"X_CK", datasets::PoseToJson(far)},
+                         {"objects", {{{"obj_id", 1}, {"X_CO", datasets::PoseToJson(far)}}}}})
+                       .dump());
+  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
+                                 " --cell " + cell + " --out " + d.File("cell"));
+  ASSERT_EQ(r.code, 0) << r.out;
+  const json a = Json(d.File("plain/scenes/000000_000000.json"));
+  const json b = Json(d.File("cell/scenes/000000_000000.json"));
+  EXPECT_EQ(b["calibration"]["source"], "tags");
+  EXPECT_LT((Pose(a["X_CK"]).matrix() - Pose(b["X_CK"]).matrix()).norm(), 1e-12);
+  EXPECT_LT((Pose(b["X_RC"]).matrix() - X_RC.matrix()).norm(), 1e-12);
+  ASSERT_EQ(a["objects"].size(), b["objects"].size());
+  for (size_t o = 0; o < a["objects"].size(); ++o)
+    EXPECT_EQ(a["objects"][o]["X_CO"], b["objects"][o]["X_CO"]) << o;
+}
+
+// A malformed scene_gt.json costs that image's evaluation, never its grasps, and never the other
+// images' evaluation: in `run` and in `evaluate` alike.
+TEST_F(RunCli, AMalformedGroundTruthCostsOnlyThatImagesEvaluation) {
+  testing::TempDir d;
+  fs::copy(dir_->File("ds"), d.File("ds"), fs::copy_options::recursive);
+  d.Write("ds/test/000001/scene_gt.json", "{\"0\": [{\"obj_id\": 1, \"cam_R_m2c\": [1, 2]");
+  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") +
+                                 " --out " + d.File("out"));
+  ASSERT_NE(r.code, 3) << r.out;
+  const json bad = Json(d.File("out/scenes/000001_000000.json"));
+  ASSERT_TRUE(bad["ok"].get<bool>()) << bad.dump();
+  EXPECT_NE(bad["ground_truth_error"].get<std::string>().find("scene_gt.json"), std::string::npos)
+      << bad["ground_truth_error"];
+  int grasped = 0;
+  for (const json& o : bad["objects"]) {
+    grasped += o.value("grasped", false) ? 1 : 0;
+    EXPECT_FALSE(o.contains("at_truth"));
+  }
+  EXPECT_GE(grasped, 2);
+  const json good = Json(d.File("out/scenes/000000_000000.json"));
+  EXPECT_TRUE(good["objects"][0].contains("at_truth"));
+  const auto e = testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("out"));
+  ASSERT_EQ(e.code, 0) << e.out;
+  const json ev = Json(d.File("out/evaluation.json"));
+  ASSERT_EQ(ev["failures"].size(), 1u) << ev["failures"].dump();
+  EXPECT_EQ(ev["failures"][0]["image"], "000001_000000");
+  ASSERT_EQ(ev["grasps"]["failures"].size(), 1u);
+  EXPECT_EQ(ev["grasps"]["images"], 1);
+  EXPECT_GE(ev["objects"].get<int>(), 3);  // scene 000000's
+}
+
 TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
   testing::TempDir d;
   std::string error;
