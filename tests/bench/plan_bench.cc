@@ -12,6 +12,7 @@
 #include "datasets/products.h"
 #include "grasp/force_closure.h"
 #include "grasp/friction_cone.h"
+#include "grasp/wrench_hull.h"
 #include "pipeline/plan_job.h"
 #include "tests/grasp/reference.h"
 
@@ -117,6 +118,26 @@ void BM_ClosureLp(benchmark::State& state) {
   state.counters["closed_share"] = static_cast<double>(closed) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_ClosureLp)->Arg(0)->Arg(1);
+
+// The final 6-D wrench hull (qhull) and its epsilon on the same kind of grasps, 3 and 5 contacts.
+void BM_WrenchHull(benchmark::State& state) {
+  core::Rng rng(6);
+  std::vector<grasp::Wrenches> grasps;
+  const int contacts = static_cast<int>(state.range(0));
+  for (int g = 0; g < 100; ++g) {
+    core::Points3 pos(3, contacts), nrm(3, contacts);
+    for (int i = 0; i < contacts; ++i) {
+      Eigen::Vector3d n(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+      n.normalize();
+      pos.col(i) = 0.02 * n;
+      nrm.col(i) = n;
+    }
+    grasps.push_back(grasp::PrimitiveWrenches(pos, nrm, Eigen::Vector3d::Zero(), 0.5, 8, 50.0));
+  }
+  size_t k = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(grasp::AnalyzeWrenchHull(grasps[k++ % grasps.size()]).epsilon);
+}
+BENCHMARK(BM_WrenchHull)->Arg(3)->Arg(5);
 
 }  // namespace
 
