@@ -55,15 +55,15 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
   // Then, for the nodes still free, the fingertip at the contact itself (below): another product
   // within its radius plus the clearance overlaps it (a contact in the crevice between two
   // touching products). Its own object is met there by design and does not count.
-  const int capsule_rays = 1 + 2 * p.rim_rays;
+  const int capsule_rays = 1 + 3 * p.rim_rays;
   const int per_node = capsule_rays;
   const Eigen::Index rays = static_cast<Eigen::Index>(which.size()) * per_node;
   Eigen::Matrix3Xf origins(3, rays), directions(3, rays);
   constexpr double kOffSurface = 2e-4;  // m, the axis ray starts this far off the contact
-  // The ring through the centre keeps neighbour_clearance outside the fingertip (poses are
-  // estimates); the one behind stays on the sphere, which a tilted path brings close to its own
-  // object's edge.
-  const double ring_radius = p.radius + p.neighbour_clearance;
+  // A third ring, neighbour_clearance outside the one through the centre, looks for other
+  // products only (poses are estimates): on the object's side it would start inside the object
+  // itself when the path is tilted.
+  const double outer_radius = p.radius + p.neighbour_clearance;
   const double lower_radius = std::sqrt(0.75) * p.radius;
   for (size_t c = 0; c < which.size(); ++c) {
     const Eigen::Vector3d normal = nodes.normals.col(which[c]);
@@ -76,9 +76,10 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
     for (int k = 0; k < p.rim_rays; ++k) {
       const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
       const Eigen::Vector3d side = cs.x() * u + cs.y() * v;
-      origins.col(first + 1 + k) = (centre + ring_radius * side).cast<float>();
+      origins.col(first + 1 + k) = (centre + p.radius * side).cast<float>();
       origins.col(first + 1 + p.rim_rays + k) =
           (centre - 0.5 * p.radius * d + lower_radius * side).cast<float>();
+      origins.col(first + 1 + 2 * p.rim_rays + k) = (centre + outer_radius * side).cast<float>();
     }
     directions.middleCols(first, capsule_rays).colwise() = d.cast<float>();
   }
@@ -114,10 +115,15 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
       const size_t ray = c * static_cast<size_t>(per_node) + static_cast<size_t>(k);
       const datasets::RayHit& h = hits[ray];
       if (h.geometry < 0 || (object_is_proxy && h.geometry == object)) continue;
+      const bool outer = k > 2 * p.rim_rays;
+      if (outer && h.geometry == object) continue;  // other products only
       // A ray that leaves a solid (its first hit faces along it: meshes are outward) started
       // inside it: blocked however far the exit is.
       const bool from_inside = h.normal.dot(directions.col(static_cast<Eigen::Index>(ray))) > 0;
-      const float reach = k == 0 ? axis_reach : k <= p.rim_rays ? rim_reach : lower_reach;
+      const float reach = k == 0                 ? axis_reach
+                          : k <= p.rim_rays     ? rim_reach
+                          : !outer              ? lower_reach
+                                                : rim_reach;
       if (h.distance > reach && !from_inside) continue;
       if (h.geometry == object)
         self = true;
@@ -142,16 +148,16 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
   Eigen::Matrix3Xf d2(3, o2.cols());
   for (size_t f = 0; f < free.size(); ++f) {
     const size_t c = free[f];
-    const Eigen::Vector3d d = approach.col(static_cast<Eigen::Index>(c));
-    const Eigen::Vector3d centre =
-        nodes.positions.col(which[c]) + p.radius * nodes.normals.col(which[c]);
-    const Eigen::Vector3d u = TangentOf(d), v = d.cross(u);
+    // Around the direction to the contact: the fingertip there is the same whatever its path.
+    const Eigen::Vector3d n = nodes.normals.col(which[c]);
+    const Eigen::Vector3d centre = nodes.positions.col(which[c]) + p.radius * n;
+    const Eigen::Vector3d u = TangentOf(n), v = n.cross(u);
     const Eigen::Index first = static_cast<Eigen::Index>(f) * overlap_rays;
     o2.middleCols(first, overlap_rays).colwise() = centre.cast<float>();
-    d2.col(first) = (-d).cast<float>();
+    d2.col(first) = (-n).cast<float>();
     for (int k = 0; k < p.rim_rays; ++k) {
       const Eigen::Vector2d& cs = rim[static_cast<size_t>(k)];
-      d2.col(first + 1 + k) = (std::sqrt(0.5) * (cs.x() * u + cs.y() * v - d)).cast<float>();
+      d2.col(first + 1 + k) = (std::sqrt(0.5) * (cs.x() * u + cs.y() * v - n)).cast<float>();
     }
   }
   std::vector<datasets::RayHit> near;

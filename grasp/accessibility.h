@@ -18,8 +18,8 @@ struct FingertipParams {
   double approach_distance{0.04};    ///< m, free path the fingertip needs beyond the contact.
   int rim_rays{8};                   ///< Rays per ring of the capsule, besides the one on its axis.
   double belt_clearance{0.001};      ///< m, gap the fingertip keeps above the belt.
-  /// m, gap the fingertip keeps from other products at its contact, and the rings of its path
-  /// keep outside its radius (poses are estimates).
+  /// m, gap the fingertip keeps from other products at its contact and along its path (poses
+  /// are estimates).
   double neighbour_clearance{0.001};
   /// Threads casting the batch (results do not depend on it); 0 = one per core. One by default:
   /// on this 2-core VM two threads cut 5,000 nodes from 4.0 to 2.8 ms, but starting them made a
@@ -63,10 +63,11 @@ struct Accessibility {
 /// Tests every node (cell frame, outward unit normals) of the object with geometry id `object` in
 /// `scene` (outward-oriented meshes): the fingertip sphere touching the node must clear the belt
 /// and, by neighbour_clearance, every other product (1 + rim_rays rays from its centre, towards
-/// the contact and 45 degrees off it), and 1 + 2 rim_rays rays along the approach, from the
-/// contact and from two rings on the fingertip sphere (across the approach through its centre,
-/// and half a radius behind), must reach approach_distance beyond the sphere's centre without a
-/// hit (a ray that starts inside a solid is blocked however far its exit). Rays sample: a thin
+/// the contact and 45 degrees off it), and 1 + 3 rim_rays rays along the approach, from the
+/// contact and from three rings (on the fingertip sphere across the approach through its centre
+/// and half a radius behind it, and neighbour_clearance outside the first, for other products
+/// only), must reach approach_distance beyond the sphere's centre without a hit (a ray that starts
+/// inside a solid is blocked however far its exit). Rays sample: a thin
 /// edge between them can slip through, so a planned grasp's contacts are checked again by the
 /// finer sweep of grasp::LandFingertips. The approach is the normal, or tilted up when that is blocked
 /// (see FingertipParams). All rays of one attempt go to Embree as one batch.

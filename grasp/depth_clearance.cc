@@ -62,6 +62,8 @@ DepthClearance CheckDepthClearance(const core::DepthImage& depth,
                               "depth clearance: the depth image does not match the camera");
   core::ThrowInputErrorUnless(free_path.cols() == contacts_C.positions.cols(),
                               "depth clearance: contacts and approaches differ in number");
+  core::ThrowInputErrorUnless(fingertip.radius > 0 && fingertip.approach_distance > 0,
+                              "depth clearance: fingertip radius and approach distance must be > 0");
   core::ThrowInputErrorUnless(p.tolerance > 0 && p.step > 0 && p.min_pixels >= 1 &&
                                   p.min_pixels <= 9 && p.min_samples >= 1,
                               "depth clearance: tolerance and step > 0, min_pixels in 1..9, "
@@ -78,7 +80,26 @@ DepthClearance CheckDepthClearance(const core::DepthImage& depth,
     return model <= 0 || measured < model - p.tolerance;
   };
   constexpr int kRing = 8;
-  const double r = fingertip.radius;
+  // The volume the fingertip sweeps: the capsule out along the path (its axis and a ring at the
+  // radius plus the clearance it keeps from other products), and the half of the sphere that
+  // leads onto the contact (two rings of its cap).
+  const double r = fingertip.radius, ring = r + fingertip.neighbour_clearance;
+  auto test = [&](Eigen::Index f, const Eigen::Vector3d& q_C) {
+    const Eigen::Vector3d q_K = X_KC * q_C;
+    if (q_K.z() <= 0) return;
+    const Eigen::Vector2d px = camera.Project(q_K);
+    const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
+    if (x < 1 || y < 1 || x >= camera.width - 1 || y >= camera.height - 1) return;
+    ++out.samples;
+    // At or behind the measured surface there, and in front of the modelled one.
+    const float measured = depth.at(x, y), model = rendered.at(x, y);
+    if (!(measured > 0) || q_K.z() < measured - 0.0005) return;
+    if (model > 0 && q_K.z() >= model - p.tolerance) return;
+    int count = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) count += unexplained(x + dx, y + dy) ? 1 : 0;
+    if (count >= p.min_pixels) ++out.blocked_samples[static_cast<size_t>(f)];
+  };
   for (Eigen::Index f = 0; f < contacts_C.positions.cols(); ++f) {
     const Eigen::Vector3d d = free_path.col(f).normalized();
     const Eigen::Vector3d u = TangentOf(d), v = d.cross(u);
@@ -87,26 +108,18 @@ DepthClearance CheckDepthClearance(const core::DepthImage& depth,
     const int steps = static_cast<int>(std::ceil(fingertip.approach_distance / p.step));
     for (int s = 0; s <= steps; ++s) {
       const Eigen::Vector3d axis = centre + (fingertip.approach_distance * s / steps) * d;
-      for (int k = -1; k < kRing; ++k) {
+      test(f, axis);
+      for (int k = 0; k < kRing; ++k) {
         const double a = 2 * std::numbers::pi * k / kRing;
-        const Eigen::Vector3d q_C =
-            k < 0 ? axis : Eigen::Vector3d(axis + r * (std::cos(a) * u + std::sin(a) * v));
-        const Eigen::Vector3d q_K = X_KC * q_C;
-        if (q_K.z() <= 0) continue;
-        const Eigen::Vector2d px = camera.Project(q_K);
-        const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
-        if (x < 1 || y < 1 || x >= camera.width - 1 || y >= camera.height - 1) continue;
-        ++out.samples;
-        // At or behind the measured surface there, and in front of the modelled one.
-        const float measured = depth.at(x, y), model = rendered.at(x, y);
-        if (!(measured > 0) || q_K.z() < measured - 0.0005) continue;
-        if (model > 0 && q_K.z() >= model - p.tolerance) continue;
-        int count = 0;
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) count += unexplained(x + dx, y + dy) ? 1 : 0;
-        if (count >= p.min_pixels) ++out.blocked_samples[static_cast<size_t>(f)];
+        test(f, axis + ring * (std::cos(a) * u + std::sin(a) * v));
       }
     }
+    for (const double polar : {std::numbers::pi / 4, std::numbers::pi * 3 / 8})
+      for (int k = 0; k < kRing; ++k) {
+        const double a = 2 * std::numbers::pi * (k + 0.5) / kRing;
+        test(f, centre + r * (std::sin(polar) * (std::cos(a) * u + std::sin(a) * v) -
+                              std::cos(polar) * d));
+      }
   }
   out.pixels_rendered = rendered.cast();
   return out;

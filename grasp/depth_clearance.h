@@ -24,10 +24,10 @@ struct DepthClearanceParams {
   /// A sample counts only when at least this many of the 3 x 3 pixels around its projection are
   /// unexplained: a silhouette a pixel off, or a flying pixel at a depth edge, is not an obstacle.
   int min_pixels{6};
-  /// A finger is blocked when at least this many of its path's samples are (a few stray samples
-  /// where a neighbour's model sits a millimetre off its measured surface are not an obstacle;
-  /// an obstacle the fingertip meets gives tens).
-  int min_samples{8};
+  /// A finger is blocked when at least this many of its path's samples are: one or two stray
+  /// samples are not an obstacle; a post the fingertip grazes 1.6 mm deep near its contact gave 5
+  /// (RunCli.NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows), one on its path tens.
+  int min_samples{4};
 };
 
 struct DepthClearance {
@@ -41,7 +41,8 @@ struct DepthClearance {
 
 /// Samples each fingertip's path, the capsule from its centre at the contact (contact + radius *
 /// normal) out along `free_path` over approach_distance (its axis and a ring at the fingertip's
-/// radius), projects the samples into the camera at X_CK and tests them against the measured
+/// radius plus its neighbour_clearance) and the cap of the sphere that leads onto the contact,
+/// projects the samples into the camera at X_CK and tests them against the measured
 /// `depth` and the model scene `model_scene` (cell frame) at those pixels: a sample at or behind
 /// unexplained matter, and in front of the modelled surface there, is blocked.
 DepthClearance CheckDepthClearance(const core::DepthImage& depth,

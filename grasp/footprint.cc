@@ -49,7 +49,8 @@ std::vector<double> FootprintFriction(const Footprint& footprint, double mu, dou
   std::vector<double> out(footprint.turn_deg.size());
   const double cone = std::atan(mu);
   for (size_t i = 0; i < out.size(); ++i)
-    out[i] = std::max(floor, std::tan(std::max(0.0, cone - footprint.turn_deg[i] * std::numbers::pi / 180)));
+    out[i] = std::clamp(
+        std::tan(std::max(0.0, cone - footprint.turn_deg[i] * std::numbers::pi / 180)), floor, mu);
   return out;
 }
 

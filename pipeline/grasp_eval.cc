@@ -85,6 +85,10 @@ std::optional<PlannedGrasp> PlannedGraspFromJson(const json& o) {
       p.contacts_C.positions.col(i) = VecFromJson(k.at("position"));
       p.contacts_C.normals.col(i) = VecFromJson(k.at("normal"));
       p.free_path_C.col(i) = -VecFromJson(k.at("approach"));
+      if (!p.contacts_C.positions.col(i).allFinite() ||
+          !(p.contacts_C.normals.col(i).norm() > 1e-9) || !(p.free_path_C.col(i).norm() > 1e-9))
+        throw core::InputError("malformed grasp in a scene JSON: contact " + std::to_string(i) +
+                               " has a non-finite position or a zero normal or approach");
     }
     p.ssm = g.at("ssm").get<double>();
     p.grasped = o.value("grasped", false);
@@ -183,7 +187,8 @@ json GraspTruthTally::ToJson() const {
           {"robust", robust},
           {"robust_share", share(robust)},
           {"median_ssm_kept", median(ssm_kept)},
-          {"median_epsilon_at_truth", median(epsilon)}};
+          {"median_epsilon_at_truth", median(epsilon)},
+          {"truth_objects_without_model", without_model}};
 }
 
 std::string GraspTruthTally::Line() const {
@@ -196,7 +201,12 @@ std::string GraspTruthTally::Line() const {
                 "robust; median SSM kept %.2f\n",
                 held, ground_truth_objects, 100 * held / n, accessible, 100 * accessible / n,
                 robust, 100 * robust / n, ssm_kept.empty() ? std::nan("") : core::Median(ssm_kept));
-  return buf;
+  std::string out = buf;
+  if (without_model > 0)
+    out += "  " + std::to_string(without_model) +
+           " ground-truth objects have no model: left out of the true scene (fingers may pass "
+           "through them)\n";
+  return out;
 }
 
 GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string& results_dir,
@@ -218,13 +228,18 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
       for (size_t o = 0; o < r["objects"].size(); ++o)
         if (auto g = PlannedGraspFromJson(r["objects"][o]); g && g->contacts_C.size() >= 3)
           planned.emplace_back(o, std::move(*g));
-      if (planned.empty()) continue;
       const std::vector<datasets::GroundTruth> truth =
           datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
+      if (planned.empty()) {  // its true objects count all the same, as in `run`
+        ev.tally.AddImage(static_cast<int>(truth.size()), {});
+        continue;
+      }
       const std::optional<datasets::CellInfo> cell = datasets::ReadCellInfo(image.scene_dir);
       double table = 0;
       if (r.contains("belt") && r["belt"].contains("plane")) {
         const json& pl = r["belt"]["plane"];
+        core::ThrowInputErrorUnless(std::abs(pl.at(2).get<double>()) > 1e-6,
+                                    "the result's support plane is vertical");
         table = -pl.at(3).get<double>() / pl.at(2).get<double>();
       }
       const core::Pose X_CK =
@@ -243,6 +258,7 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
         if (g.grasped) accepted.push_back(at);
       }
       ev.tally.AddImage(static_cast<int>(truth.size()), accepted);
+      ev.tally.without_model += scene.missing_models();
       ++ev.images;
     } catch (const core::InputError& e) {  // that image's evaluation only
       failures.push_back({{"image", image.name()}, {"error", e.what()}});

@@ -81,6 +81,9 @@ struct GraspTruthTally {
   int accessible{0};  ///< ... that an accepted grasp's fingers all reach, nothing in the way.
   int robust{0};      ///< ... that an accepted grasp holds with >= min_ssm_share of its SSM.
   std::vector<double> ssm_kept, epsilon;  ///< Accepted grasps whose fingers all landed.
+  /// Ground-truth objects left out of the true scenes for want of a model (counted in
+  /// ground_truth_objects all the same).
+  int without_model{0};
   /// One image: its ground-truth object count and its accepted grasps' evaluations.
   void AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted);
   nlohmann::json ToJson() const;

@@ -83,8 +83,6 @@ struct ObjectContext {
 };
 
 constexpr int kMaxReplans = 3;
-/// m, the gap a fingertip's path keeps from other products in the final check.
-constexpr double kVerifyClearance = 0.001;
 
 struct GraspVerification {
   std::vector<int> failing;  ///< Fingers that failed; empty when verified.
@@ -111,7 +109,7 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
   // The same with the fingertip grown by the clearance it keeps from other products (poses are
   // estimates): its own object may now come a clearance early, nothing else may come first.
   grasp::LandingParams wide = lp;
-  wide.radius += kVerifyClearance;
+  wide.radius += fingertip.neighbour_clearance;
   const auto grown = grasp::LandFingertips(ctx.access, contacts, approach, wide);
   json sweep = json::array();
   for (size_t i = 0; i < landed.size(); ++i) {
@@ -132,20 +130,20 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
                      {"clearance_ok", clear}});
     if (ok && clear) continue;
     v.failing.push_back(static_cast<int>(i));
-    if (v.reason.empty())
-      v.reason = "finger " + std::to_string(i) +
-                 (f.outcome == grasp::Landing::kTouched && f.geometry != geometry
-                      ? " meets another product before its contact"
-                  : f.outcome == grasp::Landing::kBlockedByBelt ? " meets the belt or a rail"
-                  : f.outcome == grasp::Landing::kStartsInside  ? " starts inside a solid"
-                  : f.outcome == grasp::Landing::kPathBlocked   ? " has its path above blocked"
-                  : f.outcome == grasp::Landing::kMissed        ? " does not reach its contact"
-                  : !ok                                         ? " lands off its contact"
-                                                : " passes closer than " +
-                                                      std::to_string(static_cast<int>(
-                                                          std::lround(1e3 * kVerifyClearance))) +
-                                                      " mm to something else") +
-                 " (fine sweep)";
+    if (!v.reason.empty()) continue;
+    const std::string clearance_mm =
+        std::to_string(static_cast<int>(std::lround(1e3 * fingertip.neighbour_clearance)));
+    v.reason = "finger " + std::to_string(i) +
+               (ok                                           ? " passes closer than " + clearance_mm +
+                                                                   " mm to another product"
+                : f.outcome == grasp::Landing::kTouched && f.geometry != geometry
+                    ? " meets another product before its contact"
+                : f.outcome == grasp::Landing::kBlockedByBelt ? " meets the belt or a rail"
+                : f.outcome == grasp::Landing::kStartsInside  ? " starts inside a solid"
+                : f.outcome == grasp::Landing::kPathBlocked   ? " has its path above blocked"
+                : f.outcome == grasp::Landing::kMissed        ? " does not reach its contact"
+                                                              : " lands off its contact") +
+               " (fine sweep)";
   }
   // Where the fingertips land on the planned scene, the grasp must still close: a sample on an
   // edge meets the mean of the faces' normals there, not its own (a model's landing only: a
@@ -409,6 +407,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     }
   }
   // The grasp at the truth: its fingertips moved in along their approaches onto the true scene.
+  double evaluation_ms = 0;
   if (ctx.true_scene != nullptr && static_cast<int>(chosen.size()) >= 3) {
     PlannedGrasp planned;
     planned.contacts_C = contacts;
@@ -422,8 +421,16 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     planned.params.min_epsilon = p.planner.min_epsilon;
     planned.params.torque_scale = plan.torque_scale;
     planned.params.gravity = problem.gravity;
-    outcome.at_truth = EvaluateGraspAtTruth(*ctx.true_scene, planned, p.min_ssm_share);
-    j["at_truth"] = GraspAtTruthToJson(*outcome.at_truth, planned);
+    // Evaluation, not inference: its own errors and its own time.
+    const auto eval_start = Clock::now();
+    try {
+      outcome.at_truth = EvaluateGraspAtTruth(*ctx.true_scene, planned, p.min_ssm_share);
+      j["at_truth"] = GraspAtTruthToJson(*outcome.at_truth, planned);
+    } catch (const core::InputError& e) {
+      j["at_truth_error"] = e.what();
+    }
+    evaluation_ms = Ms(eval_start);
+    timings["evaluate_at_truth"] = evaluation_ms;
   }
   if (!figure_path.empty() && !chosen.empty()) {
     const auto fig_start = Clock::now();
@@ -437,7 +444,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   ov.contacts_C = contacts.positions;
   ov.grasped = outcome.grasped;
   overlay.push_back(std::move(ov));
-  outcome.time_ms = object.time_ms + Ms(start);
+  outcome.time_ms = object.time_ms + Ms(start) - evaluation_ms;  // inference only
   timings["total"] = outcome.time_ms;
   j["timings_ms"] = timings;
   return j;
@@ -582,6 +589,8 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       ctx.matched_truths = &matched;
       ctx.truth = &truth;
       // The true scene, for the grasps' evaluation at the truth (evaluation only, after inference).
+      // Its time is evaluation's, not inference's (left out of the total and the BOP time).
+      const auto truth_start = Clock::now();
       std::optional<TrueGraspScene> true_scene;
       if (!truth.empty()) {
         true_scene.emplace(truth, true_models,
@@ -589,6 +598,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                            ctx.access.belt_height, cal.X_CK);
         ctx.true_scene = &*true_scene;
       }
+      double evaluation_ms = Ms(truth_start);
       double access_ms = 0, plan_ms = 0;
       for (size_t o = 0; o < loc.objects.size(); ++o) {
         ObjectOutcome outcome;
@@ -618,6 +628,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
         if (oj.contains("timings_ms")) {
           access_ms += oj["timings_ms"].value("accessibility", 0.0);
           plan_ms += oj["timings_ms"].value("plan", 0.0);
+          evaluation_ms += oj["timings_ms"].value("evaluate_at_truth", 0.0);
         }
         objects.push_back(oj);
         outcomes.push_back(std::move(outcome));
@@ -632,8 +643,9 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
         j["overlay"] = fs::path(overlay_path).filename().string();
         timings["overlay"] = Ms(fig_start);
       }
-      const double seconds = Ms(scene_start) / 1e3;
+      const double seconds = (Ms(scene_start) - evaluation_ms) / 1e3;
       timings["total"] = 1e3 * seconds;
+      if (true_scene) timings["evaluate_at_truth"] = evaluation_ms;  // beside the total
       csv += BopRows(view, loc, library, cal.X_CK, seconds);
       j["objects"] = objects;
       j["timings_ms"] = timings;
@@ -649,6 +661,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       }
       summary.ground_truth_objects += static_cast<int>(truth.size());
       summary.at_truth.AddImage(static_cast<int>(truth.size()), accepted);
+      if (true_scene) summary.at_truth.without_model += true_scene->missing_models();
       j["ok"] = true;
     } catch (const core::InputError& e) {
       j["error"] = e.what();

@@ -33,8 +33,8 @@ struct RunParams {
   /// estimated pose stays closed at the true one; epsilon is reported with the full mu.
   double friction_margin{0.8};
   double density{1000};  ///< kg/m^3, for the mass behind the finger forces.
-  /// Plan on each node's footprint (grasp::Footprint: the patch's mean normal, the cone kept
-  /// against how far it may turn); false plans on the samples' normals with full cones.
+  /// Keep each node's friction cone against how far the normal its fingertip meets may turn
+  /// (grasp::Footprint); false plans with full cones at every node.
   bool footprint{true};
   uint64_t seed{1};      ///< Of the planner (the same seed gives the same grasps).
   bool figures{true};    ///< Per-object top views and a scene overlay (PNG).

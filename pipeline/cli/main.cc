@@ -464,8 +464,8 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
     cmd->add_flag("--no-footprint", run_no_footprint,
-                  "Plan on the surface samples' own normals with full cones, not on each "
-                  "fingertip's footprint (for comparison)");
+                  "Plan with full friction cones at every node, not narrowed by how far the "
+                  "normal a fingertip meets may turn there (for comparison)");
     cmd->add_option("--cache-dir", run_params.localize.cache_dir, "Model-library cache")
         ->capture_default_str();
     cmd->add_flag("--no-cache", run_no_cache, "Build the model library without the cache");

@@ -93,12 +93,13 @@ BENCHMARK(BM_GaVsRandom)
 
 // The in-loop closure test against GLPK on the same LP (max t, W l = 0, sum l = 1, l >= t): 200
 // random 3-contact grasps on a sphere, 8 cone edges (24 primitive wrenches). Arg 0: ours, 1: GLPK.
-void BM_ClosureLp(benchmark::State& state) {
-  core::Rng rng(5);
+/// `count` random grasps of `contacts` contacts on a 20 mm sphere (mu 0.5, 8 cone edges).
+std::vector<grasp::Wrenches> RandomSphereGrasps(int count, int contacts, uint64_t seed) {
+  core::Rng rng(seed);
   std::vector<grasp::Wrenches> grasps;
-  for (int g = 0; g < 200; ++g) {
-    core::Points3 pos(3, 3), nrm(3, 3);
-    for (int i = 0; i < 3; ++i) {
+  for (int g = 0; g < count; ++g) {
+    core::Points3 pos(3, contacts), nrm(3, contacts);
+    for (int i = 0; i < contacts; ++i) {
       Eigen::Vector3d n(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
       n.normalize();
       pos.col(i) = 0.02 * n;
@@ -106,6 +107,11 @@ void BM_ClosureLp(benchmark::State& state) {
     }
     grasps.push_back(grasp::PrimitiveWrenches(pos, nrm, Eigen::Vector3d::Zero(), 0.5, 8, 50.0));
   }
+  return grasps;
+}
+
+void BM_ClosureLp(benchmark::State& state) {
+  const std::vector<grasp::Wrenches> grasps = RandomSphereGrasps(200, 3, 5);
   size_t k = 0;
   int closed = 0;
   for (auto _ : state) {
@@ -121,21 +127,11 @@ BENCHMARK(BM_ClosureLp)->Arg(0)->Arg(1);
 
 // The final 6-D wrench hull (qhull) and its epsilon on the same kind of grasps, 3 and 5 contacts.
 void BM_WrenchHull(benchmark::State& state) {
-  core::Rng rng(6);
-  std::vector<grasp::Wrenches> grasps;
-  const int contacts = static_cast<int>(state.range(0));
-  for (int g = 0; g < 100; ++g) {
-    core::Points3 pos(3, contacts), nrm(3, contacts);
-    for (int i = 0; i < contacts; ++i) {
-      Eigen::Vector3d n(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
-      n.normalize();
-      pos.col(i) = 0.02 * n;
-      nrm.col(i) = n;
-    }
-    grasps.push_back(grasp::PrimitiveWrenches(pos, nrm, Eigen::Vector3d::Zero(), 0.5, 8, 50.0));
-  }
+  const std::vector<grasp::Wrenches> grasps =
+      RandomSphereGrasps(100, static_cast<int>(state.range(0)), 6);
   size_t k = 0;
-  for (auto _ : state) benchmark::DoNotOptimize(grasp::AnalyzeWrenchHull(grasps[k++ % grasps.size()]).epsilon);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(grasp::AnalyzeWrenchHull(grasps[k++ % grasps.size()]).epsilon);
 }
 BENCHMARK(BM_WrenchHull)->Arg(3)->Arg(5);
 

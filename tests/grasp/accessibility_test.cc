@@ -28,9 +28,9 @@ core::SurfaceNodes Posed(const core::SurfaceNodes& nodes, const core::Pose& X) {
 }
 
 // The fine sweep of grasp::LandFingertips is the reference: a fingertip that accessibility lets in
-// must arrive at its contact, touching its own object first (all but a few sampled between rays). A cube with neighbours touching it:
-// a cylinder against its +x face (a crevice on each side of the line of contact), a lower box
-// against its -y face.
+// must arrive at its contact, touching its own object first (all but a few that slip between the
+// rays). A cube with neighbours touching it: a cylinder against its +x face (a crevice on each
+// side of the line of contact), a lower box against its -y face.
 TEST(Accessibility, ReachableNodesLandOnTheirObjectFirst) {
   const double s = 0.04;
   datasets::Raycaster scene;

@@ -210,8 +210,10 @@ int FingersMeeting(const datasets::Raycaster& obstacle, const json& o) {
   core::Points3 free_path;
   GraspContacts(o, contacts, free_path);
   grasp::AccessScene scene{&obstacle, {}, -1.0};
+  grasp::LandingParams lp;  // in from the approach distance, to the contact and no further
+  lp.travel_margin = 1e-4;
   int n = 0;
-  for (const auto& f : grasp::LandFingertips(scene, contacts, free_path))
+  for (const auto& f : grasp::LandFingertips(scene, contacts, free_path, lp))
     n += f.outcome == grasp::Landing::kMissed ? 0 : 1;
   return n;
 }
