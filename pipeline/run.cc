@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <sstream>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/process.h"
@@ -75,7 +75,8 @@ struct ObjectContext {
   grasp::AccessScene access;
   core::Pose X_CK{core::Pose::Identity()};
   core::Pose X_RC{core::Pose::Identity()};
-  std::set<const datasets::GroundTruth*>* matched_truths{nullptr};
+  /// Per localized object, the ground-truth index it is paired with for its pose error (-1: none).
+  const std::vector<int>* truth_match{nullptr};
   /// The image's ground truth, read apart from the scan; only the pose errors and the grasp
   /// evaluation use it (true_scene: null without ground truth).
   const std::vector<datasets::GroundTruth>* truth{nullptr};
@@ -201,6 +202,33 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
               {"depth_samples", depth.samples},
               {"depth_pixels_rendered", depth.pixels_rendered}};
   return v;
+}
+
+/// Per localized object, the ground-truth object its pose error is measured against: estimates
+/// and true objects of the same model within half its diameter, paired one to one, nearest first
+/// (as `evaluate` pairs them); -1 for none. Evaluation only.
+std::vector<int> PairWithTruth(const SceneLocalization& loc,
+                               const registration::ModelLibrary& library,
+                               const std::vector<datasets::GroundTruth>& truth,
+                               const core::Pose& X_CK) {
+  std::vector<std::tuple<double, size_t, size_t>> pairs;
+  for (size_t o = 0; o < loc.objects.size(); ++o) {
+    const registration::PriorRegistration& r = loc.objects[o].registration;
+    if (!r.found) continue;
+    const registration::LibraryModel& m = library.model(r.model);
+    for (size_t g = 0; g < truth.size(); ++g) {
+      if (truth[g].obj_id != m.obj_id) continue;
+      const core::Pose X = truth[g].X_CO ? *truth[g].X_CO : X_CK * truth[g].X_KO;
+      const double d = (X.translation() - r.X_CO.translation()).norm();
+      if (d < 0.5 * m.diameter) pairs.emplace_back(d, o, g);
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<int> match(loc.objects.size(), -1);
+  std::vector<bool> taken(truth.size(), false);
+  for (const auto& [d, o, g] : pairs)
+    if (match[o] < 0 && !taken[g]) match[o] = static_cast<int>(g), taken[g] = true;
+  return match;
 }
 
 /// Plans, verifies and reports one object. `geometry` is its id in the access scene.
@@ -381,30 +409,22 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   j["grasped"] = outcome.grasped;
   if (!outcome.grasped) j["grasp_reason"] = outcome.reason;
 
-  // Pose errors against the matched true object (one estimate per true object, the nearest of
-  // its model within half a diameter).
-  if (r.found && !ctx.truth->empty()) {
-    const int obj_id = ctx.library->model(r.model).obj_id;
+  // Pose errors against the paired true object (PairWithTruth: as `evaluate` pairs them).
+  const size_t index = static_cast<size_t>(outcome.index);  // of `object` in the localization
+  const int paired = ctx.truth_match != nullptr && index < ctx.truth_match->size()
+                         ? (*ctx.truth_match)[index]
+                         : -1;
+  if (r.found && paired >= 0) {
+    const datasets::GroundTruth& gt = (*ctx.truth)[static_cast<size_t>(paired)];
+    const core::Pose X_CO_true = gt.X_CO ? *gt.X_CO : ctx.X_CK * gt.X_KO;
     const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
-    const datasets::GroundTruth* truth = nullptr;
-    core::Pose X_CO_true = core::Pose::Identity();
-    double nearest = 0.5 * ctx.library->model(r.model).diameter;
-    for (const auto& gt : *ctx.truth) {
-      if (gt.obj_id != obj_id || ctx.matched_truths->count(&gt) > 0) continue;
-      const core::Pose X = gt.X_CO ? *gt.X_CO : ctx.X_CK * gt.X_KO;
-      const double d = (X.translation() - r.X_CO.translation()).norm();
-      if (d < nearest) nearest = d, truth = &gt, X_CO_true = X;
-    }
-    if (truth != nullptr) {
-      ctx.matched_truths->insert(truth);
-      const auto& model = ctx.models->prepared[static_cast<size_t>(r.model)].model;
-      const PoseErrors e = ComparePoses(pm.error_points, model.symmetry, r.X_CO, X_CO_true);
-      outcome.rotation_error_deg = e.rotation_deg;
-      outcome.translation_error_mm = e.translation_mm;
-      j["pose_error"] = {{"rotation_deg", e.rotation_deg},
-                         {"translation_mm", e.translation_mm},
-                         {"mssd_mm", e.mssd_mm}};
-    }
+    const auto& model = ctx.models->prepared[static_cast<size_t>(r.model)].model;
+    const PoseErrors e = ComparePoses(pm.error_points, model.symmetry, r.X_CO, X_CO_true);
+    outcome.rotation_error_deg = e.rotation_deg;
+    outcome.translation_error_mm = e.translation_mm;
+    j["pose_error"] = {{"rotation_deg", e.rotation_deg},
+                       {"translation_mm", e.translation_mm},
+                       {"mssd_mm", e.mssd_mm}};
   }
   // The grasp at the truth: its fingertips moved in along their approaches onto the true scene.
   double evaluation_ms = 0;
@@ -585,8 +605,8 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       json objects = json::array();
       std::vector<OverlayObject> overlay;
       std::vector<ObjectOutcome> outcomes;
-      std::set<const datasets::GroundTruth*> matched;
-      ctx.matched_truths = &matched;
+      const std::vector<int> truth_match = PairWithTruth(loc, library, truth, cal.X_CK);
+      ctx.truth_match = &truth_match;
       ctx.truth = &truth;
       // The true scene, for the grasps' evaluation at the truth (evaluation only, after inference).
       // Its time is evaluation's, not inference's (left out of the total and the BOP time).
