@@ -332,6 +332,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   std::string verify_reason;
   json rejected = json::array();
   double plan_ms = 0, verify_ms = 0;
+  int replans = 0;
   json verification;
   for (int attempt = 0;; ++attempt) {
     problem.nodes.positions = nodes_C.positions(Eigen::all, usable);
@@ -350,21 +351,33 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     object_nodes.clear();
     for (const int c : chosen) object_nodes.push_back(usable[static_cast<size_t>(c)]);
     verify_reason.clear();
-    if (!plan.force_closure || chosen.empty()) break;
-    const auto verify_start = Clock::now();
-    const GraspVerification v =
-        VerifyGrasp(ctx, geometry, outcome.model_free, contacts, approach, p.fingertip, problem,
-                    plan.torque_scale, p.planner.min_epsilon);
-    verify_ms += Ms(verify_start);
-    verification = v.report;
-    if (v.failing.empty()) break;
-    verify_reason = v.reason;
-    rejected.push_back(v.reason);
-    if (attempt == kMaxReplans) break;
+    if (chosen.empty()) break;
+    std::vector<int> failing;
+    if (!plan.force_closure) {
+      // Closed by the search's LP but not by the final 6-D check (marginal, or open): the same
+      // turn-down as a failed verification, all its contacts' neighbourhoods out. Nothing closed
+      // at all: planning again would find nothing either.
+      if (!plan.best.closure || attempt == kMaxReplans) break;
+      rejected.push_back(plan.reason);
+      for (int f = 0; f < static_cast<int>(chosen.size()); ++f) failing.push_back(f);
+    } else {
+      const auto verify_start = Clock::now();
+      const GraspVerification v =
+          VerifyGrasp(ctx, geometry, outcome.model_free, contacts, approach, p.fingertip, problem,
+                      plan.torque_scale, p.planner.min_epsilon);
+      verify_ms += Ms(verify_start);
+      verification = v.report;
+      if (v.failing.empty()) break;
+      verify_reason = v.reason;
+      rejected.push_back(v.reason);
+      if (attempt == kMaxReplans) break;
+      failing = v.failing;
+    }
+    ++replans;
     std::vector<int> keep;
     for (const int i : usable) {
       bool near = false;
-      for (const int f : v.failing)
+      for (const int f : failing)
         near = near || (nodes_C.positions.col(i) - contacts.positions.col(f)).norm() <
                            2 * p.fingertip.radius;
       if (!near) keep.push_back(i);
@@ -372,7 +385,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     usable = std::move(keep);
     if (static_cast<int>(usable.size()) < p.fingers) break;
   }
-  verification["replans"] = rejected.size() - (verify_reason.empty() ? 0 : 1);
+  verification["replans"] = replans;
   verification["rejected"] = rejected;
   j["grasp_verification"] = verification;
   timings["plan"] = plan_ms;
