@@ -232,6 +232,28 @@ std::vector<std::string> ModelScaleWarnings(const LoadedModels& models) {
   return out;
 }
 
+FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
+                                       const CellFrameParams& frame,
+                                       const registration::ModelLibrary& library,
+                                       const LocalizeParams& params, double spent_ms) {
+  FramedLocalization out;
+  const auto start = Clock::now();
+  out.cell = ChooseCellFrame(view, frame);
+  out.frame_ms = Ms(start);
+  out.localization = LocalizeScene(view, out.cell.X_CK, library, params, spent_ms + Ms(start));
+  if (!out.localization.segmentation.belt_found && frame.source == "auto" &&
+      out.cell.source == "world") {
+    // The dataset's world is not level with the table: measure the plane instead.
+    const auto plane_start = Clock::now();
+    CellFrame plane = PlaneCellFrame(view, frame.plane_distance);
+    plane.report["note"] = "the world frame (cam_R_w2c) shows no horizontal plane";
+    out.cell = plane;
+    out.frame_ms += Ms(plane_start);
+    out.localization = LocalizeScene(view, out.cell.X_CK, library, params, spent_ms + Ms(start));
+  }
+  return out;
+}
+
 LocalizeSummary LocalizeDataset(const LocalizeParams& p,
                                 const std::function<void(int, int)>& progress) {
   const auto start = Clock::now();
@@ -260,16 +282,11 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
       [&](const datasets::BopImage& image) {
         const auto image_start = Clock::now();
         const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
-        CellFrame cell = ChooseCellFrame(view, frame);
-        const double load_ms = Ms(image_start);
-        SceneLocalization loc = LocalizeScene(view, cell.X_CK, library, p, load_ms);
-        if (!loc.segmentation.belt_found && p.frame.source == "auto" && cell.source == "world") {
-          // The dataset's world is not level with the table: measure the plane instead.
-          CellFrame plane = PlaneCellFrame(view, frame.plane_distance);
-          plane.report["note"] = "the world frame (cam_R_w2c) shows no horizontal plane";
-          cell = plane;
-          loc = LocalizeScene(view, cell.X_CK, library, p, Ms(image_start));
-        }
+        const double read_ms = Ms(image_start);
+        const FramedLocalization framed = LocalizeInCellFrame(view, frame, library, p, read_ms);
+        const double load_ms = read_ms + framed.frame_ms;  // reading it and its cell frame
+        const CellFrame& cell = framed.cell;
+        const SceneLocalization& loc = framed.localization;
         const perception::Segmentation& seg = loc.segmentation;
         json j = {{"cell_frame", cell.report}, {"X_CK", datasets::PoseToJson(cell.X_CK)}};
         j["belt"] = {{"found", seg.belt_found},

@@ -126,6 +126,20 @@ struct PoseErrors {
 PoseErrors ComparePoses(const core::Points3& points, const datasets::Symmetry& symmetry,
                         const core::Pose& X_estimate, const core::Pose& X_truth);
 
+/// ChooseCellFrame, then LocalizeScene in that frame; when the frame is a dataset's world
+/// (cam_R_w2c, chosen by "auto") and no support plane shows in it (a world that is not level
+/// with the table), the measured plane's frame instead, noted in the frame's report. Shared by
+/// localize and run. `spent_ms` as for LocalizeScene (the frame's own time is added to it).
+struct FramedLocalization {
+  CellFrame cell;
+  SceneLocalization localization;
+  double frame_ms{0};  ///< Choosing (calibrating) the frame, the fallback's included.
+};
+FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
+                                       const CellFrameParams& frame,
+                                       const registration::ModelLibrary& library,
+                                       const LocalizeParams& params, double spent_ms);
+
 /// Localizes every image (ListBopImages: every image of every scene, or the targets): one JSON
 /// per image out_dir/scenes/{scene:06d}_{im:06d}.json, its cluster labels out_dir/labels/ (same
 /// name, uint16 PNG: k = the k-th cluster of the JSON), out_dir/poses_bop19.csv

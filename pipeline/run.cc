@@ -546,16 +546,18 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
       json timings;
       timings["load"] = Ms(scene_start);
-      const auto cal_start = Clock::now();
-      const CellFrame cal = ChooseCellFrame(view, frame);
-      timings["calibrate"] = Ms(cal_start);
+      // The cell frame (the tags by default), then localization in it; a dataset's world that
+      // shows no level support plane falls back to the measured plane, as in `localize`.
+      const FramedLocalization framed =
+          LocalizeInCellFrame(view, frame, library, p.localize, Ms(scene_start));
+      const CellFrame& cal = framed.cell;
+      timings["calibrate"] = framed.frame_ms;
       j["calibration"] = cal.report;
       j["X_CK"] = datasets::PoseToJson(cal.X_CK);
       j["robot_frame"] = X_RC ? json("R (robot base X_RC given)")
                               : json("R = C: no robot base given (pass --cell with X_RC)");
       j["X_RC"] = datasets::PoseToJson(X_RC.value_or(core::Pose::Identity()));
-      const SceneLocalization loc =
-          LocalizeScene(view, cal.X_CK, library, p.localize, Ms(scene_start));
+      const SceneLocalization& loc = framed.localization;
       // The truth, read apart (after inference: not in its time budget) and only for the
       // robustness report; a malformed file costs the report, never the grasps.
       std::vector<datasets::GroundTruth> truth;

@@ -356,6 +356,31 @@ TEST_F(RunCli, AMalformedGroundTruthCostsOnlyThatImagesEvaluation) {
   EXPECT_GE(ev["objects"].get<int>(), 3);  // scene 000000's
 }
 
+// A public dataset's world that is not level with the table (cam_R_w2c turned a quarter about
+// the camera's x), no cell file: run, like localize, falls back to the measured plane's frame,
+// says so, and grasps.
+TEST_F(RunCli, AWorldThatIsNotLevelFallsBackToTheMeasuredPlane) {
+  testing::TempDir d;
+  fs::create_directories(d.File("ds/test"));
+  fs::copy(dir_->File("ds/test/000000"), d.File("ds/test/000000"), fs::copy_options::recursive);
+  fs::copy(dir_->File("ds/models"), d.File("ds/models"), fs::copy_options::recursive);
+  fs::remove(d.File("ds/test/000000/scene_cell.json"));
+  json cams = Json(d.File("ds/test/000000/scene_camera.json"));
+  cams["0"]["cam_R_w2c"] = {1, 0, 0, 0, 0, -1, 0, 1, 0};
+  cams["0"]["cam_t_w2c"] = {0, 0, 0};
+  d.Write("ds/test/000000/scene_camera.json", cams.dump());
+  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") +
+                                 " --out " + d.File("out"));
+  ASSERT_NE(r.code, 3) << r.out;
+  const json j = Json(d.File("out/scenes/000000_000000.json"));
+  ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
+  EXPECT_EQ(j["calibration"]["source"], "plane") << j["calibration"].dump();
+  EXPECT_NE(j["calibration"].value("note", "").find("cam_R_w2c"), std::string::npos);
+  int grasped = 0;
+  for (const json& o : j["objects"]) grasped += o.value("grasped", false) ? 1 : 0;
+  EXPECT_GE(grasped, 2);
+}
+
 TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
   testing::TempDir d;
   std::string error;
