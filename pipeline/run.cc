@@ -335,6 +335,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   int replans = 0;
   json verification;
   for (int attempt = 0;; ++attempt) {
+    verification = json::object();  // this attempt's checks only
     problem.nodes.positions = nodes_C.positions(Eigen::all, usable);
     problem.nodes.normals = nodes_C.normals(Eigen::all, usable);
     problem.approach = access.approach(Eigen::all, usable);
