@@ -237,6 +237,27 @@ std::vector<FingertipLanding> LandFingertips(const AccessScene& scene,
   return out;
 }
 
+ContactQuality QualityWhereLanded(const std::vector<FingertipLanding>& fingers,
+                                  const Eigen::Vector3d& center_of_mass, const HoldParams& p) {
+  core::ThrowInputErrorUnless(fingers.size() >= 3, "a grasp's quality needs at least 3 contacts");
+  GraspProblem at;
+  at.nodes.positions.resize(3, static_cast<Eigen::Index>(fingers.size()));
+  at.nodes.normals.resize(3, static_cast<Eigen::Index>(fingers.size()));
+  std::vector<int> all;
+  for (size_t i = 0; i < fingers.size(); ++i) {
+    at.nodes.positions.col(static_cast<Eigen::Index>(i)) = fingers[i].contact;
+    at.nodes.normals.col(static_cast<Eigen::Index>(i)) = fingers[i].normal;
+    all.push_back(static_cast<int>(i));
+  }
+  at.center_of_mass = center_of_mass;
+  at.gravity = p.gravity;
+  at.mu = p.mu;
+  at.cone_edges = p.cone_edges;
+  at.fingers = std::clamp(static_cast<int>(all.size()), 3, 5);
+  at.torque_scale = p.torque_scale;
+  return EvaluateContacts(at, all, p.min_epsilon);
+}
+
 HoldCheck CheckGraspHolds(const HoldingScene& scene, const core::SurfaceNodes& planned_C,
                           const core::Points3& free_path, double planned_ssm,
                           const HoldParams& p) {
@@ -277,23 +298,8 @@ HoldCheck CheckGraspHolds(const HoldingScene& scene, const core::SurfaceNodes& p
                      scene.center_of_mass[static_cast<size_t>(out.object)].has_value();
   core::ThrowInputErrorUnless(known, "the touched product (geometry " + std::to_string(out.object) +
                                          ") has no centre of mass");
-  const Eigen::Vector3d com = *scene.center_of_mass[static_cast<size_t>(out.object)];
-  GraspProblem at;
-  at.nodes.positions.resize(3, planned_C.positions.cols());
-  at.nodes.normals.resize(3, planned_C.positions.cols());
-  std::vector<int> all;
-  for (size_t i = 0; i < out.fingers.size(); ++i) {
-    at.nodes.positions.col(static_cast<Eigen::Index>(i)) = out.fingers[i].contact;
-    at.nodes.normals.col(static_cast<Eigen::Index>(i)) = out.fingers[i].normal;
-    all.push_back(static_cast<int>(i));
-  }
-  at.center_of_mass = com;
-  at.gravity = p.gravity;
-  at.mu = p.mu;
-  at.cone_edges = p.cone_edges;
-  at.fingers = std::clamp(static_cast<int>(all.size()), 3, 5);
-  at.torque_scale = p.torque_scale;
-  out.quality = EvaluateContacts(at, all, p.min_epsilon);
+  out.quality = QualityWhereLanded(out.fingers,
+                                   *scene.center_of_mass[static_cast<size_t>(out.object)], p);
   out.ssm_kept = planned_ssm > 0 ? out.quality.ssm / planned_ssm : 0.0;
   out.holds = out.accessible && out.quality.force_closure && out.quality.ssm > 0;
   if (!out.quality.force_closure) {

@@ -94,6 +94,12 @@ struct HoldCheck {
   std::string reason;  ///< Why it does not hold; empty when it does.
 };
 
+/// The quality of a grasp at the contacts and patch normals where its fingertips landed (all of
+/// them; >= 3), with `center_of_mass` and the friction, cones, torque scale and gravity of
+/// `params`. @throws core::InputError for fewer than 3 landings.
+ContactQuality QualityWhereLanded(const std::vector<FingertipLanding>& fingers,
+                                  const Eigen::Vector3d& center_of_mass, const HoldParams& params);
+
 /// Lands the fingertips of a planned grasp (see LandFingertips) and checks that it holds there.
 /// @throws core::InputError for fewer than 3 contacts or mismatched sizes.
 HoldCheck CheckGraspHolds(const HoldingScene& scene, const core::SurfaceNodes& planned_C,

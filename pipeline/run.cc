@@ -151,23 +151,20 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
   // model-free product's box is not its surface).
   double closure_epsilon = -1;
   if (v.failing.empty() && !model_free) {
-    grasp::GraspProblem at = problem;
-    at.nodes.positions.resize(3, contacts.positions.cols());
-    at.nodes.normals.resize(3, contacts.positions.cols());
-    std::vector<int> all;
     int turned = 0;
     double most = -1;
     for (size_t i = 0; i < landed.size(); ++i) {
-      at.nodes.positions.col(static_cast<Eigen::Index>(i)) = landed[i].contact;
-      at.nodes.normals.col(static_cast<Eigen::Index>(i)) = landed[i].normal;
-      all.push_back(static_cast<int>(i));
       const double turn = 1 - landed[i].normal.dot(contacts.normals.col(static_cast<Eigen::Index>(i)));
       if (turn > most) most = turn, turned = static_cast<int>(i);
     }
-    at.approach.resize(3, 0);
-    at.node_mu.clear();
-    at.torque_scale = torque_scale;
-    const grasp::ContactQuality q = grasp::EvaluateContacts(at, all, min_epsilon);
+    grasp::HoldParams hp;
+    hp.mu = problem.mu;
+    hp.cone_edges = problem.cone_edges;
+    hp.min_epsilon = min_epsilon;
+    hp.torque_scale = torque_scale;
+    hp.gravity = problem.gravity;
+    const grasp::ContactQuality q =
+        grasp::QualityWhereLanded(landed, problem.center_of_mass, hp);
     closure_epsilon = q.hull.epsilon;
     if (!q.force_closure) {
       v.failing.push_back(turned);  // the contact whose normal turned most
