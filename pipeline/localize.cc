@@ -401,6 +401,16 @@ PoseErrors ComparePoses(const core::Points3& pts, const datasets::Symmetry& symm
   return out;
 }
 
+std::vector<int> PairNearestFirst(std::vector<std::tuple<double, size_t, size_t>> candidates,
+                                  size_t a_count, size_t b_count) {
+  std::sort(candidates.begin(), candidates.end());
+  std::vector<int> match(a_count, -1);
+  std::vector<bool> taken(b_count, false);
+  for (const auto& [d, a, b] : candidates)
+    if (match[a] < 0 && !taken[b]) match[a] = static_cast<int>(b), taken[b] = true;
+  return match;
+}
+
 PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir,
                              const std::string& split) {
   const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
@@ -447,11 +457,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
         if (d < 0.5 * diameters[g]) pairs.emplace_back(d, g, e);
       }
     }
-    std::sort(pairs.begin(), pairs.end());
-    std::vector<int> match(truth.size(), -1);
-    std::vector<bool> taken(estimates.size(), false);
-    for (const auto& [d, g, e] : pairs)
-      if (match[g] < 0 && !taken[e]) match[g] = static_cast<int>(e), taken[e] = true;
+    const std::vector<int> match = PairNearestFirst(std::move(pairs), truth.size(), estimates.size());
     for (size_t g = 0; g < truth.size(); ++g) {
       const datasets::GroundTruth& gt = truth[g];
       ev.objects++;

@@ -4,6 +4,7 @@
 
 #include <functional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -159,6 +160,11 @@ struct PoseEvaluation {
   double mean_add_mm{0}, mean_adds_mm{0}, mean_mssd_mm{0};
   std::string table;  ///< For the screen.
 };
+
+/// One-to-one pairs from `candidates` (distance, a, b), nearest first: per a (of a_count), the b
+/// (of b_count) it is paired with, or -1. How `evaluate` and `run` pair estimates with the truth.
+std::vector<int> PairNearestFirst(std::vector<std::tuple<double, size_t, size_t>> candidates,
+                                  size_t a_count, size_t b_count);
 
 /// Compares out_dir/scenes/*.json with the dataset's ground truth, image by image (BOP
 /// definitions of ADD, ADD-S, MSSD; symmetries from models_info.json) and writes

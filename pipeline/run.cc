@@ -220,12 +220,7 @@ std::vector<int> PairWithTruth(const SceneLocalization& loc,
       if (d < 0.5 * m.diameter) pairs.emplace_back(d, o, g);
     }
   }
-  std::sort(pairs.begin(), pairs.end());
-  std::vector<int> match(loc.objects.size(), -1);
-  std::vector<bool> taken(truth.size(), false);
-  for (const auto& [d, o, g] : pairs)
-    if (match[o] < 0 && !taken[g]) match[o] = static_cast<int>(g), taken[g] = true;
-  return match;
+  return PairNearestFirst(std::move(pairs), loc.objects.size(), truth.size());
 }
 
 /// Plans, verifies and reports one object. `geometry` is its id in the access scene.
