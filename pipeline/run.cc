@@ -332,8 +332,8 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     problem.nodes.normals = nodes_C.normals(Eigen::all, usable);
     problem.approach = access.approach(Eigen::all, usable);
     problem.node_mu.clear();
-    for (const int i : usable)
-      if (!node_mu.empty()) problem.node_mu.push_back(node_mu[static_cast<size_t>(i)]);
+    if (!node_mu.empty())
+      for (const int i : usable) problem.node_mu.push_back(node_mu[static_cast<size_t>(i)]);
     const auto plan_start = Clock::now();
     plan = grasp::PlanGrasp(problem, p.planner);
     plan_ms += Ms(plan_start);
@@ -527,7 +527,6 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
   std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
 
   RunSummary summary;
-  summary.min_ssm_share = p.min_ssm_share;
   json stage_totals = json::object();
   // A failed image keeps what it had reached in its JSON (its calibration, its belt) beside the
   // error, so `process` catches here instead of leaving it to ForEachImage.
@@ -551,8 +550,8 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                               : json("R = C: no robot base given (pass --cell with X_RC)");
       j["X_RC"] = datasets::PoseToJson(X_RC.value_or(core::Pose::Identity()));
       const SceneLocalization& loc = framed.localization;
-      // The truth, read apart (after inference: not in its time budget) and only for the
-      // robustness report; a malformed file costs the report, never the grasps.
+      // The truth, read apart (after inference: not in its time budget) and only for the pose
+      // errors and the evaluation at the truth; a malformed file costs those, never the grasps.
       std::vector<datasets::GroundTruth> truth;
       try {
         truth = datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
@@ -687,7 +686,6 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
         if (outcome.grasped && outcome.at_truth) accepted.push_back(*outcome.at_truth);
         summary.outcomes.push_back(std::move(outcome));
       }
-      summary.ground_truth_objects += static_cast<int>(truth.size());
       summary.at_truth.AddImage(static_cast<int>(truth.size()), accepted);
       if (true_scene) summary.at_truth.without_model += true_scene->missing_models();
       j["ok"] = true;
@@ -710,6 +708,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
   const int ok_scenes = summary.scenes - summary.scenes_failed;
   for (auto& [stage, ms] : stage_totals.items())
     mean_stage[stage] = ms.get<double>() / std::max(1, ok_scenes);
+  const json at_truth = summary.at_truth.ToJson();
   datasets::WriteJsonFile(
       (fs::path(p.out_dir) / "summary.json").string(),
       {{"scenes", summary.scenes},
@@ -717,12 +716,12 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
        {"scene_errors", summary.scene_errors},
        {"objects", summary.objects},
        {"grasped", summary.grasped},
-       {"ground_truth_objects", summary.ground_truth_objects},
+       {"ground_truth_objects", summary.at_truth.ground_truth_objects},
        {"holds_at_truth", summary.at_truth.held},
        {"accessible_at_truth", summary.at_truth.accessible},
        {"robust", summary.at_truth.robust},
-       {"robust_share_of_ground_truth", summary.at_truth.ToJson()["robust_share"]},
-       {"at_truth", summary.at_truth.ToJson()},
+       {"robust_share_of_ground_truth", at_truth["robust_share"]},
+       {"at_truth", at_truth},
        {"mean_stage_ms_per_scene", mean_stage},
        {"seconds", summary.seconds}});
   return summary;

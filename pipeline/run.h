@@ -69,10 +69,10 @@ struct RunSummary {
   int scenes_failed{0};
   int objects{0};
   int grasped{0};
-  int ground_truth_objects{0};  ///< Objects in the ground truth (generated data).
-  GraspTruthTally at_truth;     ///< Accepted grasps at the truth, per ground-truth object.
+  /// Accepted grasps at the truth, per ground-truth object (at_truth.ground_truth_objects: the
+  /// objects in the ground truth of the images that got through).
+  GraspTruthTally at_truth;
   double seconds{0};
-  double min_ssm_share{0.8};  ///< As run with.
   std::vector<ObjectOutcome> outcomes;
   std::vector<std::string> scene_errors;  ///< "scene: reason" for failed scenes.
 };
