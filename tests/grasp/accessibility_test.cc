@@ -27,6 +27,14 @@ core::SurfaceNodes Posed(const core::SurfaceNodes& nodes, const core::Pose& X) {
   return out;
 }
 
+/// The belt (top at z = 0, in access.belt_geometries) and an s-sized cube standing on it at the
+/// origin; returns the cube's geometry id.
+int AddBeltAndCube(datasets::Raycaster& scene, AccessScene& access, double s) {
+  access.belt_geometries.push_back(
+      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+  return scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+}
+
 // The fine sweep of grasp::LandFingertips is the reference: a fingertip that accessibility lets in
 // must arrive at its contact, touching its own object first (all but a few that slip between the
 // rays). A cube with neighbours touching it: a cylinder against its +x face (a crevice on each
@@ -35,9 +43,7 @@ TEST(Accessibility, ReachableNodesLandOnTheirObjectFirst) {
   const double s = 0.04;
   datasets::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
-  access.belt_geometries.push_back(
-      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
-  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  const int object = AddBeltAndCube(scene, access, s);
   scene.Add(datasets::MakeCylinder(0.015, 0.05, 96), At(s / 2 + 0.015, 0.004, 0.025));
   scene.Add(datasets::MakeBox({0.03, 0.02, 0.02}), At(0.01, -s / 2 - 0.01, 0.01));
   scene.Commit();
@@ -74,9 +80,7 @@ TEST(Accessibility, BoxOnTheBeltWithANeighbourMatchesTheGeometry) {
   const double s = 0.04, gap = 0.006;
   datasets::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
-  access.belt_geometries.push_back(
-      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
-  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  const int object = AddBeltAndCube(scene, access, s);
   scene.Add(datasets::MakeBox({s, s, s}), At(s + gap, 0, s / 2));
   scene.Commit();
   datasets::NodeParams np;
@@ -176,9 +180,7 @@ TEST(Accessibility, BlockedNodesAreTriedWithTheApproachTiltedUp) {
   const double s = 0.04;
   datasets::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
-  access.belt_geometries.push_back(
-      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
-  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  const int object = AddBeltAndCube(scene, access, s);
   scene.Add(datasets::MakeBox({s, s, s}), At(s + 0.012, 0, s / 2));
   scene.Commit();
   core::SurfaceNodes nodes;
