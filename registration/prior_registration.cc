@@ -87,12 +87,15 @@ void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO
 /// With `on_belt` (and not planar) the part tilts freely but its lowest sample keeps its height
 /// (a leaning part still touches the belt), and only model samples facing `camera_C` take
 /// correspondences (a cluster point near an edge otherwise pulls at the hidden side).
+/// Past `deadline` it stops after the current step.
 core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau,
                int iterations, bool planar, bool on_belt = false,
-               const Eigen::Vector3d& camera_C = Eigen::Vector3d::Zero()) {
+               const Eigen::Vector3d& camera_C = Eigen::Vector3d::Zero(),
+               std::optional<core::Clock::time_point> deadline = std::nullopt) {
   const Eigen::Vector3d c = pts_C.rowwise().mean();
   const double bottom = on_belt ? LowestZ(m, X_CO) : 0;
   for (int it = 0; it < iterations; ++it) {
+    if (it > 0 && core::Past(deadline)) break;  // the pose so far: each step only improves it
     const core::Pose X_OC = X_CO.inverse();
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
@@ -357,10 +360,25 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
   const std::vector<Eigen::Index> keep = EvenShare(cluster.size(), kFeaturePoints);
   const core::Points3 points = cluster.points(Eigen::all, keep);
   core::Points3 normals;
-  if (cluster.normals.cols() == cluster.size()) normals = cluster.normals(Eigen::all, keep);
-  else
+  if (cluster.normals.cols() == cluster.size()) {
+    normals = cluster.normals(Eigen::all, keep);
+  } else {
     normals = perception::EstimateNormals(points, obs.X_CK.translation(),
                                           std::max(0.005, 2.5 * MedianSpacing(points)));
+    // The histograms that follow take one to two times what the normals took (measured on
+    // 900-7,800 points; both search the same neighbourhoods): started with less time left than
+    // twice that, they would end past the deadline and leave nothing to align with.
+    const double normals_ms = core::MillisecondsSince(start);
+    if (p.deadline &&
+        core::Clock::now() + std::chrono::microseconds(static_cast<int64_t>(2e3 * normals_ms)) >
+            *p.deadline) {
+      out.by_features = true;
+      out.budget_cut = true;
+      out.reason = "feature alignment not tried: too little of the time budget left";
+      out.times.features = core::MillisecondsSince(start);
+      return out;
+    }
+  }
   const PointFeatures target = ComputeFeatures(points, normals);
   const std::vector<int> pixels = ClusterPixels(cluster, obs);
   const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
@@ -380,8 +398,8 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
         out.budget_cut = true;
         break;
       }
-      const core::Pose X =
-          Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations, /*planar=*/false);
+      const core::Pose X = Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations,
+                               /*planar=*/false, false, Eigen::Vector3d::Zero(), p.deadline);
       // A free pose must still be physically there: on the belt (lowest point within a few
       // millimetres of it, not through it).
       const double lowest = LowestZ(m, X);
@@ -471,6 +489,11 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     out.reason = "cluster too small to register";
     return out;
   }
+  if (core::Past(p.deadline)) {
+    out.budget_cut = true;
+    out.reason = "not registered: its time budget ran out before the search began";
+    return out;
+  }
   // Coarse-score subsample.
   const core::Points3 sample = cluster.points(Eigen::all, EvenShare(cluster.size(), p.score_points));
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
@@ -505,7 +528,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   auto icp = [&](const core::Points3& pts, const LibraryModel& m, const core::Pose& X,
                  bool planar) {
     const auto t0 = core::Clock::now();
-    const core::Pose Y = Icp(pts, m, X, p.inlier_distance, p.icp_iterations, planar);
+    const core::Pose Y = Icp(pts, m, X, p.inlier_distance, p.icp_iterations, planar, false,
+                             Eigen::Vector3d::Zero(), p.deadline);
     times.icp += core::MillisecondsSince(t0);
     return Y;
   };
@@ -515,15 +539,17 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   std::vector<double> best_score(static_cast<size_t>(library.size()), 0.0);
   std::vector<std::vector<Hypothesis>> model_hyps(static_cast<size_t>(library.size()));
   double best_coarse = 0, best_raw = 0;
-  for (int mi = 0; mi < library.size(); ++mi) {
-    if (mi > 0 && expired()) {  // the models not searched yet stay untried
-      cut = true;
-      break;
-    }
+  for (int mi = 0; mi < library.size() && !cut; ++mi) {
     const LibraryModel& m = library.model(mi);
     std::vector<Hypothesis> hyps;
     const int rests = std::min<int>(p.max_resting_poses, static_cast<int>(m.resting_poses.size()));
     for (int r = 0; r < rests; ++r) {
+      // Past the deadline the resting poses and models not searched yet stay untried (a large
+      // model's grid alone takes tens of ms); the hypotheses so far go on.
+      if (expired()) {
+        cut = true;
+        break;
+      }
       const datasets::RestingPose& rest = m.resting_poses[static_cast<size_t>(r)];
       const RestView& view0 = m.rest_views[static_cast<size_t>(r)];
       // Height prior: the part's top in this resting pose must match the cluster's top.
@@ -592,6 +618,10 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const LibraryModel& m = library.model(mi);
     for (Hypothesis& hyp : model_hyps[static_cast<size_t>(mi)]) {
       if (hyp.score < p.local_search_ratio * best_raw) continue;
+      if (expired()) {  // the grid placement as it is
+        cut = true;
+        break;
+      }
       // The yaw to within a quarter of the grid step (turning about the cluster's centroid).
       for (double dyaw = p.yaw_step_deg / 2; dyaw >= p.yaw_step_deg / 4; dyaw /= 2) {
         const core::Pose start = hyp.X_CO;
@@ -635,7 +665,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const LibraryModel& m = library.model(mi);
     for (const Hypothesis& hyp : model_hyps[static_cast<size_t>(mi)]) {
       if (hyp.score < p.refine_score_ratio * best_coarse) continue;
-      if (!refined.empty() && expired()) {
+      if (expired()) {
         cut = true;
         break;
       }
@@ -658,8 +688,9 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       std::min(refined.size(), static_cast<size_t>(std::max(1, p.image_refine_candidates)));
   double best = -std::numeric_limits<double>::infinity();
   for (size_t k = 0; k < finalists; ++k) {
-    if (k > 0 && expired()) {
+    if (expired()) {  // the best refined hypothesis, evaluated already, when no finalist was
       cut = true;
+      if (k == 0) out = refined[0].result;
       break;
     }
     const PriorRegistration& c = refined[k].result;
@@ -691,7 +722,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     // Point-to-plane ICP on the camera-facing samples tilts it most of the way (kept unless it
     // tilts too far: a lying round part rolls freely about its axis), the image settles it.
     core::Pose Xi = Icp(polish_points, m, out.X_CO, p.inlier_distance, p.icp_iterations,
-                        /*planar=*/false, /*on_belt=*/true, obs.X_CK.translation());
+                        /*planar=*/false, /*on_belt=*/true, obs.X_CK.translation(), p.deadline);
     if (TiltDeg(Xi, out.X_CO) > p.max_tilt_deg) Xi = out.X_CO;
     const core::Pose X6 =
         RefineOnImage(m, Xi, obs, pixels, centroid_C, p.sensor, p.deadline, p.max_tilt_deg);
@@ -713,6 +744,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       out.runner_up_score = std::max(out.runner_up_score, best_score[static_cast<size_t>(mi)]);
   Decide(out, p);
   out.budget_cut = cut;
+  if (cut && !out.found) out.reason += " (the time budget cut the search short)";
   out.times = times;
   return out;
 }
@@ -810,6 +842,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     PriorRegistration f = RegisterByFeatures(points, library, obs, limited(p));
     total += f.times;
     if (f.found) result = std::move(f);
+    else result.budget_cut = result.budget_cut || f.budget_cut;
   };
   // Several products: register the best one, remove the points it explains, go on with the rest.
   // A model placed at the centroid of two products fits neither, so the candidates for the next
@@ -852,8 +885,12 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     }
     for (int k = 2; k <= max_parts; ++k) {
       if (remaining.size() < 2 * k * kMinPartPoints) break;
+      if (expired()) {  // the candidates so far compete
+        cut = true;
+        break;
+      }
       for (auto& idx : SplitTopView(remaining, k))
-        if (static_cast<int>(idx.size()) >= kMinPartPoints) {
+        if (static_cast<int>(idx.size()) >= kMinPartPoints && !expired()) {
           candidates.push_back(
               reg(perception::Subset(remaining, idx), quick));
           candidate_points.push_back(std::move(idx));

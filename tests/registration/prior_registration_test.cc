@@ -377,5 +377,136 @@ TEST(PriorRegistration, TakesALeanOfAFewDegreesOut) {
   }
 }
 
+// A part propped on a real neighbour (a generated scene, not a lean made up): a part standing
+// 2-2.5 mm beside a lying neighbour tips towards it about its bottom edge until it first touches it
+// (found on a 1 mm height map of the neighbour) and leans there. Both are found; the propped
+// part's tilt is reported to within 2 degrees, its centre of mass to 2 mm and its axis to 3
+// degrees; with max_tilt_deg 0 its centre of mass is further off.
+TEST(RegisterTouching, FindsAPartProppedOnItsNeighbour) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  struct Case {
+    std::string part, neighbour;
+    double yaw, gap;  ///< m
+  };
+  for (const Case& c : {Case{"closure-tall-head-45", "extrusion-a", 0.3, 0.0025},
+                        Case{"extrusion-b", "extrusion-a", -0.5, 0.002},
+                        Case{"closure-faceted-36", "extrusion-b", 2.0, 0.002}}) {
+    const int pi = ModelIndex(models, c.part), ni = ModelIndex(models, c.neighbour);
+    ASSERT_GE(pi, 0);
+    ASSERT_GE(ni, 0);
+    const LibraryModel& pm = library.model(pi);
+    const LibraryModel& nm = library.model(ni);
+    // A cap standing in its tallest resting pose, another part in its first; the neighbour in its
+    // lowest.
+    auto rest_by_top = [&](int mi, bool tallest) {
+      int best = 0;
+      double best_top = tallest ? 0 : 1;
+      for (size_t r = 0; r < models[static_cast<size_t>(mi)].resting_poses.size(); ++r) {
+        const core::Pose X = Lying(models, mi, static_cast<int>(r), 0, 0, 0).X_CO;
+        const double top = (X * library.model(mi).samples.positions).row(2).maxCoeff();
+        if (tallest ? top > best_top : top < best_top) best_top = top, best = static_cast<int>(r);
+      }
+      return best;
+    };
+    const int part_rest = c.part.rfind("closure", 0) == 0 ? rest_by_top(pi, true) : 0, low = rest_by_top(ni, false);
+    const core::Pose X_p = Lying(models, pi, part_rest, 0, 0, c.yaw).X_CO;
+    const core::Points3 p0 = X_p * pm.samples.positions;
+    core::Pose X_n = Lying(models, ni, low, 0, 0, 0.2).X_CO;
+    core::Points3 n0 = X_n * nm.samples.positions;
+    // The neighbour `gap` from the part's +x side, centred on it in y.
+    const double dx = p0.row(0).maxCoeff() + c.gap - n0.row(0).minCoeff();
+    const double dy = p0.row(1).mean() - n0.row(1).mean();
+    X_n.translation() += Eigen::Vector3d(dx, dy, 0);
+    n0 = X_n * nm.samples.positions;
+    std::map<std::pair<int, int>, double> top;  // the neighbour's height map
+    auto cell = [](const Eigen::Vector3d& q) {
+      return std::make_pair(static_cast<int>(std::floor(q.x() / 1e-3)),
+                            static_cast<int>(std::floor(q.y() / 1e-3)));
+    };
+    for (Eigen::Index i = 0; i < n0.cols(); ++i) {
+      double& t = top[cell(n0.col(i))];
+      t = std::max(t, n0(2, i));
+    }
+    // Tipping about the bottom's +x edge, the last tilt before the part meets the neighbour.
+    const Eigen::Vector3d hinge(p0.row(0).maxCoeff(), 0, 0);
+    double tilt_deg = 0;
+    core::Pose X_propped = X_p;
+    for (double t = 0.05; t <= 12; t += 0.05) {
+      core::Pose turn = core::Pose::Identity();
+      turn.linear() =
+          Eigen::AngleAxisd(t * std::numbers::pi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      turn.translation() = hinge - turn.linear() * hinge;
+      const core::Points3 q = turn * p0;
+      bool touches = false;
+      for (Eigen::Index i = 0; i < q.cols() && !touches; ++i) {
+        const auto it = top.find(cell(q.col(i)));
+        touches = it != top.end() && q(2, i) < it->second;
+      }
+      if (touches) break;
+      tilt_deg = t, X_propped = turn * X_p;
+    }
+    ASSERT_GT(tilt_deg, 2) << c.part << " against " << c.neighbour;
+    ASSERT_LT(tilt_deg, 8) << c.part << " against " << c.neighbour << ": does not reach it";
+    X_propped.translation().z() -= (X_propped * pm.samples.positions).row(2).minCoeff();
+    const Scan scan = MakeScan(models, {{pi, part_rest, X_propped}, {ni, low, X_n}}, 17);
+    ASSERT_FALSE(scan.clusters.empty());
+    std::vector<PriorRegistration> results, upright_results;
+    PriorRegistrationParams upright;
+    upright.max_tilt_deg = 0;
+    for (const perception::Cloud& cluster : scan.clusters) {
+      for (auto& r : RegisterTouching(cluster, library, scan.observation())) results.push_back(r);
+      for (auto& r : RegisterTouching(cluster, library, scan.observation(), upright))
+        upright_results.push_back(r);
+    }
+    const Eigen::Vector3d com = models[static_cast<size_t>(pi)].center_of_mass;
+    auto find = [&](const std::vector<PriorRegistration>& rs, int model) -> const PriorRegistration* {
+      for (const auto& r : rs)
+        if (r.found && r.model == model) return &r;
+      return nullptr;
+    };
+    const PriorRegistration* part = find(results, pi);
+    ASSERT_NE(part, nullptr) << c.part << " propped at " << tilt_deg << " degrees not found";
+    EXPECT_NE(find(results, ni), nullptr) << c.neighbour << " under " << c.part << " not found";
+    const double com_error = (part->X_CO * com - X_propped * com).norm();
+    // The object's z (the caps' symmetry axis).
+    const double axis_error =
+        std::acos(std::clamp(part->X_CO.linear().col(2).dot(X_propped.linear().col(2)), -1.0, 1.0)) *
+        180 / std::numbers::pi;
+    std::cout << c.part << " against " << c.neighbour << ": propped " << tilt_deg << " deg, reported "
+              << part->tilt_deg << " deg, centre of mass " << 1e3 * com_error << " mm, axis "
+              << axis_error << " deg\n";
+    EXPECT_NEAR(part->tilt_deg, tilt_deg, 2.0) << c.part;
+    EXPECT_LT(com_error, 2e-3) << c.part;
+    EXPECT_LT(axis_error, 3.0) << c.part;
+    const PriorRegistration* flat = find(upright_results, pi);
+    if (flat) {
+      EXPECT_GT((flat->X_CO * com - X_propped * com).norm(), com_error) << c.part;
+    }
+  }
+}
+
+// A deadline already past: nothing is searched, the result says the budget cut it (the anytime
+// contract localize relies on: a cluster reached late costs nothing).
+TEST(RegisterTouching, APastDeadlineCutsTheSearchAtOnce) {
+  const auto models = datasets::PrepareCatalogue("closures");
+  const ModelLibrary library(models);
+  const int mi = ModelIndex(models, "closure-round-30");
+  const Scan scan = MakeScan(models, {Lying(models, mi, 0, 0, 0, 0)}, 8);
+  ASSERT_EQ(scan.clusters.size(), 1u);
+  PriorRegistrationParams late;
+  late.deadline = core::Clock::now() - std::chrono::milliseconds(1);
+  const std::vector<PriorRegistration> cut =
+      RegisterTouching(scan.clusters[0], library, scan.observation(), late);
+  ASSERT_EQ(cut.size(), 1u);
+  EXPECT_FALSE(cut[0].found);
+  EXPECT_TRUE(cut[0].budget_cut);
+  EXPECT_EQ(cut[0].times.search + cut[0].times.icp + cut[0].times.verify, 0);
+  const std::vector<PriorRegistration> in_time =
+      RegisterTouching(scan.clusters[0], library, scan.observation());
+  ASSERT_EQ(in_time.size(), 1u);
+  EXPECT_TRUE(in_time[0].found && in_time[0].model == mi && !in_time[0].budget_cut);
+}
+
 }  // namespace
 }  // namespace stablegrasp::registration
