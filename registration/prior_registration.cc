@@ -296,9 +296,18 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
       if (!covered[k] || border || !covered[k - 1] || !covered[k + 1] ||
           !covered[k - static_cast<size_t>(box_w)] || !covered[k + static_cast<size_t>(box_w)])
         continue;
-      ++v.rendered;
-      if (z_obs <= 0) continue;  // no return: neither
+      if (z_obs <= 0) {  // no return: neither
+        ++v.rendered;
+        continue;
+      }
       const double residual = z_obs - predicted[k];
+      // Seen nearer and not the cluster's: something in front hides the model here (a neighbour,
+      // the edge of the plane it stands behind); such a pixel says nothing about the pose.
+      if (residual < -tol && !in_cluster[k]) {
+        ++v.occluded;
+        continue;
+      }
+      ++v.rendered;
       if (std::abs(residual) <= tol) ++agree;
       else if (residual > tol) ++through;
     }
@@ -555,10 +564,18 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       // Height prior: the part's top in this resting pose must match the cluster's top.
       // A cluster may lack its top (occluded, or dark and unseen by the sensor): a cluster
       // lower than the part by up to max_top_missing of its height is still tried.
-      if (cluster_top > view0.top + p.max_height_difference ||
-          cluster_top < view0.top - std::max(p.max_height_difference,
-                                             p.max_top_missing * view0.top))
+      // With max_sink, only a part standing lower than the plane: its top put at the cluster's.
+      double sink = 0;
+      if (p.max_sink > 0) {
+        sink = cluster_top - view0.top;
+        if (sink > -p.max_height_difference || sink < -std::max(p.max_height_difference,
+                                                                 p.max_sink * view0.top))
+          continue;
+      } else if (cluster_top > view0.top + p.max_height_difference ||
+                 cluster_top < view0.top - std::max(p.max_height_difference,
+                                                    p.max_top_missing * view0.top)) {
         continue;
+      }
       // The samples the camera may see (which of them face it depends on the yaw).
       const core::Points3& seen_p = view0.seen_points;
       const core::Points3& seen_n = view0.seen_normals;
@@ -574,6 +591,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
         const double a = yaw * std::numbers::pi / 180;
         core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, a);
+        X.translation().z() += sink;
         // Put the centroid of the samples facing the camera (at yaw 0, the view turned back by
         // the yaw) over the cluster's centroid.
         const Eigen::Vector3d view = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitZ()) * view_dir;
@@ -795,7 +813,10 @@ std::vector<std::vector<int>> SplitTopView(const perception::Cloud& c, int k) {
 
 std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster,
                                                 const ModelLibrary& library, const Observation& obs,
-                                                const PriorRegistrationParams& p, int max_parts) {
+                                                const PriorRegistrationParams& params,
+                                                int max_parts) {
+  PriorRegistrationParams p = params;  // every search but one has its parts on the plane
+  p.max_sink = 0;
   RegistrationTimes total;  // of every registration below, shared among the results
   // Each product has max_product_ms: the search until the first product is found (the whole
   // cluster, then its split, then the feature fallback), and then until each next one.
@@ -825,6 +846,14 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   };
   PriorRegistration whole = reg(cluster, p);
   if (whole.found) return shared({whole});
+  if (params.max_sink > 0 && !core::Past(deadline())) {
+    // A single part standing lower than the plane (its top below its resting poses').
+    PriorRegistrationParams sunk = p;
+    sunk.max_sink = params.max_sink;
+    PriorRegistration lower = reg(cluster, sunk);
+    if (lower.found) return shared({lower});
+    whole.budget_cut = whole.budget_cut || lower.budget_cut;
+  }
   // The parts of a split are registered without the allowance for a missing top: a fragment of
   // an unknown product is lower than most models and, allowed to be, fits pieces of them.
   PriorRegistrationParams split = p;

@@ -28,6 +28,13 @@ struct PriorRegistrationParams {
   /// a real part may be occluded or too dark for the sensor; 0.3 changes nothing for parts under
   /// 27 mm, where max_height_difference is larger).
   double max_top_missing{0.3};
+  /// A part may stand lower than the measured plane (beyond the edge of a board or mat the plane
+  /// was fitted to, in a recess, on a plane fitted with an error): with a value > 0 each resting
+  /// pose whose top is above the cluster's by more than max_height_difference is placed that much
+  /// lower instead of on the plane, by at most this share of its height (and never by less than
+  /// max_height_difference). 0: every part on the plane. RegisterTouching tries it only for a
+  /// cluster no part on the plane explains.
+  double max_sink{0.1};
   /// Size tolerances scale with the model: at least this share of its diameter (a 6 mm floor
   /// otherwise, for 20-60 mm parts).
   double relative_tolerance{0.03};
@@ -132,8 +139,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C,
                                            const Observation& observation,
                                            const PriorRegistrationParams& params = {});
 
-/// Registers a cluster that may hold several touching products: the whole cluster first; when no
-/// model explains it, the product that explains most of its points is taken (candidates: the
+/// Registers a cluster that may hold several touching products: the whole cluster first (on the
+/// plane; then, with max_sink, standing lower than it); when no model explains it, the product that explains most of its points is taken (candidates: the
 /// remaining points as a whole and their top-view k-means parts, k = 2 .. max_parts, registered
 /// without image refinement; the winner's points are registered again with it), its points are
 /// removed and the rest goes on. Returns one result per product (a single not-found result when
@@ -155,8 +162,10 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster_C,
 /// Renders the whole posed model from the camera and compares with the observed depth: `explained`
 /// is the share of rendered pixels whose observed depth agrees (within `tolerance`), `contradicted`
 /// the share where the camera sees through the model (observed depth farther by more than the
-/// tolerance). Occluded pixels (observed nearer) count as neither. Both are over the silhouette's
-/// interior: a rim pixel mixes the part and what lies behind it. `missed` is the share of the
+/// tolerance). A pixel observed nearer that is not the cluster's is occluded by something in
+/// front (a neighbour, the edge of the plane the part stands behind) and left out of both shares
+/// (`occluded`); one of the cluster's own observed nearer counts as neither. Both are over the
+/// silhouette's interior: a rim pixel mixes the part and what lies behind it. `missed` is the share of the
 /// cluster's own pixels that the model does not cover (a model too small for the product).
 struct Verification {
   double explained{0};
@@ -170,7 +179,8 @@ struct Verification {
   /// and cost nothing. The score is the summed cost saving over 9 x cluster pixels: 1 is
   /// unreachable (noise), a good pose scores about 0.8, a wrong one less, the bare belt 0.
   double likelihood{0};
-  int rendered{0};
+  int rendered{0};  ///< Interior pixels the shares are over.
+  int occluded{0};  ///< Interior pixels hidden by something else, left out.
 };
 /// m: observed and rendered depth agree within this (`explained`; about 3 sigma at 1 m).
 inline constexpr double kDepthTolerance = 0.006;

@@ -508,5 +508,37 @@ TEST(RegisterTouching, APastDeadlineCutsTheSearchAtOnce) {
   EXPECT_TRUE(in_time[0].found && in_time[0].model == mi && !in_time[0].budget_cut);
 }
 
+// A tall part standing 12 mm lower than the measured plane (beyond the edge of a board the plane
+// was fitted to: the plane hides its foot, as in the ycbv-629 frame): no pose on the plane fits,
+// the search with the part sunk finds it, centre to 3 mm; max_sink 0 does not find it.
+TEST(RegisterTouching, FindsAPartStandingLowerThanThePlane) {
+  std::vector<datasets::PreparedModel> models;
+  models.push_back(datasets::PrepareModel({"tall-box", datasets::MakeBox({0.07, 0.05, 0.12}), {}}));
+  models.push_back(datasets::PrepareModel({"can", datasets::MakeCylinder(0.03, 0.1), {}}));
+  const ModelLibrary library(models);
+  int standing = -1;
+  for (size_t r = 0; r < models[0].resting_poses.size(); ++r) {
+    const core::Pose X = Lying(models, 0, static_cast<int>(r), 0, 0, 0).X_CO;
+    if ((X * library.model(0).samples.positions).row(2).maxCoeff() > 0.11) standing = static_cast<int>(r);
+  }
+  ASSERT_GE(standing, 0);
+  datasets::SceneObject box = Lying(models, 0, standing, 0.005, 0.01, 0.5);
+  box.X_CO.translation().z() -= 0.012;
+  const Scan scan = MakeScan(models, {box}, 8);
+  ASSERT_EQ(scan.clusters.size(), 1u);
+  const std::vector<PriorRegistration> found =
+      RegisterTouching(scan.clusters[0], library, scan.observation());
+  ASSERT_EQ(found.size(), 1u);
+  ASSERT_TRUE(found[0].found) << found[0].reason;
+  EXPECT_EQ(found[0].model, 0);
+  const Eigen::Vector3d centre = library.model(0).samples.positions.rowwise().mean();
+  EXPECT_LT((found[0].X_CO * centre - box.X_CO * centre).norm(), 3e-3);
+  PriorRegistrationParams on_plane;
+  on_plane.max_sink = 0;
+  const std::vector<PriorRegistration> plane_only =
+      RegisterTouching(scan.clusters[0], library, scan.observation(), on_plane);
+  EXPECT_FALSE(plane_only[0].found && (plane_only[0].X_CO * centre - box.X_CO * centre).norm() < 3e-3);
+}
+
 }  // namespace
 }  // namespace stablegrasp::registration
