@@ -564,9 +564,9 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       // Height prior: the part's top in this resting pose must match the cluster's top.
       // A cluster may lack its top (occluded, or dark and unseen by the sensor): a cluster
       // lower than the part by up to max_top_missing of its height is still tried.
-      // With max_sink, only a part standing lower than the plane: its top put at the cluster's.
+      // Sunk: only a part standing lower than the plane, its top put at the cluster's.
       double sink = 0;
-      if (p.max_sink > 0) {
+      if (p.sunk) {
         sink = cluster_top - view0.top;
         if (sink > -p.max_height_difference || sink < -std::max(p.max_height_difference,
                                                                  p.max_sink * view0.top))
@@ -816,7 +816,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const PriorRegistrationParams& params,
                                                 int max_parts) {
   PriorRegistrationParams p = params;  // every search but one has its parts on the plane
-  p.max_sink = 0;
+  p.sunk = false;
   RegistrationTimes total;  // of every registration below, shared among the results
   // Each product has max_product_ms: the search until the first product is found (the whole
   // cluster, then its split, then the feature fallback), and then until each next one.
@@ -849,7 +849,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   if (params.max_sink > 0 && !core::Past(deadline())) {
     // A single part standing lower than the plane (its top below its resting poses').
     PriorRegistrationParams sunk = p;
-    sunk.max_sink = params.max_sink;
+    sunk.sunk = true;
     PriorRegistration lower = reg(cluster, sunk);
     if (lower.found) return shared({lower});
     whole.budget_cut = whole.budget_cut || lower.budget_cut;

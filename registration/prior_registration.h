@@ -32,9 +32,12 @@ struct PriorRegistrationParams {
   /// was fitted to, in a recess, on a plane fitted with an error): with a value > 0 each resting
   /// pose whose top is above the cluster's by more than max_height_difference is placed that much
   /// lower instead of on the plane, by at most this share of its height (and never by less than
-  /// max_height_difference). 0: every part on the plane. RegisterTouching tries it only for a
-  /// cluster no part on the plane explains.
+  /// max_height_difference). RegisterTouching tries it (`sunk`) only for a cluster no part on the
+  /// plane explains; 0 turns that off.
   double max_sink{0.1};
+  /// This search places each part sunk as above instead of on the plane (RegisterTouching's
+  /// second pass sets it).
+  bool sunk{false};
   /// Size tolerances scale with the model: at least this share of its diameter (a 6 mm floor
   /// otherwise, for 20-60 mm parts).
   double relative_tolerance{0.03};
