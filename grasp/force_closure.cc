@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "grasp/support_polygon.h"
+#include "grasp/wrench_hull.h"
 
 namespace stablegrasp::grasp {
 namespace {
@@ -128,6 +129,27 @@ ClosureTest TestForceClosure(const Wrenches& w, double tol) {
   result.margin = k * t;
   result.force_closure = result.margin > tol;
   return result;
+}
+
+bool ClosedWithMargin(const Wrenches& w, double min_epsilon) {
+  if (!TestForceClosure(w).force_closure) return false;
+  if (min_epsilon <= 0) return true;
+  // Is the point p strictly inside the hull? Is the origin inside the hull of w - p?
+  Wrenches shifted(w.rows(), w.cols());
+  auto inside = [&](int axis, double at) {
+    shifted = w;
+    shifted.row(axis).array() -= at;
+    return TestForceClosure(shifted).force_closure;
+  };
+  const double outer = std::sqrt(6.0) * min_epsilon;
+  bool all_outer = true;
+  for (int axis = 0; axis < 6 && all_outer; ++axis)
+    all_outer = inside(axis, outer) && inside(axis, -outer);
+  if (all_outer) return true;
+  for (int axis = 0; axis < 6; ++axis)
+    if (!inside(axis, min_epsilon) || !inside(axis, -min_epsilon)) return false;
+  const WrenchHull hull = AnalyzeWrenchHull(w);
+  return hull.force_closure && hull.epsilon >= min_epsilon;
 }
 
 bool ProjectedComInsideCones(const core::Points3& positions, const core::Points3& normals,

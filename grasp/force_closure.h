@@ -21,6 +21,14 @@ struct ClosureTest {
 /// full-dimensional (coplanar or collinear contacts) is never force closure.
 ClosureTest TestForceClosure(const Wrenches& wrenches, double tolerance = 1e-9);
 
+/// Does the wrench hull of the columns of `wrenches` have epsilon (the distance from the origin to
+/// its nearest facet, as AnalyzeWrenchHull) >= `min_epsilon`? Decided mostly by the LP above:
+/// the hull contains the ball of radius e when it contains the 12 points +-sqrt(6) e along the
+/// axes (their hull, a cross-polytope, holds that ball), and it cannot when it misses one of the
+/// points +-e along them; only a grasp between the two is sent to the hull (qhull). 12 LPs cost
+/// tens of microseconds, the hull milliseconds.
+bool ClosedWithMargin(const Wrenches& wrenches, double min_epsilon);
+
 /// The paper's Eq. 2: is the projection of the centre of mass on the plane orthogonal to gravity
 /// inside the intersection of the projected friction cones of all contacts?
 bool ProjectedComInsideCones(const core::Points3& positions, const core::Points3& outward_normals,

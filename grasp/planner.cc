@@ -4,6 +4,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <memory>
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -70,8 +72,12 @@ struct KeyHash {
 /// Evaluates configurations: SSM on every call, closure lazily and cached.
 class Evaluator {
  public:
-  Evaluator(const GraspProblem& p, ClosureCriterion criterion)
-      : p_(p), n_(p.fingers), criterion_(criterion), torque_scale_(ResolveTorqueScale(p)) {
+  Evaluator(const GraspProblem& p, ClosureCriterion criterion, double min_epsilon)
+      : p_(p),
+        n_(p.fingers),
+        criterion_(criterion),
+        min_epsilon_(min_epsilon),
+        torque_scale_(ResolveTorqueScale(p)) {
     plane_ = PlaneProjection::OrthogonalTo(p.gravity);
     com2_ = plane_.Project(p.center_of_mass);
     const int count = p.nodes.size();
@@ -86,10 +92,14 @@ class Evaluator {
 
   int fingers() const { return n_; }
   int node_count() const { return static_cast<int>(uv_.size()); }
+  const Eigen::Vector2d& uv(int node) const { return uv_[static_cast<size_t>(node)]; }
+  const Eigen::Vector2d& com2() const { return com2_; }
+  const GraspProblem& problem() const { return p_; }
   double angle(int node) const { return angle_[static_cast<size_t>(node)]; }
   double torque_scale() const { return torque_scale_; }
   int64_t evaluations() const { return evaluations_; }
   int64_t closure_tests() const { return closure_tests_; }
+  int64_t margin_tests() const { return margin_tests_; }
 
   /// Sorts the nodes angularly, sets key, SSM and hand limits; tier is 0 or (provisionally) 1.
   void Evaluate(Individual& ind) {
@@ -115,6 +125,35 @@ class Evaluator {
     }
     ind.closure = it->second;
     if (ind.hand_ok && ind.closure) ind.tier = 2;
+  }
+
+  /// One criterion: the LP closure above only says the origin is inside the wrench hull; the
+  /// returned grasp must also have the final check's margin (epsilon >= min_epsilon). Whenever
+  /// a closed individual is about to lead (the GA's best, the exhaustive or random search's
+  /// best so far), this decides it (ClosedWithMargin, cached); one closed only marginally drops
+  /// to tier 1 and its set counts as not closed from then on. The search so never returns a
+  /// marginal grasp while a better-margined one it has seen exists. Eq. 2 searches are left as
+  /// they are (the paper's criterion, verified by the hull afterwards).
+  bool KeepsMargin(Individual& ind) {
+    if (ind.tier != 2) return false;
+    if (criterion_ != ClosureCriterion::kWrench) return true;
+    auto it = margin_.find(ind.key);
+    if (it == margin_.end()) {
+      ++margin_tests_;
+      const core::Points3 pos = Gather(ind.nodes, p_.nodes.positions);
+      const core::Points3 nrm = Gather(ind.nodes, p_.nodes.normals);
+      const bool kept = ClosedWithMargin(
+          PrimitiveWrenches(pos, nrm, p_.center_of_mass, Friction(ind.nodes), p_.cone_edges,
+                            torque_scale_),
+          min_epsilon_);
+      it = margin_.emplace(ind.key, kept).first;
+    }
+    if (!it->second) {
+      ind.closure = false;
+      ind.tier = 1;
+      cache_[ind.key] = false;
+    }
+    return it->second;
   }
 
   core::Points3 Gather(const Nodes& nodes, const core::Points3& from) const {
@@ -184,14 +223,17 @@ class Evaluator {
   const GraspProblem& p_;
   int n_;
   ClosureCriterion criterion_;
+  double min_epsilon_;
   double torque_scale_;
   PlaneProjection plane_;
   Eigen::Vector2d com2_;
   std::vector<Eigen::Vector2d> uv_;
   std::vector<double> angle_;
   std::unordered_map<Nodes, bool, KeyHash> cache_;
+  std::unordered_map<Nodes, bool, KeyHash> margin_;
   int64_t evaluations_{0};
   int64_t closure_tests_{0};
+  int64_t margin_tests_{0};
 };
 
 /// Draws `n` distinct nodes uniformly.
@@ -207,30 +249,46 @@ Individual RandomIndividual(Rng& rng, int n, int count) {
   return ind;
 }
 
-/// Up to `k` nearest nodes of every node, from a uniform grid (for local mutations).
-std::vector<std::vector<int>> NearbyNodes(const core::Points3& pts, int k) {
-  const int count = static_cast<int>(pts.cols());
-  const Eigen::Vector3d lo = pts.rowwise().minCoeff(), hi = pts.rowwise().maxCoeff();
-  const double extent = std::max((hi - lo).maxCoeff(), 1e-12);
-  // Surface nodes: about count * (h / extent)^2 per cell; aim for ~k in the 3x3x3 block.
-  const double h =
-      std::max(extent * std::sqrt(static_cast<double>(k) / (3.0 * count)), extent * 1e-6);
-  core::PointGrid grid(h, lo);
-  for (int i = 0; i < count; ++i) grid.Insert(i, pts.col(i));
-  std::vector<std::vector<int>> out(static_cast<size_t>(count));
-  std::vector<std::pair<double, int>> cand;
-  for (int i = 0; i < count; ++i) {
-    cand.clear();
-    grid.ForEachNear(pts.col(i), [&](int j) {
-      if (j != i) cand.emplace_back((pts.col(j) - pts.col(i)).squaredNorm(), j);
+/// Up to `k` nearest nodes of a node (for local mutations), from a uniform grid, each node's
+/// found on first use: a GA touches a fraction of 5,000 nodes, and all of them cost ms.
+class NearbyNodes {
+ public:
+  NearbyNodes(const core::Points3& pts, int k)
+      : pts_(pts), k_(k), lo_(pts.rowwise().minCoeff()), lists_(static_cast<size_t>(pts.cols())),
+        done_(static_cast<size_t>(pts.cols()), 0) {
+    const int count = static_cast<int>(pts.cols());
+    const Eigen::Vector3d hi = pts.rowwise().maxCoeff();
+    const double extent = std::max((hi - lo_).maxCoeff(), 1e-12);
+    // Surface nodes: about count * (h / extent)^2 per cell; aim for ~k in the 3x3x3 block.
+    const double h =
+        std::max(extent * std::sqrt(static_cast<double>(k) / (3.0 * count)), extent * 1e-6);
+    grid_ = std::make_unique<core::PointGrid>(h, lo_);
+    for (int i = 0; i < count; ++i) grid_->Insert(i, pts.col(i));
+  }
+  const std::vector<int>& Of(int i) {
+    std::vector<int>& out = lists_[static_cast<size_t>(i)];
+    if (done_[static_cast<size_t>(i)]) return out;
+    done_[static_cast<size_t>(i)] = 1;
+    cand_.clear();
+    grid_->ForEachNear(pts_.col(i), [&](int j) {
+      if (j != i) cand_.emplace_back((pts_.col(j) - pts_.col(i)).squaredNorm(), j);
       return true;
     });
-    const size_t keep = std::min(cand.size(), static_cast<size_t>(k));
-    std::partial_sort(cand.begin(), cand.begin() + static_cast<long>(keep), cand.end());
-    for (size_t j = 0; j < keep; ++j) out[static_cast<size_t>(i)].push_back(cand[j].second);
+    const size_t keep = std::min(cand_.size(), static_cast<size_t>(k_));
+    std::partial_sort(cand_.begin(), cand_.begin() + static_cast<long>(keep), cand_.end());
+    for (size_t j = 0; j < keep; ++j) out.push_back(cand_[j].second);
+    return out;
   }
-  return out;
-}
+
+ private:
+  const core::Points3& pts_;
+  int k_;
+  Eigen::Vector3d lo_;
+  std::unique_ptr<core::PointGrid> grid_;
+  std::vector<std::vector<int>> lists_;
+  std::vector<uint8_t> done_;
+  std::vector<std::pair<double, int>> cand_;
+};
 
 bool HasDuplicate(const Nodes& nodes, int n, int at) {
   for (int i = 0; i < n; ++i)
@@ -244,7 +302,7 @@ class GeneticSearch {
                 const core::Points3& positions)
       : eval_(eval), params_(params), rng_(rng), n_(eval.fingers()) {
     if (params.local_mutation > 0 && params.neighbours > 0)
-      nearby_ = NearbyNodes(positions, params.neighbours);
+      nearby_ = std::make_unique<NearbyNodes>(positions, params.neighbours);
   }
 
   void Run(PlanResult& result, Individual& best_out, Individual& initial_out) {
@@ -262,6 +320,7 @@ class GeneticSearch {
     }
     if (initial_out.hand_ok) eval_.TestClosure(initial_out);
     std::sort(pop.begin(), pop.end(), [](const auto& a, const auto& b) { return Better(a, b); });
+    SettleFront(pop);
 
     int stall = 0;
     int generation = 0;
@@ -296,6 +355,7 @@ class GeneticSearch {
       pop.insert(pop.end(), children.begin(), children.end());
       std::stable_sort(pop.begin(), pop.end(),
                        [](const auto& x, const auto& y) { return Better(x, y); });
+      SettleFront(pop);
       while (static_cast<int>(pop.size()) > pop_size) {
         members_.erase(pop.back().key);
         pop.pop_back();
@@ -313,6 +373,13 @@ class GeneticSearch {
   }
 
  private:
+  /// The sorted population's leader must keep the final margin; one that does not drops to its
+  /// place among the tier-1 members, until a leader does (or none is closed).
+  void SettleFront(std::vector<Individual>& pop) {
+    while (!pop.empty() && pop.front().tier == 2 && !eval_.KeepsMargin(pop.front()))
+      std::stable_sort(pop.begin(), pop.end(),
+                       [](const auto& x, const auto& y) { return Better(x, y); });
+  }
   bool BudgetSpent() const {
     return params_.max_evaluations > 0 && eval_.evaluations() >= params_.max_evaluations;
   }
@@ -347,9 +414,10 @@ class GeneticSearch {
   void Mutate(Individual& child) {
     const int f = rng_.Index(n_);
     int& node = child.nodes[static_cast<size_t>(f)];
-    if (!nearby_.empty() && rng_.Uniform() < params_.local_mutation &&
-        !nearby_[static_cast<size_t>(node)].empty()) {
-      const auto& near = nearby_[static_cast<size_t>(node)];
+    const std::vector<int>* near_list =
+        nearby_ && rng_.Uniform() < params_.local_mutation ? &nearby_->Of(node) : nullptr;
+    if (near_list && !near_list->empty()) {
+      const auto& near = *near_list;
       node = near[static_cast<size_t>(rng_.Index(static_cast<int>(near.size())))];
     } else {
       node = rng_.Index(eval_.node_count());
@@ -365,7 +433,7 @@ class GeneticSearch {
   const PlannerParams& params_;
   Rng& rng_;
   int n_;
-  std::vector<std::vector<int>> nearby_;
+  std::unique_ptr<NearbyNodes> nearby_;
   std::unordered_set<Nodes, KeyHash> members_;
 };
 
@@ -375,6 +443,7 @@ void RandomSearch(Evaluator& eval, const PlannerParams& params, Rng& rng, Indivi
     Individual ind = RandomIndividual(rng, eval.fingers(), eval.node_count());
     eval.Evaluate(ind);
     if (ind.hand_ok && (e == 0 || Better(2, ind.ssm, best))) eval.TestClosure(ind);
+    if (ind.tier == 2 && (e == 0 || Better(ind, best))) eval.KeepsMargin(ind);
     if (e == 0) initial = ind;
     if (e == 0 || Better(ind, best)) best = ind;
   }
@@ -407,6 +476,7 @@ bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& 
     std::copy(c.begin(), c.begin() + n, ind.nodes.begin());
     eval.Evaluate(ind);
     if (ind.hand_ok && (first || Better(2, ind.ssm, best))) eval.TestClosure(ind);
+    if (ind.tier == 2 && (first || Better(ind, best))) eval.KeepsMargin(ind);
     if (first) initial = ind;
     if (first || Better(ind, best)) best = ind;
     first = false;
@@ -416,6 +486,226 @@ bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& 
     ++c[static_cast<size_t>(i)];
     for (int j = i + 1; j < n; ++j) c[static_cast<size_t>(j)] = c[static_cast<size_t>(j - 1)] + 1;
   }
+}
+
+/// Branch and bound for the proven optimum (Method::kExact). The SSM of a set is that of its
+/// convex hull (in the plane orthogonal to gravity): the smallest of w(a, b) over its edges a -> b
+/// counter-clockwise, w the signed distance of the centre of mass from the line (positive on its
+/// left). A set beats a threshold t only if every hull edge has w > t, and w(a, b) <= min(r_a,
+/// r_b) (r: a node's distance from the centre of mass), so only nodes with r > t take part and a
+/// hull edge spans at most acos(t / r_a) + acos(t / r_b) of angle about the centre of mass. The
+/// search enumerates every counter-clockwise cycle of m = 3 .. n such nodes going once around
+/// with all edges above t (nodes sorted by angle, windows by binary search), sorts them by SSM
+/// and tests them in that order: hand limits, then the closure with its margin; a cycle of m < n
+/// nodes takes n - m more nodes inside it (their hull is the cycle), found by backtracking. The
+/// first that passes is optimal: every set not listed has SSM <= t. The threshold is bisected
+/// between the GA's incumbent (a lower bound) and the SSM of the hull of all nodes (an upper
+/// bound); a threshold that lists too many cycles is raised.
+class ExactSearch {
+ public:
+  ExactSearch(Evaluator& eval, const PlannerParams& params) : eval_(eval), params_(params) {
+    const int count = eval.node_count();
+    r_.resize(static_cast<size_t>(count));
+    for (int i = 0; i < count; ++i)
+      r_[static_cast<size_t>(i)] = (eval.uv(i) - eval.com2()).norm();
+    order_.resize(static_cast<size_t>(count));
+    for (int i = 0; i < count; ++i) order_[static_cast<size_t>(i)] = i;
+    std::sort(order_.begin(), order_.end(),
+              [&](int a, int b) { return eval.angle(a) < eval.angle(b); });
+    for (int i : order_) sorted_angle_.push_back(eval.angle(i));
+  }
+
+  /// Improves `best` (the GA's result) to the optimum; false when the proof gave up (a cap).
+  bool Run(Individual& best) {
+    const int n = eval_.fingers();
+    std::vector<Eigen::Vector2d> all;
+    for (int i = 0; i < eval_.node_count(); ++i) all.push_back(eval_.uv(i));
+    const double top = StaticStabilityMargin(all, eval_.com2());  // no subset does better
+    const double lo = best.tier == 2 ? best.ssm : 0.0;  // a closed set that does this well
+    if (top <= lo) return true;
+    // Thresholds from the top down, each step twice the last: the pass that first holds the
+    // optimum lists at most about twice the sets above it that the optimum needs.
+    double above = top;  // every set above this has been listed and failed
+    double step = (top - lo) / 64;
+    for (int pass = 0; pass < 1000; ++pass) {
+      const double t = std::max(lo, above - step);
+      std::vector<Cycle> cycles;
+      const bool listed = List(t, above, n, [&](const Cycle& c) {
+        cycles.push_back(c);
+        return cycles.size() <= kMaxCycles;
+      });
+      if (!listed && step > kTie * top) {  // too many at once (near-equals): a smaller step
+        step /= 4;
+        continue;
+      }
+      if (!listed) {
+        // A plateau of sets equal to within kTie (a cylinder's rotations): the first of them
+        // that passes is optimal to that tolerance; they are tested as they are found.
+        Individual found;
+        List(t, above, n, [&](const Cycle& c) {
+          if (!Accept(c, found)) return tests_ <= kMaxClosureTests;
+          best = found;
+          return false;
+        });
+        if (best.tier == 2 && best.ssm > t) return true;
+        if (tests_ > kMaxClosureTests) return false;
+        above = t;
+        continue;
+      }
+      std::sort(cycles.begin(), cycles.end(),
+                [](const Cycle& a, const Cycle& b) { return a.ssm > b.ssm; });
+      for (const Cycle& c : cycles) {
+        Individual ind;
+        if (!Accept(c, ind)) continue;
+        if (tests_ > kMaxClosureTests) return false;
+        best = ind;
+        return true;  // every set above t was listed, this is the best of them that passes
+      }
+      if (tests_ > kMaxClosureTests) return false;
+      if (t <= lo) return true;  // nothing above the incumbent passes: it is optimal
+      above = t;
+      step *= 2;
+    }
+    return false;
+  }
+
+ private:
+  static constexpr size_t kMaxCycles = 4096;  ///< Listed at once (a pass over: a smaller step).
+  static constexpr double kTie = 1e-9;         ///< Of the top SSM: sets this close are equal.
+  static constexpr int64_t kMaxClosureTests = 200000;
+  struct Cycle {
+    Nodes nodes{};
+    int m{0};
+    double ssm{0};
+  };
+
+  double W(int a, int b) const {
+    const Eigen::Vector2d ab = eval_.uv(b) - eval_.uv(a), ac = eval_.com2() - eval_.uv(a);
+    const double len = ab.norm();
+    return len > 0 ? (ab.x() * ac.y() - ab.y() * ac.x()) / len : -1.0;
+  }
+  bool PairOk(int a, int b) const {
+    const HandLimits& h = eval_.problem().hand;
+    const double d2 = (eval_.problem().nodes.positions.col(a) -
+                       eval_.problem().nodes.positions.col(b)).squaredNorm();
+    return d2 >= h.min_spacing * h.min_spacing && d2 <= h.max_span * h.max_span;
+  }
+
+  /// Gives `sink` every cycle of 3 .. n nodes with SSM in (t, upper], each once (its first node is
+  /// its lowest in angle order), until `sink` returns false (then false).
+  bool List(double t, double upper, int n, const std::function<bool(const Cycle&)>& sink) {
+    const int count = static_cast<int>(order_.size());
+    double r_max = 0;
+    for (double r : r_) r_max = std::max(r_max, r);
+    if (r_max <= t) return true;
+    const double reach_max = std::acos(std::clamp(t / r_max, -1.0, 1.0));
+    std::vector<int> pos;  // positions in order_ of the nodes with r > t
+    for (int k = 0; k < count; ++k)
+      if (r_[static_cast<size_t>(order_[static_cast<size_t>(k)])] > t) pos.push_back(k);
+    Cycle c;
+    // Depth-first: c.nodes[0 .. d) chosen at increasing angles from the first.
+    std::function<bool(int, double)> extend = [&](int d, double min_w) -> bool {
+      const int first = c.nodes[0], last = c.nodes[static_cast<size_t>(d - 1)];
+      const double a0 = eval_.angle(first), a_last = eval_.angle(last);
+      // Close the cycle here (m = d >= 3): the wrap-around edge.
+      if (d >= 3) {
+        const double gap = a0 + 2 * std::numbers::pi - a_last;
+        if (gap < std::numbers::pi) {
+          const double w = W(last, first);
+          if (w > t && PairOk(last, first)) {
+            Cycle done = c;
+            done.m = d;
+            done.ssm = std::min(min_w, w);
+            if (done.ssm <= upper && !sink(done)) return false;
+          }
+        }
+      }
+      if (d == n) return true;
+      // The next node: later in angle than `last`, within its reach, and leaving the rest of the
+      // way round coverable by the remaining edges (each at most 2 reach_max).
+      const double reach_last = std::acos(std::clamp(t / r_[static_cast<size_t>(last)], -1.0, 1.0));
+      const double earliest = a0 + 2 * std::numbers::pi - (n - d) * 2 * reach_max;
+      const double hi_angle = a_last + reach_last + reach_max;
+      if (earliest > hi_angle) return true;
+      auto it = std::upper_bound(sorted_angle_.begin(), sorted_angle_.end(), a_last);
+      if (earliest > a_last)
+        it = std::lower_bound(it, sorted_angle_.end(), earliest);
+      for (; it != sorted_angle_.end() && *it <= hi_angle; ++it) {
+        const int v = order_[static_cast<size_t>(it - sorted_angle_.begin())];
+        if (r_[static_cast<size_t>(v)] <= t) continue;
+        const double w = W(last, v);
+        if (w <= t || !PairOk(last, v)) continue;
+        bool spaced = true;
+        for (int k = 0; k + 1 < d && spaced; ++k) spaced = PairOk(c.nodes[static_cast<size_t>(k)], v);
+        if (!spaced) continue;
+        c.nodes[static_cast<size_t>(d)] = v;
+        if (!extend(d + 1, std::min(min_w, w))) return false;
+      }
+      return true;
+    };
+    for (int k : pos) {
+      c.nodes.fill(-1);
+      c.nodes[0] = order_[static_cast<size_t>(k)];
+      if (!extend(1, std::numeric_limits<double>::infinity())) return false;
+    }
+    return true;
+  }
+
+  /// Hand limits and the closure with its margin for the cycle, filled with interior nodes when
+  /// it has fewer than n.
+  bool Accept(const Cycle& c, Individual& out) {
+    const int n = eval_.fingers();
+    Individual ind;
+    ind.nodes = c.nodes;
+    if (c.m == n) return Check(ind, out);
+    // Interior nodes (strictly inside the cycle's polygon: the hull stays the cycle).
+    std::vector<int> inside;
+    for (int v = 0; v < eval_.node_count(); ++v) {
+      bool in = true;
+      for (int k = 0; k < c.m && in; ++k) {
+        const int a = c.nodes[static_cast<size_t>(k)], b = c.nodes[static_cast<size_t>((k + 1) % c.m)];
+        const Eigen::Vector2d ab = eval_.uv(b) - eval_.uv(a), av = eval_.uv(v) - eval_.uv(a);
+        in = ab.x() * av.y() - ab.y() * av.x() > 1e-12 * ab.norm();
+      }
+      if (in) inside.push_back(v);
+    }
+    std::function<bool(int, size_t)> fill = [&](int d, size_t from) -> bool {
+      if (d == n) return Check(ind, out);
+      for (size_t k = from; k < inside.size(); ++k) {
+        const int v = inside[k];
+        bool ok = true;
+        for (int q = 0; q < d && ok; ++q) ok = PairOk(ind.nodes[static_cast<size_t>(q)], v);
+        if (!ok) continue;
+        ind.nodes[static_cast<size_t>(d)] = v;
+        if (fill(d + 1, k + 1)) return true;
+        ind.nodes[static_cast<size_t>(d)] = -1;
+        if (tests_ > kMaxClosureTests) return false;
+      }
+      return false;
+    };
+    return fill(c.m, 0);
+  }
+
+  bool Check(Individual ind, Individual& out) {
+    eval_.Evaluate(ind);
+    if (!ind.hand_ok) return false;
+    ++tests_;
+    eval_.TestClosure(ind);
+    if (ind.tier != 2 || !eval_.KeepsMargin(ind)) return false;
+    out = ind;
+    return true;
+  }
+
+  Evaluator& eval_;
+  const PlannerParams& params_;
+  std::vector<double> r_;
+  std::vector<int> order_;
+  std::vector<double> sorted_angle_;
+  int64_t tests_{0};
+};
+
+double Ms(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
 }
 
 Configuration ToConfiguration(const Individual& ind, int n) {
@@ -458,7 +748,8 @@ Method ParseMethod(const std::string& text) {
   if (text == "ga") return Method::kGenetic;
   if (text == "random") return Method::kRandom;
   if (text == "exhaustive") return Method::kExhaustive;
-  throw core::InputError("unknown method '" + text + "': use ga, random or exhaustive");
+  if (text == "exact") return Method::kExact;
+  throw core::InputError("unknown method '" + text + "': use ga, random, exhaustive or exact");
 }
 
 std::string ToString(Method method) {
@@ -469,6 +760,8 @@ std::string ToString(Method method) {
       return "random";
     case Method::kExhaustive:
       return "exhaustive";
+    case Method::kExact:
+      return "exact";
   }
   return "?";
 }
@@ -482,7 +775,7 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
   core::ThrowInputErrorUnless(params.method != Method::kRandom || params.max_evaluations > 0,
                               "random search needs an evaluation budget (--evaluations N)");
 
-  Evaluator eval(problem, params.criterion);
+  Evaluator eval(problem, params.criterion, params.min_epsilon);
   Rng rng(params.seed);
   PlanResult result;
   result.torque_scale = eval.torque_scale();
@@ -498,15 +791,42 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       break;
     case Method::kExhaustive:
       result.complete = ExhaustiveSearch(eval, params, best, initial);
+      result.proven_optimal = result.complete;
       break;
+    case Method::kExact: {
+      if (eval.node_count() > params.exact_limit) {
+        std::ostringstream msg;
+        msg << "exact search over " << eval.node_count() << " nodes (limit "
+            << params.exact_limit << "): use --method ga, or fewer nodes (--spacing)";
+        throw core::InputError(msg.str());
+      }
+      // The incumbent only has to be good, not best: a short GA (on the 5,117-node closure, 3.9
+      // of 9.9 ms for 3 fingers; no GA at all made the bound slower for 3 fingers).
+      PlannerParams quick = params;
+      quick.population = std::min(params.population, 60);
+      quick.offspring = std::min(params.offspring, 30);
+      quick.stall_generations = std::min(params.stall_generations, 15);
+      GeneticSearch ga(eval, quick, rng, problem.nodes.positions);
+      ga.Run(result, best, initial);
+      result.times.search = Ms(start);
+      const auto bound_start = std::chrono::steady_clock::now();
+      ExactSearch exact(eval, params);
+      result.proven_optimal = exact.Run(best);
+      result.times.bound = Ms(bound_start);
+      result.complete = result.proven_optimal;
+      break;
+    }
   }
+  if (params.method != Method::kExact) result.times.search = Ms(start);
   const int n = problem.fingers;
   result.best = ToConfiguration(best, n);
   result.initial = ToConfiguration(initial, n);
   result.evaluations = eval.evaluations();
   result.closure_tests = eval.closure_tests();
+  result.margin_tests = eval.margin_tests();
 
   // Liu's check of the returned grasp: the 6-D wrench hull.
+  const auto hull_start = std::chrono::steady_clock::now();
   const core::Points3 pos = eval.Gather(best.nodes, problem.nodes.positions);
   const core::Points3 nrm = eval.Gather(best.nodes, problem.nodes.normals);
   result.hull = AnalyzeWrenchHull(PrimitiveWrenches(pos, nrm, problem.center_of_mass,
@@ -514,6 +834,7 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
                                                     result.torque_scale));
   result.force_closure =
       best.tier == 2 && result.hull.force_closure && result.hull.epsilon >= params.min_epsilon;
+  result.times.hull = Ms(hull_start);
   std::ostringstream why;
   if (best.tier == 0) {
     why << "no configuration found within the hand limits (span <= " << problem.hand.max_span
@@ -529,11 +850,12 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
         << " is below the minimum " << params.min_epsilon;
   }
   result.reason = why.str();
+  const auto forces_start = std::chrono::steady_clock::now();
   if (problem.mass > 0)
     result.forces = SolveFingerForces(pos, nrm, problem.center_of_mass, problem.gravity, problem.mu,
                                       problem.cone_edges, problem.mass);
-  result.time_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  result.times.forces = Ms(forces_start);
+  result.time_ms = Ms(start);
   return result;
 }
 

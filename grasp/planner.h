@@ -15,6 +15,8 @@ enum class Method {
   kGenetic,     ///< The paper's GA.
   kRandom,      ///< Pure random search at the same evaluation budget.
   kExhaustive,  ///< Every combination of nodes: the true optimum for small node sets.
+  /// A short GA, then branch and bound from its result to the proven optimum (see planner.cc).
+  kExact,
 };
 
 /// Which force-closure criterion constrains the search (the result is always verified by the
@@ -41,6 +43,7 @@ struct PlannerParams {
   /// Exhaustive search stops at the budget and reports itself incomplete.
   int64_t max_evaluations{0};
   int64_t exhaustive_limit{200'000'000};  ///< Refuse exhaustive searches larger than this.
+  int exact_limit{20000};  ///< Refuse exact searches over more nodes than this.
   /// Smallest wrench-hull epsilon that counts as force closure for the returned grasp: below it a
   /// grasp needs over 1/min_epsilon newtons of grip per newton of disturbance (a thin sheet with
   /// tiny friction is closed only in exact arithmetic).
@@ -64,9 +67,16 @@ struct PlanResult {
   double torque_scale{0};     ///< 1/m, as used in the wrench space.
   int64_t evaluations{0};     ///< Fitness evaluations (SSM of a configuration).
   int64_t closure_tests{0};   ///< Closure tests actually run (lazily, see planner.cc).
+  int64_t margin_tests{0};    ///< Leaders checked for the final margin (ClosedWithMargin).
   int generations{0};
   bool complete{true};                   ///< False when exhaustive search stopped at the budget.
+  bool proven_optimal{false};  ///< kExhaustive complete, or kExact's bound closed.
   double time_ms{0};                     ///< Wall time of PlanGrasp, final checks included.
+  /// Where it went, ms: the search (GA, random or exhaustive), the branch and bound (kExact),
+  /// the final wrench hull, the finger forces.
+  struct Times {
+    double search{0}, bound{0}, hull{0}, forces{0};
+  } times;
   std::vector<double> best_ssm_history;  ///< Best feasible SSM per generation (GA).
   std::string reason;                    ///< Why the grasp is not force closure, empty otherwise.
 };
@@ -87,7 +97,7 @@ struct ContactQuality {
 ContactQuality EvaluateContacts(const GraspProblem& problem, const std::vector<int>& nodes,
                                 double min_epsilon = 1e-4);
 
-/// Parses "ga", "random" or "exhaustive". @throws core::InputError otherwise.
+/// Parses "ga", "random", "exhaustive" or "exact". @throws core::InputError otherwise.
 Method ParseMethod(const std::string& text);
 std::string ToString(Method method);
 

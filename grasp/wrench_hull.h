@@ -20,8 +20,11 @@ struct WrenchHull {
   std::string reason;  ///< Why it is not force closure, empty otherwise.
 };
 
-/// Convex hull of the columns of `wrenches` (6 x k) with qhull ("Qt"). Degenerate input yields
-/// full_dimensional = false with qhull's reason, never an exception.
-WrenchHull AnalyzeWrenchHull(const Wrenches& wrenches, double tolerance = 1e-12);
+/// Convex hull of the columns of `wrenches` (6 x k) with qhull: unmerged facets ("Q0") first,
+/// merged and triangulated ("Qt") when that stops on a precision error; `merged_only` runs "Qt"
+/// alone (the reference the tests compare with). Degenerate input yields full_dimensional = false
+/// with qhull's reason, never an exception.
+WrenchHull AnalyzeWrenchHull(const Wrenches& wrenches, double tolerance = 1e-12,
+                             bool merged_only = false);
 
 }  // namespace stablegrasp::grasp

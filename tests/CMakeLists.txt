@@ -19,7 +19,7 @@ stablegrasp_test(registration_test registration/prior_registration_test.cc)
 stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_test.cc grasp/wrench_hull_test.cc
                  grasp/finger_forces_test.cc grasp/planner_test.cc grasp/accessibility_test.cc
                  grasp/landing_test.cc grasp/footprint_test.cc
-                 grasp/depth_clearance_test.cc)
+                 grasp/depth_clearance_test.cc grasp/optimum_test.cc)
 stablegrasp_test(pipeline_test pipeline/grasp_json_test.cc pipeline/cli_test.cc pipeline/generate_test.cc
                  pipeline/calibrate_cli_test.cc pipeline/localize_cli_test.cc pipeline/run_cli_test.cc
                  pipeline/segment_test.cc)

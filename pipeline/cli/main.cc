@@ -45,7 +45,7 @@ constexpr const char* kExitCodes =
     "(missing/corrupt file, invalid parameter); 4 internal error.";
 
 struct PlanOptions {
-  std::string mesh, product, unit = "mm", nodes = "resample", method = "ga", closure = "wrench";
+  std::string mesh, product, unit = "mm", nodes = "resample", method = "exact", closure = "wrench";
   std::optional<double> spacing, mass;
   double density = 1000;
   int fingers = 3, cone_edges = 8, population = 300;
@@ -114,8 +114,13 @@ int RunPlan(const PlanOptions& o) {
     if (p.forces.feasible)
       std::printf("  mass %.4f kg, largest finger normal force %.3f N\n", job.problem.mass,
                   p.forces.max_normal_force);
-    std::printf("  %lld evaluations, %d generations, %.1f ms\n",
-                static_cast<long long>(p.evaluations), p.generations, p.time_ms);
+    std::printf("  %lld evaluations, %d generations, %.1f ms (search %.1f, bound %.1f, hull %.1f)%s\n",
+                static_cast<long long>(p.evaluations), p.generations, p.time_ms, p.times.search,
+                p.times.bound, p.times.hull,
+                p.proven_optimal ? ", proven optimal"
+                : params.planner.method == sg::grasp::Method::kExact
+                    ? ", NOT proven optimal (the bound gave up)"
+                    : "");
     if (!p.force_closure) std::printf("  reason: %s\n", p.reason.c_str());
     for (const auto* f : {&o.out, &o.figure, &o.wrench_figure})
       if (!f->empty()) std::printf("  wrote %s\n", f->c_str());
@@ -183,8 +188,10 @@ int main(int argc, char** argv) {
   plan->add_option("--cone-edges", o.cone_edges, "Edges of the linearised friction cones")
       ->check(CLI::Range(3, 64))
       ->capture_default_str();
-  plan->add_option("--method", o.method, "Search: the GA, random search, or exhaustive enumeration")
-      ->check(CLI::IsMember({"ga", "random", "exhaustive"}))
+  plan->add_option("--method", o.method,
+                   "Search: the GA, random search, exhaustive enumeration, or exact (a short GA, "
+                   "then branch and bound to the proven optimum)")
+      ->check(CLI::IsMember({"ga", "random", "exhaustive", "exact"}))
       ->capture_default_str();
   plan->add_option(
           "--closure", o.closure,
@@ -457,6 +464,14 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.1, 1.0))
         ->capture_default_str();
     cmd->add_option("--seed", run_params.planner.seed, "Planner seed")->capture_default_str();
+    cmd->add_option_function<std::string>(
+           "--method",
+           [&run_params](const std::string& m) {
+             run_params.planner.method = sg::grasp::ParseMethod(m);
+           },
+           "Grasp search: the paper's GA, or exact (a short GA, then branch and bound to the "
+           "proven optimum) [default: ga]")
+        ->check(CLI::IsMember({"ga", "exact"}));
     cmd->add_option("--fingertip-radius", run_params.fingertip.radius, "Fingertip sphere radius, m")
         ->capture_default_str();
     cmd->add_option("--approach-distance", run_params.fingertip.approach_distance,

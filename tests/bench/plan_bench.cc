@@ -91,6 +91,41 @@ BENCHMARK(BM_GaVsRandom)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
+// The proven optimum (a short GA, then branch and bound) on the same ~5,000-node closure, five
+// repetitions of one plan with seeds 1, 2, ...; Arg: fingers. Counters: where the time went.
+void BM_PlanExact(benchmark::State& state) {
+  grasp::GraspProblem p = Problem("closure", 0.00066);
+  p.fingers = static_cast<int>(state.range(0));
+  int proven = 0, runs = 0;
+  static uint64_t seed = 1;  // one plan per repetition, each its own seed
+  double ssm = 0;
+  grasp::PlanResult::Times times;
+  for (auto _ : state) {
+    grasp::PlannerParams params;
+    params.method = grasp::Method::kExact;
+    params.seed = seed++;
+    const grasp::PlanResult r = grasp::PlanGrasp(p, params);
+    proven += r.proven_optimal ? 1 : 0;
+    times.search += r.times.search, times.bound += r.times.bound, times.hull += r.times.hull;
+    ++runs;
+    ssm = r.best.ssm;
+    benchmark::DoNotOptimize(r.best.ssm);
+  }
+  state.counters["proven_share"] = static_cast<double>(proven) / runs;
+  state.counters["ga_ms"] = times.search / runs;
+  state.counters["bound_ms"] = times.bound / runs;
+  state.counters["hull_ms"] = times.hull / runs;
+  state.counters["ssm_mm"] = 1e3 * ssm;
+}
+BENCHMARK(BM_PlanExact)
+    ->Arg(3)
+    ->Arg(4)
+    ->Arg(5)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+
 // The in-loop closure test against GLPK on the same LP (max t, W l = 0, sum l = 1, l >= t): 200
 // random 3-contact grasps on a sphere, 8 cone edges (24 primitive wrenches). Arg 0: ours, 1: GLPK.
 /// `count` random grasps of `contacts` contacts on a 20 mm sphere (mu 0.5, 8 cone edges).

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <numbers>
+#include <string>
 
 #include "core/error.h"
 #include "grasp/support_polygon.h"
@@ -31,6 +33,17 @@ TEST_P(CylinderOptimum, GaReaches99PercentFromSeveralSeeds) {
     EXPECT_GT(r.hull.epsilon, 0);
     EXPECT_EQ(static_cast<int>(r.best.nodes.size()), fingers);
   }
+}
+// Exact search proves the analytic optimum, on 1,800 nodes (exhaustive search is out of reach).
+TEST_P(CylinderOptimum, ExactProvesTheAnalyticOptimum) {
+  const int fingers = GetParam();
+  const GraspProblem p = testing::CylinderRings(kR, 360, 5, 0.03, fingers);
+  PlannerParams params;
+  params.method = Method::kExact;
+  const PlanResult r = PlanGrasp(p, params);
+  EXPECT_TRUE(r.force_closure) << r.reason;
+  EXPECT_TRUE(r.proven_optimal);
+  EXPECT_NEAR(r.best.ssm, kR * std::cos(std::numbers::pi / fingers), 1e-12);
 }
 INSTANTIATE_TEST_SUITE_P(Fingers, CylinderOptimum, ::testing::Values(3, 4, 5));
 
@@ -152,6 +165,94 @@ TEST(Planner, RejectsBadProblems) {
   ex.method = Method::kExhaustive;
   ex.exhaustive_limit = 1000;
   EXPECT_THROW(PlanGrasp(testing::CylinderRings(kR, 60, 5, 0.03, 5), ex), core::InputError);
+}
+
+// One criterion (issue #13): on a part whose SSM optimum is closed only marginally (its epsilon
+// below the final check's min_epsilon), every method returns a grasp that passes the final
+// check, and exhaustive and exact return the best such grasp (an oracle from the wrench hulls
+// of all triples, best SSM first); the GA gets 99 % of it. Before, the GA and exhaustive search
+// returned the marginal optimum and reported "closed only marginally".
+TEST(Planner, NeverReturnsAMarginalGraspWhenABetterMarginedOneExists) {
+  // Ring A (radius 20 mm, the SSM optimum): normals tilted 25 degrees up, near the edge of the
+  // 26.6-degree friction cone (mu 0.5), so it holds its weight only just. Ring B (17 mm, turned
+  // 60 degrees): level normals, a wide margin. Both rings' nodes mixed: 12 nodes.
+  std::vector<Eigen::Vector3d> pos, nrm;
+  for (int k = 0; k < 6; ++k) {
+    const double a = 2 * std::numbers::pi * k / 6;
+    const Eigen::Vector3d radial(std::cos(a), std::sin(a), 0);
+    const bool ring_a = k % 2 == 0;
+    const double tilt = ring_a ? 25 * std::numbers::pi / 180 : 0;
+    for (const double z : {-0.004, 0.004}) {
+      pos.push_back((ring_a ? 0.02 : 0.017) * radial + Eigen::Vector3d(0, 0, z));
+      nrm.push_back(std::cos(tilt) * radial + std::sin(tilt) * Eigen::Vector3d::UnitZ());
+    }
+  }
+  GraspProblem p = testing::Contacts(pos, nrm, 0.5);
+  p.fingers = 3;
+  PlannerParams ex;
+  ex.method = Method::kExhaustive;
+  ex.min_epsilon = 0;
+  const PlanResult unconstrained = PlanGrasp(p, ex);
+  ASSERT_TRUE(unconstrained.hull.force_closure);
+  const double margin = 2 * unconstrained.hull.epsilon;  // the SSM optimum is now marginal
+  // The oracle: triples by SSM, the first within the hand limits whose hull keeps the margin.
+  struct Triple {
+    double ssm;
+    std::vector<int> nodes;
+  };
+  std::vector<Triple> triples;
+  const int n = p.nodes.size();
+  auto apart = [&](int a, int b) {
+    const double d = (p.nodes.positions.col(a) - p.nodes.positions.col(b)).norm();
+    return d >= p.hand.min_spacing && d <= p.hand.max_span;
+  };
+  for (int a = 0; a < n; ++a)
+    for (int b = a + 1; b < n; ++b)
+      for (int c = b + 1; c < n; ++c)
+        if (apart(a, b) && apart(b, c) && apart(a, c))
+          triples.push_back({EvaluateContacts(p, {a, b, c}).ssm, {a, b, c}});
+  std::sort(triples.begin(), triples.end(),
+            [](const Triple& x, const Triple& y) { return x.ssm > y.ssm; });
+  double oracle = -1;
+  for (const Triple& t : triples)
+    if (EvaluateContacts(p, t.nodes, margin).force_closure) {
+      oracle = t.ssm;
+      break;
+    }
+  ASSERT_GT(oracle, 0);
+  ASSERT_LT(oracle, unconstrained.best.ssm - 1e-9) << "the margin should bind";
+  for (const Method method : {Method::kExhaustive, Method::kExact, Method::kGenetic}) {
+    PlannerParams params;
+    params.method = method;
+    params.min_epsilon = margin;
+    const PlanResult r = PlanGrasp(p, params);
+    EXPECT_TRUE(r.force_closure) << ToString(method) << ": " << r.reason;
+    EXPECT_GE(r.hull.epsilon, margin) << ToString(method);
+    if (method == Method::kGenetic) {
+      EXPECT_GE(r.best.ssm, 0.99 * oracle);
+    } else {
+      EXPECT_NEAR(r.best.ssm, oracle, 1e-12) << ToString(method);
+      EXPECT_TRUE(r.proven_optimal) << ToString(method);
+    }
+  }
+}
+
+// Exact search above its size limit is refused with the limit; within it, it says it is proven.
+TEST(Planner, ExactSearchRefusesTooManyNodesAndProvesOtherwise) {
+  const GraspProblem p = testing::CylinderRings(kR, 60, 5, 0.03, 4);  // 300 nodes
+  PlannerParams params;
+  params.method = Method::kExact;
+  params.exact_limit = 200;
+  try {
+    PlanGrasp(p, params);
+    ADD_FAILURE() << "no refusal";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("limit 200"), std::string::npos) << e.what();
+  }
+  params.exact_limit = 300;
+  const PlanResult r = PlanGrasp(p, params);
+  EXPECT_TRUE(r.proven_optimal);
+  EXPECT_NEAR(r.best.ssm, kR * std::cos(std::numbers::pi / 4), 1e-12);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/random.h"
+#include "grasp/force_closure.h"
 #include "tests/grasp/fixtures.h"
 #include "tests/grasp/reference.h"
 
@@ -41,6 +42,55 @@ TEST(WrenchHull, DegenerateInputIsReportedNotThrown) {
   EXPECT_FALSE(h.full_dimensional);
   EXPECT_FALSE(h.reason.empty());
   EXPECT_FALSE(AnalyzeWrenchHull(Wrenches::Zero(6, 3)).force_closure);  // too few points
+}
+
+/// `count` random grasps of 3-5 contacts on a 20 mm sphere; every other one with its normals in
+/// one plane (nearly degenerate wrench sets, where qhull's unmerged hull gives up).
+std::vector<Wrenches> RandomGrasps(int count, uint64_t seed) {
+  core::Rng rng(seed);
+  std::vector<Wrenches> out;
+  for (int g = 0; g < count; ++g) {
+    const int contacts = 3 + g % 3;
+    core::Points3 pos(3, contacts), nrm(3, contacts);
+    for (int i = 0; i < contacts; ++i) {
+      const Eigen::Vector3d v = Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1),
+                                                g % 2 ? rng.Uniform(-1, 1) : 0.0)
+                                    .normalized();
+      pos.col(i) = 0.02 * v, nrm.col(i) = v;
+    }
+    out.push_back(PrimitiveWrenches(pos, nrm, Eigen::Vector3d::Zero(), 0.5, 8, 50.0));
+  }
+  return out;
+}
+
+// The fast path (unmerged facets, merged only where qhull stops on precision) decides every grasp
+// as the merged hull alone does and gives its epsilon to 1e-9.
+TEST(WrenchHull, FastPathAgreesWithTheMergedHull) {
+  int closed = 0;
+  for (const Wrenches& w : RandomGrasps(400, 3)) {
+    const WrenchHull fast = AnalyzeWrenchHull(w), merged = AnalyzeWrenchHull(w, 1e-12, true);
+    ASSERT_EQ(fast.force_closure, merged.force_closure);
+    ASSERT_EQ(fast.full_dimensional, merged.full_dimensional);
+    EXPECT_NEAR(fast.epsilon, merged.epsilon, 1e-9 * (1 + merged.epsilon));
+    closed += fast.force_closure ? 1 : 0;
+  }
+  EXPECT_GT(closed, 60);
+}
+
+// ClosedWithMargin (12 LPs, the hull only between its bounds) says epsilon >= e exactly when the
+// hull does, for margins around the grasps' own epsilons.
+TEST(ForceClosure, ClosedWithMarginMatchesTheHullsEpsilon) {
+  int yes = 0, no = 0;
+  for (const Wrenches& w : RandomGrasps(150, 4)) {
+    const WrenchHull hull = AnalyzeWrenchHull(w);
+    for (const double e : {1e-4, 0.01, 0.03, 0.06, 0.1}) {
+      const bool want = hull.force_closure && hull.epsilon >= e;
+      EXPECT_EQ(ClosedWithMargin(w, e), want) << "epsilon " << hull.epsilon << ", margin " << e;
+      (want ? yes : no) += 1;
+    }
+  }
+  EXPECT_GT(yes, 50);
+  EXPECT_GT(no, 50);
 }
 
 }  // namespace
