@@ -46,6 +46,12 @@ constexpr double kAbandonShare = 0.5;
 /// m: how much larger than the part's footprint a cluster may look (rim pixels, lateral noise).
 constexpr double kSizeTolerance = 0.006;
 
+/// m: parts up to this size (bounding-box diagonal; the catalogue's are 40-90 mm) use the search
+/// steps as given; a larger part scales them by its size over this (a 270 mm box: x 2.7), as its
+/// first placement from a partial view is off by more.
+constexpr double kReferenceSize = 0.1;
+double SizeScale(const LibraryModel& m) { return std::max(1.0, m.diameter / kReferenceSize); }
+
 /// A tilted pose replaces the resting one only when its likelihood is higher by this much (noise
 /// alone moves the optimum by a fraction of a degree and the score by less).
 constexpr double kTiltGain = 0.005;
@@ -60,14 +66,15 @@ double LowestZ(const LibraryModel& m, const core::Pose& X_CO) {
 }
 
 /// One point-to-plane step in x and y only (model normals, correspondences within 6 mm, the step
-/// at most 6 mm).
+/// at most 6 mm; both scaled by SizeScale).
 void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO) {
+  const double reach = 0.006 * SizeScale(m);
   const core::Pose X_OC = X_CO.inverse();
   Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
   Eigen::Vector2d b = Eigen::Vector2d::Zero();
   double d2 = 0;
   for (Eigen::Index i = 0; i < pts_C.cols(); ++i) {
-    const int j = m.grid.Nearest(X_OC * pts_C.col(i), 0.006, &d2);
+    const int j = m.grid.Nearest(X_OC * pts_C.col(i), reach, &d2);
     if (j < 0) continue;
     const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(j);
     A += n.head<2>() * n.head<2>().transpose();
@@ -76,7 +83,7 @@ void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO
   A.diagonal().array() += 1e-3 * A.trace() + 1e-9;  // a flat top constrains nothing sideways
   Eigen::Vector2d t = A.ldlt().solve(b);
   if (!t.allFinite()) return;
-  if (t.norm() > 0.006) t *= 0.006 / t.norm();
+  if (t.norm() > reach) t *= reach / t.norm();
   X_CO.translation().head<2>() += t;
 }
 
@@ -454,7 +461,7 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
                              Eigen::Vector3d(1, -1, 0).normalized()});
   const int directions = 4 + 2 * static_cast<int>(axes.size());
   const int levels = tilt ? 3 : 4;
-  double step = 0.002, angle = 2 * std::numbers::pi / 180;
+  double step = 0.002 * SizeScale(m), angle = 2 * std::numbers::pi / 180;
   for (int level = 0; level < levels; ++level, step /= 2, angle /= 2) {
     bool improved = true;
     for (int round = 0; improved && round < 6; ++round) {
@@ -659,7 +666,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       // around the best so far.
       for (int level = p.shift_levels - 1; level >= 0; --level) {
         const core::Pose start = hyp.X_CO;
-        const double step = p.shift_step * (1 << level);
+        const double step = p.shift_step * SizeScale(m) * (1 << level);
         for (int ix = -1; ix <= 1; ++ix)
           for (int iy = -1; iy <= 1; ++iy) {
             if (ix == 0 && iy == 0) continue;
