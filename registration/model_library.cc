@@ -144,7 +144,10 @@ struct Hash {
 };
 
 constexpr uint32_t kCacheMagic = 0x53474c42;  // "SGLB"
-constexpr uint32_t kCacheVersion = 3;  // 2: FPFH features; 3: the key in the file
+// 2: FPFH features; 3: the key in the file; 4: features scaled with the part's size
+constexpr uint32_t kCacheVersion = 4;
+/// m: features of parts larger than this (bounding-box diagonal) use voxels and radii scaled up.
+constexpr double kFeatureReferenceSize = 0.1;
 constexpr double kGridDistance = 0.006;  // m, the farthest query (point removal, 1.5 x 4 mm)
 
 }  // namespace
@@ -200,6 +203,8 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     m.resting_poses = models[i].resting_poses;
     const auto& mesh = models[i].model.mesh;
     m.diameter = (mesh.vertices.rowwise().maxCoeff() - mesh.vertices.rowwise().minCoeff()).norm();
+    const double scale = std::max(1.0, m.diameter / kFeatureReferenceSize);
+    m.feature_params = {features.voxel * scale, features.feature_radius * scale};
     m.caster = std::make_unique<datasets::Raycaster>();
     m.caster->Add(mesh, core::Pose::Identity());
     m.caster->Commit();
@@ -235,8 +240,8 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     p.spacing = spacing;
     models_[i].samples = datasets::SampleSurfaceNodes(models[i].model.mesh, p);
     models_[i].grid = NearestGrid(models_[i].samples.positions, kGridDistance);
-    models_[i].features =
-        ComputeFeatures(models_[i].samples.positions, models_[i].samples.normals, features);
+    models_[i].features = ComputeFeatures(models_[i].samples.positions,
+                                          models_[i].samples.normals, models_[i].feature_params);
     ComputeRestViews(models_[i]);
   }
   if (cache_file_.empty()) return;

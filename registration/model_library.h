@@ -75,6 +75,10 @@ struct LibraryModel {
   double diameter{0};  ///< m, bounding-box diagonal (an upper bound of the BOP diameter).
   NearestGrid grid;
   PointFeatures features;  ///< FPFH of the thinned samples (object frame), for the fallback.
+  /// The voxel and radius its features used: FeatureParams' for parts up to 100 mm (bounding-box
+  /// diagonal), scaled by diameter / 100 mm for larger ones (a cluster's features are computed
+  /// with the same for each model).
+  FeatureParams feature_params;
   std::vector<RestView> rest_views;  ///< One per resting pose.
   std::unique_ptr<datasets::Raycaster>
       caster;  ///< The mesh in its own frame, for verification renders.

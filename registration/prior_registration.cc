@@ -94,11 +94,13 @@ void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO
 /// With `on_belt` (and not planar) the part tilts freely but its lowest sample keeps its height
 /// (a leaning part still touches the belt), and only model samples facing `camera_C` take
 /// correspondences (a cluster point near an edge otherwise pulls at the hidden side).
-/// Past `deadline` it stops after the current step.
+/// Past `deadline` it stops after the current step. With `free_height` a planar ICP also moves z
+/// (a part standing lower than the plane: its height is only estimated from its top).
 core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau,
                int iterations, bool planar, bool on_belt = false,
                const Eigen::Vector3d& camera_C = Eigen::Vector3d::Zero(),
-               std::optional<core::Clock::time_point> deadline = std::nullopt) {
+               std::optional<core::Clock::time_point> deadline = std::nullopt,
+               bool free_height = false) {
   const Eigen::Vector3d c = pts_C.rowwise().mean();
   const double bottom = on_belt ? LowestZ(m, X_CO) : 0;
   for (int it = 0; it < iterations; ++it) {
@@ -117,7 +119,8 @@ core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_C
       // Minimise sum (n . (p - (dR q + dt)))^2 over the small motion (w, dt) of the model.
       Eigen::Matrix<double, 6, 1> J;
       J << q.cross(n), n;
-      if (planar) J(0) = J(1) = J(5) = 0;
+      if (planar) J(0) = J(1) = 0;
+      if (planar && !free_height) J(5) = 0;
       if (on_belt) J(5) = 0;
       const double r = n.dot(pts_C.col(i) - c - q);
       A += J * J.transpose();
@@ -156,10 +159,22 @@ PriorRegistration EvaluatePose(const perception::Cloud& cluster, const std::vect
       ++inliers, sse += d2;
   e.fitness = static_cast<double>(inliers) / cluster.size();
   e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
-  const Verification ver = VerifyByRendering(m, X, obs, pixels, kDepthTolerance, p.sensor);
+  const Verification ver = VerifyByRendering(m, X, obs, pixels, p.depth_tolerance, p.sensor);
   e.explained = ver.explained, e.contradicted = ver.contradicted, e.missed = ver.missed;
   e.score = ver.likelihood;
   return e;
+}
+
+/// The parameters for a cluster: the inlier distance and depth tolerance grown to 2 and 3 sigma
+/// of the sensor at the cluster's distance from the camera where that is more.
+PriorRegistrationParams AtClusterDepth(PriorRegistrationParams p, const perception::Cloud& cluster,
+                                       const Observation& obs) {
+  if (cluster.size() == 0) return p;
+  const double z = (cluster.points.rowwise().mean() - obs.X_CK.translation()).norm();
+  const double sigma = p.sensor.Sigma(z, obs.camera.fx);
+  p.inlier_distance = std::max(p.inlier_distance, 2 * sigma);
+  p.depth_tolerance = std::max(p.depth_tolerance, 3 * sigma);
+  return p;
 }
 
 /// Sets `found` from the thresholds, and the reason when not.
@@ -363,7 +378,9 @@ double MedianSpacing(const core::Points3& points) {
 constexpr double kFeatureMinScore = 0.7;
 
 PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const ModelLibrary& library,
-                                     const Observation& obs, const PriorRegistrationParams& p) {
+                                     const Observation& obs,
+                                     const PriorRegistrationParams& params) {
+  const PriorRegistrationParams p = AtClusterDepth(params, cluster, obs);
   const auto start = core::Clock::now();
   PriorRegistration out;
   if (cluster.size() < 10) {
@@ -395,7 +412,15 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
       return out;
     }
   }
-  const PointFeatures target = ComputeFeatures(points, normals);
+  // The cluster's features with each model's voxel and radius (one set for all the catalogue's).
+  std::vector<std::pair<FeatureParams, PointFeatures>> targets;
+  targets.reserve(static_cast<size_t>(library.size()));  // references stay valid
+  auto target_for = [&](const FeatureParams& fp) -> const PointFeatures& {
+    for (const auto& [q, f] : targets)
+      if (q.voxel == fp.voxel && q.feature_radius == fp.feature_radius) return f;
+    targets.emplace_back(fp, ComputeFeatures(points, normals, fp));
+    return targets.back().second;
+  };
   const std::vector<int> pixels = ClusterPixels(cluster, obs);
   const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
   double best = -std::numeric_limits<double>::infinity();
@@ -409,7 +434,7 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
     FeatureAlignParams ap = p.features;
     ap.inlier_distance = p.inlier_distance;
     ap.deadline = p.deadline;
-    for (const FeatureAlignment& a : AlignFeatures(m.features, target, ap)) {
+    for (const FeatureAlignment& a : AlignFeatures(m.features, target_for(m.feature_params), ap)) {
       if (core::Past(p.deadline)) {
         out.budget_cut = true;
         break;
@@ -495,7 +520,8 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
 
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
                                            const ModelLibrary& library, const Observation& obs,
-                                           const PriorRegistrationParams& p) {
+                                           const PriorRegistrationParams& params) {
+  const PriorRegistrationParams p = AtClusterDepth(params, cluster, obs);
   core::ThrowInputErrorUnless(p.yaw_step_deg > 0 && p.score_points > 0 && p.icp_points > 0 &&
                                   p.inlier_distance > 0 && p.refine_candidates > 0,
                               "registration needs a positive yaw step, point counts, inlier "
@@ -545,7 +571,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
                  bool planar) {
     const auto t0 = core::Clock::now();
     const core::Pose Y = Icp(pts, m, X, p.inlier_distance, p.icp_iterations, planar, false,
-                             Eigen::Vector3d::Zero(), p.deadline);
+                             Eigen::Vector3d::Zero(), p.deadline, p.sunk);
     times.icp += core::MillisecondsSince(t0);
     return Y;
   };
@@ -822,7 +848,8 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const ModelLibrary& library, const Observation& obs,
                                                 const PriorRegistrationParams& params,
                                                 int max_parts) {
-  PriorRegistrationParams p = params;  // every search but one has its parts on the plane
+  // Every search but one has its parts on the plane.
+  PriorRegistrationParams p = AtClusterDepth(params, cluster, obs);
   p.sunk = false;
   RegistrationTimes total;  // of every registration below, shared among the results
   // Each product has max_product_ms: the search until the first product is found (the whole
@@ -835,12 +862,12 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   };
   open_window();
   auto deadline = [&] { return window && (!p.deadline || *window < *p.deadline) ? window : p.deadline; };
-  auto limited = [&](PriorRegistrationParams params) {
-    params.deadline = deadline();
-    return params;
+  auto limited = [&](PriorRegistrationParams q) {
+    q.deadline = deadline();
+    return q;
   };
-  auto reg = [&](const perception::Cloud& points, const PriorRegistrationParams& params) {
-    PriorRegistration r = RegisterWithRestingPrior(points, library, obs, limited(params));
+  auto reg = [&](const perception::Cloud& points, const PriorRegistrationParams& q) {
+    PriorRegistration r = RegisterWithRestingPrior(points, library, obs, limited(q));
     total += r.times;
     return r;
   };

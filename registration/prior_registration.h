@@ -42,8 +42,12 @@ struct PriorRegistrationParams {
   /// otherwise, for 20-60 mm parts).
   double relative_tolerance{0.03};
   int score_points{150};  ///< Cluster points used for the coarse score.
-  double inlier_distance{
-      0.004};  ///< m, for scores and ICP correspondences (about 2 sigma of the sensor at 1 m).
+  /// m, for scores and ICP correspondences: at least this, and 2 sigma of the sensor at the
+  /// cluster's distance from the camera when that is more (a Kinect beyond about 1.05 m).
+  double inlier_distance{0.004};
+  /// m, observed and rendered depth agree within this (`explained`): at least this, and 3 sigma
+  /// at the cluster's distance when that is more.
+  double depth_tolerance{0.006};
   /// Point-to-plane steps in x and y that align each coarse hypothesis before it is scored (its
   /// first placement puts the centroid of the model's camera-facing samples on the cluster's).
   int coarse_shift_iterations{1};

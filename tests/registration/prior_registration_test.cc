@@ -532,7 +532,9 @@ TEST(RegisterTouching, FindsAPartStandingLowerThanThePlane) {
   ASSERT_TRUE(found[0].found) << found[0].reason;
   EXPECT_EQ(found[0].model, 0);
   const Eigen::Vector3d centre = library.model(0).samples.positions.rowwise().mean();
-  EXPECT_LT((found[0].X_CO * centre - box.X_CO * centre).norm(), 3e-3);
+  const Eigen::Vector3d error = found[0].X_CO * centre - box.X_CO * centre;
+  std::cout << "sunk box: centre off by " << 1e3 * error.transpose() << " mm\n";
+  EXPECT_LT(error.norm(), 3e-3);
   PriorRegistrationParams on_plane;
   on_plane.max_sink = 0;
   const std::vector<PriorRegistration> plane_only =
