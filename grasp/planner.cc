@@ -498,12 +498,13 @@ bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& 
 /// with all edges above t (nodes sorted by angle, windows by binary search), sorts them by SSM
 /// and tests them in that order: hand limits, then the closure with its margin; a cycle of m < n
 /// nodes takes n - m more nodes inside it (their hull is the cycle), found by backtracking. The
-/// first that passes is optimal: every set not listed has SSM <= t. The threshold is bisected
-/// between the GA's incumbent (a lower bound) and the SSM of the hull of all nodes (an upper
-/// bound); a threshold that lists too many cycles is raised.
+/// first that passes is optimal: every set not listed has SSM <= t. Thresholds go down from the
+/// SSM of the hull of all nodes (an upper bound) in doubling steps, each pass listing only the
+/// sets between it and the last, to the GA's incumbent (a lower bound); a pass that would list
+/// over kMaxCycles takes a smaller step, and a plateau of equal sets is tested as it is listed.
 class ExactSearch {
  public:
-  ExactSearch(Evaluator& eval, const PlannerParams& params) : eval_(eval), params_(params) {
+  explicit ExactSearch(Evaluator& eval) : eval_(eval) {
     const int count = eval.node_count();
     r_.resize(static_cast<size_t>(count));
     for (int i = 0; i < count; ++i)
@@ -521,8 +522,11 @@ class ExactSearch {
     std::vector<Eigen::Vector2d> all;
     for (int i = 0; i < eval_.node_count(); ++i) all.push_back(eval_.uv(i));
     const double top = StaticStabilityMargin(all, eval_.com2());  // no subset does better
-    const double lo = best.tier == 2 ? best.ssm : 0.0;  // a closed set that does this well
-    if (top <= lo) return true;
+    // A closed set that does this well; the cycles hold the centre of mass inside, so the bound
+    // proves nothing about sets with SSM <= 0 (when the best is one, it is not proven).
+    const double lo = best.tier == 2 ? std::max(0.0, best.ssm) : 0.0;
+    const bool incumbent = best.tier == 2 && best.ssm > 0;
+    if (top <= lo) return incumbent;
     // Thresholds from the top down, each step twice the last: the pass that first holds the
     // optimum lists at most about twice the sets above it that the optimum needs.
     double above = top;  // every set above this has been listed and failed
@@ -562,7 +566,7 @@ class ExactSearch {
         return true;  // every set above t was listed, this is the best of them that passes
       }
       if (tests_ > kMaxClosureTests) return false;
-      if (t <= lo) return true;  // nothing above the incumbent passes: it is optimal
+      if (t <= lo) return incumbent;  // nothing above the incumbent passes: it is optimal
       above = t;
       step *= 2;
     }
@@ -697,7 +701,6 @@ class ExactSearch {
   }
 
   Evaluator& eval_;
-  const PlannerParams& params_;
   std::vector<double> r_;
   std::vector<int> order_;
   std::vector<double> sorted_angle_;
@@ -810,7 +813,7 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       ga.Run(result, best, initial);
       result.times.search = Ms(start);
       const auto bound_start = std::chrono::steady_clock::now();
-      ExactSearch exact(eval, params);
+      ExactSearch exact(eval);
       result.proven_optimal = exact.Run(best);
       result.times.bound = Ms(bound_start);
       result.complete = result.proven_optimal;
