@@ -131,6 +131,16 @@ ClosureTest TestForceClosure(const Wrenches& w, double tol) {
   return result;
 }
 
+bool ConesMeetTheContactPlane(const core::Points3& pos, const core::Points3& nrm,
+                              const double* mu) {
+  const Eigen::Vector3d u = (pos.col(1) - pos.col(0)).cross(pos.col(2) - pos.col(0));
+  const double len = u.norm();
+  if (len < 1e-15) return true;
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(nrm.col(i).dot(u)) / len > std::sin(std::atan(mu[i])) + 1e-12) return false;
+  return true;
+}
+
 bool ClosedWithMargin(const Wrenches& w, double min_epsilon) {
   if (!TestForceClosure(w).force_closure) return false;
   if (min_epsilon <= 0) return true;

@@ -29,6 +29,14 @@ ClosureTest TestForceClosure(const Wrenches& wrenches, double tolerance = 1e-9);
 /// tens of microseconds, the hull milliseconds.
 bool ClosedWithMargin(const Wrenches& wrenches, double min_epsilon);
 
+/// A necessary condition for force closure with three contacts: three forces in equilibrium lie
+/// in one plane through their points, here the plane of the contacts, so each friction cone (of
+/// its mu; the linearised cones lie inside the round ones) must meet that plane, its normal within
+/// the friction angle of it. False means not closed; true decides nothing. Collinear contacts:
+/// true (the LP decides).
+bool ConesMeetTheContactPlane(const core::Points3& positions, const core::Points3& outward_normals,
+                              const double* mu);
+
 /// The paper's Eq. 2: is the projection of the centre of mass on the plane orthogonal to gravity
 /// inside the intersection of the projected friction cones of all contacts?
 bool ProjectedComInsideCones(const core::Points3& positions, const core::Points3& outward_normals,

@@ -172,22 +172,6 @@ class Evaluator {
   }
 
  private:
-  /// Three forces in equilibrium lie in one plane through their points of application, here the
-  /// plane of the three contacts: each friction cone must meet that plane, its normal within the
-  /// friction angle of it (the linearised cone lies inside the round one). Necessary for force
-  /// closure and nearly free, so most triangles that fail it never reach the LP.
-  bool InContactPlane(const core::Points3& pos, const core::Points3& nrm, const Nodes& nodes) const {
-    const Eigen::Vector3d u = (pos.col(1) - pos.col(0)).cross(pos.col(2) - pos.col(0));
-    const double len = u.norm();
-    if (len < 1e-15) return true;  // collinear: the LP decides
-    for (int i = 0; i < 3; ++i) {
-      const double mu =
-          p_.node_mu.empty() ? p_.mu : p_.node_mu[static_cast<size_t>(nodes[static_cast<size_t>(i)])];
-      if (std::abs(nrm.col(i).dot(u)) / len > std::sin(std::atan(mu)) + 1e-12) return false;
-    }
-    return true;
-  }
-
   bool HandOk(const Nodes& nodes) const {
     const double lo2 = p_.hand.min_spacing * p_.hand.min_spacing;
     const double hi2 = p_.hand.max_span * p_.hand.max_span;
@@ -219,7 +203,9 @@ class Evaluator {
   bool Closure(const Nodes& nodes) const {
     const core::Points3 pos = Gather(nodes, p_.nodes.positions);
     const core::Points3 nrm = Gather(nodes, p_.nodes.normals);
-    if (criterion_ == ClosureCriterion::kWrench && n_ == 3 && !InContactPlane(pos, nrm, nodes))
+    // Most triangles fail this necessary condition, which is nearly free, before the LP.
+    if (criterion_ == ClosureCriterion::kWrench && n_ == 3 &&
+        !ConesMeetTheContactPlane(pos, nrm, Friction(nodes).data()))
       return false;
     if (p_.node_mu.empty()) {
       if (criterion_ == ClosureCriterion::kProjectedCones)

@@ -93,5 +93,34 @@ TEST(ForceClosure, ClosedWithMarginMatchesTheHullsEpsilon) {
   EXPECT_GT(no, 50);
 }
 
+// The three-contact plane condition is necessary: whenever it says no, the LP finds no closure;
+// and it does say no to most random triangles.
+TEST(ForceClosure, ConesMeetingTheContactPlaneIsNecessaryForThreeContacts) {
+  core::Rng rng(7);
+  int rejected = 0, closed = 0;
+  for (int g = 0; g < 3000; ++g) {
+    core::Points3 pos(3, 3), nrm(3, 3);
+    for (int i = 0; i < 3; ++i) {
+      const Eigen::Vector3d v =
+          Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)).normalized();
+      pos.col(i) = 0.02 * v;
+      // Normals radial, or turned off it by up to 30 degrees (surfaces are not spheres).
+      const Eigen::Vector3d w =
+          Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)) * 0.5;
+      nrm.col(i) = (v + (g % 2 ? w : Eigen::Vector3d::Zero())).normalized();
+    }
+    const double mu[3] = {0.5, 0.3, 0.8};
+    const bool lp = TestForceClosure(PrimitiveWrenches(pos, nrm, Eigen::Vector3d::Zero(),
+                                                       std::vector<double>(mu, mu + 3), 8, 50.0))
+                        .force_closure;
+    const bool plane = ConesMeetTheContactPlane(pos, nrm, mu);
+    if (!plane) EXPECT_FALSE(lp) << "grasp " << g;
+    rejected += plane ? 0 : 1;
+    closed += lp ? 1 : 0;
+  }
+  EXPECT_GT(rejected, 1500);
+  EXPECT_GT(closed, 100);
+}
+
 }  // namespace
 }  // namespace stablegrasp::grasp
