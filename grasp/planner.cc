@@ -116,6 +116,13 @@ class Evaluator {
     ind.tier = ind.hand_ok ? 1 : 0;
   }
 
+  /// False when a necessary condition of closure fails (three contacts: ConesMeetTheContactPlane).
+  bool MayClose(const Nodes& nodes) const {
+    if (criterion_ != ClosureCriterion::kWrench || n_ != 3) return true;
+    return ConesMeetTheContactPlane(Gather(nodes, p_.nodes.positions),
+                                    Gather(nodes, p_.nodes.normals), Friction(nodes).data());
+  }
+
   /// Runs (or recalls) the closure test and sets tier 2 when it holds.
   void TestClosure(Individual& ind) {
     auto it = cache_.find(ind.key);
@@ -203,10 +210,7 @@ class Evaluator {
   bool Closure(const Nodes& nodes) const {
     const core::Points3 pos = Gather(nodes, p_.nodes.positions);
     const core::Points3 nrm = Gather(nodes, p_.nodes.normals);
-    // Most triangles fail this necessary condition, which is nearly free, before the LP.
-    if (criterion_ == ClosureCriterion::kWrench && n_ == 3 &&
-        !ConesMeetTheContactPlane(pos, nrm, Friction(nodes).data()))
-      return false;
+    if (!MayClose(nodes)) return false;  // most triangles, before the LP
     if (p_.node_mu.empty()) {
       if (criterion_ == ClosureCriterion::kProjectedCones)
         return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity, p_.mu,
@@ -525,7 +529,12 @@ class ExactSearch {
     const int n = eval_.fingers();
     std::vector<Eigen::Vector2d> all;
     for (int i = 0; i < eval_.node_count(); ++i) all.push_back(eval_.uv(i));
-    const double top = StaticStabilityMargin(all, eval_.com2());  // no subset does better
+    // No subset does better than all the nodes' hull, nor than r_max cos(pi / n): an edge whose
+    // ends are within r_max of the centre of mass and span an angle a about it passes within
+    // r_max cos(a / 2), and some edge of an n-gon around it spans at least 2 pi / n.
+    const double r_max = *std::max_element(r_.begin(), r_.end());
+    const double top = std::min(StaticStabilityMargin(all, eval_.com2()),
+                                r_max * std::cos(std::numbers::pi / n));
     // A closed set that does this well; the cycles hold the centre of mass inside, so the bound
     // proves nothing about sets with SSM <= 0 (when the best is one, it is not proven).
     const double lo = best.tier == 2 ? std::max(0.0, best.ssm) : 0.0;
@@ -580,7 +589,9 @@ class ExactSearch {
  private:
   static constexpr size_t kMaxCycles = 4096;  ///< Listed at once (a pass over: a smaller step).
   static constexpr double kTie = 1e-9;         ///< Of the top SSM: sets this close are equal.
-  static constexpr int64_t kMaxClosureTests = 200000;
+  /// Candidates checked at most: with narrowed cones (run's) thousands above the optimum can fail,
+  /// and this bounds the time a proof may take (README, "The main job").
+  static constexpr int64_t kMaxClosureTests = 50000;
   struct Cycle {
     Nodes nodes{};
     int m{0};
@@ -695,9 +706,10 @@ class ExactSearch {
   }
 
   bool Check(Individual ind, Individual& out) {
+    ++tests_;  // every candidate counts towards kMaxClosureTests
+    if (!eval_.MayClose(ind.nodes)) return false;  // before the hand limits: it is cheaper
     eval_.Evaluate(ind);
     if (!ind.hand_ok) return false;
-    ++tests_;
     eval_.TestClosure(ind);
     if (ind.tier != 2 || !eval_.KeepsMargin(ind)) return false;
     out = ind;
@@ -807,8 +819,8 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
             << params.exact_limit << "): use --method ga, or fewer nodes (--spacing)";
         throw core::InputError(msg.str());
       }
-      // The incumbent only has to be good, not best: a short GA (on the 5,117-node closure, 3.9
-      // of 9.9 ms for 3 fingers; no GA at all made the bound slower for 3 fingers).
+      // The incumbent only has to be good, not best: a short GA (without one the bound took
+      // longer on plan_bench's closure).
       PlannerParams quick = params;
       quick.population = std::min(params.population, 60);
       quick.offspring = std::min(params.offspring, 30);
