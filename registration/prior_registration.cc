@@ -398,9 +398,9 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
   } else {
     normals = perception::EstimateNormals(points, obs.X_CK.translation(),
                                           std::max(0.005, 2.5 * MedianSpacing(points)));
-    // The histograms that follow take one to two times what the normals took (measured on
-    // 900-7,800 points; both search the same neighbourhoods): started with less time left than
-    // twice that, they would end past the deadline and leave nothing to align with.
+    // The histograms that follow take about one to two times what the normals took (both
+    // search the same neighbourhoods): started with less time left than twice that, they would
+    // end past the deadline and leave nothing to align with.
     const double normals_ms = core::MillisecondsSince(start);
     if (p.deadline &&
         core::Clock::now() + std::chrono::microseconds(static_cast<int64_t>(2e3 * normals_ms)) >
