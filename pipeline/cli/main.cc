@@ -58,6 +58,10 @@ struct PlanOptions {
 };
 
 int RunPlan(const PlanOptions& o) {
+  if (o.mesh.empty() == o.product.empty()) {  // a usage error, like a missing option
+    std::cerr << "error: plan needs exactly one of --mesh FILE or --product NAME (see plan --help)\n";
+    return kExitUsage;
+  }
   sg::pipeline::PlanJobParams params;
   params.mesh_path = o.mesh;
   params.product = o.product;

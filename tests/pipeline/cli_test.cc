@@ -73,7 +73,8 @@ TEST(Cli, BadMeshFilesGiveOneLineErrorsAndExitCode3) {
 TEST(Cli, BadParametersAreUsageOrInputErrors) {
   EXPECT_EQ(Cli("plan --product closure --fingers 6").code, 2);
   EXPECT_EQ(Cli("plan --product closure --nodes fem").code, 2);
-  EXPECT_EQ(Cli("plan").code, 3);  // neither --mesh nor --product
+  EXPECT_EQ(Cli("plan").code, 2);  // neither --mesh nor --product: a usage error
+  EXPECT_EQ(Cli("plan --product closure --mesh a.stl").code, 2);  // both
   EXPECT_EQ(Cli("plan --product closure --mu 0").code, 3);
   EXPECT_EQ(Cli("plan --product closure --method random").code, 3);
   EXPECT_EQ(Cli("plan --product closure --nodes vertices --method exhaustive --fingers 5").code, 3);
