@@ -327,6 +327,7 @@ class GeneticSearch {
       pop.push_back(ind);
     }
     if (initial_out.hand_ok) eval_.TestClosure(initial_out);
+    if (params_.seed_polygons > 0) SeedPolygons(pop);
     std::sort(pop.begin(), pop.end(), [](const auto& a, const auto& b) { return Better(a, b); });
     SettleFront(pop);
 
@@ -381,6 +382,51 @@ class GeneticSearch {
   }
 
  private:
+  /// Seeds from a geometric construction: the SSM optimum is near a regular polygon of far nodes
+  /// around the centre of mass, so for each of seed_polygons turns of a regular n-gon the node
+  /// farthest from the centre of mass within half a sector of each corner's direction joins the
+  /// population (on teeth and lumps the random start alone can miss the best basin).
+  void SeedPolygons(std::vector<Individual>& pop) {
+    const int count = eval_.node_count();
+    std::vector<int> order(static_cast<size_t>(count));
+    for (int i = 0; i < count; ++i) order[static_cast<size_t>(i)] = i;
+    std::sort(order.begin(), order.end(),
+              [&](int a, int b) { return eval_.angle(a) < eval_.angle(b); });
+    std::vector<double> angles;
+    for (int i : order) angles.push_back(eval_.angle(i));
+    const double sector = 2 * std::numbers::pi / n_;
+    auto farthest_near = [&](double a) {  // within sector / 4 of angle a (wrapped)
+      int best = -1;
+      double best_r = -1;
+      for (const double shift : {-2 * std::numbers::pi, 0.0, 2 * std::numbers::pi}) {
+        const double lo = a + shift - sector / 8, hi = a + shift + sector / 8;
+        for (auto it = std::lower_bound(angles.begin(), angles.end(), lo);
+             it != angles.end() && *it <= hi; ++it) {
+          const int v = order[static_cast<size_t>(it - angles.begin())];
+          const double r = (eval_.uv(v) - eval_.com2()).squaredNorm();
+          if (r > best_r) best_r = r, best = v;
+        }
+      }
+      return best;
+    };
+    for (int k = 0; k < params_.seed_polygons && !BudgetSpent(); ++k) {
+      Individual ind;
+      ind.nodes.fill(-1);
+      bool ok = true;
+      for (int j = 0; j < n_ && ok; ++j) {
+        const double a = -std::numbers::pi + sector * (j + static_cast<double>(k) / params_.seed_polygons);
+        const int v = farthest_near(a);
+        ok = v >= 0 && std::find(ind.nodes.begin(), ind.nodes.begin() + j, v) == ind.nodes.begin() + j;
+        ind.nodes[static_cast<size_t>(j)] = v;
+      }
+      if (!ok) continue;
+      eval_.Evaluate(ind);
+      if (members_.count(ind.key) != 0) continue;
+      if (ind.hand_ok) eval_.TestClosure(ind);
+      members_.insert(ind.key);
+      pop.push_back(ind);
+    }
+  }
   /// The sorted population's leader must keep the final margin; one that does not drops to its
   /// place among the tier-1 members, until a leader does (or none is closed).
   void SettleFront(std::vector<Individual>& pop) {

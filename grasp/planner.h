@@ -39,6 +39,9 @@ struct PlannerParams {
   int stall_generations{100};    ///< Stop when the best SSM has not improved for this many.
   double stall_tolerance{1e-7};  ///< m, an improvement smaller than this does not count.
   int max_generations{3000};     ///< Hard cap on generations.
+  /// Configurations built as turned regular polygons of far nodes that join the GA's first
+  /// population (0: random ones only).
+  int seed_polygons{96};
   /// Fitness-evaluation budget; 0 means unlimited for the GA and is invalid for random search.
   /// Exhaustive search stops at the budget and reports itself incomplete.
   int64_t max_evaluations{0};

@@ -1,9 +1,9 @@
 // Exact search and the GA against the exhaustive optimum on CAD-like parts that are not the
 // catalogue's (issue #13): the same node set (mesh vertices), hand limits and closure margin.
-// Exact search must find the optimum and say it is proven, on every part and finger count. The
-// GA's worst of five seeds is printed; it stalls on the blob (0.934 of the optimum with 3
-// fingers from seed 1, 0.966 with 4 from all five seeds; larger populations or 300 stall
-// generations reach it), so the GA is held to 0.93 here and the issue's 0.99 is met by exact.
+// Exact search must find the optimum and say it is proven, on every part and finger count; the
+// GA must reach 99 % of it from each of five seeds (its worst is printed). Without the seeded
+// polygons (PlannerParams::seed_polygons 0) it stalled on the blob: 0.934 of the optimum with 3
+// fingers from seed 1, 0.966 with 4 from all five seeds.
 
 #include <gtest/gtest.h>
 
@@ -31,8 +31,9 @@ TEST(PlannerOptimum, ExactReachesTheExhaustiveOptimumOnCadLikeParts) {
       const PlanResult proven = PlanGrasp(p, exact);
       EXPECT_TRUE(proven.proven_optimal) << m.name << " " << fingers;
       EXPECT_EQ(proven.force_closure, oracle.force_closure) << m.name << " " << fingers;
-      if (oracle.force_closure)
+      if (oracle.force_closure) {
         EXPECT_NEAR(proven.best.ssm, oracle.best.ssm, 1e-12) << m.name << " " << fingers;
+      }
       double worst = 1e9;
       for (uint64_t seed = 1; seed <= 5; ++seed) {
         PlannerParams ga;
@@ -42,7 +43,7 @@ TEST(PlannerOptimum, ExactReachesTheExhaustiveOptimumOnCadLikeParts) {
         if (!oracle.force_closure) continue;
         const double ratio = r.best.ssm / oracle.best.ssm;
         worst = std::min(worst, ratio);
-        EXPECT_GE(ratio, 0.93) << m.name << ", " << fingers << " fingers, seed " << seed;
+        EXPECT_GE(ratio, 0.99) << m.name << ", " << fingers << " fingers, seed " << seed;
       }
       std::cout << m.name << " " << fingers << " fingers, " << p.nodes.size() << " nodes: optimum "
                 << 1e3 * oracle.best.ssm << " mm" << (oracle.force_closure ? "" : " (not closed)")

@@ -136,7 +136,9 @@ TEST(Planner, PaperEq2CriterionPlansAndIsVerifiedBy6DHull) {
   // Several rings: Eq. 2 only sees the top view and happily picks a steeply tilted triangle, whose
   // internal (squeeze) forces must lie in its plane, outside the friction cones. The 6-D check
   // catches it and says so; the default wrench criterion plans a closed one on the same nodes.
+  // (From random starts only: the seeded polygons would hand it a level triangle.)
   const GraspProblem rings = testing::CylinderRings(kR, 60, 5, 0.03, 3);
+  params.seed_polygons = 0;
   const PlanResult tilted = PlanGrasp(rings, params);
   EXPECT_TRUE(tilted.best.closure);
   EXPECT_FALSE(tilted.force_closure);
