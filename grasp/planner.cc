@@ -870,7 +870,7 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       PlannerParams quick = params;
       quick.population = std::min(params.population, 60);
       quick.offspring = std::min(params.offspring, 30);
-      quick.stall_generations = std::min(params.stall_generations, 15);
+      quick.stall_generations = std::min(params.stall_generations, 8);
       GeneticSearch ga(eval, quick, rng, problem.nodes.positions);
       ga.Run(result, best, initial);
       result.times.search = Ms(start);

@@ -34,11 +34,12 @@ TEST(PlannerOptimum, ExactReachesTheExhaustiveOptimumOnCadLikeParts) {
       if (oracle.force_closure) {
         EXPECT_NEAR(proven.best.ssm, oracle.best.ssm, 1e-12) << m.name << " " << fingers;
       }
-      double worst = 1e9;
+      double worst = 1e9, ga_ms = 0;
       for (uint64_t seed = 1; seed <= 5; ++seed) {
         PlannerParams ga;
         ga.seed = seed;
         const PlanResult r = PlanGrasp(p, ga);
+        ga_ms += r.time_ms / 5;
         EXPECT_EQ(r.force_closure, oracle.force_closure) << m.name << " " << fingers << " seed " << seed;
         if (!oracle.force_closure) continue;
         const double ratio = r.best.ssm / oracle.best.ssm;
@@ -48,7 +49,7 @@ TEST(PlannerOptimum, ExactReachesTheExhaustiveOptimumOnCadLikeParts) {
       std::cout << m.name << " " << fingers << " fingers, " << p.nodes.size() << " nodes: optimum "
                 << 1e3 * oracle.best.ssm << " mm" << (oracle.force_closure ? "" : " (not closed)")
                 << ", GA worst " << worst << " (" << oracle.time_ms << " ms exhaustive, " << proven.time_ms
-                << " ms exact)\n";
+                << " ms exact, " << ga_ms << " ms GA)\n";
     }
   }
 }
