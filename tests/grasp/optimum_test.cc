@@ -54,5 +54,41 @@ TEST(PlannerOptimum, ExactReachesTheExhaustiveOptimumOnCadLikeParts) {
   }
 }
 
+// Fresh parts, never looked at while choosing the GA's seeded polygons (chosen on the blob
+// above): exact search must again match the exhaustive optimum and say it is proven; the GA's
+// worst of five seeds is printed, not asserted (on these it reached 1.00 in 17 of 18 cases and
+// 0.981 on blob-5 with 3 fingers: the README reports it).
+TEST(PlannerOptimum, FreshPartsExactMatchesExhaustive) {
+  std::vector<testing::TestMesh> meshes;
+  meshes.push_back({"gear-13", datasets::MakeExtrusion(testing::GearOutline(13, 0.021, 0.027), 0.015)});
+  meshes.push_back({"blob-5", datasets::MakeSuperquadricBlob(5, 0.05)});
+  meshes.push_back({"blob-31", datasets::MakeSuperquadricBlob(31, 0.06)});
+  meshes.push_back({"prism-7", datasets::MakeIrregularExtrusion(7, 0.055)});
+  meshes.push_back({"prism-123-on-side",
+                    testing::TurnedAboutX(datasets::MakeIrregularExtrusion(123, 0.05), 1.2)});
+  meshes.push_back({"blob-64-tilted",
+                    testing::TurnedAboutX(datasets::MakeSuperquadricBlob(64, 0.055), 0.6)});
+  for (const testing::TestMesh& m : meshes)
+    for (int fingers = 3; fingers <= 5; ++fingers) {
+      const GraspProblem p = testing::VertexProblem(m.mesh, fingers, MaxNodes(fingers));
+      PlannerParams ex;
+      ex.method = Method::kExhaustive;
+      const PlanResult oracle = PlanGrasp(p, ex);
+      PlannerParams exact;
+      exact.method = Method::kExact;
+      const PlanResult proven = PlanGrasp(p, exact);
+      ASSERT_TRUE(oracle.force_closure) << m.name;
+      EXPECT_TRUE(proven.proven_optimal) << m.name << " " << fingers;
+      EXPECT_NEAR(proven.best.ssm, oracle.best.ssm, 1e-12) << m.name << " " << fingers;
+      double worst = 1e9;
+      for (uint64_t seed = 1; seed <= 5; ++seed) {
+        PlannerParams ga;
+        ga.seed = seed;
+        worst = std::min(worst, PlanGrasp(p, ga).best.ssm / oracle.best.ssm);
+      }
+      std::cout << "fresh " << m.name << " " << fingers << " fingers: GA worst " << worst << "\n";
+    }
+}
+
 }  // namespace
 }  // namespace stablegrasp::grasp
