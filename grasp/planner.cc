@@ -597,6 +597,7 @@ class ExactSearch {
         cycles.push_back(c);
         return cycles.size() <= kMaxCycles;
       });
+      if (steps_ > kMaxSteps) return false;
       if (!listed && step > kTie * top) {  // too many at once (near-equals): a smaller step
         step /= 4;
         continue;
@@ -635,6 +636,9 @@ class ExactSearch {
  private:
   static constexpr size_t kMaxCycles = 4096;  ///< Listed at once (a pass over: a smaller step).
   static constexpr double kTie = 1e-9;         ///< Of the top SSM: sets this close are equal.
+  /// Partial cycles extended at most, over all passes: bounds the time of a proof on parts whose
+  /// near-optimal sets are too many (then the result is the best found, not proven).
+  static constexpr int64_t kMaxSteps = 20'000'000;
   /// Candidates checked at most: with narrowed cones (run's) thousands above the optimum can fail,
   /// and this bounds the time a proof may take (README, "The main job").
   static constexpr int64_t kMaxClosureTests = 50000;
@@ -670,6 +674,7 @@ class ExactSearch {
     Cycle c;
     // Depth-first: c.nodes[0 .. d) chosen at increasing angles from the first.
     std::function<bool(int, double)> extend = [&](int d, double min_w) -> bool {
+      if (++steps_ > kMaxSteps) return false;  // the proof gives up (Run sees steps_)
       const int first = c.nodes[0], last = c.nodes[static_cast<size_t>(d - 1)];
       const double a0 = eval_.angle(first), a_last = eval_.angle(last);
       // Close the cycle here (m = d >= 3): the wrap-around edge.
@@ -767,6 +772,7 @@ class ExactSearch {
   std::vector<int> order_;
   std::vector<double> sorted_angle_;
   int64_t tests_{0};
+  int64_t steps_{0};
 };
 
 double Ms(std::chrono::steady_clock::time_point since) {

@@ -45,7 +45,7 @@ constexpr const char* kExitCodes =
     "(missing/corrupt file, invalid parameter); 4 internal error.";
 
 struct PlanOptions {
-  std::string mesh, product, unit = "mm", nodes = "resample", method = "exact", closure = "wrench";
+  std::string mesh, product, unit = "mm", nodes = "resample", method = "ga", closure = "wrench";
   std::optional<double> spacing, mass;
   double density = 1000;
   int fingers = 3, cone_edges = 8, population = 300;
