@@ -83,11 +83,18 @@ class Evaluator {
     const int count = p.nodes.size();
     uv_.resize(static_cast<size_t>(count));
     angle_.resize(static_cast<size_t>(count));
+    radius_.resize(static_cast<size_t>(count));
     for (int i = 0; i < count; ++i) {
       uv_[static_cast<size_t>(i)] = plane_.Project(p.nodes.positions.col(i));
       const Eigen::Vector2d d = uv_[static_cast<size_t>(i)] - com2_;
       angle_[static_cast<size_t>(i)] = std::atan2(d.y(), d.x());
+      radius_[static_cast<size_t>(i)] = d.norm();
     }
+    by_angle_.resize(static_cast<size_t>(count));
+    for (int i = 0; i < count; ++i) by_angle_[static_cast<size_t>(i)] = i;
+    std::sort(by_angle_.begin(), by_angle_.end(),
+              [this](int a, int b) { return angle(a) < angle(b); });
+    for (int i : by_angle_) sorted_angle_.push_back(angle(i));
   }
 
   int fingers() const { return n_; }
@@ -96,6 +103,11 @@ class Evaluator {
   const Eigen::Vector2d& com2() const { return com2_; }
   const GraspProblem& problem() const { return p_; }
   double angle(int node) const { return angle_[static_cast<size_t>(node)]; }
+  /// Distance of a node from the centre of mass in the plane orthogonal to gravity.
+  double radius(int node) const { return radius_[static_cast<size_t>(node)]; }
+  /// The nodes sorted by angle about the centre of mass, and their angles in that order.
+  const std::vector<int>& by_angle() const { return by_angle_; }
+  const std::vector<double>& sorted_angles() const { return sorted_angle_; }
   double torque_scale() const { return torque_scale_; }
   int64_t evaluations() const { return evaluations_; }
   int64_t closure_tests() const { return closure_tests_; }
@@ -236,7 +248,9 @@ class Evaluator {
   PlaneProjection plane_;
   Eigen::Vector2d com2_;
   std::vector<Eigen::Vector2d> uv_;
-  std::vector<double> angle_;
+  std::vector<double> angle_, radius_;
+  std::vector<int> by_angle_;
+  std::vector<double> sorted_angle_;
   std::unordered_map<Nodes, bool, KeyHash> cache_;
   std::unordered_map<Nodes, bool, KeyHash> margin_;
   int64_t evaluations_{0};
@@ -321,10 +335,7 @@ class GeneticSearch {
       Individual ind = RandomIndividual(rng_, n_, count);
       eval_.Evaluate(ind);
       if (i == 0) initial_out = ind;
-      if (members_.count(ind.key) != 0) continue;
-      if (ind.hand_ok) eval_.TestClosure(ind);
-      members_.insert(ind.key);
-      pop.push_back(ind);
+      Admit(ind, pop);
     }
     if (initial_out.hand_ok) eval_.TestClosure(initial_out);
     if (params_.seed_polygons > 0) SeedPolygons(pop);
@@ -382,20 +393,23 @@ class GeneticSearch {
   }
 
  private:
+  /// An evaluated configuration joins the first population unless it is there already (its
+  /// closure tested when it keeps the hand limits).
+  void Admit(Individual& ind, std::vector<Individual>& pop) {
+    if (members_.count(ind.key) != 0) return;
+    if (ind.hand_ok) eval_.TestClosure(ind);
+    members_.insert(ind.key);
+    pop.push_back(ind);
+  }
   /// Seeds from a geometric construction: the SSM optimum is near a regular polygon of far nodes
   /// around the centre of mass, so for each of seed_polygons turns of a regular n-gon the node
-  /// farthest from the centre of mass within half a sector of each corner's direction joins the
-  /// population (on teeth and lumps the random start alone can miss the best basin).
+  /// farthest from the centre of mass within an eighth of a sector of each corner's direction
+  /// joins the population (on teeth and lumps the random start alone can miss the best basin).
   void SeedPolygons(std::vector<Individual>& pop) {
-    const int count = eval_.node_count();
-    std::vector<int> order(static_cast<size_t>(count));
-    for (int i = 0; i < count; ++i) order[static_cast<size_t>(i)] = i;
-    std::sort(order.begin(), order.end(),
-              [&](int a, int b) { return eval_.angle(a) < eval_.angle(b); });
-    std::vector<double> angles;
-    for (int i : order) angles.push_back(eval_.angle(i));
+    const std::vector<int>& order = eval_.by_angle();
+    const std::vector<double>& angles = eval_.sorted_angles();
     const double sector = 2 * std::numbers::pi / n_;
-    auto farthest_near = [&](double a) {  // within sector / 4 of angle a (wrapped)
+    auto farthest_near = [&](double a) {  // within sector / 8 of angle a (wrapped)
       int best = -1;
       double best_r = -1;
       for (const double shift : {-2 * std::numbers::pi, 0.0, 2 * std::numbers::pi}) {
@@ -403,8 +417,7 @@ class GeneticSearch {
         for (auto it = std::lower_bound(angles.begin(), angles.end(), lo);
              it != angles.end() && *it <= hi; ++it) {
           const int v = order[static_cast<size_t>(it - angles.begin())];
-          const double r = (eval_.uv(v) - eval_.com2()).squaredNorm();
-          if (r > best_r) best_r = r, best = v;
+          if (eval_.radius(v) > best_r) best_r = eval_.radius(v), best = v;
         }
       }
       return best;
@@ -421,10 +434,7 @@ class GeneticSearch {
       }
       if (!ok) continue;
       eval_.Evaluate(ind);
-      if (members_.count(ind.key) != 0) continue;
-      if (ind.hand_ok) eval_.TestClosure(ind);
-      members_.insert(ind.key);
-      pop.push_back(ind);
+      Admit(ind, pop);
     }
   }
   /// The sorted population's leader must keep the final margin; one that does not drops to its
@@ -558,16 +568,9 @@ bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& 
 /// over kMaxCycles takes a smaller step, and a plateau of equal sets is tested as it is listed.
 class ExactSearch {
  public:
-  explicit ExactSearch(Evaluator& eval) : eval_(eval) {
-    const int count = eval.node_count();
-    r_.resize(static_cast<size_t>(count));
-    for (int i = 0; i < count; ++i)
-      r_[static_cast<size_t>(i)] = (eval.uv(i) - eval.com2()).norm();
-    order_.resize(static_cast<size_t>(count));
-    for (int i = 0; i < count; ++i) order_[static_cast<size_t>(i)] = i;
-    std::sort(order_.begin(), order_.end(),
-              [&](int a, int b) { return eval.angle(a) < eval.angle(b); });
-    for (int i : order_) sorted_angle_.push_back(eval.angle(i));
+  explicit ExactSearch(Evaluator& eval)
+      : eval_(eval), order_(eval.by_angle()), sorted_angle_(eval.sorted_angles()) {
+    for (int i = 0; i < eval.node_count(); ++i) r_max_ = std::max(r_max_, eval.radius(i));
   }
 
   /// Improves `best` (the GA's result) to the optimum; false when the proof gave up (a cap).
@@ -578,9 +581,8 @@ class ExactSearch {
     // No subset does better than all the nodes' hull, nor than r_max cos(pi / n): an edge whose
     // ends are within r_max of the centre of mass and span an angle a about it passes within
     // r_max cos(a / 2), and some edge of an n-gon around it spans at least 2 pi / n.
-    const double r_max = *std::max_element(r_.begin(), r_.end());
     const double top = std::min(StaticStabilityMargin(all, eval_.com2()),
-                                r_max * std::cos(std::numbers::pi / n));
+                                r_max_ * std::cos(std::numbers::pi / n));
     // A closed set that does this well; the cycles hold the centre of mass inside, so the bound
     // proves nothing about sets with SSM <= 0 (when the best is one, it is not proven).
     const double lo = best.tier == 2 ? std::max(0.0, best.ssm) : 0.0;
@@ -664,13 +666,11 @@ class ExactSearch {
   /// its lowest in angle order), until `sink` returns false (then false).
   bool List(double t, double upper, int n, const std::function<bool(const Cycle&)>& sink) {
     const int count = static_cast<int>(order_.size());
-    double r_max = 0;
-    for (double r : r_) r_max = std::max(r_max, r);
-    if (r_max <= t) return true;
-    const double reach_max = std::acos(std::clamp(t / r_max, -1.0, 1.0));
+    if (r_max_ <= t) return true;
+    const double reach_max = std::acos(std::clamp(t / r_max_, -1.0, 1.0));
     std::vector<int> pos;  // positions in order_ of the nodes with r > t
     for (int k = 0; k < count; ++k)
-      if (r_[static_cast<size_t>(order_[static_cast<size_t>(k)])] > t) pos.push_back(k);
+      if (eval_.radius(order_[static_cast<size_t>(k)]) > t) pos.push_back(k);
     Cycle c;
     // Depth-first: c.nodes[0 .. d) chosen at increasing angles from the first.
     std::function<bool(int, double)> extend = [&](int d, double min_w) -> bool {
@@ -693,7 +693,7 @@ class ExactSearch {
       if (d == n) return true;
       // The next node: later in angle than `last`, within its reach, and leaving the rest of the
       // way round coverable by the remaining edges (each at most 2 reach_max).
-      const double reach_last = std::acos(std::clamp(t / r_[static_cast<size_t>(last)], -1.0, 1.0));
+      const double reach_last = std::acos(std::clamp(t / eval_.radius(last), -1.0, 1.0));
       const double earliest = a0 + 2 * std::numbers::pi - (n - d) * 2 * reach_max;
       const double hi_angle = a_last + reach_last + reach_max;
       if (earliest > hi_angle) return true;
@@ -702,7 +702,7 @@ class ExactSearch {
         it = std::lower_bound(it, sorted_angle_.end(), earliest);
       for (; it != sorted_angle_.end() && *it <= hi_angle; ++it) {
         const int v = order_[static_cast<size_t>(it - sorted_angle_.begin())];
-        if (r_[static_cast<size_t>(v)] <= t) continue;
+        if (eval_.radius(v) <= t) continue;
         const double w = W(last, v);
         if (w <= t || !PairOk(last, v)) continue;
         bool spaced = true;
@@ -768,9 +768,9 @@ class ExactSearch {
   }
 
   Evaluator& eval_;
-  std::vector<double> r_;
-  std::vector<int> order_;
-  std::vector<double> sorted_angle_;
+  double r_max_{0};  ///< The largest radius of a node.
+  const std::vector<int>& order_;            ///< The evaluator's nodes by angle ...
+  const std::vector<double>& sorted_angle_;  ///< ... and their angles.
   int64_t tests_{0};
   int64_t steps_{0};
 };
