@@ -318,8 +318,8 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
       if (!covered[k] || border || !covered[k - 1] || !covered[k + 1] ||
           !covered[k - static_cast<size_t>(box_w)] || !covered[k + static_cast<size_t>(box_w)])
         continue;
-      if (z_obs <= 0) {  // no return: neither
-        ++v.rendered;
+      if (z_obs <= 0) {  // no return (a dark or shiny surface, a shadow): says nothing
+        ++v.no_return;
         continue;
       }
       const double residual = z_obs - predicted[k];

@@ -172,7 +172,8 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster_C,
 /// tolerance). A pixel observed nearer that is not the cluster's is occluded by something in
 /// front (a neighbour, the edge of the plane the part stands behind) and left out of both shares
 /// (`occluded`); one of the cluster's own observed nearer counts as neither. Both are over the
-/// silhouette's interior: a rim pixel mixes the part and what lies behind it. `missed` is the share of the
+/// silhouette's interior (a rim pixel mixes the part and what lies behind it) where the sensor
+/// returned a depth (`no_return` counts the others). `missed` is the share of the
 /// cluster's own pixels that the model does not cover (a model too small for the product).
 struct Verification {
   double explained{0};
@@ -188,6 +189,7 @@ struct Verification {
   double likelihood{0};
   int rendered{0};  ///< Interior pixels the shares are over.
   int occluded{0};  ///< Interior pixels hidden by something else, left out.
+  int no_return{0};  ///< Interior pixels without depth (dark, shiny, shadowed), left out.
 };
 /// m: observed and rendered depth agree within this (`explained`; about 3 sigma at 1 m).
 inline constexpr double kDepthTolerance = 0.006;

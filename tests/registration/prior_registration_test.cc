@@ -204,6 +204,28 @@ TEST(VerifyByRendering, LikelihoodPeaksAtTheTruePoseAndIsNegativeOverBareBelt) {
             1.0);
 }
 
+// A pixel without a return (a dark or shiny surface on a real sensor) says nothing about the pose:
+// with every other row of the part blanked, the true pose explains as much of the rest as before
+// (these pixels used to count as unexplained: a black drill on YCB-Video explained 0.67, not 0.8).
+TEST(VerifyByRendering, PixelsWithoutAReturnAreLeftOut) {
+  const auto models = datasets::PrepareCatalogue("random");
+  const ModelLibrary library(models);
+  const int ex = ModelIndex(models, "extrusion-a");
+  const int rest = RestOnFace(models[static_cast<size_t>(ex)], {0, 0, -1});
+  Scan scan = MakeScan(models, {Lying(models, ex, rest, 0.01, -0.02, 0.5)}, 4);
+  ASSERT_EQ(scan.clusters.size(), 1u);
+  const std::vector<int> pixels = ClusterPixels(scan.clusters[0], scan.observation());
+  const core::Pose X = scan.scene.objects[0].X_CO;
+  const Verification full = VerifyByRendering(library.model(ex), X, scan.observation(), pixels);
+  for (const int pixel : pixels)
+    if (pixel / scan.scene.camera.width % 2 == 0) scan.frame.depth.data[static_cast<size_t>(pixel)] = 0;
+  const Verification holed = VerifyByRendering(library.model(ex), X, scan.observation(), pixels);
+  EXPECT_GT(full.explained, 0.9);
+  EXPECT_GT(holed.no_return, full.rendered / 3);
+  EXPECT_NEAR(holed.explained, full.explained, 0.03);
+  EXPECT_LE(holed.contradicted, full.contradicted + 0.03);
+}
+
 // From 2 mm and 3 degrees off, the image refinement returns to within half a millimetre and half
 // a degree of the truth (where depth-only ICP leaves a flat top's outline loose).
 TEST(RefineOnImage, ReturnsAPerturbedPoseToTheTruth) {
