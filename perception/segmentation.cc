@@ -189,6 +189,15 @@ core::Points3 EstimateNormals(const core::Points3& points, const Eigen::Vector3d
   return out;
 }
 
+SegmentationParams ForParts(const PartSizes& parts, SegmentationParams p) {
+  if (parts.thinnest > 0) p.min_height = std::min(p.min_height, 0.5 * parts.thinnest);
+  if (parts.narrowest > 0) p.crease_arm = std::min(p.crease_arm, 0.5 * parts.narrowest);
+  if (parts.smallest_face > 0)
+    p.min_segment_area = std::min(p.min_segment_area, 0.25 * parts.smallest_face);
+  if (parts.largest > 0) p.max_height = std::max(p.max_height, 1.2 * parts.largest);
+  return p;
+}
+
 Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntrinsics& k,
                           const core::Pose& X_CK, const SegmentationParams& p) {
   Segmentation out;
@@ -297,7 +306,8 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   std::vector<uint8_t> cand(g.size(), 0);
   int candidates = 0;
   for (size_t i = 0; i < g.size(); ++i) {
-    if (!g.valid[i] || h[i] < p.min_height || h[i] > p.max_height) continue;
+    if (!g.valid[i] || h[i] > p.max_height) continue;
+    if (h[i] < std::max(p.min_height, p.min_height_sigmas * p.sensor.Sigma(g.z[i], f))) continue;
     const Eigen::Vector3d& q = P[i];
     if (std::abs(q.y()) > p.belt_half_width || std::abs(q.x()) > p.belt_half_length) continue;
     if (!in_region(q)) continue;

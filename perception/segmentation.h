@@ -21,8 +21,10 @@ struct SegmentationParams {
   double plane_distance{0.004};   ///< m, RANSAC inlier distance to the plane.
   double max_plane_tilt_deg{10};  ///< The plane's normal may deviate this much from the cell's z.
   int ransac_iterations{300};
-  /// m, keep points at least this far above the plane (3 sigma of the noise at 1 m) ...
+  /// m, keep points at least this far above the plane (3 sigma of the noise at 1 m), and at
+  /// least min_height_sigmas x the sensor's sigma at the point's depth (farther than about 1 m) ...
   double min_height{0.006};
+  double min_height_sigmas{3};
   double max_height{0.35};  ///< ... and at most this far (the largest products are 0.3 m).
   /// m, when finite: keep |y| below this (inside a belt's rails) and |x| below the length (the
   /// cell configuration's belt); infinite for a table.
@@ -67,6 +69,22 @@ struct SegmentationParams {
   /// default leaves them out: on a 1000 px focal camera they cost half a second per image.
   bool compute_normals{false};
 };
+
+/// The sizes of the parts a scan may show (a model library's): they bound the thresholds that
+/// are lengths, tuned to 20-300 mm parts, from above (ForParts).
+struct PartSizes {
+  double thinnest{0};       ///< m, the lowest top over every part's resting poses.
+  double narrowest{0};      ///< m, the smallest top-view extent over every part's resting poses.
+  double smallest_face{0};  ///< m^2, the smallest face of any part's bounding box.
+  double largest{0};        ///< m, the largest bounding-box diagonal.
+};
+
+/// `base` with its lengths fitted to the parts: min_height at most half the thinnest rest (a part
+/// lying flat keeps its top), crease_arm at most half the narrowest view (an arm reaching across a
+/// small part standing between taller ones would make all of it a crease), min_segment_area at most
+/// a quarter of the smallest face, and max_height at least 1.2 x the largest part. Parts of 20 mm
+/// and more leave the defaults as they are. Sizes <= 0 are ignored.
+SegmentationParams ForParts(const PartSizes& parts, SegmentationParams base = {});
 
 /// `base` limited to the points inside a cell configuration's belt (LimitToBelt).
 inline SegmentationParams ForBelt(const datasets::Belt& belt, SegmentationParams base = {}) {

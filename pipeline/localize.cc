@@ -95,7 +95,7 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   const auto seg_start = Clock::now();
   const bool fit = p.sensor == "fit";
   out.sensor = perception::SensorProfile::Named(p.sensor);
-  perception::SegmentationParams sp = p.segmentation;
+  perception::SegmentationParams sp = perception::ForParts(registration::SizesOf(library), p.segmentation);
   sp.sensor = out.sensor;
   if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
   out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp);
@@ -114,13 +114,7 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   const auto& clusters = out.segmentation.clusters;
   // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
   // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
-  double smallest_face = std::numeric_limits<double>::infinity();
-  for (int mi = 0; mi < library.size(); ++mi) {
-    const core::Points3& s = library.model(mi).samples.positions;
-    Eigen::Vector3d e = s.rowwise().maxCoeff() - s.rowwise().minCoeff();
-    std::sort(e.data(), e.data() + 3);
-    smallest_face = std::min(smallest_face, e[0] * e[1]);
-  }
+  const double smallest_face = registration::SizesOf(library).smallest_face;
   std::vector<double> area(clusters.size(), 0.0);
   for (const perception::Segment& s : out.segmentation.segments)
     area[static_cast<size_t>(s.cluster)] += s.area;

@@ -79,6 +79,11 @@ namespace {
 void ComputeRestViews(LibraryModel& m) {
   const core::Points3& P = m.samples.positions;
   m.rest_views.clear();
+  // Segmentation keeps at most half the thinnest rest's height off the belt (ForParts).
+  double thinnest = std::numeric_limits<double>::infinity();
+  for (const datasets::RestingPose& rest : m.resting_poses)
+    thinnest = std::min(thinnest, (rest.R_CO * P).row(2).maxCoeff() + rest.height);
+  const double seen_min_height = std::min(kSeenMinHeight, 0.5 * thinnest);
   for (const datasets::RestingPose& rest : m.resting_poses) {
     const core::Pose X0 = datasets::PlaceOnPlane(rest, 0, 0, 0);
     RestView v;
@@ -89,7 +94,7 @@ void ComputeRestViews(LibraryModel& m) {
     for (Eigen::Index i = 0; i < P.cols(); i += 3) {
       const Eigen::Vector3d q = X0 * P.col(i);
       footprint.col(all++) = q.head<2>();
-      if (q.z() < kSeenMinHeight) continue;
+      if (q.z() < seen_min_height) continue;
       v.seen_points.col(seen) = q, v.seen_normals.col(seen) = X0.linear() * m.samples.normals.col(i);
       ++seen;
     }
@@ -271,6 +276,26 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     std::filesystem::remove(partial, error);
     std::fprintf(stderr, "warning: cannot write the model cache '%s'\n", cache_file_.c_str());
   }
+}
+
+perception::PartSizes SizesOf(const ModelLibrary& library) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  perception::PartSizes sizes{kInf, kInf, kInf, 0};
+  for (int i = 0; i < library.size(); ++i) {
+    const LibraryModel& m = library.model(i);
+    for (const RestView& v : m.rest_views) {
+      sizes.thinnest = std::min(sizes.thinnest, v.top);
+      sizes.narrowest = std::min(sizes.narrowest, v.size.y());
+    }
+    const core::Points3& s = m.samples.positions;
+    Eigen::Vector3d e = s.rowwise().maxCoeff() - s.rowwise().minCoeff();
+    std::sort(e.data(), e.data() + 3);
+    sizes.smallest_face = std::min(sizes.smallest_face, e[0] * e[1]);
+    sizes.largest = std::max(sizes.largest, m.diameter);
+  }
+  for (double* v : {&sizes.thinnest, &sizes.narrowest, &sizes.smallest_face})
+    if (!std::isfinite(*v)) *v = 0;
+  return sizes;
 }
 
 }  // namespace stablegrasp::registration

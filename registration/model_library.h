@@ -11,6 +11,7 @@
 #include "core/types.h"
 #include "datasets/raycaster.h"
 #include "datasets/scene.h"
+#include "perception/segmentation.h"
 #include "registration/feature_registration.h"
 
 namespace stablegrasp::registration {
@@ -55,7 +56,8 @@ class NearestGrid {
 /// degrees), each between the `trim` and 1 - `trim` quantiles of the projections.
 Eigen::Vector2d TopViewSize(const Eigen::Matrix2Xd& xy, double trim = 0);
 
-/// m: samples lower than this above the belt are cut by the segmentation (its min_height).
+/// m: samples lower than this above the belt are cut by the segmentation (its min_height; half
+/// the thinnest rest's height for a part under 12 mm thick, as perception::ForParts).
 inline constexpr double kSeenMinHeight = 0.006;
 
 /// A model lying in one of its resting poses at x = y = yaw = 0 (PlaceOnPlane), as registration
@@ -63,7 +65,7 @@ inline constexpr double kSeenMinHeight = 0.006;
 struct RestView {
   double top{0};                            ///< m, the highest sample above the belt.
   Eigen::Vector2d size{Eigen::Vector2d::Zero()};  ///< TopViewSize of every third sample.
-  core::Points3 seen_points;   ///< Every third sample at least kSeenMinHeight high, and ...
+  core::Points3 seen_points;   ///< Every third sample the segmentation keeps, and ...
   core::Points3 seen_normals;  ///< ... its normal: the camera can see only these.
 };
 
@@ -105,5 +107,8 @@ class ModelLibrary {
   std::string cache_file_;
   bool from_cache_{false};
 };
+
+/// The sizes of the library's parts that segmentation's thresholds follow (perception::ForParts).
+perception::PartSizes SizesOf(const ModelLibrary& library);
 
 }  // namespace stablegrasp::registration

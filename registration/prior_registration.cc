@@ -174,6 +174,8 @@ PriorRegistrationParams AtClusterDepth(PriorRegistrationParams p, const percepti
   const double sigma = p.sensor.Sigma(z, obs.camera.fx);
   p.inlier_distance = std::max(p.inlier_distance, 2 * sigma);
   p.depth_tolerance = std::max(p.depth_tolerance, 3 * sigma);
+  p.max_height_difference = std::max(p.max_height_difference, 3 * sigma);
+  p.max_rmse = std::max(p.max_rmse, 1.5 * sigma);
   return p;
 }
 

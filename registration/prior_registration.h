@@ -22,7 +22,8 @@ struct PriorRegistrationParams {
   /// seed 41 95.7 -> 98.9 %).
   int max_resting_poses{64};
   /// m: a resting pose whose top differs from the cluster's (98th percentile) top by more is not
-  /// tried (it cannot be the product; a partly occluded top only lowers the cluster's).
+  /// tried (it cannot be the product; a partly occluded top only lowers the cluster's); 3 sigma
+  /// of the sensor at the cluster's distance when that is more (a Kinect beyond about 1.3 m).
   double max_height_difference{0.008};
   /// ... but a cluster lower than the part by up to this share of its height is tried (the top of
   /// a real part may be occluded or too dark for the sensor; 0.3 changes nothing for parts under
@@ -81,7 +82,9 @@ struct PriorRegistrationParams {
   /// ... or leaves more of the cluster's pixels uncovered (right poses leave at most 0.08 on
   /// eight datasets; a cap posed on a tilted extrusion left 0.2 and passed at 0.2).
   double max_missed{0.12};
-  double max_rmse{0.003};        ///< m, likewise for the inlier RMSE.
+  /// m, likewise for the inlier RMSE (1.5 sigma of the sensor at the cluster's distance when that
+  /// is more: a Kinect beyond about 1.05 m).
+  double max_rmse{0.003};
   /// A cluster no resting pose explains is tried with 6-DoF feature alignment (RegisterByFeatures).
   bool feature_fallback{true};
   /// Its RANSAC (the inlier distance is inlier_distance above). A view shows under half of a part,

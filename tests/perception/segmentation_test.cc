@@ -190,6 +190,68 @@ TEST_P(StackedBoxes, CreasesCutTheStackAndTheTouchingBoxWhileTheClusterHoldsThem
 }
 INSTANTIATE_TEST_SUITE_P(Noise, StackedBoxes, ::testing::Values(false, true));
 
+// Best IoU of truth label `box` with any segment.
+double BestSegmentIoU(const core::Image<int32_t>& truth, const Segmentation& seg, int box) {
+  std::map<int, int> overlap;
+  int pixels = 0;
+  for (size_t i = 0; i < truth.data.size(); ++i) {
+    if (truth.data[i] != box) continue;
+    ++pixels;
+    if (seg.segment_labels.data[i] > 0) ++overlap[seg.segment_labels.data[i]];
+  }
+  double best = 0;
+  for (const auto& [l, n] : overlap) {
+    int predicted = 0;
+    for (int q : seg.segment_labels.data) predicted += q == l ? 1 : 0;
+    best = std::max(best, static_cast<double>(n) / (pixels + predicted - n));
+  }
+  return best;
+}
+
+// Parts of 4 and 10 mm: a chip lying flat (4 mm high, under the default 6 mm minimum height) and
+// a 10 mm wide part standing between two tall boxes (the default 12 mm crease arm reaches across
+// it onto their tops, so all of it lies behind the chord). The defaults lose both; the thresholds
+// fitted to the parts' sizes (ForParts) keep each as a segment of its own.
+TEST(Segmentation, ThresholdsFittedToSmallPartsKeepThem) {
+  BoxScene s;
+  const Eigen::Vector3d eye(0.0, -0.12, 0.5);
+  const Eigen::Vector3d z = (Eigen::Vector3d(0, 0, 0) - eye).normalized();
+  const Eigen::Vector3d x = (Eigen::Vector3d::UnitX() - z.x() * z).normalized();
+  s.X_CK.linear() << x, z.cross(x), z;
+  s.X_CK.translation() = eye;
+  datasets::Raycaster caster;
+  caster.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));          // 0: table
+  caster.Add(datasets::MakeBox({0.012, 0.012, 0.004}), Translation(-0.06, 0, 0.002));  // 1: chip
+  caster.Add(datasets::MakeBox({0.010, 0.03, 0.03}), Translation(0.04, 0, 0.015));    // 2: narrow
+  caster.Add(datasets::MakeBox({0.04, 0.04, 0.07}), Translation(0.0145, 0, 0.035));   // 3, 4: tall
+  caster.Add(datasets::MakeBox({0.04, 0.04, 0.07}), Translation(0.0655, 0, 0.035));
+  caster.Commit();
+  s.view = datasets::RenderView(caster, s.camera, s.X_CK);
+  const core::Image<int32_t> truth = BoxTruth(s.view, s.view.depth);
+  SegmentationParams defaults;
+  defaults.sensor = SensorProfile::Named("ideal");
+  const PartSizes parts{.thinnest = 0.004, .narrowest = 0.010, .smallest_face = 0.012 * 0.012,
+                        .largest = 0.09};
+  const SegmentationParams fitted = ForParts(parts, defaults);
+  EXPECT_DOUBLE_EQ(fitted.min_height, 0.002);
+  EXPECT_DOUBLE_EQ(fitted.crease_arm, 0.005);
+  const Segmentation lost = SegmentScene(s.view.depth, s.camera, s.X_CK, defaults);
+  const Segmentation kept = SegmentScene(s.view.depth, s.camera, s.X_CK, fitted);
+  ASSERT_TRUE(kept.belt_found) << kept.reason;
+  for (const int part : {1, 2}) {
+    EXPECT_LT(BestSegmentIoU(truth, lost, part), 0.5) << "part " << part << " with the defaults";
+    EXPECT_GE(BestSegmentIoU(truth, kept, part), 0.8) << "part " << part << " fitted";
+  }
+  for (const int box : {3, 4}) EXPECT_GE(BestSegmentIoU(truth, kept, box), 0.8) << "box " << box;
+  // Parts of 20 mm and more leave the defaults as they are.
+  const SegmentationParams same =
+      ForParts({.thinnest = 0.02, .narrowest = 0.024, .smallest_face = 4e-4, .largest = 0.2});
+  EXPECT_EQ(same.min_height, SegmentationParams{}.min_height);
+  EXPECT_EQ(same.crease_arm, SegmentationParams{}.crease_arm);
+  EXPECT_EQ(same.min_segment_area, SegmentationParams{}.min_segment_area);
+  EXPECT_EQ(same.max_height, SegmentationParams{}.max_height);
+}
+
 TEST(PlaneFrame, RecoversTheTableFromTheDepthAlone) {
   const BoxScene s = MakeBoxScene({0.1, -0.5, 0.7});
   core::Rng rng(9);
