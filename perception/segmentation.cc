@@ -214,11 +214,30 @@ Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntri
   for (size_t i = 0; i < g.size(); ++i)
     if (g.valid[i]) P[i] = X_CK * (static_cast<double>(g.z[i]) * g.rays[i]);
 
-  // The support plane.
+  // The support plane: the dominant one, or with a calibrated belt height the dominant one near
+  // it when the first lies elsewhere (a floor filling more of the view from far away).
   Eigen::Vector4d plane;
-  if (!RansacPlane(Subsample(P, g.valid, g.count), Eigen::Vector3d::UnitZ(),
-                   p.max_plane_tilt_deg * kDeg, p.plane_distance, p.ransac_iterations, &plane)) {
-    out.reason = "no belt plane in view (no near-horizontal plane with enough support)";
+  auto fit = [&](const std::vector<uint8_t>& use, int count) {
+    return RansacPlane(Subsample(P, use, count), Eigen::Vector3d::UnitZ(),
+                       p.max_plane_tilt_deg * kDeg, p.plane_distance, p.ransac_iterations, &plane);
+  };
+  bool found = fit(g.valid, g.count);
+  const bool banded = std::isfinite(p.max_plane_offset);
+  if (banded && (!found || std::abs(plane.w() / plane.z()) > p.max_plane_offset)) {
+    std::vector<uint8_t> near(g.size(), 0);
+    int count = 0;
+    for (size_t i = 0; i < g.size(); ++i) {
+      near[i] = g.valid[i] && std::abs(P[i].z()) <= p.max_plane_offset;
+      count += near[i];
+    }
+    found = count >= 3 && fit(near, count);
+  }
+  if (!found) {
+    out.reason = "no belt plane in view (no near-horizontal plane with enough support";
+    if (banded)
+      out.reason += " within " + std::to_string(std::lround(1e3 * p.max_plane_offset)) +
+                    " mm of the belt's calibrated height";
+    out.reason += ")";
     return out;
   }
   out.plane = plane;

@@ -30,10 +30,15 @@ struct SegmentationParams {
   /// cell configuration's belt); infinite for a table.
   double belt_half_width{std::numeric_limits<double>::infinity()};
   double belt_half_length{std::numeric_limits<double>::infinity()};
+  /// m, when finite: a dominant plane farther than this from the cell's z = 0 (where a calibrated
+  /// cell's belt is) is not the belt (seen from far enough, a floor below it fills more of the
+  /// image), and the plane is fitted again to the points this close to z = 0.
+  double max_plane_offset{std::numeric_limits<double>::infinity()};
   /// Keeps the points inside a belt of this width and length (m) centred on the cell's origin,
-  /// 5 mm clear of its rails.
+  /// 5 mm clear of its rails, and fits the plane within 50 mm of the belt's calibrated height.
   void LimitToBelt(double width, double length) {
     belt_half_width = width / 2 - 0.005, belt_half_length = length / 2;
+    max_plane_offset = 0.05;
   }
   /// Keep only points above the plane's own region: the convex hull (top view) of the largest
   /// connected patch of plane pixels, grown by `region_margin` (m).

@@ -135,14 +135,16 @@ struct Scan {
   std::vector<perception::Cloud> clusters;
   Observation observation() const { return {&frame.depth, scene.camera, scene.X_CK}; }
 };
+/// `back` m: the camera moved that far back along its optical axis.
 Scan MakeScan(const std::vector<datasets::PreparedModel>& models,
-              const std::vector<datasets::SceneObject>& objects, uint64_t seed) {
+              const std::vector<datasets::SceneObject>& objects, uint64_t seed, double back = 0) {
   datasets::SceneParams p;
   p.min_objects = p.max_objects = 1;
   core::Rng rng(seed);
   Scan s;
   s.scene = datasets::ComposeScene(models, p, rng);
   s.scene.objects = objects;
+  s.scene.X_CK.translation() -= back * s.scene.X_CK.linear().col(2);
   s.frame = datasets::RenderScene(s.scene, models, datasets::DepthNoiseParams{}, rng);
   s.clusters = perception::SegmentScene(s.frame.depth, s.scene.camera, s.scene.X_CK,
                                          perception::ForBelt(s.scene.belt)).clusters;
@@ -224,6 +226,34 @@ TEST(VerifyByRendering, PixelsWithoutAReturnAreLeftOut) {
   EXPECT_GT(holed.no_return, full.rendered / 3);
   EXPECT_NEAR(holed.explained, full.explained, 0.03);
   EXPECT_LE(holed.contradicted, full.contradicted + 0.03);
+}
+
+// Seen from about 1.6 m (the camera moved back from a generated cell's): the belt, not the floor
+// 0.75 m below it that fills more of the view, is the plane (fails without max_plane_offset), and
+// a Kinect's sigma there (about 3.5 mm) puts right poses' RMSE over the 3 mm that suits 0.6-1 m
+// (2 of 3 fail with it): the bound follows the sensor's noise at the cluster's distance.
+TEST(PriorRegistration, FindsPartsSeenFromFarAway) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  int right = 0, checked = 0;
+  for (const std::string name : {"closure-tall-head-45", "closure-knurled-60", "bracket-t"}) {
+    const int ex = ModelIndex(models, name);
+    const Scan scan = MakeScan(models, {Lying(models, ex, 0, 0.0, 0.0, 0.7)}, 3, 0.7);
+    const double distance =
+        (scan.scene.X_CK.translation() - scan.scene.objects[0].X_CO.translation()).norm();
+    EXPECT_GT(distance, 1.5) << name;
+    ASSERT_EQ(scan.clusters.size(), 1u) << name << " at " << distance << " m";
+    const PriorRegistration r =
+        RegisterWithRestingPrior(scan.clusters[0], library, scan.observation());
+    const Eigen::Vector3d com = models[static_cast<size_t>(ex)].center_of_mass;
+    const double error = (r.X_CO * com - scan.scene.objects[0].X_CO * com).norm();
+    ++checked;
+    right += r.found && r.model == ex && error < 0.004 ? 1 : 0;
+    EXPECT_TRUE(r.found && r.model == ex && error < 0.004)
+        << name << " at " << distance << " m: found " << r.found << " model " << r.model
+        << " error " << error << " RMSE " << r.rmse << " " << r.reason;
+  }
+  EXPECT_EQ(right, checked);
 }
 
 // From 2 mm and 3 degrees off, the image refinement returns to within half a millimetre and half
