@@ -568,8 +568,9 @@ bool ExhaustiveSearch(Evaluator& eval, const PlannerParams& params, Individual& 
 /// over kMaxCycles takes a smaller step, and a plateau of equal sets is tested as it is listed.
 class ExactSearch {
  public:
-  explicit ExactSearch(Evaluator& eval)
-      : eval_(eval), order_(eval.by_angle()), sorted_angle_(eval.sorted_angles()) {
+  ExactSearch(Evaluator& eval, int64_t max_steps, int64_t max_tests)
+      : eval_(eval), max_steps_(max_steps), max_tests_(max_tests), order_(eval.by_angle()),
+        sorted_angle_(eval.sorted_angles()) {
     for (int i = 0; i < eval.node_count(); ++i) r_max_ = std::max(r_max_, eval.radius(i));
   }
 
@@ -599,7 +600,7 @@ class ExactSearch {
         cycles.push_back(c);
         return cycles.size() <= kMaxCycles;
       });
-      if (steps_ > kMaxSteps) return false;
+      if (GaveUp()) return false;
       if (!listed && step > kTie * top) {  // too many at once (near-equals): a smaller step
         step /= 4;
         continue;
@@ -609,25 +610,25 @@ class ExactSearch {
         // that passes is optimal to that tolerance; they are tested as they are found.
         Individual found;
         List(t, above, n, [&](const Cycle& c) {
-          if (!Accept(c, found)) return tests_ <= kMaxClosureTests;
+          if (!Accept(c, found)) return !GaveUp();
           best = found;
           return false;
         });
         if (best.tier == 2 && best.ssm > t) return true;
-        if (tests_ > kMaxClosureTests) return false;
+        if (GaveUp()) return false;
         above = t;
         continue;
       }
       std::sort(cycles.begin(), cycles.end(),
                 [](const Cycle& a, const Cycle& b) { return a.ssm > b.ssm; });
       for (const Cycle& c : cycles) {
+        if (GaveUp()) return false;
         Individual ind;
         if (!Accept(c, ind)) continue;
-        if (tests_ > kMaxClosureTests) return false;
         best = ind;
         return true;  // every set above t was listed, this is the best of them that passes
       }
-      if (tests_ > kMaxClosureTests) return false;
+      if (GaveUp()) return false;
       if (t <= lo) return incumbent;  // nothing above the incumbent passes: it is optimal
       above = t;
       step *= 2;
@@ -638,12 +639,6 @@ class ExactSearch {
  private:
   static constexpr size_t kMaxCycles = 4096;  ///< Listed at once (a pass over: a smaller step).
   static constexpr double kTie = 1e-9;         ///< Of the top SSM: sets this close are equal.
-  /// Partial cycles extended at most, over all passes: bounds the time of a proof on parts whose
-  /// near-optimal sets are too many (then the result is the best found, not proven).
-  static constexpr int64_t kMaxSteps = 20'000'000;
-  /// Candidates checked at most: with narrowed cones (run's) thousands above the optimum can fail,
-  /// and this bounds the time a proof may take (README, "The main job").
-  static constexpr int64_t kMaxClosureTests = 50000;
   struct Cycle {
     Nodes nodes{};
     int m{0};
@@ -674,7 +669,7 @@ class ExactSearch {
     Cycle c;
     // Depth-first: c.nodes[0 .. d) chosen at increasing angles from the first.
     std::function<bool(int, double)> extend = [&](int d, double min_w) -> bool {
-      if (++steps_ > kMaxSteps) return false;  // the proof gives up (Run sees steps_)
+      if (++steps_ > max_steps_) return false;  // the proof gives up (Run sees steps_)
       const int first = c.nodes[0], last = c.nodes[static_cast<size_t>(d - 1)];
       const double a0 = eval_.angle(first), a_last = eval_.angle(last);
       // Close the cycle here (m = d >= 3): the wrap-around edge.
@@ -701,6 +696,7 @@ class ExactSearch {
       if (earliest > a_last)
         it = std::lower_bound(it, sorted_angle_.end(), earliest);
       for (; it != sorted_angle_.end() && *it <= hi_angle; ++it) {
+        if (++steps_ > max_steps_) return false;  // each candidate looked at is a step
         const int v = order_[static_cast<size_t>(it - sorted_angle_.begin())];
         if (eval_.radius(v) <= t) continue;
         const double w = W(last, v);
@@ -728,7 +724,9 @@ class ExactSearch {
     Individual ind;
     ind.nodes = c.nodes;
     if (c.m == n) return Check(ind, out);
-    // Interior nodes (strictly inside the cycle's polygon: the hull stays the cycle).
+    // Interior nodes (strictly inside the cycle's polygon: the hull stays the cycle); looking at
+    // every node counts as that many steps.
+    steps_ += eval_.node_count();
     std::vector<int> inside;
     for (int v = 0; v < eval_.node_count(); ++v) {
       bool in = true;
@@ -749,15 +747,17 @@ class ExactSearch {
         ind.nodes[static_cast<size_t>(d)] = v;
         if (fill(d + 1, k + 1)) return true;
         ind.nodes[static_cast<size_t>(d)] = -1;
-        if (tests_ > kMaxClosureTests) return false;
+        if (GaveUp()) return false;
       }
       return false;
     };
     return fill(c.m, 0);
   }
 
+  bool GaveUp() const { return steps_ > max_steps_ || tests_ > max_tests_; }
+
   bool Check(Individual ind, Individual& out) {
-    ++tests_;  // every candidate counts towards kMaxClosureTests
+    ++tests_;  // every candidate counts towards max_tests_
     if (!eval_.MayClose(ind.nodes)) return false;  // before the hand limits: it is cheaper
     eval_.Evaluate(ind);
     if (!ind.hand_ok) return false;
@@ -768,11 +768,20 @@ class ExactSearch {
   }
 
   Evaluator& eval_;
+  /// Steps (candidates looked at) at most, over all passes: bounds the time of a proof on parts
+  /// whose near-optimal sets are too many (then the result is the best found, not proven).
+  int64_t max_steps_;
+  /// Candidates checked at most: with narrowed cones (run's) thousands above the optimum can fail,
+  /// and this bounds the time a proof may take (README, "The main job").
+  int64_t max_tests_;
   double r_max_{0};  ///< The largest radius of a node.
   const std::vector<int>& order_;            ///< The evaluator's nodes by angle ...
   const std::vector<double>& sorted_angle_;  ///< ... and their angles.
   int64_t tests_{0};
   int64_t steps_{0};
+
+ public:
+  int64_t steps() const { return steps_; }
 };
 
 double Ms(std::chrono::steady_clock::time_point since) {
@@ -820,7 +829,9 @@ Method ParseMethod(const std::string& text) {
   if (text == "random") return Method::kRandom;
   if (text == "exhaustive") return Method::kExhaustive;
   if (text == "exact") return Method::kExact;
-  throw core::InputError("unknown method '" + text + "': use ga, random, exhaustive or exact");
+  if (text == "auto") return Method::kAuto;
+  throw core::InputError("unknown method '" + text +
+                         "': use auto, ga, random, exhaustive or exact");
 }
 
 std::string ToString(Method method) {
@@ -833,6 +844,8 @@ std::string ToString(Method method) {
       return "exhaustive";
     case Method::kExact:
       return "exact";
+    case Method::kAuto:
+      return "auto";
   }
   return "?";
 }
@@ -864,6 +877,13 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       result.complete = ExhaustiveSearch(eval, params, best, initial);
       result.proven_optimal = result.complete;
       break;
+    case Method::kAuto:
+      if (eval.node_count() > params.exact_limit) {  // too many nodes to try a proof: the GA
+        GeneticSearch(eval, params, rng, problem.nodes.positions).Run(result, best, initial);
+        result.times.search = Ms(start);
+        break;
+      }
+      [[fallthrough]];
     case Method::kExact: {
       if (eval.node_count() > params.exact_limit) {
         std::ostringstream msg;
@@ -881,14 +901,33 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       ga.Run(result, best, initial);
       result.times.search = Ms(start);
       const auto bound_start = std::chrono::steady_clock::now();
-      ExactSearch exact(eval);
+      const bool automatic = params.method == Method::kAuto;
+      ExactSearch exact(eval, automatic ? params.auto_max_steps : params.exact_max_steps,
+                        automatic ? params.auto_max_tests : params.exact_max_tests);
       result.proven_optimal = exact.Run(best);
+      result.bound_steps = exact.steps();
       result.times.bound = Ms(bound_start);
       result.complete = result.proven_optimal;
+      if (!result.proven_optimal) {
+        // The proof gave up: the short GA's incumbent alone would be a weaker answer than the
+        // GA's, so the full GA runs too (from the seed, as --method ga would) and the better of
+        // the two is returned (not proven): never worse than the GA alone.
+        const auto ga_start = std::chrono::steady_clock::now();
+        PlanResult full;
+        Individual full_best, full_initial;
+        Rng full_rng(params.seed);
+        GeneticSearch(eval, params, full_rng, problem.nodes.positions)
+            .Run(full, full_best, full_initial);
+        if (Better(full_best, best)) best = full_best;
+        result.generations += full.generations;
+        result.fallback_ga = true;
+        result.times.search += Ms(ga_start);
+      }
       break;
     }
   }
-  if (params.method != Method::kExact) result.times.search = Ms(start);
+  if (params.method != Method::kExact && params.method != Method::kAuto)
+    result.times.search = Ms(start);
   const int n = problem.fingers;
   result.best = ToConfiguration(best, n);
   result.initial = ToConfiguration(initial, n);

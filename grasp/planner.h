@@ -17,6 +17,9 @@ enum class Method {
   kExhaustive,  ///< Every combination of nodes: the true optimum for small node sets.
   /// A short GA, then branch and bound from its result to the proven optimum (see planner.cc).
   kExact,
+  /// kExact with a short proof budget (auto_max_steps) and no node limit: proven where that is
+  /// quick, else the full GA's result as well (the better of the two).
+  kAuto,
 };
 
 /// Which force-closure criterion constrains the search (the result is always verified by the
@@ -46,7 +49,17 @@ struct PlannerParams {
   /// Exhaustive search stops at the budget and reports itself incomplete.
   int64_t max_evaluations{0};
   int64_t exhaustive_limit{200'000'000};  ///< Refuse exhaustive searches larger than this.
-  int exact_limit{20000};  ///< Refuse exact searches over more nodes than this.
+  /// Refuse exact searches over more nodes than this (kAuto runs the GA alone there).
+  int exact_limit{20000};
+  /// Steps (bound_steps) the exact search takes at most, and candidates it checks at most (hand
+  /// limits, closure), before it gives up the proof (then the full GA runs as well and the better
+  /// result is returned, not proven).
+  int64_t exact_max_steps{200'000'000};
+  int64_t exact_max_tests{50'000};
+  /// The same for kAuto: about 30 ms of cycles, 25 ms of closure tests.
+  int64_t auto_max_steps{5'000'000};
+  int64_t auto_max_tests{5'000};
+
   /// Smallest wrench-hull epsilon that counts as force closure for the returned grasp: below it a
   /// grasp needs over 1/min_epsilon newtons of grip per newton of disturbance (a thin sheet with
   /// tiny friction is closed only in exact arithmetic).
@@ -74,6 +87,10 @@ struct PlanResult {
   int generations{0};
   bool complete{true};                   ///< False when exhaustive search stopped at the budget.
   bool proven_optimal{false};  ///< kExhaustive complete, or kExact's bound closed.
+  /// Work of kExact's or kAuto's branch and bound: candidate nodes looked at while extending
+  /// partial cycles, and nodes looked at while filling cycles with interior nodes.
+  int64_t bound_steps{0};
+  bool fallback_ga{false};     ///< kExact gave up its proof and ran the full GA as well.
   double time_ms{0};                     ///< Wall time of PlanGrasp, final checks included.
   /// Where it went, ms: the search (GA, random or exhaustive), the branch and bound (kExact),
   /// the final wrench hull, the finger forces.
@@ -100,7 +117,7 @@ struct ContactQuality {
 ContactQuality EvaluateContacts(const GraspProblem& problem, const std::vector<int>& nodes,
                                 double min_epsilon = 1e-4);
 
-/// Parses "ga", "random", "exhaustive" or "exact". @throws core::InputError otherwise.
+/// Parses "auto", "ga", "random", "exhaustive" or "exact". @throws core::InputError otherwise.
 Method ParseMethod(const std::string& text);
 std::string ToString(Method method);
 

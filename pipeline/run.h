@@ -43,7 +43,9 @@ struct RunParams {
   double min_ssm_share{0.8};
   LocalizeParams localize;
   grasp::FingertipParams fingertip;
-  grasp::PlannerParams planner;
+  /// auto: proven optimal where the proof is short, never below the GA, and faster than the GA
+  /// on the generated sets (README, "The main job").
+  grasp::PlannerParams planner{.method = grasp::Method::kAuto};
   perception::TagDetectorParams detector;
 };
 

@@ -45,7 +45,7 @@ constexpr const char* kExitCodes =
     "(missing/corrupt file, invalid parameter); 4 internal error.";
 
 struct PlanOptions {
-  std::string mesh, product, unit = "mm", nodes = "resample", method = "ga", closure = "wrench";
+  std::string mesh, product, unit = "mm", nodes = "resample", method = "auto", closure = "wrench";
   std::optional<double> spacing, mass;
   double density = 1000;
   int fingers = 3, cone_edges = 8, population = 300;
@@ -122,9 +122,8 @@ int RunPlan(const PlanOptions& o) {
                 static_cast<long long>(p.evaluations), p.generations, p.time_ms, p.times.search,
                 p.times.bound, p.times.hull,
                 p.proven_optimal ? ", proven optimal"
-                : params.planner.method == sg::grasp::Method::kExact
-                    ? ", NOT proven optimal (the bound gave up)"
-                    : "");
+                : p.fallback_ga ? ", NOT proven optimal (the bound gave up; the full GA ran too)"
+                                : "");
     if (!p.force_closure) std::printf("  reason: %s\n", p.reason.c_str());
     for (const auto* f : {&o.out, &o.figure, &o.wrench_figure})
       if (!f->empty()) std::printf("  wrote %s\n", f->c_str());
@@ -193,9 +192,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(3, 64))
       ->capture_default_str();
   plan->add_option("--method", o.method,
-                   "Search: the GA, random search, exhaustive enumeration, or exact (a short GA, "
-                   "then branch and bound to the proven optimum)")
-      ->check(CLI::IsMember({"ga", "random", "exhaustive", "exact"}))
+                   "Search: auto (exact with a short proof budget, the full GA as well when that "
+                   "gives up), the GA, random search, exhaustive enumeration, or exact (a short "
+                   "GA, then branch and bound to the proven optimum)")
+      ->check(CLI::IsMember({"auto", "ga", "random", "exhaustive", "exact"}))
       ->capture_default_str();
   plan->add_option(
           "--closure", o.closure,
@@ -473,9 +473,10 @@ int main(int argc, char** argv) {
            [&run_params](const std::string& m) {
              run_params.planner.method = sg::grasp::ParseMethod(m);
            },
-           "Grasp search: the paper's GA, or exact (a short GA, then branch and bound to the "
-           "proven optimum) [default: ga]")
-        ->check(CLI::IsMember({"ga", "exact"}));
+           "Grasp search: the paper's GA, exact (a short GA, then branch and bound to the "
+           "proven optimum), or auto (exact with a short proof budget, the full GA as well when "
+           "that gives up) [default: auto]")
+        ->check(CLI::IsMember({"auto", "ga", "exact"}));
     cmd->add_option("--fingertip-radius", run_params.fingertip.radius, "Fingertip sphere radius, m")
         ->capture_default_str();
     cmd->add_option("--approach-distance", run_params.fingertip.approach_distance,

@@ -91,19 +91,26 @@ BENCHMARK(BM_GaVsRandom)
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
-// The proven optimum (a short GA, then branch and bound) on the same ~5,000-node closure, five
-// repetitions of one plan with seeds 1, 2, ...; Arg: fingers. Counters: where the time went.
+// The proven optimum (a short GA, then branch and bound) and plan's default (auto: the same with
+// a short proof budget, the full GA as well when it gives up) on the ~5,000-node closure and on
+// irregular-1 at 0.5 mm (7,857 nodes, where 4 and 5 fingers' proofs give up), five repetitions
+// of one plan with seeds 1, 2, ...; Args: fingers, method (0 exact, 1 auto), part (0 closure,
+// 1 irregular-1). Counters: where the time went.
 void BM_PlanExact(benchmark::State& state) {
-  grasp::GraspProblem p = Problem("closure", 0.00066);
+  const bool irregular = state.range(2) == 1;
+  grasp::GraspProblem p = irregular ? Problem("irregular-1", 0.0005) : Problem("closure", 0.00066);
   p.fingers = static_cast<int>(state.range(0));
+  const bool automatic = state.range(1) == 1;
   int proven = 0, runs = 0;
-  static uint64_t seed = 1;  // one plan per repetition, each its own seed
+  // One plan per repetition, each its own seed: 1, 2, ... per benchmark.
+  static std::map<std::vector<int64_t>, uint64_t> next_seed;
+  const uint64_t seed = ++next_seed[{state.range(0), state.range(1), state.range(2)}];
   double ssm = 0;
   grasp::PlanResult::Times times;
   for (auto _ : state) {
     grasp::PlannerParams params;
-    params.method = grasp::Method::kExact;
-    params.seed = seed++;
+    params.method = automatic ? grasp::Method::kAuto : grasp::Method::kExact;
+    params.seed = seed;
     const grasp::PlanResult r = grasp::PlanGrasp(p, params);
     proven += r.proven_optimal ? 1 : 0;
     times.search += r.times.search, times.bound += r.times.bound, times.hull += r.times.hull;
@@ -111,6 +118,7 @@ void BM_PlanExact(benchmark::State& state) {
     ssm = r.best.ssm;
     benchmark::DoNotOptimize(r.best.ssm);
   }
+  state.SetLabel(std::string(automatic ? "auto " : "exact ") + (irregular ? "irregular-1" : "closure"));
   state.counters["proven_share"] = static_cast<double>(proven) / runs;
   state.counters["ga_ms"] = times.search / runs;
   state.counters["bound_ms"] = times.bound / runs;
@@ -118,9 +126,7 @@ void BM_PlanExact(benchmark::State& state) {
   state.counters["ssm_mm"] = 1e3 * ssm;
 }
 BENCHMARK(BM_PlanExact)
-    ->Arg(3)
-    ->Arg(4)
-    ->Arg(5)
+    ->ArgsProduct({{3, 4, 5}, {0, 1}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1)
     ->Repetitions(5)

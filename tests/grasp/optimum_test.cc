@@ -55,9 +55,10 @@ TEST(PlannerOptimum, ExactReachesTheExhaustiveOptimumOnCadLikeParts) {
 }
 
 // Fresh parts, never looked at while choosing the GA's seeded polygons (chosen on the blob
-// above): exact search must again match the exhaustive optimum and say it is proven; the GA's
-// worst of five seeds is printed, not asserted (on these it reached 1.00 in 17 of 18 cases and
-// 0.981 on blob-5 with 3 fingers: the README reports it).
+// above): exact search must again match the exhaustive optimum and say it is proven, and plan's
+// default (auto) reach 99 % of it from five seeds; the GA's worst of five seeds is printed, not
+// asserted (on these it reached 1.00 in 17 of 18 cases and 0.981 on blob-5 with 3 fingers: the
+// README reports it).
 TEST(PlannerOptimum, FreshPartsExactMatchesExhaustive) {
   std::vector<testing::TestMesh> meshes;
   meshes.push_back({"gear-13", datasets::MakeExtrusion(testing::GearOutline(13, 0.021, 0.027), 0.015)});
@@ -80,13 +81,20 @@ TEST(PlannerOptimum, FreshPartsExactMatchesExhaustive) {
       ASSERT_TRUE(oracle.force_closure) << m.name;
       EXPECT_TRUE(proven.proven_optimal) << m.name << " " << fingers;
       EXPECT_NEAR(proven.best.ssm, oracle.best.ssm, 1e-12) << m.name << " " << fingers;
-      double worst = 1e9;
+      double worst = 1e9, auto_worst = 1e9;
       for (uint64_t seed = 1; seed <= 5; ++seed) {
         PlannerParams ga;
         ga.seed = seed;
         worst = std::min(worst, PlanGrasp(p, ga).best.ssm / oracle.best.ssm);
+        // plan's default: never below the GA, and proven here (the proof is short on these).
+        PlannerParams automatic = ga;
+        automatic.method = Method::kAuto;
+        const PlanResult a = PlanGrasp(p, automatic);
+        auto_worst = std::min(auto_worst, a.best.ssm / oracle.best.ssm);
+        EXPECT_GE(a.best.ssm / oracle.best.ssm, 0.99) << m.name << " " << fingers << " seed " << seed;
       }
-      std::cout << "fresh " << m.name << " " << fingers << " fingers: GA worst " << worst << "\n";
+      std::cout << "fresh " << m.name << " " << fingers << " fingers: GA worst " << worst
+                << ", auto worst " << auto_worst << "\n";
     }
 }
 

@@ -257,5 +257,33 @@ TEST(Planner, ExactSearchRefusesTooManyNodesAndProvesOtherwise) {
   EXPECT_NEAR(r.best.ssm, kR * std::cos(std::numbers::pi / 4), 1e-12);
 }
 
+// auto (plan's default): proven where the proof is short; where it gives up (here after 20
+// partial cycles), the full GA from the same seed runs too, so the result is never below the
+// GA's; above exact's node limit it is the GA's, not a refusal.
+TEST(Planner, AutoIsProvenOrAtLeastTheGa) {
+  const GraspProblem p = testing::CylinderRings(kR, 60, 5, 0.03, 4);  // 300 nodes, 4 fingers
+  PlannerParams ga;
+  ga.seed = 3;
+  const PlanResult by_ga = PlanGrasp(p, ga);
+  PlannerParams automatic = ga;
+  automatic.method = Method::kAuto;
+  const PlanResult proven = PlanGrasp(p, automatic);
+  EXPECT_TRUE(proven.proven_optimal);
+  EXPECT_FALSE(proven.fallback_ga);
+  EXPECT_NEAR(proven.best.ssm, kR * std::cos(std::numbers::pi / 4), 1e-12);
+  automatic.auto_max_steps = 20;
+  const PlanResult gave_up = PlanGrasp(p, automatic);
+  EXPECT_FALSE(gave_up.proven_optimal);
+  EXPECT_TRUE(gave_up.fallback_ga);
+  EXPECT_GE(gave_up.bound_steps, 20);
+  EXPECT_GE(gave_up.best.ssm, by_ga.best.ssm);
+  EXPECT_TRUE(gave_up.force_closure) << gave_up.reason;
+  automatic.exact_limit = 200;
+  const PlanResult over = PlanGrasp(p, automatic);
+  EXPECT_EQ(over.best.ssm, by_ga.best.ssm);
+  EXPECT_EQ(over.best.nodes, by_ga.best.nodes);
+  EXPECT_FALSE(over.proven_optimal);
+}
+
 }  // namespace
 }  // namespace stablegrasp::grasp
