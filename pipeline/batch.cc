@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -28,18 +30,27 @@ BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string&
     if (!j.value("ok", false)) {
       summary.failed++;
       summary.failures.push_back({{"image", name}, {"error", j.value("error", "failed")}});
+      summary.internal_errors += j.value("internal_error", false) ? 1 : 0;
     }
     datasets::WriteJsonFile((scenes / (name + ".json")).string(), j);
     if (progress) progress(summary.images, total);
   };
   for (const auto& [name, why] : list.problems) record(name, {{"ok", false}, {"error", why}});
+  // Tests of the exit codes make one image fail as a bug would (an exception that is not an
+  // input error): STABLEGRASP_TEST_INTERNAL_ERROR=scene_im, e.g. 000000_000001.
+  const char* fault = std::getenv("STABLEGRASP_TEST_INTERNAL_ERROR");
   for (const datasets::BopImage& image : list.images) {
     json j;
     try {
+      if (fault != nullptr && image.name() == fault)
+        throw std::logic_error("injected by STABLEGRASP_TEST_INTERNAL_ERROR");
       j = process(image);
       if (!j.contains("ok")) j["ok"] = true;
     } catch (const core::InputError& e) {
       j = {{"ok", false}, {"error", e.what()}};
+    } catch (const std::exception& e) {  // a bug or the system: reported, the batch goes on
+      j = {{"ok", false}, {"error", std::string("internal error: ") + e.what()},
+           {"internal_error", true}};
     }
     j["scene_dir"] = image.scene_dir;
     j["scene_id"] = image.scene_id;

@@ -15,6 +15,9 @@ namespace stablegrasp::pipeline {
 struct BatchSummary {
   int images{0};
   int failed{0};
+  /// Of the failed, those that failed by an internal error (a bug, memory, the disk: anything but
+  /// core::InputError), marked "internal_error": true in their JSON.
+  int internal_errors{0};
   nlohmann::json failures = nlohmann::json::array();  ///< [{image, error}]
   double seconds{0};
 };
@@ -22,7 +25,9 @@ struct BatchSummary {
 /// Calls `process` on every image of `list`, in order, and writes what it returns (ok: true
 /// added) to out_dir/scenes/{scene:06d}_{im:06d}.json; an image whose `process` throws
 /// core::InputError, or that the list could not give (list.problems), gets {"ok": false,
-/// "error": why} there instead. `process` may set "ok": false itself (with an "error").
+/// "error": why} there instead; one whose `process` throws anything else {"ok": false, "error":
+/// "internal error: ...", "internal_error": true} (the batch goes on). `process` may set
+/// "ok": false itself (with an "error", and "internal_error" when it caught one).
 /// `progress(done, total)` after each image.
 BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string& out_dir,
                           const std::function<nlohmann::json(const datasets::BopImage&)>& process,

@@ -322,11 +322,13 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
   datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.scenes = batch.images;
   summary.scenes_failed = batch.failed;
+  summary.internal_errors = batch.internal_errors;
   summary.failures = batch.failures;
   summary.seconds = Ms(start) / 1e3;
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
                           {{"scenes", summary.scenes},  // images, as in run's summary
                            {"scenes_failed", summary.scenes_failed},
+                           {"internal_errors", summary.internal_errors},
                            {"failures", summary.failures},
                            {"clusters", summary.objects},
                            {"found", summary.objects_found},

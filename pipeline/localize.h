@@ -54,6 +54,7 @@ struct LocalizeParams {
 struct LocalizeSummary {
   int scenes{0};  ///< Images processed (or that failed).
   int scenes_failed{0};
+  int internal_errors{0};  ///< Of the failed scenes, those by an internal error (exit code 4).
   int objects{0};
   int objects_found{0};
   double seconds{0};

@@ -693,12 +693,14 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       j["error"] = e.what();
     } catch (const std::exception& e) {  // a bug or the system (memory, disk): report, go on
       j["error"] = std::string("internal error: ") + e.what();
+      j["internal_error"] = true;
     }
     return j;
   };
   const BatchSummary batch = ForEachImage(images, p.out_dir, process, progress);
   summary.scenes = batch.images;
   summary.scenes_failed = batch.failed;
+  summary.internal_errors = batch.internal_errors;
   for (const json& f : batch.failures)
     summary.scene_errors.push_back(f["image"].get<std::string>() + ": " +
                                    f["error"].get<std::string>());
@@ -713,6 +715,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       (fs::path(p.out_dir) / "summary.json").string(),
       {{"scenes", summary.scenes},
        {"scenes_failed", summary.scenes_failed},
+       {"internal_errors", summary.internal_errors},
        {"scene_errors", summary.scene_errors},
        {"objects", summary.objects},
        {"grasped", summary.grasped},

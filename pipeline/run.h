@@ -69,6 +69,7 @@ struct ObjectOutcome {
 struct RunSummary {
   int scenes{0};
   int scenes_failed{0};
+  int internal_errors{0};  ///< Of the failed scenes, those by an internal error (exit code 4).
   int objects{0};
   int grasped{0};
   /// Accepted grasps at the truth, per ground-truth object (at_truth.ground_truth_objects: the

@@ -99,6 +99,7 @@ BatchSummary SegmentDataset(const SegmentParams& p, const std::function<void(int
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
                           {{"images", summary.images},
                            {"failed", summary.failed},
+                           {"internal_errors", summary.internal_errors},
                            {"failures", summary.failures},
                            {"seconds", summary.seconds},
                            {"labels", p.mode}});

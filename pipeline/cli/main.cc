@@ -8,10 +8,12 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "core/error.h"
@@ -42,7 +44,8 @@ constexpr const char* kExitCodes =
     "reliable\n"
     "calibration; the result file is still written, with the reason); 2 usage error; 3 unusable "
     "input\n"
-    "(missing/corrupt file, invalid parameter); 4 internal error.";
+    "(missing/corrupt file, invalid parameter); 4 internal error (a dataset command finishes the\n"
+    "other images first).";
 
 struct PlanOptions {
   std::string mesh, product, unit = "mm", nodes = "resample", method = "auto", closure = "wrench";
@@ -520,6 +523,11 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? kExitOk : kExitUsage;
   }
   try {
+    // Tests of the exit codes: a command that fails as a bug would (see pipeline/batch.cc for
+    // one image of a dataset command).
+    if (const char* fault = std::getenv("STABLEGRASP_TEST_INTERNAL_ERROR");
+        fault != nullptr && std::string(fault) == "command")
+      throw std::logic_error("injected by STABLEGRASP_TEST_INTERNAL_ERROR");
     if (plan->parsed()) return RunPlan(o);
     if (table->parsed()) {
       const auto rows = sg::pipeline::MakePaperTable(table_seed, 1e-3 * table_spacing);
@@ -635,7 +643,9 @@ int main(int argc, char** argv) {
       for (const auto& f : r.failures)
         std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
                     f["error"].get<std::string>().c_str());
-      return r.scenes_failed == 0 ? kExitOk : kExitNoGrasp;
+      return r.internal_errors > 0 ? kExitInternal
+             : r.scenes_failed == 0 ? kExitOk
+                                    : kExitNoGrasp;
     }
     if (segment->parsed()) {
       if (!seg_calibration.empty()) {
@@ -651,7 +661,7 @@ int main(int argc, char** argv) {
       for (const auto& f : r.failures)
         std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
                     f["error"].get<std::string>().c_str());
-      return r.failed == 0 ? kExitOk : kExitNoGrasp;
+      return r.internal_errors > 0 ? kExitInternal : r.failed == 0 ? kExitOk : kExitNoGrasp;
     }
     if (run->parsed() || demo->parsed()) {
       run_params.figures = !run_no_figures;
@@ -685,9 +695,9 @@ int main(int argc, char** argv) {
                   run_params.out_dir.c_str(), run_params.out_dir.c_str(),
                   run_params.out_dir.c_str(),
                   run_params.figures ? (" and " + run_params.out_dir + "/figures/").c_str() : "");
-      // The demo succeeded when it ran through and grasped something; a batch run only when
-      // every scene and every object did.
-      if (demo->parsed()) return r.grasped > 0 ? kExitOk : kExitNoGrasp;
+      // Success when every scene and every object got a grasp (the demo's too); an internal
+      // error in any scene is 4, once the others are done.
+      if (r.internal_errors > 0) return kExitInternal;
       return r.scenes_failed == 0 && r.grasped == r.objects ? kExitOk : kExitNoGrasp;
     }
     if (evaluate->parsed()) {

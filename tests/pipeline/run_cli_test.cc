@@ -28,6 +28,13 @@ json Json(const std::string& path) { return testing::ReadJson(path); }
 
 core::Pose Pose(const json& j) { return datasets::PoseFromJson(j); }
 
+/// run's exit code as the README documents it, from the summary it wrote: 0 when every scene and
+/// every object got a grasp, 1 otherwise (a crash leaves no summary, and fails the caller).
+int DocumentedRunCode(const std::string& out) {
+  const json s = testing::ReadJson(out + "/summary.json");
+  return s["scenes_failed"].get<int>() == 0 && s["grasped"] == s["objects"] ? 0 : 1;
+}
+
 Eigen::Vector3d Vec(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
 
 class RunCli : public ::testing::Test {
@@ -172,7 +179,7 @@ TEST_F(RunCli, GraspsFromAShiftedCalibrationDoNotHoldAtTheTruth) {
       "shifted.json", json({{"X_CK", datasets::PoseToJson(X_CK)}, {"intrinsics", cams["0"]}}).dump());
   const auto bad = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                    " --calibration " + cal + " --out " + d.File("bad"));
-  ASSERT_NE(bad.code, 3) << bad.out;
+  ASSERT_EQ(bad.code, DocumentedRunCode(d.File("bad"))) << bad.out;
   const json sg = Json(d.File("good/summary.json")), sb = Json(d.File("bad/summary.json"));
   EXPECT_GE(sg["holds_at_truth"].get<int>(), 2) << sg.dump();
   EXPECT_LE(sb["holds_at_truth"].get<int>(), 1) << sb.dump();
@@ -277,7 +284,7 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
   ASSERT_TRUE(cv::imwrite(png, depth));
   const auto with = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                     " --models " + models + " --out " + d.File("with"));
-  ASSERT_NE(with.code, 3) << with.out;
+  ASSERT_EQ(with.code, DocumentedRunCode(d.File("with"))) << with.out;
   const json w = Json(d.File("with/scenes/000000_000000.json"));
   ASSERT_TRUE(w["ok"].get<bool>()) << w.dump();
   int accepted = 0, depth_rejections = 0;
@@ -333,7 +340,7 @@ TEST_F(RunCli, AMalformedGroundTruthCostsOnlyThatImagesEvaluation) {
   d.Write("ds/test/000001/scene_gt.json", "{\"0\": [{\"obj_id\": 1, \"cam_R_m2c\": [1, 2]");
   const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") +
                                  " --out " + d.File("out"));
-  ASSERT_NE(r.code, 3) << r.out;
+  ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
   const json bad = Json(d.File("out/scenes/000001_000000.json"));
   ASSERT_TRUE(bad["ok"].get<bool>()) << bad.dump();
   EXPECT_NE(bad["ground_truth_error"].get<std::string>().find("scene_gt.json"), std::string::npos)
@@ -371,7 +378,7 @@ TEST_F(RunCli, AWorldThatIsNotLevelFallsBackToTheMeasuredPlane) {
   d.Write("ds/test/000000/scene_camera.json", cams.dump());
   const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") +
                                  " --out " + d.File("out"));
-  ASSERT_NE(r.code, 3) << r.out;
+  ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
   const json j = Json(d.File("out/scenes/000000_000000.json"));
   ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
   EXPECT_EQ(j["calibration"]["source"], "plane") << j["calibration"].dump();
