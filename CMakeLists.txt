@@ -19,6 +19,17 @@ endif()
 
 option(STABLEGRASP_BUILD_TESTS "Build GoogleTest tests" ON)
 option(STABLEGRASP_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer for every target of ours (scripts/test.sh builds
+# this into build-asan and runs the suite again; README "Sanitizers").
+option(STABLEGRASP_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(STABLEGRASP_SANITIZE)
+  # Eigen turns its own aligned allocation on under ASan (__SANITIZE_ADDRESS__), while Debian's
+  # PCL was built with plain malloc: an Eigen vector PCL frees that our code allocated is then a
+  # "bad-free". glibc's and ASan's malloc both align to 16 bytes, so keep plain malloc.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(assimp REQUIRED)

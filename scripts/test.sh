@@ -6,3 +6,5 @@ build=${BUILD_DIR:-$here/build}
 "$here/scripts/setup.sh" "$build"
 cd "$build"
 ctest --output-on-failure --parallel "$(nproc)" --timeout 600
+# The readers of outside input again under AddressSanitizer + UBSan (README "Sanitizers").
+"$here/scripts/sanitize.sh"

@@ -1,18 +1,30 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# A test program of SOURCES linked to LIBS (default: everything, through stablegrasp::pipeline);
+# its tests are labelled with its name (scripts/sanitize.sh runs two programs by label).
 function(stablegrasp_test name)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE stablegrasp::pipeline Qhull::qhullcpp Qhull::qhull_r glpk_imported GTest::gtest_main)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  # The path of the CLI for the tests that run it; naming the target in a property also makes
+  # the test program depend on it, so a program with its own LIBS goes without.
+  set(env "STABLEGRASP_BIN=$<TARGET_FILE:stablegrasp>")
+  if(NOT ARG_LIBS)
+    set(ARG_LIBS stablegrasp::pipeline Qhull::qhullcpp Qhull::qhull_r glpk_imported)
+  else()
+    set(env "STABLEGRASP_BIN=")
+  endif()
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE STABLEGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   stablegrasp_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "STABLEGRASP_BIN=$<TARGET_FILE:stablegrasp>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name} ENVIRONMENT "${env}")
 endfunction()
 
-stablegrasp_test(core_test core/polygon2d_test.cc core/camera_test.cc)
+# These two need no PCL: the sanitizer run in CI builds only them (scripts/sanitize.sh).
+stablegrasp_test(core_test core/polygon2d_test.cc core/camera_test.cc LIBS stablegrasp::core)
 stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties_test.cc datasets/surface_nodes_test.cc
-                 datasets/scene_test.cc datasets/bop_test.cc)
+                 datasets/scene_test.cc datasets/bop_test.cc LIBS stablegrasp::datasets)
 target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils)
 stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc)
 stablegrasp_test(registration_test registration/prior_registration_test.cc)
