@@ -574,6 +574,8 @@ class ExactSearch {
     for (int i = 0; i < eval.node_count(); ++i) r_max_ = std::max(r_max_, eval.radius(i));
   }
 
+  int64_t steps() const { return steps_; }  ///< Work so far (PlanResult::bound_steps).
+
   /// Improves `best` (the GA's result) to the optimum; false when the proof gave up (a cap).
   bool Run(Individual& best) {
     const int n = eval_.fingers();
@@ -779,9 +781,6 @@ class ExactSearch {
   const std::vector<double>& sorted_angle_;  ///< ... and their angles.
   int64_t tests_{0};
   int64_t steps_{0};
-
- public:
-  int64_t steps() const { return steps_; }
 };
 
 double Ms(std::chrono::steady_clock::time_point since) {
