@@ -95,7 +95,8 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   const auto seg_start = Clock::now();
   const bool fit = p.sensor == "fit";
   out.sensor = perception::SensorProfile::Named(p.sensor);
-  perception::SegmentationParams sp = perception::ForParts(registration::SizesOf(library), p.segmentation);
+  const perception::PartSizes sizes = registration::SizesOf(library);
+  perception::SegmentationParams sp = perception::ForParts(sizes, p.segmentation);
   sp.sensor = out.sensor;
   if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
   out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp);
@@ -114,7 +115,7 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   const auto& clusters = out.segmentation.clusters;
   // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
   // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
-  const double smallest_face = registration::SizesOf(library).smallest_face;
+  const double smallest_face = sizes.smallest_face;
   std::vector<double> area(clusters.size(), 0.0);
   for (const perception::Segment& s : out.segmentation.segments)
     area[static_cast<size_t>(s.cluster)] += s.area;
