@@ -130,9 +130,8 @@ class Evaluator {
 
   /// False when a necessary condition of closure fails (three contacts: ConesMeetTheContactPlane).
   bool MayClose(const Nodes& nodes) const {
-    if (criterion_ != ClosureCriterion::kWrench || n_ != 3) return true;
-    return ConesMeetTheContactPlane(Gather(nodes, p_.nodes.positions),
-                                    Gather(nodes, p_.nodes.normals), Friction(nodes).data());
+    if (!PlaneTestApplies()) return true;
+    return MayClose(nodes, Gather(nodes, p_.nodes.positions), Gather(nodes, p_.nodes.normals));
   }
 
   /// Runs (or recalls) the closure test and sets tier 2 when it holds.
@@ -219,10 +218,16 @@ class Evaluator {
     return true;
   }
 
+  bool PlaneTestApplies() const { return criterion_ == ClosureCriterion::kWrench && n_ == 3; }
+  /// MayClose with the contacts already gathered.
+  bool MayClose(const Nodes& nodes, const core::Points3& pos, const core::Points3& nrm) const {
+    return !PlaneTestApplies() || ConesMeetTheContactPlane(pos, nrm, Friction(nodes).data());
+  }
+
   bool Closure(const Nodes& nodes) const {
     const core::Points3 pos = Gather(nodes, p_.nodes.positions);
     const core::Points3 nrm = Gather(nodes, p_.nodes.normals);
-    if (!MayClose(nodes)) return false;  // most triangles, before the LP
+    if (!MayClose(nodes, pos, nrm)) return false;  // most triangles, before the LP
     if (p_.node_mu.empty()) {
       if (criterion_ == ClosureCriterion::kProjectedCones)
         return ProjectedComInsideCones(pos, nrm, p_.center_of_mass, p_.gravity, p_.mu,
@@ -863,7 +868,11 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
   PlanResult result;
   result.torque_scale = eval.torque_scale();
   Individual best, initial;
-  switch (params.method) {
+  // auto over exact's node limit tries no proof: it is the GA.
+  const Method method = params.method == Method::kAuto && eval.node_count() > params.exact_limit
+                            ? Method::kGenetic
+                            : params.method;
+  switch (method) {
     case Method::kGenetic: {
       GeneticSearch ga(eval, params, rng, problem.nodes.positions);
       ga.Run(result, best, initial);
@@ -877,12 +886,6 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       result.proven_optimal = result.complete;
       break;
     case Method::kAuto:
-      if (eval.node_count() > params.exact_limit) {  // too many nodes to try a proof: the GA
-        GeneticSearch(eval, params, rng, problem.nodes.positions).Run(result, best, initial);
-        result.times.search = Ms(start);
-        break;
-      }
-      [[fallthrough]];
     case Method::kExact: {
       if (eval.node_count() > params.exact_limit) {
         std::ostringstream msg;
@@ -900,7 +903,7 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       ga.Run(result, best, initial);
       result.times.search = Ms(start);
       const auto bound_start = std::chrono::steady_clock::now();
-      const bool automatic = params.method == Method::kAuto;
+      const bool automatic = method == Method::kAuto;
       ExactSearch exact(eval, automatic ? params.auto_max_steps : params.exact_max_steps,
                         automatic ? params.auto_max_tests : params.exact_max_tests);
       result.proven_optimal = exact.Run(best);
@@ -925,8 +928,7 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
       break;
     }
   }
-  if (params.method != Method::kExact && params.method != Method::kAuto)
-    result.times.search = Ms(start);
+  if (method != Method::kExact && method != Method::kAuto) result.times.search = Ms(start);
   const int n = problem.fingers;
   result.best = ToConfiguration(best, n);
   result.initial = ToConfiguration(initial, n);

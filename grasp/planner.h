@@ -56,10 +56,9 @@ struct PlannerParams {
   /// result is returned, not proven).
   int64_t exact_max_steps{200'000'000};
   int64_t exact_max_tests{50'000};
-  /// The same for kAuto: about 30 ms of cycles, 25 ms of closure tests.
+  /// The same for kAuto: tens of milliseconds (README, `stablegrasp plan`).
   int64_t auto_max_steps{5'000'000};
   int64_t auto_max_tests{5'000};
-
   /// Smallest wrench-hull epsilon that counts as force closure for the returned grasp: below it a
   /// grasp needs over 1/min_epsilon newtons of grip per newton of disturbance (a thin sheet with
   /// tiny friction is closed only in exact arithmetic).
@@ -90,7 +89,7 @@ struct PlanResult {
   /// Work of kExact's or kAuto's branch and bound: candidate nodes looked at while extending
   /// partial cycles, and nodes looked at while filling cycles with interior nodes.
   int64_t bound_steps{0};
-  bool fallback_ga{false};     ///< kExact gave up its proof and ran the full GA as well.
+  bool fallback_ga{false};     ///< kExact or kAuto gave up its proof and ran the full GA too.
   double time_ms{0};                     ///< Wall time of PlanGrasp, final checks included.
   /// Where it went, ms: the search (GA, random or exhaustive), the branch and bound (kExact),
   /// the final wrench hull, the finger forces.

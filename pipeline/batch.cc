@@ -17,6 +17,15 @@ namespace stablegrasp::pipeline {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+void SetImageError(json& j, const std::exception& e) {
+  if (dynamic_cast<const core::InputError*>(&e) != nullptr) {
+    j["error"] = e.what();
+  } else {  // a bug or the system (memory, disk)
+    j["error"] = std::string("internal error: ") + e.what();
+    j["internal_error"] = true;
+  }
+}
+
 BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string& out_dir,
                           const std::function<json(const datasets::BopImage&)>& process,
                           const std::function<void(int, int)>& progress) {
@@ -46,11 +55,9 @@ BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string&
         throw std::logic_error("injected by STABLEGRASP_TEST_INTERNAL_ERROR");
       j = process(image);
       if (!j.contains("ok")) j["ok"] = true;
-    } catch (const core::InputError& e) {
-      j = {{"ok", false}, {"error", e.what()}};
-    } catch (const std::exception& e) {  // a bug or the system: reported, the batch goes on
-      j = {{"ok", false}, {"error", std::string("internal error: ") + e.what()},
-           {"internal_error", true}};
+    } catch (const std::exception& e) {  // input errors, bugs, the system: the batch goes on
+      j = {{"ok", false}};
+      SetImageError(j, e);
     }
     j["scene_dir"] = image.scene_dir;
     j["scene_id"] = image.scene_id;

@@ -3,6 +3,7 @@
 /// an `error` in its JSON and in the summary's failure list; the batch goes on) and per-image
 /// outputs written beside and renamed.
 
+#include <exception>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -21,6 +22,10 @@ struct BatchSummary {
   nlohmann::json failures = nlohmann::json::array();  ///< [{image, error}]
   double seconds{0};
 };
+
+/// Puts the error of an image that threw `e` into its JSON: "error" with the reason, and for
+/// anything but core::InputError "internal error: ..." and "internal_error": true.
+void SetImageError(nlohmann::json& j, const std::exception& e);
 
 /// Calls `process` on every image of `list`, in order, and writes what it returns (ok: true
 /// added) to out_dir/scenes/{scene:06d}_{im:06d}.json; an image whose `process` throws

@@ -689,11 +689,8 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       summary.at_truth.AddImage(static_cast<int>(truth.size()), accepted);
       if (true_scene) summary.at_truth.without_model += true_scene->missing_models();
       j["ok"] = true;
-    } catch (const core::InputError& e) {
-      j["error"] = e.what();
-    } catch (const std::exception& e) {  // a bug or the system (memory, disk): report, go on
-      j["error"] = std::string("internal error: ") + e.what();
-      j["internal_error"] = true;
+    } catch (const std::exception& e) {  // input errors, bugs, the system: report, go on
+      SetImageError(j, e);
     }
     return j;
   };

@@ -79,15 +79,18 @@ namespace {
 void ComputeRestViews(LibraryModel& m) {
   const core::Points3& P = m.samples.positions;
   m.rest_views.clear();
-  // Segmentation keeps at most half the thinnest rest's height off the belt (ForParts).
-  double thinnest = std::numeric_limits<double>::infinity();
+  std::vector<double> tops;
   for (const datasets::RestingPose& rest : m.resting_poses)
-    thinnest = std::min(thinnest, (rest.R_CO * P).row(2).maxCoeff() + rest.height);
+    tops.push_back((rest.R_CO * P).row(2).maxCoeff() + rest.height);
+  // Segmentation keeps at most half the thinnest rest's height off the belt (ForParts).
+  const double thinnest = tops.empty() ? std::numeric_limits<double>::infinity()
+                                       : *std::min_element(tops.begin(), tops.end());
   const double seen_min_height = std::min(kSeenMinHeight, 0.5 * thinnest);
-  for (const datasets::RestingPose& rest : m.resting_poses) {
+  for (size_t r = 0; r < m.resting_poses.size(); ++r) {
+    const datasets::RestingPose& rest = m.resting_poses[r];
     const core::Pose X0 = datasets::PlaceOnPlane(rest, 0, 0, 0);
     RestView v;
-    v.top = (rest.R_CO * P).row(2).maxCoeff() + rest.height;
+    v.top = tops[r];
     Eigen::Matrix2Xd footprint(2, (P.cols() + 2) / 3);
     v.seen_points.resize(3, footprint.cols()), v.seen_normals.resize(3, footprint.cols());
     int all = 0, seen = 0;

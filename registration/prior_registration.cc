@@ -165,8 +165,9 @@ PriorRegistration EvaluatePose(const perception::Cloud& cluster, const std::vect
   return e;
 }
 
-/// The parameters for a cluster: the inlier distance and depth tolerance grown to 2 and 3 sigma
-/// of the sensor at the cluster's distance from the camera where that is more.
+/// The parameters for a cluster: the inlier distance, depth tolerance and height difference grown
+/// to 2, 3 and 3 sigma of the sensor at the cluster's distance from the camera, and the RMSE
+/// bound to 1.5 sigma, where that is more.
 PriorRegistrationParams AtClusterDepth(PriorRegistrationParams p, const perception::Cloud& cluster,
                                        const Observation& obs) {
   if (cluster.size() == 0) return p;

@@ -47,6 +47,12 @@ constexpr const char* kExitCodes =
     "(missing/corrupt file, invalid parameter); 4 internal error (a dataset command finishes the\n"
     "other images first).";
 
+/// A dataset command's exit code: 4 when an image failed by an internal error (after the other
+/// images), else 0 when everything asked for was done (`complete`), else 1.
+int BatchExit(int internal_errors, bool complete) {
+  return internal_errors > 0 ? kExitInternal : complete ? kExitOk : kExitNoGrasp;
+}
+
 struct PlanOptions {
   std::string mesh, product, unit = "mm", nodes = "resample", method = "auto", closure = "wrench";
   std::optional<double> spacing, mass;
@@ -643,9 +649,7 @@ int main(int argc, char** argv) {
       for (const auto& f : r.failures)
         std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
                     f["error"].get<std::string>().c_str());
-      return r.internal_errors > 0 ? kExitInternal
-             : r.scenes_failed == 0 ? kExitOk
-                                    : kExitNoGrasp;
+      return BatchExit(r.internal_errors, r.scenes_failed == 0);
     }
     if (segment->parsed()) {
       if (!seg_calibration.empty()) {
@@ -661,7 +665,7 @@ int main(int argc, char** argv) {
       for (const auto& f : r.failures)
         std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
                     f["error"].get<std::string>().c_str());
-      return r.internal_errors > 0 ? kExitInternal : r.failed == 0 ? kExitOk : kExitNoGrasp;
+      return BatchExit(r.internal_errors, r.failed == 0);
     }
     if (run->parsed() || demo->parsed()) {
       run_params.figures = !run_no_figures;
@@ -695,10 +699,8 @@ int main(int argc, char** argv) {
                   run_params.out_dir.c_str(), run_params.out_dir.c_str(),
                   run_params.out_dir.c_str(),
                   run_params.figures ? (" and " + run_params.out_dir + "/figures/").c_str() : "");
-      // Success when every scene and every object got a grasp (the demo's too); an internal
-      // error in any scene is 4, once the others are done.
-      if (r.internal_errors > 0) return kExitInternal;
-      return r.scenes_failed == 0 && r.grasped == r.objects ? kExitOk : kExitNoGrasp;
+      // Success when every scene and every object got a grasp (the demo's too).
+      return BatchExit(r.internal_errors, r.scenes_failed == 0 && r.grasped == r.objects);
     }
     if (evaluate->parsed()) {
       namespace fs = std::filesystem;
