@@ -1,5 +1,6 @@
 #include "pipeline/grasp_eval.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -28,7 +29,7 @@ Eigen::Vector3d VecFromJson(const json& j) {
 TrueGraspScene::TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
                                const std::map<int, TrueModel>& models,
                                const std::optional<datasets::Belt>& belt, double table_height,
-                               const core::Pose& X_CK)
+                               const core::Pose& X_CK, const std::vector<int>& picked)
     : caster_(std::make_unique<datasets::Raycaster>()) {
   scene_.access.scene = caster_.get();
   auto add_support = [&](const core::TriangleMesh& mesh, const core::Pose& X) {
@@ -47,6 +48,7 @@ TrueGraspScene::TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
     scene_.access.belt_height = table_height;
   }
   for (size_t i = 0; i < truth.size(); ++i) {
+    if (std::find(picked.begin(), picked.end(), static_cast<int>(i)) != picked.end()) continue;
     const auto it = models.find(truth[i].obj_id);
     if (it == models.end() || it->second.mesh == nullptr) {
       ++missing_;
@@ -92,6 +94,8 @@ std::optional<PlannedGrasp> PlannedGraspFromJson(const json& o) {
     }
     p.ssm = g.at("ssm").get<double>();
     p.grasped = o.value("grasped", false);
+    p.pick_pass = o.value("pick_pass", 0);
+    if (p.pick_pass < 0) throw core::InputError("malformed grasp in a scene JSON: negative pick_pass");
     p.params.mu = g.at("mu").get<double>();
     p.params.cone_edges = g.value("cone_edges", 8);
     p.params.torque_scale = g.value("torque_scale", 0.0);
@@ -113,7 +117,16 @@ GraspAtTruth EvaluateGraspAtTruth(const TrueGraspScene& truth, const PlannedGras
                                      grasp.ssm, grasp.params);
   out.truth_index = truth.TruthIndex(out.check.object);
   out.robust = out.check.holds && out.check.ssm_kept >= min_ssm_share;
+  out.pick_pass = grasp.pick_pass;
   return out;
+}
+
+void AddPicked(const std::vector<GraspAtTruth>& evaluated, const std::vector<bool>& accepted,
+               std::vector<int>& picked) {
+  for (size_t i = 0; i < evaluated.size(); ++i)
+    if (accepted[i] && evaluated[i].check.holds && evaluated[i].truth_index >= 0 &&
+        std::find(picked.begin(), picked.end(), evaluated[i].truth_index) == picked.end())
+      picked.push_back(evaluated[i].truth_index);
 }
 
 json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned) {
@@ -139,6 +152,7 @@ json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned) {
             {"landed", h.landed},
             {"truth_index", g.truth_index >= 0 ? json(g.truth_index) : json(nullptr)},
             {"robust", g.robust},
+            {"pick_pass", g.pick_pass},
             {"planning_mu", planned.params.mu},
             {"fingers", fingers}};
   if (h.landed) {
@@ -153,7 +167,7 @@ json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned) {
 
 void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted) {
   ground_truth_objects += truth_objects;
-  std::set<int> held_set, accessible_set, robust_set;
+  std::set<int> held_set, first_pass_set, accessible_set, robust_set;
   for (const GraspAtTruth& g : accepted) {
     ++grasps;
     if (g.check.landed) {
@@ -163,9 +177,11 @@ void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth
     if (g.truth_index < 0) continue;
     if (g.check.accessible && g.check.landed) accessible_set.insert(g.truth_index);
     if (g.check.holds) held_set.insert(g.truth_index);
+    if (g.check.holds && g.pick_pass == 0) first_pass_set.insert(g.truth_index);
     if (g.robust) robust_set.insert(g.truth_index);
   }
   held += static_cast<int>(held_set.size());
+  held_first_pass += static_cast<int>(first_pass_set.size());
   accessible += static_cast<int>(accessible_set.size());
   robust += static_cast<int>(robust_set.size());
 }
@@ -182,6 +198,8 @@ json GraspTruthTally::ToJson() const {
           {"grasps_evaluated", grasps},
           {"holds_at_truth", held},
           {"holds_at_truth_share", share(held)},
+          {"holds_at_truth_first_pass", held_first_pass},
+          {"holds_at_truth_first_pass_share", share(held_first_pass)},
           {"accessible_at_truth", accessible},
           {"accessible_at_truth_share", share(accessible)},
           {"robust", robust},
@@ -202,6 +220,10 @@ std::string GraspTruthTally::Line() const {
                 held, ground_truth_objects, 100 * held / n, accessible, 100 * accessible / n,
                 robust, 100 * robust / n, ssm_kept.empty() ? std::nan("") : core::Median(ssm_kept));
   std::string out = buf;
+  if (held_first_pass != held)
+    out += "  " + std::to_string(held_first_pass) + " of them held by grasps planned on the scan " +
+           "as it is, " + std::to_string(held - held_first_pass) +
+           " once the products grasped before them are picked\n";
   if (without_model > 0)
     out += "  " + std::to_string(without_model) +
            " ground-truth objects have no model: left out of the true scene (fingers may pass "
@@ -244,21 +266,34 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
       }
       const core::Pose X_CK =
           r.contains("X_CK") ? datasets::PoseFromJson(r["X_CK"]) : core::Pose::Identity();
-      const TrueGraspScene scene(truth, true_models,
-                                 cell ? std::optional<datasets::Belt>(cell->belt) : std::nullopt,
-                                 table, X_CK);
+      // Pass by pass in the pick order: each pass's true scene without what the accepted grasps
+      // of the passes before it hold.
+      int passes = 0;
+      for (const auto& entry : planned) passes = std::max(passes, entry.second.pick_pass + 1);
       std::vector<GraspAtTruth> accepted;
-      for (const auto& [o, g] : planned) {
-        const GraspAtTruth at = EvaluateGraspAtTruth(scene, g, min_ssm_share);
-        json record = GraspAtTruthToJson(at, g);
-        record["image"] = image.name();
-        record["object"] = o;
-        record["grasped"] = g.grasped;
-        per_object.push_back(record);
-        if (g.grasped) accepted.push_back(at);
+      std::vector<int> picked;
+      for (int pass = 0; pass < passes; ++pass) {
+        const TrueGraspScene scene(truth, true_models,
+                                   cell ? std::optional<datasets::Belt>(cell->belt) : std::nullopt,
+                                   table, X_CK, picked);
+        if (pass == 0) ev.tally.without_model += scene.missing_models();
+        std::vector<GraspAtTruth> evaluated;
+        std::vector<bool> grasped;
+        for (const auto& [o, g] : planned) {
+          if (g.pick_pass != pass) continue;
+          const GraspAtTruth at = EvaluateGraspAtTruth(scene, g, min_ssm_share);
+          json record = GraspAtTruthToJson(at, g);
+          record["image"] = image.name();
+          record["object"] = o;
+          record["grasped"] = g.grasped;
+          per_object.push_back(record);
+          if (g.grasped) accepted.push_back(at);
+          evaluated.push_back(at);
+          grasped.push_back(g.grasped);
+        }
+        AddPicked(evaluated, grasped, picked);
       }
       ev.tally.AddImage(static_cast<int>(truth.size()), accepted);
-      ev.tally.without_model += scene.missing_models();
       ++ev.images;
     } catch (const core::InputError& e) {  // that image's evaluation only
       failures.push_back({{"image", image.name()}, {"error", e.what()}});

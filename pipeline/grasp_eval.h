@@ -29,10 +29,12 @@ class TrueGraspScene {
   /// Every object of `truth` at its true cell pose (X_CO where the dataset gives it, else
   /// X_CK * X_KO with the image's calibrated camera: a public dataset has no cell of its own) on
   /// the cell's belt and rails, or, without a belt, on a table plane at `table_height`. Objects
-  /// whose obj_id has no model are left out and counted in missing_models().
+  /// whose obj_id has no model are left out and counted in missing_models(); so are the ground-
+  /// truth indices in `picked` (taken off the belt by earlier grasps in the pick order), which
+  /// count neither as missing nor as objects().
   TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
                  const std::map<int, TrueModel>& models, const std::optional<datasets::Belt>& belt,
-                 double table_height, const core::Pose& X_CK);
+                 double table_height, const core::Pose& X_CK, const std::vector<int>& picked = {});
   const grasp::HoldingScene& scene() const { return scene_; }
   /// The ground-truth index a geometry id stands for; -1 for the belt, rails or table.
   int TruthIndex(int geometry) const;
@@ -52,6 +54,9 @@ struct PlannedGrasp {
   core::Points3 free_path_C;      ///< Unit, away from each contact (minus the JSON's "approach").
   double ssm{0};                  ///< m, as planned.
   bool grasped{false};            ///< run accepted it (force closed, verified).
+  /// The pick pass it was planned in: 0 on the scan as it is, k once the products grasped in
+  /// passes before k are gone (and, at the truth, the true objects their grasps hold).
+  int pick_pass{0};
   grasp::HoldParams params;       ///< Fingertip, planning mu, cones, min_epsilon, torque scale.
 };
 
@@ -64,6 +69,7 @@ struct GraspAtTruth {
   grasp::HoldCheck check;
   int truth_index{-1};  ///< The ground-truth object the fingers touched most; -1 for none.
   bool robust{false};   ///< Holds and keeps at least min_ssm_share of its planned SSM.
+  int pick_pass{0};     ///< As planned (PlannedGrasp::pick_pass).
 };
 GraspAtTruth EvaluateGraspAtTruth(const TrueGraspScene& truth, const PlannedGrasp& grasp,
                                   double min_ssm_share);
@@ -78,6 +84,7 @@ struct GraspTruthTally {
   int ground_truth_objects{0};
   int grasps{0};      ///< Accepted grasps evaluated.
   int held{0};        ///< Ground-truth objects an accepted grasp holds.
+  int held_first_pass{0};  ///< ... an accepted grasp of pick pass 0 (the scan as it is).
   int accessible{0};  ///< ... that an accepted grasp's fingers all reach, nothing in the way.
   int robust{0};      ///< ... that an accepted grasp holds with >= min_ssm_share of its SSM.
   std::vector<double> ssm_kept, epsilon;  ///< Accepted grasps whose fingers all landed.
@@ -96,8 +103,14 @@ struct GraspEvaluation {
   std::string table;  ///< For the screen; empty when no result holds a grasp.
 };
 
+/// The truth indices the accepted grasps in `evaluated` hold: taken off the belt before the next
+/// pick pass (a grasp that does not hold at the truth leaves its object where it was).
+void AddPicked(const std::vector<GraspAtTruth>& evaluated, const std::vector<bool>& accepted,
+               std::vector<int>& picked);
+
 /// The grasps of a `run` output folder (out_dir/scenes/*.json) at the dataset's truth, image by
-/// image as in `run`: the belt from scene_cell.json (configuration), else the table plane the run
+/// image as in `run`, pass by pass in its pick order (a pass's true scene without the objects
+/// held by accepted grasps of the passes before): the belt from scene_cell.json (configuration), else the table plane the run
 /// found; every planned grasp evaluated, the tally over accepted ones. Adds "grasps" (the tally,
 /// per-object results and failures) to results_dir/evaluation.json. An image whose ground truth
 /// or result is malformed is listed in the failures; the others go on.

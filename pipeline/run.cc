@@ -72,7 +72,10 @@ struct ObjectContext {
   const registration::ModelLibrary* library{nullptr};
   const std::vector<PlanningModel>* planning{nullptr};
   const RunParams* params{nullptr};
+  /// The scene the fingertips move in: the belt and the products still on it.
   grasp::AccessScene access;
+  /// Every product as registered, picked or not: what explains the measured depth.
+  const datasets::Raycaster* depth_scene{nullptr};
   core::Pose X_CK{core::Pose::Identity()};
   core::Pose X_RC{core::Pose::Identity()};
   /// Per localized object, the ground-truth index it is paired with for its pose error (-1: none).
@@ -173,7 +176,7 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
     }
   }
   const grasp::DepthClearance depth = grasp::CheckDepthClearance(
-      ctx.view->depth, ctx.view->camera, ctx.X_CK, *ctx.access.scene, contacts, approach,
+      ctx.view->depth, ctx.view->camera, ctx.X_CK, *ctx.depth_scene, contacts, approach,
       fingertip);
   for (size_t i = 0; i < depth.blocked_samples.size(); ++i) {
     if (depth.blocked_samples[i] < depth.min_samples) continue;
@@ -279,6 +282,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
                          ? "part of a touching cluster that no model explains: not planned"
                          : "too few points to plan on";
     j["model_free"] = false;
+    j["grasped"] = false;
     j["grasp"] = nullptr;
     j["grasp_reason"] = outcome.reason;
     outcome.time_ms = object.time_ms + Ms(start);
@@ -307,6 +311,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     outcome.reason = "only " + std::to_string(reachable.size()) + " of " +
                      std::to_string(nodes_C.positions.cols()) +
                      " nodes are reachable by a fingertip";
+    j["grasped"] = false;
     j["grasp"] = nullptr;
     j["grasp_reason"] = outcome.reason;
     j["timings_ms"] = timings;
@@ -568,10 +573,10 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       WriteLabelPng((fs::path(p.out_dir) / "labels" / (name + ".png")).string(),
                     perception::ClusterLabels(seg));
 
-      // One Embree scene for the scan: belt, rails and every product as registered (a model-free
-      // product as the box from its visible points down to the belt).
+      // The Embree scene of a pick pass: belt, rails and every product not picked yet, as
+      // registered (a model-free product as the box from its visible points down to the belt).
+      // Its geometry ids per product in `geometry` (-1: not in it).
       const auto scene_build = Clock::now();
-      datasets::Raycaster caster;
       ObjectContext ctx;
       ctx.view = &view;
       ctx.models = &models;
@@ -580,7 +585,6 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       ctx.params = &p;
       ctx.X_CK = cal.X_CK;
       ctx.X_RC = X_RC.value_or(core::Pose::Identity());
-      ctx.access.scene = &caster;
       ctx.access.belt_height = -seg.plane.w() / seg.plane.z();
       // The belt and rails of the cell's configuration; without one, a table (the plane only).
       const std::vector<core::TriangleMesh> support =
@@ -588,49 +592,63 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                     : std::vector<core::TriangleMesh>{datasets::MakeBox({6.0, 6.0, 0.01})};
       const core::Pose support_pose =
           Translation({0, 0, ctx.access.belt_height - (view.cell ? 0.0 : 0.005)});
-      for (const auto& mesh : support)
-        ctx.access.belt_geometries.push_back(caster.Add(mesh, support_pose));
-      std::vector<int> geometry(loc.objects.size(), -1);
-      for (size_t o = 0; o < loc.objects.size(); ++o) {
-        const registration::PriorRegistration& r = loc.objects[o].registration;
-        if (r.found) {
-          geometry[o] =
-              caster.Add(models.prepared[static_cast<size_t>(r.model)].model.mesh, r.X_CO);
-        } else if (loc.objects[o].parts == 1) {
-          const perception::Cloud& c = seg.clusters[static_cast<size_t>(loc.objects[o].cluster)];
-          Eigen::Vector3d lo = c.points.rowwise().minCoeff(), hi = c.points.rowwise().maxCoeff();
-          lo.z() = ctx.access.belt_height;
-          // The proxy stays just inside the visible points, so their own rays leave it.
-          const Eigen::Vector3d size = (hi - lo).cwiseMax(0.002) - Eigen::Vector3d(0.002, 0.002, 0.002);
-          geometry[o] = caster.Add(datasets::MakeBox(size.cwiseMax(0.001)),
-                                   Translation(0.5 * (lo + hi) - Eigen::Vector3d(0, 0, 0.001)));
+      const size_t n_objects = loc.objects.size();
+      auto build_scene = [&](datasets::Raycaster& caster, const std::vector<bool>& picked,
+                             std::vector<int>& geometry) {
+        ctx.access.belt_geometries.clear();
+        for (const auto& mesh : support)
+          ctx.access.belt_geometries.push_back(caster.Add(mesh, support_pose));
+        geometry.assign(n_objects, -1);
+        for (size_t o = 0; o < n_objects; ++o) {
+          if (picked[o]) continue;
+          const registration::PriorRegistration& r = loc.objects[o].registration;
+          if (r.found) {
+            geometry[o] =
+                caster.Add(models.prepared[static_cast<size_t>(r.model)].model.mesh, r.X_CO);
+          } else if (loc.objects[o].parts == 1) {
+            const perception::Cloud& c = seg.clusters[static_cast<size_t>(loc.objects[o].cluster)];
+            Eigen::Vector3d lo = c.points.rowwise().minCoeff(), hi = c.points.rowwise().maxCoeff();
+            lo.z() = ctx.access.belt_height;
+            // The proxy stays just inside the visible points, so their own rays leave it.
+            const Eigen::Vector3d size =
+                (hi - lo).cwiseMax(0.002) - Eigen::Vector3d(0.002, 0.002, 0.002);
+            geometry[o] = caster.Add(datasets::MakeBox(size.cwiseMax(0.001)),
+                                     Translation(0.5 * (lo + hi) - Eigen::Vector3d(0, 0, 0.001)));
+          }
         }
-      }
-      caster.Commit();
+        caster.Commit();
+      };
+      datasets::Raycaster caster;  // pass 0's: every product, also the depth's explanation
+      std::vector<bool> picked(n_objects, false);
+      std::vector<int> geometry;
+      build_scene(caster, picked, geometry);
+      ctx.access.scene = &caster;
+      ctx.depth_scene = &caster;
       timings["embree_scene"] = Ms(scene_build);
 
-      json objects = json::array();
-      std::vector<OverlayObject> overlay;
-      std::vector<ObjectOutcome> outcomes;
+      std::vector<json> objects(n_objects);
+      std::vector<std::vector<OverlayObject>> overlays(n_objects);
+      std::vector<ObjectOutcome> outcomes(n_objects);
       const std::vector<int> truth_match = PairWithTruth(loc, library, truth, cal.X_CK);
       ctx.truth_match = &truth_match;
       ctx.truth = &truth;
       // The true scene, for the grasps' evaluation at the truth (evaluation only, after inference).
       // Its time is evaluation's, not inference's (left out of the total and the BOP time).
-      const auto truth_start = Clock::now();
+      const std::optional<datasets::Belt> true_belt =
+          view.cell ? std::optional<datasets::Belt>(view.cell->belt) : std::nullopt;
+      auto truth_start = Clock::now();
       std::optional<TrueGraspScene> true_scene;
       if (!truth.empty()) {
-        true_scene.emplace(truth, true_models,
-                           view.cell ? std::optional<datasets::Belt>(view.cell->belt) : std::nullopt,
-                           ctx.access.belt_height, cal.X_CK);
+        true_scene.emplace(truth, true_models, true_belt, ctx.access.belt_height, cal.X_CK);
         ctx.true_scene = &*true_scene;
       }
       double evaluation_ms = Ms(truth_start);
       double access_ms = 0, plan_ms = 0;
-      for (size_t o = 0; o < loc.objects.size(); ++o) {
+      auto plan_object = [&](size_t o, int pass) {
         ObjectOutcome outcome;
         outcome.scene = name;
         outcome.index = static_cast<int>(o);
+        outcome.pick_pass = pass;
         const perception::Cloud* cluster =
             &seg.clusters[static_cast<size_t>(loc.objects[o].cluster)];
         const std::string figure =
@@ -639,12 +657,14 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
                             .string()
                       : std::string();
         json oj;
+        overlays[o].clear();
         try {
-          oj = GraspObject(ctx, loc.objects[o], cluster, geometry[o], figure, outcome, overlay);
+          oj = GraspObject(ctx, loc.objects[o], cluster, geometry[o], figure, outcome, overlays[o]);
         } catch (const core::InputError& e) {  // this object only: the others go on
           outcome = ObjectOutcome();
           outcome.scene = name;
           outcome.index = static_cast<int>(o);
+          outcome.pick_pass = pass;
           outcome.model = "unknown";
           outcome.reason = std::string("planning failed: ") + e.what();
           oj = LocalizedObjectToJson(loc.objects[o], library, cal.X_CK);
@@ -652,14 +672,63 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
           oj["grasp"] = nullptr;
           oj["grasp_reason"] = outcome.reason;
         }
+        if (outcome.at_truth) outcome.at_truth->pick_pass = pass;
+        if (oj.contains("at_truth")) oj["at_truth"]["pick_pass"] = pass;
+        oj["pick_pass"] = pass;
         if (oj.contains("timings_ms")) {
           access_ms += oj["timings_ms"].value("accessibility", 0.0);
           plan_ms += oj["timings_ms"].value("plan", 0.0);
           evaluation_ms += oj["timings_ms"].value("evaluate_at_truth", 0.0);
         }
-        objects.push_back(oj);
-        outcomes.push_back(std::move(outcome));
+        objects[o] = std::move(oj);
+        outcomes[o] = std::move(outcome);
+      };
+      for (size_t o = 0; o < n_objects; ++o) plan_object(o, 0);
+      // Pick passes: the products grasped so far are taken off the belt (and, at the truth, the
+      // true objects their grasps hold), and the others are planned again, while that helps.
+      std::vector<int> picked_truth;
+      for (int pass = 1; pass < p.pick_passes; ++pass) {
+        bool more = false;
+        std::vector<GraspAtTruth> evaluated;
+        std::vector<bool> accepted;
+        for (size_t o = 0; o < n_objects; ++o) {
+          if (!outcomes[o].grasped || picked[o]) continue;
+          picked[o] = more = true;
+          if (outcomes[o].at_truth) {
+            evaluated.push_back(*outcomes[o].at_truth);
+            accepted.push_back(true);
+          }
+        }
+        std::vector<size_t> again;
+        for (size_t o = 0; o < n_objects; ++o)
+          if (!outcomes[o].grasped && outcomes[o].nodes > 0) again.push_back(o);
+        if (!more || again.empty()) break;
+        const auto pass_build = Clock::now();
+        datasets::Raycaster pass_caster;
+        build_scene(pass_caster, picked, geometry);
+        ctx.access.scene = &pass_caster;
+        timings["embree_scene"] = timings["embree_scene"].get<double>() + Ms(pass_build);
+        truth_start = Clock::now();
+        std::optional<TrueGraspScene> pass_truth;
+        if (true_scene) {
+          AddPicked(evaluated, accepted, picked_truth);
+          pass_truth.emplace(truth, true_models, true_belt, ctx.access.belt_height, cal.X_CK,
+                             picked_truth);
+          ctx.true_scene = &*pass_truth;
+        }
+        evaluation_ms += Ms(truth_start);
+        json before = json::array();
+        for (size_t o = 0; o < n_objects; ++o)
+          if (picked[o]) before.push_back(o);
+        for (const size_t o : again) {
+          plan_object(o, pass);
+          objects[o]["picked_before"] = before;
+        }
+        ctx.access.scene = &caster;
+        ctx.true_scene = true_scene ? &*true_scene : nullptr;
       }
+      std::vector<OverlayObject> overlay;
+      for (auto& v : overlays) overlay.insert(overlay.end(), v.begin(), v.end());
       timings["accessibility"] = access_ms;
       timings["plan"] = plan_ms;
       if (p.figures && !view.gray.data.empty()) {
@@ -674,7 +743,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       timings["total"] = 1e3 * seconds;
       if (true_scene) timings["evaluate_at_truth"] = evaluation_ms;  // beside the total
       csv += BopRows(view, loc, library, cal.X_CK, seconds);
-      j["objects"] = objects;
+      j["objects"] = json(objects);
       j["timings_ms"] = timings;
       // Counted once the scene is through, so a failed scene adds nothing half-way.
       for (auto& [stage, ms] : timings.items())
@@ -742,6 +811,7 @@ std::string SummaryTable(const RunSummary& s) {
   };
   for (const ObjectOutcome& o : s.outcomes) {
     std::string grasp = o.grasped ? "ok" : "NO: " + o.reason;
+    if (o.grasped && o.pick_pass > 0) grasp += " (pick pass " + std::to_string(o.pick_pass) + ")";
     if (o.grasped && o.at_truth)
       grasp += o.at_truth->robust       ? ", robust"
                : o.at_truth->check.holds ? ", holds (SSM kept " +

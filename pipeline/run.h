@@ -38,6 +38,10 @@ struct RunParams {
   bool footprint{true};
   uint64_t seed{1};      ///< Of the planner (the same seed gives the same grasps).
   bool figures{true};    ///< Per-object top views and a scene overlay (PNG).
+  /// Pick passes over a scan: pass 0 plans every product on the scan as it is; each pass after
+  /// it plans the products not grasped yet with those grasped before taken off the belt (the
+  /// order a cell picks them in), while progress is made. 1: the scan as it is only.
+  int pick_passes{3};
   /// A grasp is robust when it holds where its fingertips land on the true scene and keeps this
   /// share of its planned SSM there (data with ground truth only).
   double min_ssm_share{0.8};
@@ -60,6 +64,7 @@ struct ObjectOutcome {
   double ssm{0}, epsilon{0};
   int nodes{0}, accessible{0};
   double time_ms{0};
+  int pick_pass{0};  ///< The pass that planned it last (RunParams::pick_passes).
   std::optional<double> rotation_error_deg, translation_error_mm;  ///< Against ground truth.
   /// Where its fingertips land on the true scene (data with ground truth, a planned grasp).
   std::optional<GraspAtTruth> at_truth;

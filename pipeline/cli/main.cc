@@ -491,6 +491,12 @@ int main(int argc, char** argv) {
     cmd->add_option("--approach-distance", run_params.fingertip.approach_distance,
                     "m, free path a fingertip needs beyond its contact")
         ->capture_default_str();
+    cmd->add_option("--pick-passes", run_params.pick_passes,
+                    "Passes over a scan: each after the first plans the products not grasped "
+                    "yet with the ones grasped before taken off the belt, as the cell picks "
+                    "them (1: the scan as it is only)")
+        ->check(CLI::Range(1, 20))
+        ->capture_default_str();
     cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
     cmd->add_flag("--no-footprint", run_no_footprint,
                   "Plan with full friction cones at every node, not narrowed by how far the "

@@ -302,6 +302,86 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
   EXPECT_GE(depth_rejections, 1);
 }
 
+// Pick passes: a product boxed in by its neighbours on the scan as it is is planned again once
+// the products grasped before it are taken off the belt, and evaluated at the truth without the
+// true objects their grasps hold. The rule can fail: with those grasps not accepted, their true
+// objects stay in the true scene and the later grasp meets them.
+TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
+  testing::TempDir d;
+  // Touching products; 2 scenes, each with one product no grasp reaches on the scan as it is.
+  ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") +
+                            " --scenes 2 --seed 103 --objects 6 --clutter 1")
+                .code,
+            0);
+  const std::string run = "run --time-budget-ms 0 --no-figures --dataset " + d.File("ds");
+  const auto multi = testing::RunCli(run + " --out " + d.File("multi"));
+  const auto single = testing::RunCli(run + " --pick-passes 1 --out " + d.File("single"));
+  ASSERT_EQ(multi.code, DocumentedRunCode(d.File("multi"))) << multi.out;
+  ASSERT_EQ(single.code, DocumentedRunCode(d.File("single"))) << single.out;
+  const json sm = Json(d.File("multi/summary.json"))["at_truth"];
+  const json ss = Json(d.File("single/summary.json"))["at_truth"];
+  EXPECT_EQ(sm["holds_at_truth_first_pass"], ss["holds_at_truth"]);
+  EXPECT_EQ(ss["holds_at_truth_first_pass"], ss["holds_at_truth"]);
+  int later = 0;
+  std::vector<std::pair<std::string, int>> later_objects;
+  for (const char* image : {"000000_000000", "000001_000000"}) {
+    const json m = Json(d.File(std::string("multi/scenes/") + image + ".json"));
+    const json s = Json(d.File(std::string("single/scenes/") + image + ".json"));
+    ASSERT_EQ(m["objects"].size(), s["objects"].size());
+    for (size_t o = 0; o < m["objects"].size(); ++o) {
+      const json& mo = m["objects"][o];
+      const json& so = s["objects"][o];
+      EXPECT_EQ(so["pick_pass"], 0);
+      EXPECT_TRUE(mo.contains("grasped") && so.contains("grasped")) << mo.dump();
+      if (mo["pick_pass"] == 0) {  // the first pass is the single pass, grasp for grasp
+        EXPECT_EQ(mo.value("grasped", false), so.value("grasped", false)) << image << " " << o;
+        EXPECT_EQ(mo.value("contacts", json()), so.value("contacts", json())) << image << " " << o;
+        continue;
+      }
+      ++later;
+      EXPECT_FALSE(so.value("grasped", false)) << so.dump();
+      ASSERT_TRUE(mo.value("grasped", false)) << mo.dump();
+      EXPECT_TRUE(mo["at_truth"]["holds_at_truth"].get<bool>()) << mo["at_truth"].dump();
+      // Every product it waits for was grasped in a pass before its own.
+      ASSERT_GE(mo["picked_before"].size(), 1u);
+      for (const json& b : mo["picked_before"]) {
+        const json& before = m["objects"][b.get<size_t>()];
+        EXPECT_TRUE(before["grasped"].get<bool>());
+        EXPECT_LT(before["pick_pass"].get<int>(), mo["pick_pass"].get<int>());
+      }
+      later_objects.emplace_back(image, static_cast<int>(o));
+    }
+  }
+  EXPECT_EQ(later, 2);
+  EXPECT_EQ(sm["holds_at_truth"].get<int>(), ss["holds_at_truth"].get<int>() + later);
+  // `evaluate` reads the order back and finds the same.
+  const auto e = testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("multi"));
+  ASSERT_EQ(e.code, 0) << e.out;
+  const json ev = Json(d.File("multi/evaluation.json"))["grasps"];
+  EXPECT_EQ(ev["holds_at_truth"], sm["holds_at_truth"]);
+  EXPECT_EQ(ev["holds_at_truth_first_pass"], sm["holds_at_truth_first_pass"]);
+  // The same grasps with the first pass's grasps turned down: nothing was picked before them.
+  fs::copy(d.File("multi"), d.File("unpicked"), fs::copy_options::recursive);
+  for (const auto& [image, o] : later_objects) {
+    const std::string file = d.File("unpicked/scenes/" + image + ".json");
+    json r = Json(file);
+    for (const json& b : r["objects"][static_cast<size_t>(o)]["picked_before"])
+      r["objects"][b.get<size_t>()]["grasped"] = false;
+    std::ofstream(file) << r.dump();
+  }
+  const auto u = testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("unpicked"));
+  ASSERT_EQ(u.code, 0) << u.out;
+  size_t evaluated = 0;
+  const json unpicked = Json(d.File("unpicked/evaluation.json"));
+  for (const json& rec : unpicked["grasps"]["per_object"])
+    for (const auto& [image, o] : later_objects)
+      if (rec["image"] == image && rec["object"] == o) {
+        ++evaluated;
+        EXPECT_FALSE(rec["holds_at_truth"].get<bool>()) << image << " " << o << " " << rec.dump();
+      }
+  EXPECT_EQ(evaluated, later_objects.size());
+}
+
 // A cell file with a truth in it (a camera pose, objects) is configuration only: the robot base
 // is read from it, the camera's pose still comes from the tags and the objects are ignored.
 TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
