@@ -5,4 +5,6 @@ stablegrasp_library(pipeline
 
 add_executable(stablegrasp cli/main.cc)
 target_link_libraries(stablegrasp PRIVATE stablegrasp::pipeline CLI11::CLI11)
+# The version in --version and in the dataset commands' fingerprints (resume, merge).
+target_compile_definitions(stablegrasp PRIVATE STABLEGRASP_VERSION="${PROJECT_VERSION}")
 stablegrasp_warnings(stablegrasp)

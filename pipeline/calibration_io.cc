@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
@@ -185,12 +186,19 @@ core::GrayImage RenderBoardImage(const datasets::TagBoard& board, double dpi, do
 
 void WritePng(const std::string& path, const core::GrayImage& image) {
   const cv::Mat m(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
+  // Written beside (keeping the extension OpenCV picks the format by) and renamed.
+  const std::filesystem::path p(path);
+  const std::string partial =
+      (p.parent_path() / (p.stem().string() + ".partial" + p.extension().string())).string();
   bool ok = false;
   try {
-    ok = cv::imwrite(path, m);
+    ok = cv::imwrite(partial, m) && std::rename(partial.c_str(), path.c_str()) == 0;
   } catch (const cv::Exception&) {
   }
-  if (!ok) throw InputError("cannot write image '" + path + "'");
+  if (!ok) {
+    std::remove(partial.c_str());
+    throw InputError("cannot write image '" + path + "'");
+  }
 }
 
 void WritePdf(const std::string& path, const core::GrayImage& image, double dpi) {

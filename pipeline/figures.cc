@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <vector>
@@ -50,14 +51,23 @@ void DrawPolygon(cv::Mat& img, const Viewport& view, const std::vector<Eigen::Ve
   for (const auto& p : pts) cv::circle(img, view(p), 5, color, cv::FILLED, cv::LINE_AA);
 }
 
+/// Written beside (keeping the extension OpenCV picks the format by) and renamed: a killed run
+/// leaves no half figure under the real name.
 void Write(const std::string& path, const cv::Mat& img) {
+  const std::filesystem::path p(path);
+  const std::string partial = (p.parent_path() / (p.stem().string() + ".partial" +
+                                                  p.extension().string()))
+                                  .string();
   bool ok = false;
   try {
-    ok = cv::imwrite(path, img);
+    ok = cv::imwrite(partial, img) && std::rename(partial.c_str(), path.c_str()) == 0;
   } catch (const cv::Exception&) {
     ok = false;
   }
-  if (!ok) throw core::InputError("cannot write figure '" + path + "'");
+  if (!ok) {
+    std::remove(partial.c_str());
+    throw core::InputError("cannot write figure '" + path + "'");
+  }
 }
 
 std::string Mm(double metres) {

@@ -165,6 +165,25 @@ json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned) {
   return j;
 }
 
+GraspAtTruth GraspAtTruthFromJson(const json& j) {
+  GraspAtTruth g;
+  g.check.holds = j.value("holds_at_truth", false);
+  g.check.landed = j.value("landed", false);
+  g.check.accessible = j.value("accessible_at_truth", false);
+  auto number = [&](const char* key) {  // a NaN was written as null
+    return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
+  };
+  g.check.ssm_kept = number("ssm_kept");
+  g.check.quality.hull.epsilon = number("epsilon_at_truth");
+  g.check.reason = j.value("reason", std::string());
+  g.truth_index = j.contains("truth_index") && j["truth_index"].is_number_integer()
+                      ? j["truth_index"].get<int>()
+                      : -1;
+  g.robust = j.value("robust", false);
+  g.pick_pass = j.value("pick_pass", 0);
+  return g;
+}
+
 void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted) {
   ground_truth_objects += truth_objects;
   std::set<int> held_set, first_pass_set, accessible_set, robust_set;

@@ -79,6 +79,10 @@ GraspAtTruth EvaluateGraspAtTruth(const TrueGraspScene& truth, const PlannedGras
 /// shortfall_mm, contact, normal, normal_change_deg from the planned normal).
 nlohmann::json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned);
 
+/// What the tally and the table need back from GraspAtTruthToJson's JSON (holds, accessible and
+/// landed, truth_index, robust, ssm_kept, epsilon_at_truth, reason, pick_pass).
+GraspAtTruth GraspAtTruthFromJson(const nlohmann::json& j);
+
 /// Pooled over images, per ground-truth object: held when a grasp that run accepted holds it.
 struct GraspTruthTally {
   int ground_truth_objects{0};

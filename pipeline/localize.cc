@@ -80,6 +80,19 @@ std::string BopRows(const datasets::SceneView& view, const SceneLocalization& lo
   return out;
 }
 
+std::string BopRowsFromJson(const json& image) {
+  std::string out;
+  if (!image.value("ok", false) || !image.contains("objects")) return out;
+  const double seconds = image.at("timings_ms").at("total").get<double>() / 1e3;
+  for (const json& o : image["objects"])
+    if (o.value("found", false))
+      out += BopRow(image.at("scene_id").get<int>(), image.at("im_id").get<int>(),
+                    o.at("obj_id").get<int>(), o.at("score").get<double>(),
+                    datasets::PoseFromJson(o.at("X_KO")), seconds) +
+             "\n";
+  return out;
+}
+
 core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh) {
   const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
   core::Points3 pts(3, (mesh.vertices.cols() + step - 1) / step);
@@ -249,8 +262,7 @@ FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
   return out;
 }
 
-LocalizeSummary LocalizeDataset(const LocalizeParams& p,
-                                const std::function<void(int, int)>& progress) {
+LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batch_params) {
   const auto start = Clock::now();
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
   const datasets::BopImageList images = datasets::ListBopImages(p.dataset_dir, p.split, p.targets);
@@ -271,7 +283,10 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
   const fs::path labels_dir = fs::path(p.out_dir) / "labels";
   fs::create_directories(labels_dir);
   LocalizeSummary summary;
-  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";  // rows in image order
+  BatchParams bp = batch_params;
+  bp.outputs_complete = [&](const std::string& name) {
+    return fs::exists(labels_dir / (name + ".png"));
+  };
   const BatchSummary batch = ForEachImage(
       images, p.out_dir,
       [&](const datasets::BopImage& image) {
@@ -303,13 +318,10 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
         int cut = 0, skipped = 0;
         for (const LocalizedObject& o : loc.objects) {
           objects.push_back(LocalizedObjectToJson(o, library, cell.X_CK));
-          summary.objects++;
-          summary.objects_found += o.registration.found ? 1 : 0;
           cut += o.registration.budget_cut ? 1 : 0;
           skipped += o.registration.skipped ? 1 : 0;
         }
         const double seconds = Ms(image_start) / 1e3;
-        csv += BopRows(view, loc, library, cell.X_CK, seconds);
         j["objects"] = objects;
         j["budget_cut"] = cut;
         j["skipped_small"] = skipped;
@@ -319,8 +331,19 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
                            {"total", 1e3 * seconds}};
         return j;
       },
-      progress);
+      bp);
+  // The summary and the BOP file from the images' JSONs (those of a resumed run too).
+  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";  // rows in image order
+  for (const json& image : batch.results) {
+    csv += BopRowsFromJson(image);
+    if (!image.value("ok", false) || !image.contains("objects")) continue;
+    for (const json& o : image["objects"]) {
+      summary.objects++;
+      summary.objects_found += o.value("found", false) ? 1 : 0;
+    }
+  }
   datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
+  summary.resumed = batch.resumed;
   summary.scenes = batch.images;
   summary.scenes_failed = batch.failed;
   summary.internal_errors = batch.internal_errors;
@@ -333,6 +356,9 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p,
                            {"failures", summary.failures},
                            {"clusters", summary.objects},
                            {"found", summary.objects_found},
+                           {"resumed", batch.resumed},
+                           {"shard", bp.shard.ToString()},
+                           {"fingerprint", bp.fingerprint},
                            {"cell_frame", p.frame.source},
                            {"sensor", p.sensor},
                            {"seconds", summary.seconds}});

@@ -57,6 +57,7 @@ struct LocalizeSummary {
   int internal_errors{0};  ///< Of the failed scenes, those by an internal error (exit code 4).
   int objects{0};
   int objects_found{0};
+  int resumed{0};  ///< Images kept from an earlier run (--resume).
   double seconds{0};
   nlohmann::json failures = nlohmann::json::array();  ///< [{image, error}]
 };
@@ -113,6 +114,10 @@ std::string BopRows(const datasets::SceneView& view, const SceneLocalization& lo
                     const registration::ModelLibrary& library, const core::Pose& X_CK,
                     double seconds);
 
+/// The same rows from an image's JSON as localize and run write it (scene_id, im_id, objects with
+/// found, obj_id, score, X_KO; timings_ms.total as the time); "" for a failed image.
+std::string BopRowsFromJson(const nlohmann::json& image);
+
 /// About 1,500 of the mesh's vertices (every k-th): the points pose errors are computed over.
 core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh);
 
@@ -149,8 +154,9 @@ FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
 /// that fails (missing files, no plane, no cell frame) is reported in its JSON and the summary,
 /// and the others go on.
 /// @throws core::InputError for an unreadable dataset or models folder.
-LocalizeSummary LocalizeDataset(const LocalizeParams& params,
-                                const std::function<void(int, int)>& progress = {});
+/// `batch`: threads, resume, shard, progress (BatchParams); the summary is built from the
+/// images' JSONs, so a resumed run reports the same as one that ran through.
+LocalizeSummary LocalizeDataset(const LocalizeParams& params, const BatchParams& batch = {});
 
 struct PoseEvaluation {
   int objects{0};                 ///< Ground-truth objects.

@@ -481,9 +481,42 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   return j;
 }
 
+/// A number of a JSON object; `fallback` when it is missing or null (a NaN is written as null).
+double Number(const json& o, const char* key, double fallback = 0) {
+  return o.contains(key) && o[key].is_number() ? o[key].get<double>() : fallback;
+}
+
+/// An object's outcome from its scene JSON (as GraspObject wrote it), for the summary.
+ObjectOutcome OutcomeFromJson(const std::string& scene, int index, const json& o) {
+  ObjectOutcome out;
+  out.scene = scene;
+  out.index = index;
+  out.registered = o.value("found", false);
+  out.model_free = o.value("model_free", false);
+  out.model = out.registered   ? o.value("best_model", std::string("unknown"))
+              : out.model_free ? std::string("model-free")
+                               : std::string("unknown");
+  out.grasped = o.value("grasped", false);
+  out.ssm = Number(o, "ssm");
+  out.epsilon = Number(o, "epsilon");
+  if (o.contains("accessibility")) {
+    out.nodes = o["accessibility"].value("nodes", 0);
+    out.accessible = o["accessibility"].value("reachable", 0);
+  }
+  if (o.contains("timings_ms")) out.time_ms = Number(o["timings_ms"], "total");
+  out.pick_pass = o.value("pick_pass", 0);
+  if (o.contains("pose_error")) {
+    out.rotation_error_deg = Number(o["pose_error"], "rotation_deg");
+    out.translation_error_mm = Number(o["pose_error"], "translation_mm");
+  }
+  if (o.contains("at_truth")) out.at_truth = GraspAtTruthFromJson(o["at_truth"]);
+  out.reason = o.value("grasp_reason", std::string());
+  return out;
+}
+
 }  // namespace
 
-RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& progress) {
+RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
   const auto start = Clock::now();
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
   core::ThrowInputErrorUnless(p.dataset_dir.empty() != p.scene_dir.empty(),
@@ -529,10 +562,7 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
 
   fs::create_directories(fs::path(p.out_dir) / "labels");
   if (p.figures) fs::create_directories(fs::path(p.out_dir) / "figures");
-  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
-
   RunSummary summary;
-  json stage_totals = json::object();
   // A failed image keeps what it had reached in its JSON (its calibration, its belt) beside the
   // error, so `process` catches here instead of leaving it to ForEachImage.
   auto process = [&](const datasets::BopImage& image) {
@@ -742,28 +772,45 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       const double seconds = (Ms(scene_start) - evaluation_ms) / 1e3;
       timings["total"] = 1e3 * seconds;
       if (true_scene) timings["evaluate_at_truth"] = evaluation_ms;  // beside the total
-      csv += BopRows(view, loc, library, cal.X_CK, seconds);
       j["objects"] = json(objects);
       j["timings_ms"] = timings;
-      // Counted once the scene is through, so a failed scene adds nothing half-way.
-      for (auto& [stage, ms] : timings.items())
-        stage_totals[stage] = stage_totals.value(stage, 0.0) + ms.get<double>();
-      std::vector<GraspAtTruth> accepted;
-      for (ObjectOutcome& outcome : outcomes) {
-        summary.objects++;
-        summary.grasped += outcome.grasped ? 1 : 0;
-        if (outcome.grasped && outcome.at_truth) accepted.push_back(*outcome.at_truth);
-        summary.outcomes.push_back(std::move(outcome));
-      }
-      summary.at_truth.AddImage(static_cast<int>(truth.size()), accepted);
-      if (true_scene) summary.at_truth.without_model += true_scene->missing_models();
+      // What the summary's tally at the truth needs of the image besides its objects.
+      j["ground_truth_objects"] = truth.size();
+      j["truth_objects_without_model"] = true_scene ? true_scene->missing_models() : 0;
       j["ok"] = true;
     } catch (const std::exception& e) {  // input errors, bugs, the system: report, go on
       SetImageError(j, e);
     }
     return j;
   };
-  const BatchSummary batch = ForEachImage(images, p.out_dir, process, progress);
+  BatchParams bp = batch_params;
+  bp.outputs_complete = [&](const std::string& name) {
+    return fs::exists(fs::path(p.out_dir) / "labels" / (name + ".png"));
+  };
+  const BatchSummary batch = ForEachImage(images, p.out_dir, process, bp);
+  // The summary, the table and the BOP file from the images' JSONs (a resumed run's too);
+  // a failed image adds nothing half-way.
+  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
+  json stage_totals = json::object();
+  for (const json& image : batch.results) {
+    if (!image.value("ok", false) || !image.contains("objects")) continue;
+    csv += BopRowsFromJson(image);
+    for (const auto& [stage, ms] : image["timings_ms"].items())
+      stage_totals[stage] = stage_totals.value(stage, 0.0) + ms.get<double>();
+    std::vector<GraspAtTruth> accepted;
+    const json& objects = image["objects"];
+    for (size_t o = 0; o < objects.size(); ++o) {
+      ObjectOutcome outcome = OutcomeFromJson(image["image"].get<std::string>(), static_cast<int>(o),
+                                              objects[o]);
+      summary.objects++;
+      summary.grasped += outcome.grasped ? 1 : 0;
+      if (outcome.grasped && outcome.at_truth) accepted.push_back(*outcome.at_truth);
+      summary.outcomes.push_back(std::move(outcome));
+    }
+    summary.at_truth.AddImage(image.value("ground_truth_objects", 0), accepted);
+    summary.at_truth.without_model += image.value("truth_objects_without_model", 0);
+  }
+  summary.resumed = batch.resumed;
   summary.scenes = batch.images;
   summary.scenes_failed = batch.failed;
   summary.internal_errors = batch.internal_errors;
@@ -781,6 +828,9 @@ RunSummary RunPipeline(const RunParams& p, const std::function<void(int, int)>& 
       (fs::path(p.out_dir) / "summary.json").string(),
       {{"scenes", summary.scenes},
        {"scenes_failed", summary.scenes_failed},
+       {"resumed", summary.resumed},
+       {"shard", bp.shard.ToString()},
+       {"fingerprint", bp.fingerprint},
        {"internal_errors", summary.internal_errors},
        {"scene_errors", summary.scene_errors},
        {"objects", summary.objects},

@@ -75,6 +75,7 @@ struct RunSummary {
   int scenes{0};
   int scenes_failed{0};
   int internal_errors{0};  ///< Of the failed scenes, those by an internal error (exit code 4).
+  int resumed{0};          ///< Scenes kept from an earlier run (--resume).
   int objects{0};
   int grasped{0};
   /// Accepted grasps at the truth, per ground-truth object (at_truth.ground_truth_objects: the
@@ -87,10 +88,10 @@ struct RunSummary {
 
 /// Runs the whole pipeline on every scene: out_dir/scenes/<scene>.json, out_dir/poses_bop19.csv,
 /// out_dir/figures/*.png and out_dir/summary.json. A scene that fails is reported and the others
-/// go on; so is an object without a grasp.
+/// go on; so is an object without a grasp. `batch`: threads, resume, shard, progress
+/// (BatchParams); the summary is built from the scenes' JSONs.
 /// @throws core::InputError for an unusable dataset, scene, models folder or calibration file.
-RunSummary RunPipeline(const RunParams& params,
-                       const std::function<void(int, int)>& progress = {});
+RunSummary RunPipeline(const RunParams& params, const BatchParams& batch = {});
 
 /// The summary table on screen: objects, model, pose error, SSM, epsilon, accessible nodes, time.
 std::string SummaryTable(const RunSummary& summary);

@@ -67,13 +67,17 @@ json SegmentationToJson(const perception::Segmentation& s, const std::string& mo
   return j;
 }
 
-BatchSummary SegmentDataset(const SegmentParams& p, const std::function<void(int, int)>& progress) {
+BatchSummary SegmentDataset(const SegmentParams& p, const BatchParams& batch_params) {
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
   core::ThrowInputErrorUnless(p.mode == "convex" || p.mode == "connected",
                               "--mode must be convex or connected, not '" + p.mode + "'");
   const datasets::BopImageList list = datasets::ListBopImages(p.dataset_dir, p.split, p.targets);
   const fs::path labels_dir = fs::path(p.out_dir) / "labels";
   fs::create_directories(labels_dir);
+  BatchParams bp = batch_params;
+  bp.outputs_complete = [&](const std::string& name) {
+    return fs::exists(labels_dir / (name + ".png"));
+  };
   BatchSummary summary = ForEachImage(
       list, p.out_dir,
       [&](const datasets::BopImage& image) {
@@ -95,10 +99,13 @@ BatchSummary SegmentDataset(const SegmentParams& p, const std::function<void(int
         j["timings_ms"] = {{"segment", seg_ms}, {"total", core::MillisecondsSince(start)}};
         return j;
       },
-      progress);
+      bp);
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
                           {{"images", summary.images},
                            {"failed", summary.failed},
+                           {"resumed", summary.resumed},
+                           {"shard", bp.shard.ToString()},
+                           {"fingerprint", bp.fingerprint},
                            {"internal_errors", summary.internal_errors},
                            {"failures", summary.failures},
                            {"seconds", summary.seconds},

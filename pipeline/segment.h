@@ -35,9 +35,8 @@ core::Image<int32_t> SegmentationLabels(const perception::Segmentation& segmenta
                                         const std::string& mode);
 
 /// Segments every image: out_dir/scenes/{scene:06d}_{im:06d}.json, out_dir/labels/ (same names,
-/// uint16 PNG), out_dir/summary.json.
-BatchSummary SegmentDataset(const SegmentParams& params,
-                            const std::function<void(int, int)>& progress = {});
+/// uint16 PNG), out_dir/summary.json; `batch` as for LocalizeDataset.
+BatchSummary SegmentDataset(const SegmentParams& params, const BatchParams& batch = {});
 
 /// Segments against labelled truth, both label images (0 = no segment). A truth segment is
 /// matched when some predicted segment overlaps it with IoU >= 0.5; it is over-segmented when

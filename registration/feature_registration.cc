@@ -1,6 +1,7 @@
 #include "registration/feature_registration.h"
 
 #include <cstdlib>
+#include <mutex>
 
 #include <pcl/features/fpfh.h>
 #include <pcl/filters/voxel_grid.h>
@@ -97,6 +98,10 @@ std::vector<FeatureAlignment> AlignFeatures(const PointFeatures& source,
   // tell a part from its flipped twin as well as the caller's verification does.
   const int runs = std::max(1, params.runs);
   align.setMaximumIterations(std::max(1, params.iterations / runs));
+  // PCL draws its samples with std::rand, one state for the process: images localized on
+  // several threads at once take turns here, so that each run's draws follow its own seed.
+  static std::mutex rand_state;
+  const std::lock_guard<std::mutex> lock(rand_state);
   for (int c = 0; c < runs; ++c) {
     if (c > 0 && core::Past(params.deadline)) break;
     std::srand(params.seed + static_cast<unsigned>(c));

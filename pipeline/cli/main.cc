@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <set>
 #include <stdexcept>
 #include <string>
 
@@ -154,10 +155,16 @@ class ProgressBar {
     const int decile = total > 0 ? 10 * done / total : 10;
     if (!tty_ && decile == last_decile_ && done != total) return;
     last_decile_ = decile;
-    std::fprintf(stderr, "%s%s [%s%s] %d/%d, %.1f/s%s", tty_ ? "\r" : "", what_.c_str(),
+    // The rate over what was done here (images kept by --resume come at once: first call).
+    if (first_done_ < 0) first_done_ = done, start_ = std::chrono::steady_clock::now();
+    const double rate = secs > 0 ? (done - first_done_) / secs : 0.0;
+    char eta[32] = "";
+    if (done < total && rate > 0)
+      std::snprintf(eta, sizeof(eta), ", ETA %.0f s", (total - done) / rate);
+    std::fprintf(stderr, "%s%s [%s%s] %d/%d, %.1f/s%s%s", tty_ ? "\r" : "", what_.c_str(),
                  std::string(static_cast<size_t>(filled), '#').c_str(),
                  std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total,
-                 secs > 0 ? done / secs : 0.0, tty_ && done != total ? "" : "\n");
+                 rate, eta, tty_ && done != total ? "    " : "\n");
     std::fflush(stderr);
   }
 
@@ -166,7 +173,28 @@ class ProgressBar {
   bool tty_;
   std::chrono::steady_clock::time_point start_;
   int last_decile_{-1};
+  int first_done_{-1};
 };
+
+/// What made a dataset command's outputs, for --resume and merge: the version and the command
+/// line without the options that do not change the results (--out, --jobs, --resume, --shard)
+/// and without the dataset's path (DatasetId stands for it, wherever the dataset lies).
+std::string Fingerprint(int argc, char** argv) {
+  static const std::set<std::string> with_value = {"--out", "--jobs", "--shard", "--dataset",
+                                                    "--scene"};
+  std::string out = std::string("stablegrasp ") + STABLEGRASP_VERSION;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const std::string name = a.substr(0, a.find('='));
+    if (name == "--resume") continue;
+    if (with_value.count(name) != 0) {
+      if (a.find('=') == std::string::npos) ++i;  // its value is the next word
+      continue;
+    }
+    out += " " + a;
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -174,7 +202,7 @@ int main(int argc, char** argv) {
   sg::core::KeepLargeBuffersInHeap();
   CLI::App app{"stablegrasp: stable, force-closed fingertip grasps for pick and place"};
   app.footer(kExitCodes);
-  app.set_version_flag("--version", "stablegrasp 0.1.0");
+  app.set_version_flag("--version", std::string("stablegrasp ") + STABLEGRASP_VERSION);
   app.require_subcommand(1);
 
   PlanOptions o;
@@ -460,6 +488,26 @@ int main(int argc, char** argv) {
   segment->add_option("--sensor", seg_sensor, "Depth sensor profile for the thresholds")
       ->capture_default_str();
 
+  // The batch options of the dataset commands (localize, segment, run).
+  sg::pipeline::BatchParams batch;
+  batch.jobs = 0;  // one per core
+  std::string shard_text;
+  auto add_batch_options = [&](CLI::App* cmd) {
+    cmd->add_option("--jobs", batch.jobs,
+                    "Images processed at once, sharing the models (0: one per core); the "
+                    "outputs are the same whatever the number (but timings)")
+        ->check(CLI::Range(0, 256))
+        ->capture_default_str();
+    cmd->add_flag("--resume", batch.resume,
+                  "Keep the images of --out whose outputs are complete and were made by the "
+                  "same command, parameters, version and dataset; process the rest");
+    cmd->add_option("--shard", shard_text,
+                    "i/N: only the images k with k mod N = i (by name) [default: the Slurm "
+                    "array task's, from SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT]");
+  };
+  add_batch_options(localize);
+  add_batch_options(segment);
+
   // run / demo
   sg::pipeline::RunParams run_params;
   bool run_no_figures = false, run_no_cache = false, run_no_footprint = false;
@@ -517,6 +565,7 @@ int main(int argc, char** argv) {
                     run_params.localize.frame);
   add_localize_options(run, run_params.localize);
   add_run_options(run);
+  add_batch_options(run);
   std::string demo_out = "stablegrasp_demo";
   int demo_scenes = 3;
   auto* demo = app.add_subcommand(
@@ -540,6 +589,23 @@ int main(int argc, char** argv) {
     if (const char* fault = std::getenv("STABLEGRASP_TEST_INTERNAL_ERROR");
         fault != nullptr && std::string(fault) == "command")
       throw std::logic_error("injected by STABLEGRASP_TEST_INTERNAL_ERROR");
+    // The dataset commands' shard and fingerprint (what made the outputs: resume and merge
+    // compare it).
+    if (localize->parsed() || segment->parsed() || run->parsed()) {
+      if (!shard_text.empty())
+        batch.shard = sg::pipeline::ParseShard(shard_text);
+      else if (const auto env = sg::pipeline::ShardFromEnvironment())
+        batch.shard = *env;
+      const std::string dataset = localize->parsed() ? loc.dataset_dir
+                                  : segment->parsed() ? seg.dataset_dir
+                                  : !run_params.dataset_dir.empty() ? run_params.dataset_dir
+                                                                    : run_params.scene_dir;
+      const std::string split = localize->parsed() ? loc.split
+                                : segment->parsed() ? seg.split
+                                                    : run_params.split;
+      batch.fingerprint = Fingerprint(argc, argv) + " dataset " +
+                          sg::pipeline::DatasetId(dataset, split, !run_params.scene_dir.empty());
+    }
     if (plan->parsed()) return RunPlan(o);
     if (table->parsed()) {
       const auto rows = sg::pipeline::MakePaperTable(table_seed, 1e-3 * table_spacing);
@@ -647,7 +713,8 @@ int main(int argc, char** argv) {
     if (localize->parsed()) {
       if (loc_no_cache) loc.cache_dir.clear();
       ProgressBar bar("localize");
-      const auto r = sg::pipeline::LocalizeDataset(loc, std::ref(bar));
+      batch.progress = std::ref(bar);
+      const auto r = sg::pipeline::LocalizeDataset(loc, batch);
       std::printf(
           "%d images (%d failed), %d clusters, %d identified and posed, %.1f s; wrote "
           "%s/poses_bop19.csv\n",
@@ -664,7 +731,8 @@ int main(int argc, char** argv) {
       }
       seg.segmentation.sensor = perception::SensorProfile::Named(seg_sensor);
       ProgressBar bar("segment");
-      const auto r = sg::pipeline::SegmentDataset(seg, std::ref(bar));
+      batch.progress = std::ref(bar);
+      const auto r = sg::pipeline::SegmentDataset(seg, batch);
       std::printf("%d images (%d failed), %.1f s (%.1f ms per image); wrote %s/labels/\n",
                   r.images, r.failed, r.seconds, 1e3 * r.seconds / std::max(1, r.images),
                   seg.out_dir.c_str());
@@ -698,7 +766,8 @@ int main(int argc, char** argv) {
         run_params.out_dir = (root / "results").string();
       }
       ProgressBar bar("run");
-      const auto r = sg::pipeline::RunPipeline(run_params, std::ref(bar));
+      batch.progress = std::ref(bar);
+      const auto r = sg::pipeline::RunPipeline(run_params, batch);
       std::cout << sg::pipeline::SummaryTable(r);
       std::printf("wrote %s/scenes/*.json (grasps in O, C and R), %s/poses_bop19.csv, "
                   "%s/summary.json%s\n",
