@@ -215,16 +215,25 @@ BatchSummary ForEachImage(const datasets::BopImageList& full_list, const std::st
       });
     for (std::thread& w : workers) w.join();
   }
-  for (size_t k = 0; k < items.size(); ++k) {
-    const json& j = summary.results[k];
+  BatchSummary out = SummarizeResults(std::move(summary.results));
+  out.resumed = summary.resumed;
+  for (const Item& item : items) out.names.push_back(item.name);
+  out.seconds = core::MillisecondsSince(start) / 1e3;
+  return out;
+}
+
+BatchSummary SummarizeResults(std::vector<json> results) {
+  BatchSummary summary;
+  summary.results = std::move(results);
+  for (const json& j : summary.results) {
     summary.images++;
     if (!j.value("ok", false)) {
       summary.failed++;
-      summary.failures.push_back({{"image", items[k].name}, {"error", j.value("error", "failed")}});
+      summary.failures.push_back(
+          {{"image", j.value("image", std::string("?"))}, {"error", j.value("error", "failed")}});
       summary.internal_errors += j.value("internal_error", false) ? 1 : 0;
     }
   }
-  summary.seconds = core::MillisecondsSince(start) / 1e3;
   return summary;
 }
 

@@ -64,8 +64,13 @@ struct BatchSummary {
   /// Every image's JSON as written (or kept), by image name: what the command's summary is built
   /// from, so a resumed batch reports the same as one that ran through.
   std::vector<nlohmann::json> results;
+  std::vector<std::string> names;  ///< The images (and problems) of the batch, by name.
   double seconds{0};
 };
+
+/// A batch's counts and failures from its images' JSONs (results, by name as ForEachImage
+/// writes them): for a summary rebuilt from a folder (merge).
+BatchSummary SummarizeResults(std::vector<nlohmann::json> results);
 
 /// Puts the error of an image that threw `e` into its JSON: "error" with the reason, and for
 /// anything but core::InputError "internal error: ..." and "internal_error": true.

@@ -262,6 +262,34 @@ FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
   return out;
 }
 
+LocalizeSummary SummarizeLocalize(const BatchSummary& batch, std::string& csv,
+                                  json& summary_json) {
+  // The summary and the BOP file from the images' JSONs (those of a resumed run too).
+  LocalizeSummary summary;
+  csv = "scene_id,im_id,obj_id,score,R,t,time\n";  // rows in image order
+  for (const json& image : batch.results) {
+    csv += BopRowsFromJson(image);
+    if (!image.value("ok", false) || !image.contains("objects")) continue;
+    for (const json& o : image["objects"]) {
+      summary.objects++;
+      summary.objects_found += o.value("found", false) ? 1 : 0;
+    }
+  }
+  summary.resumed = batch.resumed;
+  summary.scenes = batch.images;
+  summary.scenes_failed = batch.failed;
+  summary.internal_errors = batch.internal_errors;
+  summary.failures = batch.failures;
+  summary_json = {{"scenes", summary.scenes},  // images, as in run's summary
+                  {"scenes_failed", summary.scenes_failed},
+                  {"internal_errors", summary.internal_errors},
+                  {"failures", summary.failures},
+                  {"clusters", summary.objects},
+                  {"found", summary.objects_found},
+                  {"resumed", batch.resumed}};
+  return summary;
+}
+
 LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batch_params) {
   const auto start = Clock::now();
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
@@ -332,36 +360,19 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
         return j;
       },
       bp);
-  // The summary and the BOP file from the images' JSONs (those of a resumed run too).
-  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";  // rows in image order
-  for (const json& image : batch.results) {
-    csv += BopRowsFromJson(image);
-    if (!image.value("ok", false) || !image.contains("objects")) continue;
-    for (const json& o : image["objects"]) {
-      summary.objects++;
-      summary.objects_found += o.value("found", false) ? 1 : 0;
-    }
-  }
+  std::string csv;
+  json summary_json;
+  summary = SummarizeLocalize(batch, csv, summary_json);
   datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
-  summary.resumed = batch.resumed;
-  summary.scenes = batch.images;
-  summary.scenes_failed = batch.failed;
-  summary.internal_errors = batch.internal_errors;
-  summary.failures = batch.failures;
   summary.seconds = Ms(start) / 1e3;
-  datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
-                          {{"scenes", summary.scenes},  // images, as in run's summary
-                           {"scenes_failed", summary.scenes_failed},
-                           {"internal_errors", summary.internal_errors},
-                           {"failures", summary.failures},
-                           {"clusters", summary.objects},
-                           {"found", summary.objects_found},
-                           {"resumed", batch.resumed},
-                           {"shard", bp.shard.ToString()},
-                           {"fingerprint", bp.fingerprint},
-                           {"cell_frame", p.frame.source},
-                           {"sensor", p.sensor},
-                           {"seconds", summary.seconds}});
+  summary_json["command"] = "localize";
+  summary_json["shard"] = bp.shard.ToString();
+  summary_json["fingerprint"] = bp.fingerprint;
+  summary_json["shard_images"] = batch.names;
+  summary_json["cell_frame"] = p.frame.source;
+  summary_json["sensor"] = p.sensor;
+  summary_json["seconds"] = summary.seconds;
+  datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(), summary_json);
   return summary;
 }
 

@@ -158,6 +158,12 @@ FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
 /// images' JSONs, so a resumed run reports the same as one that ran through.
 LocalizeSummary LocalizeDataset(const LocalizeParams& params, const BatchParams& batch = {});
 
+/// localize's summary from its images' JSONs (batch.results and counts): the counts, the BOP19
+/// CSV (`csv`) and summary.json's counts (`summary_json`; the caller adds command, shard,
+/// fingerprint, shard_images, cell_frame, sensor, seconds). Shared by localize and merge.
+LocalizeSummary SummarizeLocalize(const BatchSummary& batch, std::string& csv,
+                                  nlohmann::json& summary_json);
+
 struct PoseEvaluation {
   int objects{0};                 ///< Ground-truth objects.
   int identified{0};              ///< Matched by an estimate of the right model.

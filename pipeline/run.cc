@@ -788,9 +788,25 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
     return fs::exists(fs::path(p.out_dir) / "labels" / (name + ".png"));
   };
   const BatchSummary batch = ForEachImage(images, p.out_dir, process, bp);
+  std::string csv;
+  json summary_json;
+  summary = SummarizeRun(batch, csv, summary_json);
+  datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
+  summary.seconds = Ms(start) / 1e3;
+  summary_json["command"] = "run";
+  summary_json["shard"] = bp.shard.ToString();
+  summary_json["fingerprint"] = bp.fingerprint;
+  summary_json["shard_images"] = batch.names;
+  summary_json["seconds"] = summary.seconds;
+  datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(), summary_json);
+  return summary;
+}
+
+RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, json& summary_json) {
   // The summary, the table and the BOP file from the images' JSONs (a resumed run's too);
   // a failed image adds nothing half-way.
-  std::string csv = "scene_id,im_id,obj_id,score,R,t,time\n";
+  RunSummary summary;
+  csv = "scene_id,im_id,obj_id,score,R,t,time\n";
   json stage_totals = json::object();
   for (const json& image : batch.results) {
     if (!image.value("ok", false) || !image.contains("objects")) continue;
@@ -817,32 +833,25 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
   for (const json& f : batch.failures)
     summary.scene_errors.push_back(f["image"].get<std::string>() + ": " +
                                    f["error"].get<std::string>());
-  datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
-  summary.seconds = Ms(start) / 1e3;
   json mean_stage = json::object();
   const int ok_scenes = summary.scenes - summary.scenes_failed;
   for (auto& [stage, ms] : stage_totals.items())
     mean_stage[stage] = ms.get<double>() / std::max(1, ok_scenes);
   const json at_truth = summary.at_truth.ToJson();
-  datasets::WriteJsonFile(
-      (fs::path(p.out_dir) / "summary.json").string(),
-      {{"scenes", summary.scenes},
-       {"scenes_failed", summary.scenes_failed},
-       {"resumed", summary.resumed},
-       {"shard", bp.shard.ToString()},
-       {"fingerprint", bp.fingerprint},
-       {"internal_errors", summary.internal_errors},
-       {"scene_errors", summary.scene_errors},
-       {"objects", summary.objects},
-       {"grasped", summary.grasped},
-       {"ground_truth_objects", summary.at_truth.ground_truth_objects},
-       {"holds_at_truth", summary.at_truth.held},
-       {"accessible_at_truth", summary.at_truth.accessible},
-       {"robust", summary.at_truth.robust},
-       {"robust_share_of_ground_truth", at_truth["robust_share"]},
-       {"at_truth", at_truth},
-       {"mean_stage_ms_per_scene", mean_stage},
-       {"seconds", summary.seconds}});
+  summary_json = {{"scenes", summary.scenes},
+                  {"scenes_failed", summary.scenes_failed},
+                  {"resumed", summary.resumed},
+                  {"internal_errors", summary.internal_errors},
+                  {"scene_errors", summary.scene_errors},
+                  {"objects", summary.objects},
+                  {"grasped", summary.grasped},
+                  {"ground_truth_objects", summary.at_truth.ground_truth_objects},
+                  {"holds_at_truth", summary.at_truth.held},
+                  {"accessible_at_truth", summary.at_truth.accessible},
+                  {"robust", summary.at_truth.robust},
+                  {"robust_share_of_ground_truth", at_truth["robust_share"]},
+                  {"at_truth", at_truth},
+                  {"mean_stage_ms_per_scene", mean_stage}};
   return summary;
 }
 

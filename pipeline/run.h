@@ -93,6 +93,11 @@ struct RunSummary {
 /// @throws core::InputError for an unusable dataset, scene, models folder or calibration file.
 RunSummary RunPipeline(const RunParams& params, const BatchParams& batch = {});
 
+/// run's summary from its scenes' JSONs (batch.results and counts): the outcomes and tallies,
+/// the BOP19 CSV (`csv`) and summary.json's counts and tallies (`summary_json`; the caller adds
+/// command, shard, fingerprint, shard_images, seconds). Shared by run and merge.
+RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, nlohmann::json& summary_json);
+
 /// The summary table on screen: objects, model, pose error, SSM, epsilon, accessible nodes, time.
 std::string SummaryTable(const RunSummary& summary);
 

@@ -100,17 +100,23 @@ BatchSummary SegmentDataset(const SegmentParams& p, const BatchParams& batch_par
         return j;
       },
       bp);
-  datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(),
-                          {{"images", summary.images},
-                           {"failed", summary.failed},
-                           {"resumed", summary.resumed},
-                           {"shard", bp.shard.ToString()},
-                           {"fingerprint", bp.fingerprint},
-                           {"internal_errors", summary.internal_errors},
-                           {"failures", summary.failures},
-                           {"seconds", summary.seconds},
-                           {"labels", p.mode}});
+  json summary_json = SegmentSummaryJson(summary);
+  summary_json["command"] = "segment";
+  summary_json["shard"] = bp.shard.ToString();
+  summary_json["fingerprint"] = bp.fingerprint;
+  summary_json["shard_images"] = summary.names;
+  summary_json["seconds"] = summary.seconds;
+  summary_json["labels"] = p.mode;
+  datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(), summary_json);
   return summary;
+}
+
+json SegmentSummaryJson(const BatchSummary& batch) {
+  return {{"images", batch.images},
+          {"failed", batch.failed},
+          {"resumed", batch.resumed},
+          {"internal_errors", batch.internal_errors},
+          {"failures", batch.failures}};
 }
 
 SegmentationScore& SegmentationScore::operator+=(const SegmentationScore& o) {

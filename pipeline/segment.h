@@ -37,6 +37,9 @@ core::Image<int32_t> SegmentationLabels(const perception::Segmentation& segmenta
 /// Segments every image: out_dir/scenes/{scene:06d}_{im:06d}.json, out_dir/labels/ (same names,
 /// uint16 PNG), out_dir/summary.json; `batch` as for LocalizeDataset.
 BatchSummary SegmentDataset(const SegmentParams& params, const BatchParams& batch = {});
+/// segment's summary.json counts from a batch (the caller adds command, shard, fingerprint,
+/// shard_images, seconds, labels). Shared by segment and merge.
+nlohmann::json SegmentSummaryJson(const BatchSummary& batch);
 
 /// Segments against labelled truth, both label images (0 = no segment). A truth segment is
 /// matched when some predicted segment overlaps it with IoU >= 0.5; it is over-segmented when

@@ -29,6 +29,7 @@
 #include "pipeline/grasp_eval.h"
 #include "pipeline/grasp_json.h"
 #include "pipeline/localize.h"
+#include "pipeline/merge.h"
 #include "pipeline/paper_table.h"
 #include "pipeline/plan_job.h"
 #include "pipeline/run.h"
@@ -578,6 +579,16 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   add_run_options(demo);
 
+  std::vector<std::string> merge_dirs;
+  std::string merge_out;
+  auto* merge = app.add_subcommand(
+      "merge",
+      "The output folders of the shards of one localize, segment or run (--shard i/N, a Slurm "
+      "array) into one: scene JSONs, labels, figures, the BOP19 CSV and the summary");
+  merge->footer(kExitCodes);
+  merge->add_option("shards", merge_dirs, "The shards' --out folders")->required()->expected(-1);
+  merge->add_option("--out", merge_out, "Merged output folder")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -776,6 +787,17 @@ int main(int argc, char** argv) {
                   run_params.figures ? (" and " + run_params.out_dir + "/figures/").c_str() : "");
       // Success when every scene and every object got a grasp (the demo's too).
       return BatchExit(r.internal_errors, r.scenes_failed == 0 && r.grasped == r.objects);
+    }
+    if (merge->parsed()) {
+      const auto m = sg::pipeline::MergeShards(merge_dirs, merge_out);
+      std::printf("merged %zu %s shard(s): %d images (%d failed); wrote %s\n", merge_dirs.size(),
+                  m.command.c_str(), m.images, m.failed, merge_out.c_str());
+      for (const auto& s : m.missing_shards) std::printf("  missing shard %s\n", s.c_str());
+      if (!m.missing_images.empty())
+        std::printf("  %zu images of the given shards have no result (first: %s): resubmit their "
+                    "shards with --resume\n",
+                    m.missing_images.size(), m.missing_images.front().c_str());
+      return BatchExit(m.internal_errors, m.complete() && m.failed == 0);
     }
     if (evaluate->parsed()) {
       namespace fs = std::filesystem;

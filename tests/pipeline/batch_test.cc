@@ -305,6 +305,50 @@ TEST_F(BatchCli, TwoShardsTogetherAreTheWholeDataset) {
     }
   }
   EXPECT_EQ(names.size(), 4u);
+  // Merged, they are the whole run: scene JSONs, labels, the BOP file, the summary.
+  const auto m = testing::RunCli("merge " + dir_->File("shard0") + " " + dir_->File("shard1") +
+                                 " --out " + dir_->File("merged"));
+  ASSERT_EQ(m.code, 0) << m.out;
+  {
+    auto a = Outputs(dir_->File("whole")), b = Outputs(dir_->File("merged"));
+    json sb = json::parse(b.at("summary.json"));
+    EXPECT_EQ(sb["missing_shards"].size(), 0u);
+    EXPECT_EQ(sb["missing_images"].size(), 0u);
+    for (const char* k : {"merged_from", "missing_shards", "missing_images"}) sb.erase(k);
+    b["summary.json"] = sb.dump();
+    EXPECT_EQ(a.size(), b.size());
+    for (const auto& [file, text] : a) EXPECT_EQ(text, b[file]) << file;
+  }
+  // One shard only: merged, with the missing shard reported (exit 1).
+  const auto half = testing::RunCli("merge " + dir_->File("shard1") + " --out " + dir_->File("half"));
+  EXPECT_EQ(half.code, 1) << half.out;
+  EXPECT_NE(half.out.find("missing shard 0/2"), std::string::npos) << half.out;
+  // Refused (exit 3): a shard twice, shards of other parameters or of another dataset, a folder
+  // that is not a finished batch.
+  const auto twice = testing::RunCli("merge " + dir_->File("shard0") + " " + dir_->File("shard0") +
+                                     " --out " + dir_->File("m2"));
+  EXPECT_EQ(twice.code, 3) << twice.out;
+  EXPECT_NE(twice.out.find("overlap"), std::string::npos) << twice.out;
+  ASSERT_EQ(testing::RunCli(base + dir_->File("other_params") + " --shard 1/2 --max-tilt-deg 0").code,
+            0);
+  ASSERT_EQ(testing::RunCli("generate --out " + dir_->File("ds_other") + " --scenes 2 --seed 12").code, 0);
+  ASSERT_EQ(testing::RunCli("localize --time-budget-ms 0 --jobs 1 --dataset " +
+                            dir_->File("ds_other") + " --shard 1/2 --out " + dir_->File("other_ds"))
+                .code,
+            0);
+  for (const char* other : {"other_params", "other_ds"}) {
+    const auto r = testing::RunCli("merge " + dir_->File("shard0") + " " + dir_->File(other) +
+                                   " --out " + dir_->File(std::string("m_") + other));
+    EXPECT_EQ(r.code, 3) << other << ": " << r.out;
+    EXPECT_NE(r.out.find("different commands, parameters, versions or datasets"),
+              std::string::npos)
+        << r.out;
+  }
+  fs::remove(dir_->File("shard1/summary.json"));  // as a shard killed before its end leaves it
+  const auto unfinished = testing::RunCli("merge " + dir_->File("shard0") + " " +
+                                          dir_->File("shard1") + " --out " + dir_->File("m3"));
+  EXPECT_EQ(unfinished.code, 3) << unfinished.out;
+  EXPECT_NE(unfinished.out.find("has not finished"), std::string::npos) << unfinished.out;
   for (const char* bad : {"3/2", "0/0", "x"}) {
     const auto r = testing::RunCli(base + dir_->File("bad") + " --shard " + bad);
     EXPECT_EQ(r.code, 3) << bad << ": " << r.out;
