@@ -164,7 +164,7 @@ BatchSummary ForEachImage(const datasets::BopImageList& full_list, const std::st
   }
   std::mutex progress_mutex;
   int done = summary.resumed;
-  if (params.progress && done > 0) params.progress(done, total);
+  if (params.progress) params.progress(done, total);  // the images kept, before any work
   // Tests of the exit codes make one image fail as a bug would (an exception that is not an
   // input error): STABLEGRASP_TEST_INTERNAL_ERROR=scene_im, e.g. 000000_000001.
   const char* fault = std::getenv("STABLEGRASP_TEST_INTERNAL_ERROR");

@@ -49,7 +49,8 @@ struct BatchParams {
   Shard shard;
   /// Per image name, whether its other outputs (label image, ...) are there.
   std::function<bool(const std::string&)> outputs_complete;
-  /// (done, total) after each image, from one thread at a time; resumed images count as done.
+  /// (done, total) once before the work (done = the images kept by resume) and after each image,
+  /// from one thread at a time.
   std::function<void(int, int)> progress;
 };
 

@@ -156,7 +156,8 @@ class ProgressBar {
     const int decile = total > 0 ? 10 * done / total : 10;
     if (!tty_ && decile == last_decile_ && done != total) return;
     last_decile_ = decile;
-    // The rate over what was done here (images kept by --resume come at once: first call).
+    // The rate over the images processed here: the first call, before any work, gives those
+    // kept by --resume.
     if (first_done_ < 0) first_done_ = done, start_ = std::chrono::steady_clock::now();
     const double rate = secs > 0 ? (done - first_done_) / secs : 0.0;
     char eta[32] = "";

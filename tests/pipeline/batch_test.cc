@@ -109,7 +109,7 @@ TEST(ForEachImage, SameResultsInTheSameOrderWhateverTheThreads) {
   int calls = 0, last = 0;
   bool ascending = true;
   four.progress = [&](int done, int total) {
-    ascending = ascending && done == last + 1 && total == 21;
+    ascending = ascending && (calls == 0 ? done == 0 : done == last + 1) && total == 21;
     last = done, ++calls;
   };
   const pipeline::BatchSummary b = ForEachImage(list, d.File("b"), Slow, four);
@@ -117,7 +117,7 @@ TEST(ForEachImage, SameResultsInTheSameOrderWhateverTheThreads) {
   EXPECT_EQ(a.failures, b.failures);
   EXPECT_EQ(b.images, 21);
   EXPECT_EQ(b.failed, 2);  // the image that threw and the list's problem
-  EXPECT_EQ(calls, 21);
+  EXPECT_EQ(calls, 22);  // before the work, then after each image
   EXPECT_TRUE(ascending);
   for (const json& r : b.results) EXPECT_EQ(r["fingerprint"], "f");
   for (const auto& f : fs::directory_iterator(d.File("b/scenes")))
