@@ -110,7 +110,7 @@ std::string DatasetId(const std::string& dir, const std::string& split, bool one
   }
   char hex[17];
   std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(h));
-  return hex;
+  return (one_scene ? "scene-" : "") + std::string(hex);
 }
 
 BatchSummary ForEachImage(const datasets::BopImageList& full_list, const std::string& out_dir,

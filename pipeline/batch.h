@@ -32,7 +32,8 @@ datasets::BopImageList TakeShard(const datasets::BopImageList& list, const Shard
 
 /// What identifies a dataset's images wherever it lies: a hash of its split's scene folder names
 /// and their scene_camera.json files (or of one scene folder's, with `one_scene`). Shards and
-/// resumed runs of one dataset agree on it; two generated datasets differ (their cameras do).
+/// resumed runs of one dataset agree on it; two generated datasets differ (their cameras do). A
+/// scene folder's starts with "scene-".
 std::string DatasetId(const std::string& dir, const std::string& split, bool one_scene = false);
 
 struct BatchParams {

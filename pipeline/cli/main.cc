@@ -25,6 +25,7 @@
 #include "pipeline/calibration_eval.h"
 #include "pipeline/calibration_io.h"
 #include "pipeline/figures.h"
+#include "pipeline/gates.h"
 #include "pipeline/generate.h"
 #include "pipeline/grasp_eval.h"
 #include "pipeline/grasp_json.h"
@@ -470,6 +471,13 @@ int main(int argc, char** argv) {
   evaluate->add_option("--results", eval_results, "Output folder of localize, run or segment")
       ->required();
   evaluate->add_option("--split", eval_split, "Dataset split")->capture_default_str();
+  std::string eval_baseline, eval_thresholds;
+  evaluate->add_option("--baseline", eval_baseline,
+                       "An earlier evaluation.json: exit 1 when a metric falls behind it by more "
+                       "than its tolerance");
+  evaluate->add_option("--thresholds", eval_thresholds,
+                       "JSON {\"metric\": {\"min\": x, \"max\": y, \"tolerance\": t}}: exit 1 when a "
+                       "limit is crossed (tests/regression/thresholds.json is an example)");
 
   sg::pipeline::SegmentParams seg;
   auto* segment = app.add_subcommand(
@@ -802,7 +810,36 @@ int main(int argc, char** argv) {
     }
     if (evaluate->parsed()) {
       namespace fs = std::filesystem;
-      bool any = false;
+      // Results of another dataset are refused before anything is scored.
+      const fs::path results_summary = fs::path(eval_results) / "summary.json";
+      if (fs::exists(results_summary)) {
+        const nlohmann::json s = sg::datasets::ReadJsonFile(results_summary.string());
+        const std::string fp = s.value("fingerprint", std::string());
+        const size_t at = fp.rfind(" dataset ");
+        if (at != std::string::npos && fp.compare(at + 9, 6, "scene-") != 0) {
+          const std::string id = sg::pipeline::DatasetId(eval_dataset, eval_split);
+          if (fp.substr(at + 9) != id)
+            throw sg::core::InputError("'" + eval_results + "' holds results of another dataset "
+                                       "than '" + eval_dataset + "' (dataset id " +
+                                       fp.substr(at + 9) + ", not " + id + ")");
+        }
+      }
+      // The gates' inputs first: a bad thresholds or baseline file fails before the work.
+      nlohmann::json thresholds;
+      std::optional<sg::pipeline::Metrics> baseline;
+      try {
+        if (!eval_thresholds.empty()) thresholds = sg::datasets::ReadJsonFile(eval_thresholds);
+        sg::pipeline::CheckGates({}, thresholds, std::nullopt);  // names and rules valid
+      } catch (const sg::core::InputError& e) {
+        throw sg::core::InputError(std::string("--thresholds: ") + e.what());
+      }
+      try {
+        if (!eval_baseline.empty())
+          baseline = sg::pipeline::MetricsFromEvaluation(sg::datasets::ReadJsonFile(eval_baseline));
+      } catch (const sg::core::InputError& e) {
+        throw sg::core::InputError(std::string("--baseline: ") + e.what());
+      }
+      bool any = false, segmentation = false;
       if (fs::is_directory(fs::path(eval_dataset) / "models")) {
         std::cout << sg::pipeline::EvaluatePoses(eval_dataset, eval_results, eval_split).table;
         // The grasps of a `run` folder, where its fingertips land on the true scene.
@@ -811,13 +848,31 @@ int main(int argc, char** argv) {
       }
       if (fs::is_directory(fs::path(eval_results) / "labels")) {
         const auto s = sg::pipeline::EvaluateSegmentation(eval_dataset, eval_results, eval_split);
-        if (s.images > 0 || s.missing > 0) std::cout << s.table, any = true;
+        if (s.images > 0 || s.missing > 0) std::cout << s.table, any = segmentation = true;
       }
       if (!any)
         throw sg::core::InputError("nothing to evaluate: '" + eval_dataset +
                                    "' has no models/ for poses and '" + eval_results +
                                    "' no labels/ to score against labelled segments");
-      return kExitOk;
+      // Flat metrics (latency percentiles, SSM and epsilon distributions among them) and the
+      // gates, into evaluation.json.
+      const sg::pipeline::Metrics metrics = sg::pipeline::CollectMetrics(eval_results, segmentation);
+      const sg::pipeline::GateReport gates = sg::pipeline::CheckGates(metrics, thresholds, baseline);
+      const fs::path file = fs::path(eval_results) / "evaluation.json";
+      nlohmann::json ev = fs::exists(file) ? sg::datasets::ReadJsonFile(file.string())
+                                           : nlohmann::json::object();
+      ev["metrics"] = metrics;
+      ev["gates"] = gates.ToJson();
+      sg::datasets::WriteJsonFile(file.string(), ev);
+      auto metric = [&](const char* name) {
+        const auto it = metrics.find(name);
+        return it == metrics.end() ? std::string("-") : std::to_string(it->second).substr(0, 7);
+      };
+      std::printf("latency per image (ms): total p50 %s, p90 %s, p99 %s; %zu metrics in %s\n",
+                  metric("latency.total.p50").c_str(), metric("latency.total.p90").c_str(),
+                  metric("latency.total.p99").c_str(), metrics.size(), file.string().c_str());
+      if (!gates.gates.empty()) std::cout << gates.Table();
+      return gates.passed() ? kExitOk : kExitNoGrasp;
     }
     if (product->parsed()) {
       sg::datasets::SaveMesh(export_out, sg::datasets::MakeBuiltinProduct(export_name),
