@@ -12,7 +12,7 @@ packages=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-calib3d-dev
   libembree-dev libapriltag-dev libpcl-dev
   libgtest-dev libbenchmark-dev
-  slurmctld slurmd slurm-client munge
+  slurmctld slurmd slurm-client munge chromium
 )
 missing=()
 for p in "${packages[@]}"; do

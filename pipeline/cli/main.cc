@@ -33,6 +33,7 @@
 #include "pipeline/merge.h"
 #include "pipeline/paper_table.h"
 #include "pipeline/plan_job.h"
+#include "pipeline/report.h"
 #include "pipeline/run.h"
 #include "pipeline/segment.h"
 
@@ -598,6 +599,21 @@ int main(int argc, char** argv) {
   merge->add_option("shards", merge_dirs, "The shards' --out folders")->required()->expected(-1);
   merge->add_option("--out", merge_out, "Merged output folder")->required();
 
+  sg::pipeline::ReportParams report_params;
+  auto* report_cmd = app.add_subcommand(
+      "report",
+      "One self-contained HTML page of a localize or run output: tables, latency and quality "
+      "histograms, pose-error CDFs, worst cases first with their figures, a baseline's "
+      "differences");
+  report_cmd->footer(kExitCodes);
+  report_cmd->add_option("--results", report_params.results_dir, "Output folder of localize or run")
+      ->required();
+  report_cmd->add_option("--baseline", report_params.baseline_dir, "An earlier output folder to compare with");
+  report_cmd->add_option("--out", report_params.out, "The HTML file")->required();
+  report_cmd->add_option("--max-figures", report_params.max_figures, "Figures embedded at most")
+      ->check(CLI::Range(0, 10000))
+      ->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -796,6 +812,12 @@ int main(int argc, char** argv) {
                   run_params.figures ? (" and " + run_params.out_dir + "/figures/").c_str() : "");
       // Success when every scene and every object got a grasp (the demo's too).
       return BatchExit(r.internal_errors, r.scenes_failed == 0 && r.grasped == r.objects);
+    }
+    if (report_cmd->parsed()) {
+      const auto r = sg::pipeline::WriteReport(report_params);
+      std::printf("wrote %s: %d images, %d objects, %d figures, %.1f kB\n",
+                  report_params.out.c_str(), r.images, r.objects, r.figures, r.bytes / 1024.0);
+      return kExitOk;
     }
     if (merge->parsed()) {
       const auto m = sg::pipeline::MergeShards(merge_dirs, merge_out);
