@@ -10,6 +10,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "datasets/limits.h"
 #include "datasets/json_io.h"
 #include "datasets/mass_properties.h"
 #include "datasets/mesh_io.h"
@@ -169,7 +170,10 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
   const json cell =
       fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
   try {
-    if (!gts.is_object() || !gts.contains(key)) return out;
+    if (!gts.is_object())
+      throw core::InputError("malformed ground truth in '" + (root / "scene_gt.json").string() +
+                             "': not a JSON object of images");
+    if (!gts.contains(key)) return out;
     size_t i = 0;
     for (const auto& g : gts.at(key)) {
       GroundTruth truth;
@@ -341,6 +345,7 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
                            "': " + e.what());
   }
   const std::string name = Id6(im_id) + ".png";
+  CheckImageSize((root / "depth" / name).string());  // before decoding: a header may lie
   const cv::Mat depth = cv::imread((root / "depth" / name).string(), cv::IMREAD_ANYDEPTH);
   if (depth.empty() || depth.type() != CV_16UC1)
     throw core::InputError("missing or unreadable 16-bit depth image '" +
@@ -357,6 +362,7 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
                                    "rgb/" + Id6(im_id) + ".jpg"}) {
     const fs::path p = root / image;  // public BOP datasets use png, jpg (rgb) or tif (ITODD gray)
     if (!fs::exists(p)) continue;
+    CheckImageSize(p.string());
     const cv::Mat g = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
     if (g.empty()) throw core::InputError("unreadable image '" + p.string() + "'");
     view.gray = core::GrayImage(g.cols, g.rows);

@@ -9,12 +9,14 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <unordered_map>
 #include <vector>
 
 #include "core/error.h"
+#include "datasets/limits.h"
 
 namespace stablegrasp::datasets {
 namespace {
@@ -61,7 +63,27 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError("mesh file '" + path + "' does not exist");
   if (fs::is_directory(path, ec)) throw InputError("mesh path '" + path + "' is a directory");
-  if (fs::file_size(path, ec) == 0) throw InputError("mesh file '" + path + "' is empty");
+  const auto bytes = fs::file_size(path, ec);
+  if (bytes == 0) throw InputError("mesh file '" + path + "' is empty");
+  const ReadLimits limits = GetReadLimits();
+  if (static_cast<int64_t>(bytes) > limits.max_mesh_bytes)
+    throw InputError("mesh file '" + path + "' is " + std::to_string(bytes >> 20) +
+                     " MiB, more than the limit of " + std::to_string(limits.max_mesh_bytes >> 20) +
+                     " MiB");
+  // A binary STL says how many triangles it holds at byte 80: refused before Assimp reads it.
+  {
+    std::ifstream f(path, std::ios::binary);
+    char head[84];
+    if (f.read(head, 84) && std::strncmp(head, "solid", 5) != 0) {
+      uint32_t count = 0;
+      std::memcpy(&count, head + 80, 4);
+      if (static_cast<int64_t>(count) > limits.max_triangles &&
+          static_cast<int64_t>(bytes) >= 84 + 50LL * count)
+        throw InputError("mesh file '" + path + "' has " + std::to_string(count) +
+                         " triangles, more than the limit of " +
+                         std::to_string(limits.max_triangles) + " (--max-triangles)");
+    }
+  }
 
   Assimp::Importer importer;
   // Keep only triangles; points and lines are removed from the scene.
@@ -76,6 +98,12 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
   if ((scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0 || scene->mNumMeshes == 0) {
     throw InputError("mesh file '" + path + "' holds no triangles");
   }
+  int64_t triangles = 0;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) triangles += scene->mMeshes[m]->mNumFaces;
+  if (triangles > limits.max_triangles)
+    throw InputError("mesh file '" + path + "' has " + std::to_string(triangles) +
+                     " triangles, more than the limit of " + std::to_string(limits.max_triangles) +
+                     " (--max-triangles)");
 
   const double scale = MetresPerUnit(unit);
   std::unordered_map<FloatKey, int, FloatKeyHash> index_of;
@@ -120,7 +148,12 @@ void SaveMesh(const std::string& path, const core::TriangleMesh& mesh, LengthUni
   const double s = 1.0 / MetresPerUnit(unit);
   const auto nv = mesh.vertices.cols();
   const auto nf = mesh.faces.cols();
-  std::ofstream out(path, std::ios::binary);
+  if (ext != ".stl" && ext != ".ply" && ext != ".obj" && ext != ".off")
+    throw InputError("unknown mesh extension '" + ext + "' for '" + path +
+                     "': use .stl, .ply, .obj or .off");
+  // Written beside and renamed: a killed export leaves no half mesh under the real name.
+  const std::string partial = path + ".partial";
+  std::ofstream out(partial, std::ios::binary);
   if (!out) throw InputError("cannot write mesh file '" + path + "'");
   out.precision(9);
   if (ext == ".stl") {
@@ -172,7 +205,11 @@ void SaveMesh(const std::string& path, const core::TriangleMesh& mesh, LengthUni
     throw InputError("unknown mesh extension '" + ext + "' for '" + path +
                      "': use .stl, .ply, .obj or .off");
   }
-  if (!out) throw InputError("failed while writing mesh file '" + path + "'");
+  out.close();
+  if (!out || std::rename(partial.c_str(), path.c_str()) != 0) {
+    std::remove(partial.c_str());
+    throw InputError("failed while writing mesh file '" + path + "'");
+  }
 }
 
 }  // namespace stablegrasp::datasets

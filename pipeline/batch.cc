@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "datasets/json_io.h"
+#include "datasets/limits.h"
 
 namespace stablegrasp::pipeline {
 
@@ -255,6 +256,7 @@ void WriteLabelPng(const std::string& path, const core::Image<int32_t>& labels) 
 }
 
 core::Image<int32_t> ReadLabelPng(const std::string& path) {
+  datasets::CheckImageSize(path);
   const cv::Mat m = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
   core::ThrowInputErrorUnless(!m.empty() && (m.type() == CV_16UC1 || m.type() == CV_8UC1),
                               "missing or unreadable label image '" + path + "'");

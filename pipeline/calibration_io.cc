@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "datasets/json_io.h"
+#include "datasets/limits.h"
 
 namespace stablegrasp::pipeline {
 namespace {
@@ -144,6 +145,7 @@ perception::CellCalibration ReadCalibration(const std::string& path) {
 
 core::GrayImage ReadGrayImage(const std::string& path) {
   if (!std::filesystem::exists(path)) throw InputError("image '" + path + "' does not exist");
+  datasets::CheckImageSize(path);
   cv::Mat m;
   try {
     m = cv::imread(path, cv::IMREAD_GRAYSCALE);
@@ -228,8 +230,6 @@ void WritePdf(const std::string& path, const core::GrayImage& image, double dpi)
       << pixels.size() << " >>\nstream\n"
       << pixels << "\nendstream";
   objects.push_back(img.str());
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw InputError("cannot write '" + path + "'");
   std::vector<size_t> offsets;
   std::string out = "%PDF-1.4\n";
   for (size_t i = 0; i < objects.size(); ++i) {
@@ -245,8 +245,7 @@ void WritePdf(const std::string& path, const core::GrayImage& image, double dpi)
   }
   out += "trailer\n<< /Size " + std::to_string(objects.size() + 1) +
          " /Root 1 0 R >>\nstartxref\n" + std::to_string(xref) + "\n%%EOF\n";
-  f << out;
-  if (!f) throw InputError("failed while writing '" + path + "'");
+  datasets::WriteTextFile(path, out);  // written beside and renamed
 }
 
 }  // namespace stablegrasp::pipeline

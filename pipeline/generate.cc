@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "datasets/bop.h"
+#include "datasets/json_io.h"
 #include "datasets/mass_properties.h"
 #include "datasets/mesh_topology.h"
 #include "datasets/products.h"
@@ -75,7 +76,7 @@ GenerateResult GenerateDataset(const GenerateParams& p,
     nlohmann::json camera = {{"cx", k.cx},        {"cy", k.cy},       {"fx", k.fx},
                              {"fy", k.fy},        {"width", k.width}, {"height", k.height},
                              {"depth_scale", 0.1}};
-    std::ofstream(tmp / "camera.json") << camera.dump(2) << "\n";
+    datasets::WriteJsonFile((tmp / "camera.json").string(), camera);  // checked: a full disk throws
     nlohmann::json info = {{"generator", "stablegrasp generate"},
                            {"seed", p.seed},
                            {"scenes", p.scenes},
@@ -85,7 +86,7 @@ GenerateResult GenerateDataset(const GenerateParams& p,
                            {"noise", p.noise.enabled ? "kinect" : "none"},
                            {"camera", p.scene.camera},
                            {"split", p.split}};
-    std::ofstream(tmp / "dataset_info.json") << info.dump(2) << "\n";
+    datasets::WriteJsonFile((tmp / "dataset_info.json").string(), info);
     for (int s = 0; s < p.scenes; ++s) {
       core::Rng rng(SceneSeed(p.seed, static_cast<uint64_t>(s)));
       const datasets::Scene scene = datasets::ComposeScene(models, p.scene, rng);

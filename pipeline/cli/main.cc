@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "datasets/json_io.h"
+#include "datasets/limits.h"
 #include "datasets/products.h"
 #include "perception/intrinsics_calibration.h"
 #include "pipeline/calibration_eval.h"
@@ -181,16 +182,17 @@ class ProgressBar {
 };
 
 /// What made a dataset command's outputs, for --resume and merge: the version and the command
-/// line without the options that do not change the results (--out, --jobs, --resume, --shard)
-/// and without the dataset's path (DatasetId stands for it, wherever the dataset lies).
+/// line without the options that do not change the results (--out, --jobs, --resume, --shard,
+/// the model cache's) and without the dataset's path (DatasetId stands for it, wherever the
+/// dataset lies).
 std::string Fingerprint(int argc, char** argv) {
-  static const std::set<std::string> with_value = {"--out", "--jobs", "--shard", "--dataset",
-                                                    "--scene"};
+  static const std::set<std::string> with_value = {"--out",     "--jobs",  "--shard",
+                                                    "--dataset", "--scene", "--cache-dir"};
   std::string out = std::string("stablegrasp ") + STABLEGRASP_VERSION;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const std::string name = a.substr(0, a.find('='));
-    if (name == "--resume") continue;
+    if (name == "--resume" || name == "--no-cache") continue;
     if (with_value.count(name) != 0) {
       if (a.find('=') == std::string::npos) ++i;  // its value is the next word
       continue;
@@ -208,6 +210,19 @@ int main(int argc, char** argv) {
   app.footer(kExitCodes);
   app.set_version_flag("--version", std::string("stablegrasp ") + STABLEGRASP_VERSION);
   app.require_subcommand(1);
+  // Bounds on what the readers accept (datasets/limits.h), for every command; given before or
+  // after the command's name.
+  sg::datasets::ReadLimits limits;
+  app.fallthrough();
+  app.add_option("--max-triangles", limits.max_triangles,
+                 "Largest mesh accepted, in triangles (a larger one is an input error)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--max-image-pixels", limits.max_image_pixels,
+                 "Largest depth or grey image accepted, width x height (read from the PNG header "
+                 "before decoding)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
 
   PlanOptions o;
   auto* plan = app.add_subcommand("plan", "Plan a 3-5 finger grasp on a CAD mesh (paper's GA)");
@@ -642,6 +657,7 @@ int main(int argc, char** argv) {
       batch.fingerprint = Fingerprint(argc, argv) + " dataset " +
                           sg::pipeline::DatasetId(dataset, split, !run_params.scene_dir.empty());
     }
+    sg::datasets::SetReadLimits(limits);
     if (plan->parsed()) return RunPlan(o);
     if (table->parsed()) {
       const auto rows = sg::pipeline::MakePaperTable(table_seed, 1e-3 * table_spacing);
@@ -790,7 +806,8 @@ int main(int argc, char** argv) {
         fs::remove_all(root / "dataset");
         fs::remove_all(root / "results");
         fs::create_directories(root);
-        std::ofstream(marker) << "written by stablegrasp demo; removed and rewritten by the next\n";
+        sg::datasets::WriteTextFile(marker.string(),
+                                    "written by stablegrasp demo; removed and rewritten by the next\n");
         sg::pipeline::GenerateParams g;
         g.out_dir = (root / "dataset").string();
         g.scenes = demo_scenes;

@@ -212,6 +212,42 @@ double BestSegmentIoU(const core::Image<int32_t>& truth, const Segmentation& seg
 // a 10 mm wide part standing between two tall boxes (the default 12 mm crease arm reaches across
 // it onto their tops, so all of it lies behind the chord). The defaults lose both; the thresholds
 // fitted to the parts' sizes (ForParts) keep each as a segment of its own.
+// Bounded resources (issue #15 item 4): 230,400 isolated one-pixel spikes on the belt (every
+// other pixel in x and y of a 1280 x 720 scan, 20 mm up), 57,600 blocks of 2 x 2 pixels and
+// 57,600 of 3 x 3, 30 mm up, each leave the belt found and no cluster for registration (none is
+// product-sized), in well under a second each.
+TEST(Segmentation, HundredsOfThousandsOfTinyBumpsLeaveNoCluster) {
+  const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("1280x720");
+  core::Pose X_CK = core::Pose::Identity();
+  X_CK.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  X_CK.translation() = Eigen::Vector3d(0, 0, 0.8);
+  core::DepthImage depth(k.width, k.height, 0.8f);
+  int spikes = 0;
+  for (int y = 0; y < k.height; y += 2)
+    for (int x = 0; x < k.width; x += 2) depth.at(x, y) = 0.78f, ++spikes;
+  ASSERT_EQ(spikes, 230400);
+  const Segmentation seg = SegmentScene(depth, k, X_CK);
+  EXPECT_TRUE(seg.belt_found) << seg.reason;
+  EXPECT_TRUE(seg.clusters.empty()) << seg.clusters.size();
+  core::DepthImage blocks(k.width, k.height, 0.8f);
+  for (int y = 0; y + 1 < k.height; y += 4)
+    for (int x = 0; x + 1 < k.width; x += 4)
+      for (int d = 0; d < 4; ++d) blocks.at(x + d % 2, y + d / 2) = 0.77f;
+  const Segmentation b = SegmentScene(blocks, k, X_CK);
+  EXPECT_TRUE(b.belt_found) << b.reason;
+  EXPECT_TRUE(b.clusters.empty()) << b.clusters.size();
+  // 3 x 3 blocks 4 pixels apart.
+  core::DepthImage nine(k.width, k.height, 0.8f);
+  for (int y = 0; y + 2 < k.height; y += 4)
+    for (int x = 0; x + 2 < k.width; x += 4)
+      for (int d = 0; d < 9; ++d) nine.at(x + d % 3, y + d / 3) = 0.77f;
+  const Segmentation n = SegmentScene(nine, k, X_CK);
+  EXPECT_TRUE(n.belt_found) << n.reason;
+  EXPECT_TRUE(n.clusters.empty()) << n.clusters.size();
+  std::printf("dropped: one-pixel %d, 2x2 %d, 3x3 %d\n", seg.small_clusters_dropped,
+              b.small_clusters_dropped, n.small_clusters_dropped);
+}
+
 TEST(Segmentation, ThresholdsFittedToSmallPartsKeepThem) {
   BoxScene s;
   const Eigen::Vector3d eye(0.0, -0.12, 0.5);
