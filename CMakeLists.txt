@@ -31,6 +31,18 @@ if(STABLEGRASP_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer targets for the readers of outside input (tests/fuzz, scripts/fuzz.sh): clang only;
+# everything is compiled with coverage (fuzzer-no-link) and ASan + UBSan.
+option(STABLEGRASP_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(STABLEGRASP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "STABLEGRASP_FUZZ needs clang: -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(assimp REQUIRED)
 find_package(Qhull REQUIRED)
@@ -83,6 +95,10 @@ add_subdirectory(pipeline)
 if(STABLEGRASP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(STABLEGRASP_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 # Local experiments (git-ignored): scratch/CMakeLists.txt may add programs against the libraries.
 if(EXISTS ${PROJECT_SOURCE_DIR}/scratch/CMakeLists.txt)

@@ -10,8 +10,8 @@
 #include <set>
 
 #include "core/error.h"
-#include "datasets/limits.h"
 #include "datasets/json_io.h"
+#include "datasets/limits.h"
 #include "datasets/mass_properties.h"
 #include "datasets/mesh_io.h"
 
@@ -92,8 +92,12 @@ void WriteBopModels(const std::string& dir, const std::vector<PreparedModel>& mo
 void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame& frame,
                    double depth_scale) {
   const fs::path root(dir);
-  fs::create_directories(root);
   const core::CameraIntrinsics& k = scene.camera;
+  core::ThrowInputErrorUnless(frame.depth.width == k.width && frame.depth.height == k.height &&
+                                  frame.gray.width == k.width && frame.gray.height == k.height &&
+                                  frame.labels.width == k.width && frame.labels.height == k.height,
+                              "WriteBopScene: the frame's images are not the camera's size");
+  fs::create_directories(root);
   const core::Pose X_KC = scene.X_CK.inverse();
   json cam = {{"cam_K", R9(k.K())},
               {"depth_scale", depth_scale},
@@ -425,29 +429,37 @@ std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
       continue;
     }
     const std::string key = std::to_string(id);
-    if (info.contains(key)) {
-      const json& i = info[key];
-      m.name = i.value("name", m.name);
-      if (i.contains("symmetries_continuous"))
-        for (const auto& c : i["symmetries_continuous"]) {
-          const auto axis = c.at("axis").get<std::vector<double>>();
-          const auto offset = c.value("offset", std::vector<double>{0, 0, 0});
-          const bool about_z = axis.size() == 3 && std::abs(axis[2]) > 0.999 &&
-                               offset.size() == 3 && std::abs(offset[0]) < 1e-6 &&
-                               std::abs(offset[1]) < 1e-6;
-          if (about_z) m.symmetry.continuous_z = true;
-          else if (warnings != nullptr)
-            warnings->push_back(n + ": its continuous symmetry is not about the z axis through "
-                                    "the origin; pose errors will ignore it");
-        }
-      if (i.contains("symmetries_discrete"))
-        for (const auto& d : i["symmetries_discrete"]) {
-          Eigen::Matrix4d T;
-          for (int r = 0; r < 4; ++r)
-            for (int c = 0; c < 4; ++c)
-              T(r, c) = d.at(4 * r + c).get<double>() * (c == 3 && r < 3 ? 1e-3 : 1.0);
-          m.symmetry.discrete.push_back(T);
-        }
+    if (info.is_object() && info.contains(key)) {
+      try {
+        const json& i = info[key];
+        m.name = i.value("name", m.name);
+        if (i.contains("symmetries_continuous"))
+          for (const auto& c : i["symmetries_continuous"]) {
+            const auto axis = c.at("axis").get<std::vector<double>>();
+            const auto offset = c.value("offset", std::vector<double>{0, 0, 0});
+            const bool about_z = axis.size() == 3 && std::abs(axis[2]) > 0.999 &&
+                                 offset.size() == 3 && std::abs(offset[0]) < 1e-6 &&
+                                 std::abs(offset[1]) < 1e-6;
+            if (about_z)
+              m.symmetry.continuous_z = true;
+            else if (warnings != nullptr)
+              warnings->push_back(n +
+                                  ": its continuous symmetry is not about the z axis through "
+                                  "the origin; pose errors will ignore it");
+          }
+        if (i.contains("symmetries_discrete"))
+          for (const auto& d : i["symmetries_discrete"]) {
+            Eigen::Matrix4d T;
+            for (int r = 0; r < 4; ++r)
+              for (int c = 0; c < 4; ++c)
+                T(r, c) = d.at(4 * r + c).get<double>() * (c == 3 && r < 3 ? 1e-3 : 1.0);
+            m.symmetry.discrete.push_back(T);
+          }
+      } catch (const json::exception& e) {  // found by tests/fuzz/fuzz_bop_json
+        throw core::InputError("malformed entry \"" + key + "\" in '" +
+                               (fs::path(models_dir) / "models_info.json").string() +
+                               "': " + e.what());
+      }
     }
     out[id] = std::move(m);
   }

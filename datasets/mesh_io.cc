@@ -8,8 +8,8 @@
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <unordered_map>
@@ -70,6 +70,16 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     throw InputError("mesh file '" + path + "' is " + std::to_string(bytes >> 20) +
                      " MiB, more than the limit of " + std::to_string(limits.max_mesh_bytes >> 20) +
                      " MiB");
+  // A PLY header must end (end_header) within its first 64 kB: Assimp 5.2's PLY reader loops
+  // forever on a header without one (found by tests/fuzz/fuzz_mesh).
+  {
+    std::ifstream f(path, std::ios::binary);
+    std::string head(65536, '\0');
+    f.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<size_t>(f.gcount()));
+    if (head.rfind("ply", 0) == 0 && head.find("\nend_header") == std::string::npos)
+      throw InputError("PLY file '" + path + "' has no end_header line in its first 64 kB");
+  }
   // A binary STL says how many triangles it holds at byte 80: refused before Assimp reads it.
   {
     std::ifstream f(path, std::ios::binary);
@@ -85,36 +95,49 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     }
   }
 
+  // Only Assimp's import and its validation: its post-processing steps assert (abort) on some
+  // malformed files (Triangulate on a PLY, found by tests/fuzz/fuzz_mesh), so the node
+  // transforms and the triangulation of polygons (a fan) are ours, with every index checked.
   Assimp::Importer importer;
-  // Keep only triangles; points and lines are removed from the scene.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
-                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene =
-      importer.ReadFile(path, aiProcess_Triangulate | aiProcess_PreTransformVertices |
-                                  aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
   if (scene == nullptr) {
     throw InputError("cannot read mesh '" + path + "': " + importer.GetErrorString());
   }
   if ((scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0 || scene->mNumMeshes == 0) {
     throw InputError("mesh file '" + path + "' holds no triangles");
   }
-  int64_t triangles = 0;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) triangles += scene->mMeshes[m]->mNumFaces;
-  if (triangles > limits.max_triangles)
-    throw InputError("mesh file '" + path + "' has " + std::to_string(triangles) +
-                     " triangles, more than the limit of " + std::to_string(limits.max_triangles) +
-                     " (--max-triangles)");
+  // Every mesh a node places, with the node's transform (PreTransformVertices' meaning); a file
+  // without nodes places each mesh once, untransformed.
+  std::vector<std::pair<unsigned, aiMatrix4x4>> placed;
+  if (scene->mRootNode == nullptr) {
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) placed.emplace_back(m, aiMatrix4x4());
+  } else {
+    std::vector<std::pair<const aiNode*, aiMatrix4x4>> stack{
+        {scene->mRootNode, scene->mRootNode->mTransformation}};
+    size_t visited = 0;
+    while (!stack.empty()) {
+      const auto [node, T] = stack.back();
+      stack.pop_back();
+      if (++visited > 1'000'000) throw InputError("mesh file '" + path + "' has too many nodes");
+      for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+        if (node->mMeshes[i] >= scene->mNumMeshes)
+          throw InputError("mesh file '" + path + "' has a node naming a mesh it does not hold");
+        placed.emplace_back(node->mMeshes[i], T);
+      }
+      for (unsigned c = 0; c < node->mNumChildren; ++c)
+        stack.emplace_back(node->mChildren[c], T * node->mChildren[c]->mTransformation);
+    }
+  }
 
   const double scale = MetresPerUnit(unit);
   std::unordered_map<FloatKey, int, FloatKeyHash> index_of;
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3i> faces;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+  for (const auto& [m, T] : placed) {
     const aiMesh* mesh = scene->mMeshes[m];
-    if ((mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) continue;
     std::vector<int> remap(mesh->mNumVertices);
     for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
-      const aiVector3D& p = mesh->mVertices[v];
+      const aiVector3D p = T * mesh->mVertices[v];
       if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
         throw InputError("mesh file '" + path + "' has a non-finite coordinate at vertex " +
                          std::to_string(v) + " of sub-mesh " + std::to_string(m));
@@ -125,11 +148,22 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     }
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
-      if (face.mNumIndices != 3) continue;
-      const Eigen::Vector3i tri(remap[face.mIndices[0]], remap[face.mIndices[1]],
-                                remap[face.mIndices[2]]);
-      if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;  // degenerate
-      faces.push_back(tri);
+      if (face.mNumIndices < 3) continue;  // points and lines
+      for (unsigned k = 0; k < face.mNumIndices; ++k)
+        if (face.mIndices[k] >= mesh->mNumVertices)
+          throw InputError("mesh file '" + path + "' has a face naming vertex " +
+                           std::to_string(face.mIndices[k]) + " of " +
+                           std::to_string(mesh->mNumVertices));
+      for (unsigned k = 1; k + 1 < face.mNumIndices; ++k) {  // a fan over the polygon
+        const Eigen::Vector3i tri(remap[face.mIndices[0]], remap[face.mIndices[k]],
+                                  remap[face.mIndices[k + 1]]);
+        if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;  // degenerate
+        faces.push_back(tri);
+        if (static_cast<int64_t>(faces.size()) > limits.max_triangles)
+          throw InputError("mesh file '" + path + "' has more than " +
+                           std::to_string(limits.max_triangles) +
+                           " triangles, the limit (--max-triangles)");
+      }
     }
   }
   if (faces.empty()) throw InputError("mesh file '" + path + "' holds no triangles");

@@ -13,6 +13,7 @@ packages=(
   libembree-dev libapriltag-dev libpcl-dev
   libgtest-dev libbenchmark-dev
   slurmctld slurmd slurm-client munge chromium
+  clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do

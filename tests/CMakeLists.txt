@@ -24,7 +24,8 @@ endfunction()
 # These two need no PCL: the sanitizer run in CI builds only them (scripts/sanitize.sh).
 stablegrasp_test(core_test core/polygon2d_test.cc core/camera_test.cc LIBS stablegrasp::core)
 stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties_test.cc datasets/surface_nodes_test.cc
-                 datasets/scene_test.cc datasets/bop_test.cc datasets/limits_test.cc LIBS stablegrasp::datasets)
+                 datasets/scene_test.cc datasets/bop_test.cc datasets/limits_test.cc datasets/fuzz_regressions_test.cc
+                 LIBS stablegrasp::datasets)
 target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils)
 stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc)
 stablegrasp_test(registration_test registration/prior_registration_test.cc)

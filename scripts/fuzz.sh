@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# libFuzzer targets for the readers of outside input (README "Fuzzing", tests/fuzz/):
+#   scripts/fuzz.sh                  build them (clang, ASan + UBSan) in build-fuzz and run each
+#                                    for 20 s (ctest -L fuzz); what .ci/run runs
+#   scripts/fuzz.sh long SECONDS     each target for SECONDS, printing executions and coverage
+#   scripts/fuzz.sh run TARGET SECONDS BINARY   one target (what the ctest runs)
+# A crash, leak or timeout fails with the input saved under build-fuzz/artifacts/; make it a
+# regression test, then fix it. Build tree: $FUZZ_BUILD_DIR or build-fuzz.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${FUZZ_BUILD_DIR:-$here/build-fuzz}
+mode=${1:-quick}
+targets=(fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene)
+
+if [[ $mode == run ]]; then
+  target=$2 seconds=$3 bin=$4
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+  cp -r "$here/tests/fuzz/corpus/$target" "$work/corpus"
+  mkdir -p "$build/artifacts"
+  # What the fuzzers found before (tests/fuzz/regressions/TARGET-*) first: each must pass.
+  for input in "$here"/tests/fuzz/regressions/"$target"-*; do
+    [[ -f $input ]] || continue
+    "$bin" -timeout=10 -rss_limit_mb=2048 "$input" >/dev/null 2>&1 ||
+      { echo "fuzz: $target fails on $input again" >&2; exit 1; }
+  done
+  # -timeout: one input may take 10 s at most (a hang fails); -rss_limit_mb: 2 GiB.
+  "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+    -artifact_prefix="$build/artifacts/$target-" "$work/corpus" 2>&1 |
+    grep -E "^(#[0-9]+ *DONE|stat::number_of_executed_units|stat::new_units_added|INFO: -max_len|==[0-9]+==ERROR|SUMMARY|artifact_prefix|Test unit written)|cov:" |
+    tail -8
+  exit "${PIPESTATUS[0]}"
+fi
+
+command -v clang++ >/dev/null || { echo "fuzz: clang++ not found (apt-get install clang libclang-rt-14-dev)" >&2; exit 3; }
+generator=()
+command -v ninja >/dev/null && generator=(-G Ninja)
+if [[ ! -f $build/CMakeCache.txt ]]; then
+  CC=clang CXX=clang++ cmake -S "$here" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
+    -DSTABLEGRASP_FUZZ=ON -DSTABLEGRASP_BUILD_TESTS=OFF -DSTABLEGRASP_BUILD_BENCHMARKS=OFF >/dev/null
+fi
+echo "fuzz: building ${targets[*]} in $build"
+cmake --build "$build" --parallel "$(nproc)" --target "${targets[@]}"
+cd "$build"
+if [[ $mode == long ]]; then
+  seconds=${2:?usage: fuzz.sh long SECONDS}
+  for t in "${targets[@]}"; do
+    echo "== $t, $seconds s"
+    bash "$here/scripts/fuzz.sh" run "$t" "$seconds" "$build/tests/fuzz/$t"
+  done
+else
+  ctest --output-on-failure -L fuzz
+fi

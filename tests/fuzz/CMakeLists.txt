@@ -1,0 +1,18 @@
+# libFuzzer targets (STABLEGRASP_FUZZ=ON, clang): the readers of outside input. Each is also a
+# ctest labelled `fuzz` that runs it for $FUZZ_SECONDS (default 20) from a copy of its seed
+# corpus (tests/fuzz/corpus/<target>/), so what it finds is not added to the checked-in seeds.
+set(STABLEGRASP_FUZZ_SECONDS 20 CACHE STRING "Seconds per fuzz target in ctest")
+foreach(target fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene)
+  add_executable(${target} ${target}.cc)
+  target_link_libraries(${target} PRIVATE stablegrasp::datasets)
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  stablegrasp_warnings(${target})
+  add_test(NAME ${target}
+           COMMAND ${CMAKE_COMMAND} -E env
+                   ASAN_OPTIONS=detect_leaks=1
+                   LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizer/lsan.supp
+                   bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh run ${target} ${STABLEGRASP_FUZZ_SECONDS}
+                   $<TARGET_FILE:${target}>)
+  set_tests_properties(${target} PROPERTIES LABELS fuzz TIMEOUT 600)
+endforeach()
