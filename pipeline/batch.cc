@@ -223,6 +223,14 @@ BatchSummary ForEachImage(const datasets::BopImageList& full_list, const std::st
   return out;
 }
 
+void AddBatchKeys(json& summary, const std::string& command, const BatchParams& params,
+                  const BatchSummary& batch) {
+  summary["command"] = command;
+  summary["shard"] = params.shard.ToString();
+  summary["fingerprint"] = params.fingerprint;
+  summary["shard_images"] = batch.names;
+}
+
 BatchSummary SummarizeResults(std::vector<json> results) {
   BatchSummary summary;
   summary.results = std::move(results);

@@ -70,6 +70,11 @@ struct BatchSummary {
   double seconds{0};
 };
 
+/// What every dataset command's summary.json says of its batch: command, shard, fingerprint and
+/// shard_images (what resume and merge read back).
+void AddBatchKeys(nlohmann::json& summary, const std::string& command, const BatchParams& params,
+                  const BatchSummary& batch);
+
 /// A batch's counts and failures from its images' JSONs (results, by name as ForEachImage
 /// writes them): for a summary rebuilt from a folder (merge).
 BatchSummary SummarizeResults(std::vector<nlohmann::json> results);

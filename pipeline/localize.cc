@@ -365,10 +365,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
   summary = SummarizeLocalize(batch, csv, summary_json);
   datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.seconds = Ms(start) / 1e3;
-  summary_json["command"] = "localize";
-  summary_json["shard"] = bp.shard.ToString();
-  summary_json["fingerprint"] = bp.fingerprint;
-  summary_json["shard_images"] = batch.names;
+  AddBatchKeys(summary_json, "localize", bp, batch);
   summary_json["cell_frame"] = p.frame.source;
   summary_json["sensor"] = p.sensor;
   summary_json["seconds"] = summary.seconds;

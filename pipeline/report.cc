@@ -171,16 +171,37 @@ Results Load(const std::string& dir) {
 
 // ---- SVG charts ------------------------------------------------------------------------------
 
+// Every chart: 340 x 150 px, the x axis along the bottom labelled from `lo` to `hi`, the
+// largest y value at the top left.
+constexpr int kW = 340, kH = 150, kLeft = 36, kBottom = 24;
+
+/// The chart's figure and caption, and the SVG's opening tag; "" when `n` is 0 (then the caller
+/// returns `*empty` at once).
+std::string ChartStart(const std::string& title, size_t n, std::string* empty) {
+  const std::string head = "<figure class=\"chart\"><figcaption>" + Escape(title) + " (" +
+                           std::to_string(n) + ")</figcaption><svg width=\"" + std::to_string(kW) +
+                           "\" height=\"" + std::to_string(kH) + "\" role=\"img\">";
+  if (n == 0) *empty = head + "<text x=\"10\" y=\"70\">no data</text></svg></figure>";
+  return head;
+}
+
+std::string ChartEnd(double lo, double hi, const std::string& unit, const std::string& top) {
+  std::ostringstream s;
+  s << "<line x1=\"" << kLeft << "\" y1=\"" << kH - kBottom << "\" x2=\"" << kW - 4 << "\" y2=\""
+    << kH - kBottom << "\" stroke=\"#333\"/>"
+    << "<text x=\"" << kLeft << "\" y=\"" << kH - 6 << "\" font-size=\"11\">" << Num(lo) << "</text>"
+    << "<text x=\"" << kW - 4 << "\" y=\"" << kH - 6 << "\" font-size=\"11\" text-anchor=\"end\">"
+    << Num(hi) << " " << Escape(unit) << "</text>"
+    << "<text x=\"2\" y=\"14\" font-size=\"11\">" << Escape(top) << "</text></svg></figure>";
+  return s.str();
+}
+
 std::string Histogram(const std::vector<double>& v, const std::string& title,
                       const std::string& unit, int bins = 20) {
+  std::string empty;
   std::ostringstream s;
-  const int w = 340, h = 150, left = 36, bottom = 24;
-  s << "<figure class=\"chart\"><figcaption>" << Escape(title) << " (" << v.size() << ")</figcaption>"
-    << "<svg width=\"" << w << "\" height=\"" << h << "\" role=\"img\">";
-  if (v.empty()) {
-    s << "<text x=\"10\" y=\"70\">no data</text></svg></figure>";
-    return s.str();
-  }
+  s << ChartStart(title, v.size(), &empty);
+  if (v.empty()) return empty;
   const double lo = *std::min_element(v.begin(), v.end());
   double hi = *std::max_element(v.begin(), v.end());
   if (hi <= lo) hi = lo + 1e-9 + std::abs(lo) * 1e-6;
@@ -188,45 +209,31 @@ std::string Histogram(const std::vector<double>& v, const std::string& title,
   for (const double x : v)
     ++count[static_cast<size_t>(std::min<int>(bins - 1, static_cast<int>((x - lo) / (hi - lo) * bins)))];
   const int most = *std::max_element(count.begin(), count.end());
-  const double bw = static_cast<double>(w - left - 6) / bins;
+  const double bw = static_cast<double>(kW - kLeft - 6) / bins;
   for (int b = 0; b < bins; ++b) {
-    const double bh = (h - bottom - 8) * count[static_cast<size_t>(b)] / static_cast<double>(most);
-    s << "<rect x=\"" << Num(left + b * bw, "%.1f") << "\" y=\"" << Num(h - bottom - bh, "%.1f")
+    const double bh = (kH - kBottom - 8) * count[static_cast<size_t>(b)] / static_cast<double>(most);
+    s << "<rect x=\"" << Num(kLeft + b * bw, "%.1f") << "\" y=\"" << Num(kH - kBottom - bh, "%.1f")
       << "\" width=\"" << Num(bw - 1, "%.1f") << "\" height=\"" << Num(bh, "%.1f")
       << "\" fill=\"#4a7ab5\"><title>" << count[static_cast<size_t>(b)] << "</title></rect>";
   }
-  s << "<line x1=\"" << left << "\" y1=\"" << h - bottom << "\" x2=\"" << w - 4 << "\" y2=\""
-    << h - bottom << "\" stroke=\"#333\"/>"
-    << "<text x=\"" << left << "\" y=\"" << h - 6 << "\" font-size=\"11\">" << Num(lo) << "</text>"
-    << "<text x=\"" << w - 4 << "\" y=\"" << h - 6 << "\" font-size=\"11\" text-anchor=\"end\">"
-    << Num(hi) << " " << Escape(unit) << "</text>"
-    << "<text x=\"2\" y=\"14\" font-size=\"11\">" << most << "</text></svg></figure>";
+  s << ChartEnd(lo, hi, unit, std::to_string(most));
   return s.str();
 }
 
 std::string Cdf(std::vector<double> v, const std::string& title, const std::string& unit) {
+  std::string empty;
   std::ostringstream s;
-  const int w = 340, h = 150, left = 36, bottom = 24;
-  s << "<figure class=\"chart\"><figcaption>" << Escape(title) << " (" << v.size() << ")</figcaption>"
-    << "<svg width=\"" << w << "\" height=\"" << h << "\" role=\"img\">";
-  if (v.empty()) {
-    s << "<text x=\"10\" y=\"70\">no data</text></svg></figure>";
-    return s.str();
-  }
+  s << ChartStart(title, v.size(), &empty);
+  if (v.empty()) return empty;
   std::sort(v.begin(), v.end());
   const double hi = std::max(v.back(), 1e-9);
   s << "<polyline fill=\"none\" stroke=\"#b5524a\" stroke-width=\"2\" points=\"";
   for (size_t i = 0; i < v.size(); ++i) {
-    const double x = left + (w - left - 6) * v[i] / hi;
-    const double y = (h - bottom) - (h - bottom - 8) * static_cast<double>(i + 1) / v.size();
+    const double x = kLeft + (kW - kLeft - 6) * v[i] / hi;
+    const double y = (kH - kBottom) - (kH - kBottom - 8) * static_cast<double>(i + 1) / v.size();
     s << Num(x, "%.1f") << "," << Num(y, "%.1f") << " ";
   }
-  s << "\"/><line x1=\"" << left << "\" y1=\"" << h - bottom << "\" x2=\"" << w - 4 << "\" y2=\""
-    << h - bottom << "\" stroke=\"#333\"/>"
-    << "<text x=\"" << left << "\" y=\"" << h - 6 << "\" font-size=\"11\">0</text>"
-    << "<text x=\"" << w - 4 << "\" y=\"" << h - 6 << "\" font-size=\"11\" text-anchor=\"end\">"
-    << Num(hi) << " " << Escape(unit) << "</text>"
-    << "<text x=\"2\" y=\"14\" font-size=\"11\">1.0</text></svg></figure>";
+  s << "\"/>" << ChartEnd(0, hi, unit, "1.0");
   return s.str();
 }
 

@@ -793,10 +793,7 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
   summary = SummarizeRun(batch, csv, summary_json);
   datasets::WriteTextFile((fs::path(p.out_dir) / "poses_bop19.csv").string(), csv);
   summary.seconds = Ms(start) / 1e3;
-  summary_json["command"] = "run";
-  summary_json["shard"] = bp.shard.ToString();
-  summary_json["fingerprint"] = bp.fingerprint;
-  summary_json["shard_images"] = batch.names;
+  AddBatchKeys(summary_json, "run", bp, batch);
   summary_json["seconds"] = summary.seconds;
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(), summary_json);
   return summary;

@@ -101,10 +101,7 @@ BatchSummary SegmentDataset(const SegmentParams& p, const BatchParams& batch_par
       },
       bp);
   json summary_json = SegmentSummaryJson(summary);
-  summary_json["command"] = "segment";
-  summary_json["shard"] = bp.shard.ToString();
-  summary_json["fingerprint"] = bp.fingerprint;
-  summary_json["shard_images"] = summary.names;
+  AddBatchKeys(summary_json, "segment", bp, summary);
   summary_json["seconds"] = summary.seconds;
   summary_json["labels"] = p.mode;
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(), summary_json);

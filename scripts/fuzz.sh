@@ -14,6 +14,9 @@ targets=(fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene)
 
 if [[ $mode == run ]]; then
   target=$2 seconds=$3 bin=$4
+  # Leaks inside Debian's libraries our code cannot free (Assimp's error paths) are suppressed.
+  export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1}
+  export LSAN_OPTIONS=suppressions=$here/tests/sanitizer/lsan.supp:print_suppressions=0
   work=$(mktemp -d)
   trap 'rm -rf "$work"' EXIT
   cp -r "$here/tests/fuzz/corpus/$target" "$work/corpus"

@@ -4,6 +4,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -11,6 +14,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 namespace stablegrasp::testing {
 
@@ -47,11 +51,9 @@ struct CliResult {
   std::string out;  ///< Standard output and error together.
 };
 
-/// Runs `stablegrasp ARGS` through the shell, as a user would.
-inline CliResult RunCli(const std::string& args) {
-  const char* bin = std::getenv("STABLEGRASP_BIN");
-  const std::string cmd = std::string(bin != nullptr ? bin : "stablegrasp") + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
+/// Runs a shell command line; its standard output and error together.
+inline CliResult RunShell(const std::string& command) {
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
   CliResult r;
   if (pipe == nullptr) return r;
   std::array<char, 4096> buf;
@@ -59,6 +61,47 @@ inline CliResult RunCli(const std::string& args) {
   const int status = pclose(pipe);
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+/// Runs `stablegrasp ARGS` through the shell, as a user would.
+inline CliResult RunCli(const std::string& args) {
+  const char* bin = std::getenv("STABLEGRASP_BIN");
+  return RunShell(std::string(bin != nullptr ? bin : "stablegrasp") + " " + args);
+}
+
+/// A results JSON without what depends on the machine or the batch: every key naming a time,
+/// timings_ms, stage_ms, seconds, mean_stage_ms_per_scene, resumed and shard, and `also`.
+inline nlohmann::json StableJson(const nlohmann::json& j,
+                                 const std::vector<std::string>& also = {}) {
+  if (j.is_object()) {
+    nlohmann::json out = nlohmann::json::object();
+    for (const auto& [k, v] : j.items()) {
+      if (k.find("time") != std::string::npos || k == "timings_ms" || k == "stage_ms" ||
+          k == "seconds" || k == "mean_stage_ms_per_scene" || k == "resumed" || k == "shard" ||
+          std::find(also.begin(), also.end(), k) != also.end())
+        continue;
+      out[k] = StableJson(v, also);
+    }
+    return out;
+  }
+  if (j.is_array()) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& v : j) out.push_back(StableJson(v, also));
+    return out;
+  }
+  return j;
+}
+
+/// Calls `f`, which must throw an exception whose what() contains `part` (gtest failures
+/// otherwise).
+template <class Exception, class F>
+void ExpectThrowContaining(F&& f, const std::string& part) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception; expected one saying '" << part << "'";
+  } catch (const Exception& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  }
 }
 
 /// A calibration.json made for another camera (1280x720) than the default datasets' (640x480):

@@ -27,12 +27,7 @@ TEST(FuzzRegressions, APlyHeaderWithoutEndHeaderIsAnErrorNotAHang) {
       "m.ply",
       "ply\nformat ascii 1.0\ncomment s12\nproperty list uchar int vertex_indices\nend_h%ader\n"
       "-20 -15 -10\n20 -15 -10\n-20 15 -10\n3 0 1 2\n");
-  try {
-    LoadMesh(ply);
-    ADD_FAILURE();
-  } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("end_header"), std::string::npos) << e.what();
-  }
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(ply); }, "end_header");
 }
 
 // Assimp's Triangulate step aborted (ai_assert) on this PLY; the triangulation is ours now.
@@ -54,12 +49,8 @@ TEST(FuzzRegressions, ASymmetryWithoutAxisIsAMalformedModelsInfo) {
   testing::TempDir dir;
   WriteBopModels(dir.File("ds"), {PrepareModel({"box", MakeBox({0.02, 0.03, 0.04}), {}})});
   dir.Write("ds/models/models_info.json", R"({"1": {"symmetries_continuous": [{"offset": [0, 0, 0]}]}})");
-  try {
-    ReadBopModels(dir.File("ds/models"));
-    ADD_FAILURE();
-  } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("models_info.json"), std::string::npos) << e.what();
-  }
+  testing::ExpectThrowContaining<core::InputError>([&] { ReadBopModels(dir.File("ds/models")); },
+                                                   "models_info.json");
 }
 
 }  // namespace

@@ -61,13 +61,10 @@ TEST(Limits, APngHeaderIsReadBeforeDecoding) {
 TEST(Limits, A16000By16000DepthImageIsRefusedByItsHeader) {
   testing::TempDir dir;
   const std::string scene = SceneWithDepth(dir, PngHeader(16000, 16000));
-  try {
-    ReadBopScene(scene, 0);
-    ADD_FAILURE() << "read";
-  } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("16000x16000"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("--max-image-pixels"), std::string::npos) << e.what();
-  }
+  testing::ExpectThrowContaining<core::InputError>([&] { ReadBopScene(scene, 0); },
+                                                   "16000x16000");
+  testing::ExpectThrowContaining<core::InputError>([&] { ReadBopScene(scene, 0); },
+                                                   "--max-image-pixels");
 }
 
 TEST(Limits, APngWhoseHeaderLiesAboutItsSizeIsUnreadableNotACrash) {
@@ -152,12 +149,8 @@ TEST(Limits, NanAndInfiniteDiametersInModelsInfoAreNotUsed) {
   }
   // A number JSON cannot hold: the file is named as corrupt.
   dir.Write("ds/models/models_info.json", R"({"1": {"diameter": 1e999}})");
-  try {
-    ReadBopModels(dir.File("ds/models"));
-    ADD_FAILURE();
-  } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("models_info.json"), std::string::npos) << e.what();
-  }
+  testing::ExpectThrowContaining<core::InputError>([&] { ReadBopModels(dir.File("ds/models")); },
+                                                   "models_info.json");
 }
 
 }  // namespace

@@ -9,10 +9,7 @@ foreach(target fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   stablegrasp_warnings(${target})
   add_test(NAME ${target}
-           COMMAND ${CMAKE_COMMAND} -E env
-                   ASAN_OPTIONS=detect_leaks=1
-                   LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizer/lsan.supp
-                   bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh run ${target} ${STABLEGRASP_FUZZ_SECONDS}
+           COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh run ${target} ${STABLEGRASP_FUZZ_SECONDS}
                    $<TARGET_FILE:${target}>)
   set_tests_properties(${target} PROPERTIES LABELS fuzz TIMEOUT 600)
 endforeach()

@@ -161,28 +161,6 @@ TEST(ForEachImage, ResumeKeepsCompleteImagesAndRedoesTheRest) {
 
 // --- Through the CLI -------------------------------------------------------------------------
 
-/// Scene JSONs and summary without what depends on the machine (times) or the batch
-/// (fingerprint has no times; resumed counts the images kept).
-json Stable(json j) {
-  if (j.is_object()) {
-    json out = json::object();
-    for (auto& [k, v] : j.items()) {
-      if (k.find("time") != std::string::npos || k == "timings_ms" || k == "stage_ms" ||
-          k == "seconds" ||
-          k == "mean_stage_ms_per_scene" || k == "resumed" || k == "shard")
-        continue;
-      out[k] = Stable(v);
-    }
-    return out;
-  }
-  if (j.is_array()) {
-    json out = json::array();
-    for (auto& v : j) out.push_back(Stable(v));
-    return out;
-  }
-  return j;
-}
-
 /// Every output file of a results folder by relative path: JSONs stable, others byte for byte
 /// (the BOP CSV without its time column).
 std::map<std::string, std::string> Outputs(const std::string& dir) {
@@ -193,7 +171,7 @@ std::map<std::string, std::string> Outputs(const std::string& dir) {
     std::ifstream f(e.path(), std::ios::binary);
     std::string text((std::istreambuf_iterator<char>(f)), {});
     if (e.path().extension() == ".json") {
-      text = Stable(json::parse(text)).dump();
+      text = testing::StableJson(json::parse(text)).dump();
     } else if (e.path().extension() == ".csv") {
       std::istringstream lines(text);
       std::string line, kept;
@@ -299,8 +277,8 @@ TEST_F(BatchCli, TwoShardsTogetherAreTheWholeDataset) {
     EXPECT_EQ(testing::ReadJson(out + "/summary.json")["shard"], std::to_string(i) + "/2");
     for (const auto& e : fs::directory_iterator(out + "/scenes")) {
       EXPECT_TRUE(names.insert(e.path().filename().string()).second) << "in two shards";
-      EXPECT_EQ(Stable(testing::ReadJson(e.path().string())),
-                Stable(testing::ReadJson(dir_->File("whole/scenes/") +
+      EXPECT_EQ(testing::StableJson(testing::ReadJson(e.path().string())),
+                testing::StableJson(testing::ReadJson(dir_->File("whole/scenes/") +
                                          e.path().filename().string())));
     }
   }

@@ -58,6 +58,8 @@ class ExitCodes : public ::testing::Test {
         "evaluate --dataset " + Ds() + " --results " + out + "/loc",
         "run --dataset " + Ds() + " --out " + out + "/run --no-figures",
         "demo --scenes 1 --out " + out + "/demo",
+        "merge " + out + "/loc --out " + out + "/merged",
+        "report --results " + out + "/run --out " + out + "/report.html",
     };
   }
   static testing::TempDir* dir_;
@@ -100,6 +102,8 @@ TEST_F(ExitCodes, EveryCommandThatReadsAFileExits3WhenItIsMissing) {
       "evaluate --dataset " + none + " --results " + none,
       "run --dataset " + none + " --out " + out.File("run"),
       "demo --scenes 1 --out " + Ds(),  // a folder that is not a demo's
+      "merge " + none + " --out " + out.File("merged"),
+      "report --results " + none + " --out " + out.File("r.html"),
   };
   for (const std::string& c : commands) {
     const auto r = testing::RunCli(c);

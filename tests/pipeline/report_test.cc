@@ -23,17 +23,6 @@ std::string Read(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
-testing::CliResult Shell(const std::string& cmd) {
-  FILE* pipe = popen((cmd + " 2>/dev/null").c_str(), "r");
-  testing::CliResult r;
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
 TEST(Base64, MatchesTheRfc4648Vectors) {
   const std::pair<const char*, const char*> vectors[] = {
       {"", ""},         {"f", "Zg=="},         {"fo", "Zm8="},        {"foo", "Zm9v"},
@@ -85,20 +74,20 @@ TEST_F(ReportCli, ASelfContainedPageWithTablesChartsAndFigures) {
   // changed (or nothing did, and the page says so).
   EXPECT_NE(page.find("objects changed."), std::string::npos);
   // Rendered for real.
-  if (Shell("command -v chromium").code != 0)
+  if (testing::RunShell("command -v chromium").code != 0)
     GTEST_SKIP() << "chromium is not installed (apt-get install chromium; scripts/setup.sh "
                     "installs it)";
   const std::string shot = dir_->File("shot.png");
   const std::string chromium = "chromium --headless --no-sandbox --disable-gpu --hide-scrollbars "
                                "--user-data-dir=" + dir_->File("chrome") + " ";
-  Shell(chromium + "--window-size=1200,1600 --screenshot=" + shot + " file://" + html);
+  testing::RunShell(chromium + "--window-size=1200,1600 --screenshot=" + shot + " file://" + html);
   const cv::Mat img = cv::imread(shot, cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(img.empty()) << "no screenshot";
   cv::Scalar mean, stddev;
   cv::meanStdDev(img, mean, stddev);
   EXPECT_GT(stddev[0], 20) << "blank screenshot";
   EXPECT_GT(cv::countNonZero(img < 200), img.rows * img.cols / 100) << "almost nothing drawn";
-  const auto dom = Shell(chromium + "--dump-dom file://" + html);
+  const auto dom = testing::RunShell(chromium + "--dump-dom file://" + html);
   ASSERT_EQ(dom.code, 0);
   for (const char* id : {"summary", "per-model", "objects", "baseline"})
     EXPECT_NE(dom.out.find(std::string("<table id=\"") + id + "\""), std::string::npos) << id;

@@ -18,34 +18,9 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-testing::CliResult Shell(const std::string& cmd) {
-  FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
-  testing::CliResult r;
-  if (pipe == nullptr) return r;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) r.out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-/// Scene JSON or summary without times, the batch's own keys and the merge's.
-json Stable(const json& j) {
-  if (j.is_object()) {
-    json out = json::object();
-    for (const auto& [k, v] : j.items())
-      if (k.find("time") == std::string::npos && k != "timings_ms" && k != "stage_ms" &&
-          k != "seconds" && k != "mean_stage_ms_per_scene" && k != "resumed" && k != "shard" &&
-          k != "merged_from" && k != "missing_shards" && k != "missing_images")
-        out[k] = Stable(v);
-    return out;
-  }
-  if (j.is_array()) {
-    json out = json::array();
-    for (const auto& v : j) out.push_back(Stable(v));
-    return out;
-  }
-  return j;
+/// Without the merge's own keys too.
+json MergedStable(const json& j) {
+  return testing::StableJson(j, {"merged_from", "missing_shards", "missing_images"});
 }
 
 class Cluster {
@@ -53,10 +28,10 @@ class Cluster {
   explicit Cluster(std::string dir) : dir_(std::move(dir)) {}
   ~Cluster() { Stop(); }
   testing::CliResult Start() {
-    return Shell("bash " STABLEGRASP_SOURCE_DIR "/scripts/slurm/local_cluster.sh start " + dir_);
+    return testing::RunShell("bash " STABLEGRASP_SOURCE_DIR "/scripts/slurm/local_cluster.sh start " + dir_);
   }
   void Stop() {
-    if (!stopped_) Shell("bash " STABLEGRASP_SOURCE_DIR "/scripts/slurm/local_cluster.sh stop " + dir_);
+    if (!stopped_) testing::RunShell("bash " STABLEGRASP_SOURCE_DIR "/scripts/slurm/local_cluster.sh stop " + dir_);
     stopped_ = true;
   }
   std::string env() const { return "SLURM_CONF=" + dir_ + "/slurm.conf "; }
@@ -73,7 +48,7 @@ bool Running(const std::string& pid_file) {
 }
 
 TEST(Slurm, ATwoTaskArrayMergedEqualsOneRun) {
-  if (Shell("command -v munged && command -v mungekey && command -v slurmctld && command -v "
+  if (testing::RunShell("command -v munged && command -v mungekey && command -v slurmctld && command -v "
             "slurmd && command -v sbatch && command -v squeue")
           .code != 0)
     GTEST_SKIP() << "Slurm is not installed (apt-get install slurmctld slurmd slurm-client "
@@ -92,7 +67,7 @@ TEST(Slurm, ATwoTaskArrayMergedEqualsOneRun) {
   const auto started = cluster.Start();
   ASSERT_EQ(started.code, 0) << started.out;
   // One CPU a task, so that both run at once on two cores.
-  const auto submitted = Shell(cluster.env() + "STABLEGRASP=" + bin +
+  const auto submitted = testing::RunShell(cluster.env() + "STABLEGRASP=" + bin +
                                " SBATCH_OPTIONS=--cpus-per-task=1 bash " STABLEGRASP_SOURCE_DIR
                                "/scripts/slurm/submit.sh 2 run " +
                                d.File("ds") + " " + d.File("merged") + args);
@@ -100,11 +75,11 @@ TEST(Slurm, ATwoTaskArrayMergedEqualsOneRun) {
   // Until the queue is empty (the merge job runs after both tasks), 3 minutes at most.
   bool empty = false;
   for (int i = 0; i < 360 && !empty; ++i) {
-    const auto q = Shell(cluster.env() + "squeue -h");
+    const auto q = testing::RunShell(cluster.env() + "squeue -h");
     empty = q.code == 0 && q.out.empty();
     if (!empty) std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
-  ASSERT_TRUE(empty) << Shell(cluster.env() + "squeue").out;
+  ASSERT_TRUE(empty) << testing::RunShell(cluster.env() + "squeue").out;
   for (const char* daemon : {"munged", "slurmctld", "slurmd"})
     EXPECT_TRUE(Running(d.File("cluster/") + daemon + ".pid")) << daemon;
   cluster.Stop();
@@ -119,15 +94,15 @@ TEST(Slurm, ATwoTaskArrayMergedEqualsOneRun) {
     EXPECT_EQ(s["shard"], std::to_string(i) + "/2");
   }
   const json merged = testing::ReadJson(d.File("merged/summary.json"));
-  ASSERT_FALSE(merged.is_discarded()) << Shell("cat " + d.File("merged.shards/slurm-*.out")).out;
+  ASSERT_FALSE(merged.is_discarded()) << testing::RunShell("cat " + d.File("merged.shards/slurm-*.out")).out;
   EXPECT_EQ(merged["shard"], "merged");
-  EXPECT_EQ(Stable(merged), Stable(testing::ReadJson(d.File("single/summary.json"))));
+  EXPECT_EQ(MergedStable(merged), MergedStable(testing::ReadJson(d.File("single/summary.json"))));
   int scenes = 0;
   for (const auto& e : fs::directory_iterator(d.File("single/scenes"))) {
     ++scenes;
     const std::string name = e.path().filename().string();
-    EXPECT_EQ(Stable(testing::ReadJson(e.path().string())),
-              Stable(testing::ReadJson(d.File("merged/scenes/" + name))))
+    EXPECT_EQ(MergedStable(testing::ReadJson(e.path().string())),
+              MergedStable(testing::ReadJson(d.File("merged/scenes/" + name))))
         << name;
     EXPECT_TRUE(fs::exists(d.File("merged/labels/" + e.path().stem().string() + ".png")));
   }
