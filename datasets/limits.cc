@@ -48,10 +48,14 @@ void CheckImageSize(const std::string& path) {
   core::ThrowInputErrorUnless(w > 0 && h > 0, "image '" + path + "' says it is " +
                                                   std::to_string(w) + "x" + std::to_string(h));
   const int64_t limit = g_max_image_pixels.load();
+  // Each side is below 2^32, so the product is computed without overflow (a signed one was UB:
+  // found by tests/fuzz/fuzz_scene).
+  const uint64_t pixels = static_cast<uint64_t>(w) * static_cast<uint64_t>(h);
   core::ThrowInputErrorUnless(
-      w * h <= limit, "image '" + path + "' is " + std::to_string(w) + "x" + std::to_string(h) +
-                          " (" + std::to_string(w * h / 1000000) + " MP), more than the limit of " +
-                          std::to_string(limit) + " pixels (--max-image-pixels)");
+      pixels <= static_cast<uint64_t>(limit),
+      "image '" + path + "' is " + std::to_string(w) + "x" + std::to_string(h) + " (" +
+          std::to_string(pixels / 1000000) + " MP), more than the limit of " +
+          std::to_string(limit) + " pixels (--max-image-pixels)");
 }
 
 }  // namespace stablegrasp::datasets

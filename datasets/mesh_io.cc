@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <cstdint>
@@ -58,6 +59,34 @@ LengthUnit ParseLengthUnit(const std::string& text) {
 
 double MetresPerUnit(LengthUnit unit) { return unit == LengthUnit::kMillimetre ? 1e-3 : 1.0; }
 
+namespace {
+
+/// Assimp's file access limited to the mesh file itself: formats that name other files (an OBJ's
+/// mtllib, ...) may not open them, so a mesh from outside reads no other file (a device, a
+/// secret) and depends on nothing beside it; we use no materials.
+class OnlyThisFile : public Assimp::DefaultIOSystem {
+ public:
+  explicit OnlyThisFile(const std::string& path) : allowed_(Canonical(path)) {}
+  bool Exists(const char* file) const override {
+    return Canonical(file) == allowed_ && Assimp::DefaultIOSystem::Exists(file);
+  }
+  Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+    if (Canonical(file) != allowed_ || std::string(mode).find_first_of("wa+") != std::string::npos)
+      return nullptr;
+    return Assimp::DefaultIOSystem::Open(file, mode);
+  }
+
+ private:
+  static std::string Canonical(const std::string& p) {
+    std::error_code ec;
+    const auto c = std::filesystem::weakly_canonical(p, ec);
+    return ec ? p : c.string();
+  }
+  std::string allowed_;
+};
+
+}  // namespace
+
 core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -70,15 +99,26 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     throw InputError("mesh file '" + path + "' is " + std::to_string(bytes >> 20) +
                      " MiB, more than the limit of " + std::to_string(limits.max_mesh_bytes >> 20) +
                      " MiB");
-  // A PLY header must end (end_header) within its first 64 kB: Assimp 5.2's PLY reader loops
-  // forever on a header without one (found by tests/fuzz/fuzz_mesh).
+  // A PLY header must end (an end_header line) within its first 64 kB: Assimp 5.2's PLY reader
+  // loops forever on a header without one (found by tests/fuzz/fuzz_mesh).
   {
     std::ifstream f(path, std::ios::binary);
     std::string head(65536, '\0');
     f.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<size_t>(f.gcount()));
-    if (head.rfind("ply", 0) == 0 && head.find("\nend_header") == std::string::npos)
-      throw InputError("PLY file '" + path + "' has no end_header line in its first 64 kB");
+    if (head.rfind("ply", 0) == 0) {
+      // "end_header", then spaces or tabs at most, then the end of its line (a header ending in
+      // "end_header" and another byte made the reader loop too).
+      bool ended = false;
+      for (size_t at = head.find("\nend_header"); at != std::string::npos && !ended;
+           at = head.find("\nend_header", at + 1)) {
+        size_t k = at + 11;
+        while (k < head.size() && (head[k] == ' ' || head[k] == '\t')) ++k;
+        ended = k < head.size() && (head[k] == '\n' || head[k] == '\r');
+      }
+      if (!ended)
+        throw InputError("PLY file '" + path + "' has no end_header line in its first 64 kB");
+    }
   }
   // A binary STL says how many triangles it holds at byte 80: refused before Assimp reads it.
   {
@@ -99,6 +139,7 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
   // malformed files (Triangulate on a PLY, found by tests/fuzz/fuzz_mesh), so the node
   // transforms and the triangulation of polygons (a fan) are ours, with every index checked.
   Assimp::Importer importer;
+  importer.SetIOHandler(new OnlyThisFile(path));  // the importer owns it
   const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
   if (scene == nullptr) {
     throw InputError("cannot read mesh '" + path + "': " + importer.GetErrorString());

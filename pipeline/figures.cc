@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <numeric>
+#include <numbers>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -113,6 +115,61 @@ void DrawTopView(const grasp::GraspProblem& p, const grasp::PlanResult& plan,
                             (plan.force_closure ? ", force closure" : ", NOT force closure");
   cv::putText(img, title, {15, 28}, cv::FONT_HERSHEY_SIMPLEX, 0.62, kBlack, 1, cv::LINE_AA);
   cv::putText(img, "red: initial random   blue: final   green: friction cones   +: centre of mass",
+              {15, img.rows - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, kBlack, 1, cv::LINE_AA);
+  Write(path, img);
+}
+
+void Draw3DView(const grasp::GraspProblem& p, const grasp::PlanResult& plan,
+                const std::string& path) {
+  // An oblique orthographic view: from 35 degrees about the up axis (against gravity) and 30
+  // degrees above the horizontal; nearer nodes darker.
+  const Eigen::Vector3d up = -p.gravity.normalized();
+  const auto plane = grasp::PlaneProjection::OrthogonalTo(p.gravity);
+  const Eigen::Vector3d e1 = plane.u, e2 = plane.v;
+  const double az = 35 * std::numbers::pi / 180, el = 30 * std::numbers::pi / 180;
+  const Eigen::Vector3d horizontal = std::cos(az) * e1 + std::sin(az) * e2;
+  const Eigen::Vector3d toward = std::cos(el) * horizontal + std::sin(el) * up;  // to the eye
+  const Eigen::Vector3d right = up.cross(toward).normalized();
+  const Eigen::Vector3d screen_up = toward.cross(right).normalized();
+  auto project = [&](const Eigen::Vector3d& q) { return Eigen::Vector2d(right.dot(q), screen_up.dot(q)); };
+  std::vector<Eigen::Vector2d> nodes;
+  std::vector<double> depth;
+  for (int i = 0; i < p.nodes.size(); ++i) {
+    nodes.push_back(project(p.nodes.positions.col(i)));
+    depth.push_back(toward.dot(p.nodes.positions.col(i)));
+  }
+  cv::Mat img(900, 900, CV_8UC3, cv::Scalar(255, 255, 255));
+  const Viewport view = Fit(nodes, cv::Rect(0, 0, img.cols, img.rows));
+  const auto [lo, hi] = std::minmax_element(depth.begin(), depth.end());
+  std::vector<size_t> order(nodes.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return depth[a] < depth[b]; });
+  for (const size_t i : order) {  // far first, near drawn over it
+    const double t = *hi > *lo ? (depth[i] - *lo) / (*hi - *lo) : 0.5;
+    const int g = static_cast<int>(210 - 130 * t);
+    cv::circle(img, view(nodes[i]), 2, cv::Scalar(g, g, g), cv::FILLED);
+  }
+  auto polygon = [&](const grasp::Configuration& c, const cv::Scalar& color) {
+    for (size_t k = 0; k < c.nodes.size(); ++k) {
+      const Eigen::Vector3d a = p.nodes.positions.col(c.nodes[k]);
+      const Eigen::Vector3d b = p.nodes.positions.col(c.nodes[(k + 1) % c.nodes.size()]);
+      cv::line(img, view(project(a)), view(project(b)), color, 2, cv::LINE_AA);
+    }
+    for (const int n : c.nodes) cv::circle(img, view(project(p.nodes.positions.col(n))), 6, color, cv::FILLED);
+  };
+  polygon(plan.initial, kRed);
+  polygon(plan.best, kBlue);
+  const double length = 0.1 * (view.hi - view.lo).maxCoeff();
+  for (const int n : plan.best.nodes) {  // each fingertip's approach: against the outward normal
+    const Eigen::Vector3d q = p.nodes.positions.col(n);
+    cv::arrowedLine(img, view(project(q + length * p.nodes.normals.col(n))), view(project(q)),
+                    kGreen, 2, cv::LINE_AA, 0, 0.2);
+  }
+  cv::drawMarker(img, view(project(p.center_of_mass)), kBlack, cv::MARKER_CROSS, 18, 2);
+  const std::string title = std::to_string(p.fingers) + " fingers in 3D, SSM initial " +
+                            Mm(plan.initial.ssm) + " -> final " + Mm(plan.best.ssm);
+  cv::putText(img, title, {15, 28}, cv::FONT_HERSHEY_SIMPLEX, 0.62, kBlack, 1, cv::LINE_AA);
+  cv::putText(img, "red: initial random   blue: final   green: fingertips in   +: centre of mass",
               {15, img.rows - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, kBlack, 1, cv::LINE_AA);
   Write(path, img);
 }

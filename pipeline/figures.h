@@ -17,6 +17,11 @@ namespace stablegrasp::pipeline {
 void DrawTopView(const grasp::GraspProblem& problem, const grasp::PlanResult& plan,
                  const std::string& png_path);
 
+/// The paper's Fig. 4: the object's nodes, the initial (red) and final (blue) polygons, the
+/// fingertips' approaches and the centre of mass in an oblique 3D view. Writes a PNG.
+void Draw3DView(const grasp::GraspProblem& problem, const grasp::PlanResult& plan,
+                const std::string& png_path);
+
 /// The paper's Fig. 6, as two projections of the primitive wrenches of the final grasp (forces
 /// fx-fy and scaled torques tx-ty) with their convex hulls and the origin. Writes a PNG.
 void DrawWrenchSpace(const grasp::GraspProblem& problem, const grasp::PlanResult& plan,

@@ -86,7 +86,7 @@ struct Row {
   double score{std::nan("")}, time_ms{std::nan("")};
   double rotation_deg{std::nan("")}, translation_mm{std::nan("")};
   int nodes{0}, reachable{0}, pick_pass{0};
-  std::string reason, figure;
+  std::string reason, figure, figure_3d, figure_wrench;
   int severity() const {  // 0 worst
     if (planned) {
       if (grasped && held && !*held) return 0;
@@ -163,6 +163,8 @@ Results Load(const std::string& dir) {
       if (row.reason.empty())
         row.reason = j.value("grasp_reason", row.found ? std::string() : j.value("reason", std::string()));
       row.figure = j.value("figure", std::string());
+      row.figure_wrench = j.value("figure_wrench", std::string());
+      row.figure_3d = j.value("figure_3d", std::string());
       r.rows.push_back(row);
     }
   }
@@ -422,10 +424,13 @@ ReportSummary WriteReport(const ReportParams& p) {
                                        : "no grasp")
                        : (row->found ? "found" : "not found"))
       << (row->reason.empty() ? "" : " - " + Escape(row->reason)) << "<br>";
-    if (out.figures < p.max_figures && !row->figure.empty()) {
-      const std::string img = Image(figures / row->figure, row->image + " object " + std::to_string(row->index));
-      if (!img.empty()) h << img, ++out.figures;
-    }
+    // The paper's Fig. 4 (3D), Fig. 5 (top view) and Fig. 6 (wrench space) of this grasp.
+    for (const std::string* f : {&row->figure_3d, &row->figure, &row->figure_wrench})
+      if (out.figures < p.max_figures && !f->empty()) {
+        const std::string img =
+            Image(figures / *f, row->image + " object " + std::to_string(row->index));
+        if (!img.empty()) h << img, ++out.figures;
+      }
     const auto ov = overlay_of.find(row->image);
     if (out.figures < p.max_figures && ov != overlay_of.end() && overlays_shown.insert(row->image).second) {
       const std::string img = Image(figures / ov->second, row->image + " overlay");

@@ -465,8 +465,23 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   }
   if (!figure_path.empty() && !chosen.empty()) {
     const auto fig_start = Clock::now();
-    DrawTopView(problem, plan, figure_path);
+    DrawTopView(problem, plan, figure_path);  // the paper's Fig. 5
     j["figure"] = fs::path(figure_path).filename().string();
+    // Fig. 4 (3D) beside it, and Fig. 6 (the wrench space) for a closed grasp.
+    const fs::path f(figure_path);
+    auto beside = [&](const char* suffix) {
+      return (f.parent_path() / (f.stem().string().substr(0, f.stem().string().rfind("_top")) +
+                                 suffix))
+          .string();
+    };
+    const std::string view3d = beside("_3d.png");
+    Draw3DView(problem, plan, view3d);
+    j["figure_3d"] = fs::path(view3d).filename().string();
+    if (plan.force_closure) {
+      const std::string wrench = beside("_wrench.png");
+      DrawWrenchSpace(problem, plan, wrench);
+      j["figure_wrench"] = fs::path(wrench).filename().string();
+    }
     timings["figure"] = Ms(fig_start);
   }
   OverlayObject ov;

@@ -28,6 +28,11 @@ TEST(FuzzRegressions, APlyHeaderWithoutEndHeaderIsAnErrorNotAHang) {
       "ply\nformat ascii 1.0\ncomment s12\nproperty list uchar int vertex_indices\nend_h%ader\n"
       "-20 -15 -10\n20 -15 -10\n-20 15 -10\n3 0 1 2\n");
   testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(ply); }, "end_header");
+  // ... nor on one whose end_header runs on into another byte than the line's end.
+  const std::string bytes = Regression("fuzz_mesh-end-header-without-newline");
+  ASSERT_GT(bytes.size(), 1u);
+  const std::string run_on = dir.Write("r.ply", bytes.substr(1));  // the first byte picked .ply
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(run_on); }, "end_header");
 }
 
 // Assimp's Triangulate step aborted (ai_assert) on this PLY; the triangulation is ours now.
@@ -40,6 +45,19 @@ TEST(FuzzRegressions, APlyThatAbortedAssimpsTriangulationIsReadOrRefused) {
     const core::TriangleMesh mesh = LoadMesh(ply);
     EXPECT_GT(mesh.faces.cols(), 0);
   } catch (const core::InputError&) {
+  }
+}
+
+// An OBJ naming material libraries (a device, another file): the mesh is read all the same,
+// and Assimp opens no file but the mesh's own (datasets/mesh_io.cc, OnlyThisFile).
+TEST(FuzzRegressions, AMeshReadsNoOtherFile) {
+  testing::TempDir dir;
+  const std::string tri = "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
+  for (const std::string& lib : std::vector<std::string>{"/dev/stdin", "/dev/zero", dir.File("other.mtl")}) {
+    dir.Write("other.mtl", "newmtl secret\nKd 1 0 0\n");
+    const std::string obj = dir.Write("m.obj", "mtllib " + lib + "\nusemtl secret\n" + tri);
+    const core::TriangleMesh mesh = LoadMesh(obj);  // returns (reading stdin would block)
+    EXPECT_EQ(mesh.faces.cols(), 4) << lib;
   }
 }
 

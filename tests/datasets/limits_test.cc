@@ -70,7 +70,9 @@ TEST(Limits, A16000By16000DepthImageIsRefusedByItsHeader) {
 TEST(Limits, APngWhoseHeaderLiesAboutItsSizeIsUnreadableNotACrash) {
   testing::TempDir dir;
   // 640 x 480 claimed, no image data; then one claiming a zero width.
-  for (const auto& header : {PngHeader(640, 480), PngHeader(0, 480), PngHeader(1u << 31, 2)}) {
+  // (The last: both sides near 2^32, whose product overflowed a signed 64-bit integer.)
+  for (const auto& header : {PngHeader(640, 480), PngHeader(0, 480), PngHeader(1u << 31, 2),
+                             PngHeader(0xffffffffu, 0xffffffffu)}) {
     const std::string scene = SceneWithDepth(dir, header);
     EXPECT_THROW(ReadBopScene(scene, 0), core::InputError);
   }
