@@ -28,8 +28,10 @@ if [[ $mode == run ]]; then
       { echo "fuzz: $target fails on $input again" >&2; exit 1; }
   done
   # -timeout: one input may take 10 s at most (a hang fails); -rss_limit_mb: 2 GiB.
+  # The whole output (with any stack) is kept in build-fuzz/artifacts/TARGET.log; a summary here.
   "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
     -artifact_prefix="$build/artifacts/$target-" "$work/corpus" 2>&1 |
+    tee "$build/artifacts/$target.log" |
     grep -E "^(#[0-9]+ *DONE|stat::number_of_executed_units|stat::new_units_added|INFO: -max_len|==[0-9]+== ?ERROR|SUMMARY|artifact_prefix|Test unit written|ai_assert|terminate called|  what\(\))|cov:" |
     tail -8
   exit "${PIPESTATUS[0]}"
