@@ -14,6 +14,8 @@
 #include <filesystem>
 #include <fstream>
 #include <unordered_map>
+#include <sstream>
+#include <set>
 #include <vector>
 
 #include "core/error.h"
@@ -60,6 +62,42 @@ LengthUnit ParseLengthUnit(const std::string& text) {
 double MetresPerUnit(LengthUnit unit) { return unit == LengthUnit::kMillimetre ? 1e-3 : 1.0; }
 
 namespace {
+
+/// Every line of a PLY header (before end_header) must be one PLY defines, with known property
+/// types: Assimp 5.2 read a header with a mistyped property line ("propeytf rloat z") and then
+/// allocated 9 GB for a 400-byte file (found by tests/fuzz/fuzz_mesh).
+void CheckPlyHeader(const std::string& path, const std::string& header) {
+  static const std::set<std::string> kTypes = {
+      "char",  "uchar",  "short", "ushort", "int",    "uint",    "float",   "double",
+      "int8",  "uint8",  "int16", "uint16", "int32",  "uint32",  "float32", "float64"};
+  std::istringstream lines(header);
+  std::string line;
+  int number = 0;
+  while (std::getline(lines, line)) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream words(line);
+    std::vector<std::string> w;
+    for (std::string x; words >> x;) w.push_back(x);
+    bool ok = false;
+    if (number == 1) {
+      ok = w.size() == 1 && w[0] == "ply";
+    } else if (w.empty()) {
+      ok = true;
+    } else if (w[0] == "comment" || w[0] == "obj_info" || w[0] == "format") {
+      ok = true;
+    } else if (w[0] == "element") {
+      ok = w.size() == 3 && !w[2].empty() &&
+           w[2].find_first_not_of("0123456789") == std::string::npos;
+    } else if (w[0] == "property") {
+      ok = (w.size() == 3 && kTypes.count(w[1]) != 0) ||
+           (w.size() == 5 && w[1] == "list" && kTypes.count(w[2]) != 0 && kTypes.count(w[3]) != 0);
+    }
+    if (!ok)
+      throw InputError("PLY file '" + path + "' has a malformed header line " +
+                       std::to_string(number) + ": '" + line.substr(0, 60) + "'");
+  }
+}
 
 /// Assimp's file access limited to the mesh file itself: formats that name other files (an OBJ's
 /// mtllib, ...) may not open them, so a mesh from outside reads no other file (a device, a
@@ -118,6 +156,7 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
       }
       if (!ended)
         throw InputError("PLY file '" + path + "' has no end_header line in its first 64 kB");
+      CheckPlyHeader(path, head.substr(0, head.find("\nend_header")));
     }
   }
   // A binary STL says how many triangles it holds at byte 80: refused before Assimp reads it.

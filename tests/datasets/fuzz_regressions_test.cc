@@ -35,6 +35,20 @@ TEST(FuzzRegressions, APlyHeaderWithoutEndHeaderIsAnErrorNotAHang) {
   testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(run_on); }, "end_header");
 }
 
+// A mistyped property line ("propeytf rloat z") made Assimp allocate 9 GB for a 400-byte PLY
+// (11 GB resident, still running after 60 s); the header is checked line by line first.
+TEST(FuzzRegressions, APlyHeaderLineThatIsNoPlyIsRefusedBeforeAssimp) {
+  testing::TempDir dir;
+  const std::string bytes = Regression("fuzz_mesh-ply-property-typo-9gb");
+  ASSERT_GT(bytes.size(), 1u);
+  const std::string ply = dir.Write("m.ply", bytes.substr(1));
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(ply); }, "malformed header line");
+  // Our own PLY (types, lists, comments) passes the same check.
+  const std::string good = dir.File("box.ply");
+  SaveMesh(good, MakeBox({0.02, 0.03, 0.04}));
+  EXPECT_EQ(LoadMesh(good).faces.cols(), 12);
+}
+
 // Assimp's Triangulate step aborted (ai_assert) on this PLY; the triangulation is ours now.
 TEST(FuzzRegressions, APlyThatAbortedAssimpsTriangulationIsReadOrRefused) {
   testing::TempDir dir;

@@ -232,16 +232,24 @@ bool KillAfter(const std::string& args, int ms) {
 }
 
 // Killed with SIGKILL at seeded moments, again and again, each time resumed: nothing truncated
-// (every JSON parses, every PNG is whole) and the end equals the run that went through.
+// (every JSON parses, every PNG is whole) and the end equals the run that went through. The
+// moments are seeded shares (20-90 %) of the clean run's own duration, so that they fall inside
+// the work on a fast machine and a loaded one alike.
 TEST_F(BatchCli, ResumeAfterKillsLosesNothing) {
   for (const std::string cmd : {"localize", "run"}) {
-    const std::string base = cmd + " --time-budget-ms 0 --jobs 2 --dataset " + dir_->File("ds") +
-                             " --out " + dir_->File(cmd + "_killed");
+    const std::string args = cmd + " --time-budget-ms 0 --jobs 2 --dataset " + dir_->File("ds");
+    const std::string reference = dir_->File(cmd + "_ref");
+    const auto start = std::chrono::steady_clock::now();
+    const auto clean = testing::RunCli(args + " --out " + reference);
+    const double clean_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    ASSERT_LE(clean.code, 1) << clean.out;
+    const std::string base = args + " --out " + dir_->File(cmd + "_killed");
     std::mt19937 rng(7);
     int kills = 0;
     for (int attempt = 0; attempt < 6; ++attempt) {
-      const int ms = std::uniform_int_distribution<int>(300, 2000)(rng);
-      if (!KillAfter(base + " --resume", ms)) break;
+      const double share = std::uniform_real_distribution<double>(0.2, 0.9)(rng);
+      if (!KillAfter(base + " --resume", static_cast<int>(share * clean_ms))) break;
       ++kills;
       if (!fs::exists(dir_->File(cmd + "_killed"))) continue;  // killed before it began
       for (const auto& e : fs::recursive_directory_iterator(dir_->File(cmd + "_killed"))) {
@@ -253,10 +261,6 @@ TEST_F(BatchCli, ResumeAfterKillsLosesNothing) {
     const auto done = testing::RunCli(base + " --resume");
     const json s = testing::ReadJson(dir_->File(cmd + "_killed/summary.json"));
     EXPECT_GE(s["resumed"].get<int>(), 1) << done.out;
-    const std::string reference = dir_->File(cmd + "_ref");
-    if (!fs::exists(reference))
-      testing::RunCli(cmd + " --time-budget-ms 0 --dataset " + dir_->File("ds") + " --out " +
-                      reference);
     const auto a = Outputs(reference), b = Outputs(dir_->File(cmd + "_killed"));
     EXPECT_EQ(a.size(), b.size()) << cmd;
     for (const auto& [file, text] : a)
