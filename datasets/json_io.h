@@ -26,6 +26,12 @@ nlohmann::json PoseToJson(const core::Pose& X);
 /// @throws nlohmann::json::exception for a malformed matrix.
 core::Pose PoseFromJson(const nlohmann::json& j);
 
+/// The number under `key` of a JSON object; `fallback` when `j` is no object, the key is missing
+/// or its value is not a number (a NaN is written as null).
+inline double NumberOr(const nlohmann::json& j, const char* key, double fallback) {
+  return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : fallback;
+}
+
 /// {family, tag_size, tags: [{id, X_CT}]}.
 nlohmann::json BoardToJson(const TagBoard& board);
 /// @throws core::InputError (with `what` in the message) for a malformed or invalid board.

@@ -170,11 +170,8 @@ GraspAtTruth GraspAtTruthFromJson(const json& j) {
   g.check.holds = j.value("holds_at_truth", false);
   g.check.landed = j.value("landed", false);
   g.check.accessible = j.value("accessible_at_truth", false);
-  auto number = [&](const char* key) {  // a NaN was written as null
-    return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
-  };
-  g.check.ssm_kept = number("ssm_kept");
-  g.check.quality.hull.epsilon = number("epsilon_at_truth");
+  g.check.ssm_kept = datasets::NumberOr(j, "ssm_kept", std::nan(""));
+  g.check.quality.hull.epsilon = datasets::NumberOr(j, "epsilon_at_truth", std::nan(""));
   g.check.reason = j.value("reason", std::string());
   g.truth_index = j.contains("truth_index") && j["truth_index"].is_number_integer()
                       ? j["truth_index"].get<int>()

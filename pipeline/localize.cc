@@ -68,18 +68,6 @@ LoadedModels LoadModels(const std::string& dir) {
   return out;
 }
 
-std::string BopRows(const datasets::SceneView& view, const SceneLocalization& loc,
-                    const registration::ModelLibrary& library, const core::Pose& X_CK,
-                    double seconds) {
-  std::string out;
-  for (const LocalizedObject& o : loc.objects)
-    if (o.registration.found)
-      out += BopRow(view.scene_id, view.im_id, library.model(o.registration.model).obj_id,
-                    o.registration.score, X_CK.inverse() * o.registration.X_CO, seconds) +
-             "\n";
-  return out;
-}
-
 std::string BopRowsFromJson(const json& image) {
   std::string out;
   if (!image.value("ok", false) || !image.contains("objects")) return out;

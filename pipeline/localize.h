@@ -108,14 +108,9 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
                                      const registration::ModelLibrary& library,
                                      const core::Pose& X_CK);
 
-/// The BOP19 CSV rows (scene_id,im_id,obj_id,score,R,t,time; R row-major, t in mm, time in s)
-/// of a scene's found objects, each ending in a newline.
-std::string BopRows(const datasets::SceneView& view, const SceneLocalization& localization,
-                    const registration::ModelLibrary& library, const core::Pose& X_CK,
-                    double seconds);
-
-/// The same rows from an image's JSON as localize and run write it (scene_id, im_id, objects with
-/// found, obj_id, score, X_KO; timings_ms.total as the time); "" for a failed image.
+/// The BOP19 CSV rows (scene_id,im_id,obj_id,score,R,t,time; R row-major, t in mm, time in s,
+/// each ending in a newline) of an image's JSON as localize and run write it (scene_id, im_id,
+/// objects with found, obj_id, score, X_KO; timings_ms.total as the time); "" for a failed image.
 std::string BopRowsFromJson(const nlohmann::json& image);
 
 /// About 1,500 of the mesh's vertices (every k-th): the points pose errors are computed over.

@@ -69,9 +69,7 @@ std::string Num(double v, const char* fmt = "%.3g") {
   return b;
 }
 
-double NumberOr(const json& j, const char* key, double fallback = std::nan("")) {
-  return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : fallback;
-}
+double NumberOr(const json& j, const char* key) { return datasets::NumberOr(j, key, std::nan("")); }
 
 /// One object of a results folder, as the report shows it.
 struct Row {

@@ -496,11 +496,6 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   return j;
 }
 
-/// A number of a JSON object; `fallback` when it is missing or null (a NaN is written as null).
-double Number(const json& o, const char* key, double fallback = 0) {
-  return o.contains(key) && o[key].is_number() ? o[key].get<double>() : fallback;
-}
-
 /// An object's outcome from its scene JSON (as GraspObject wrote it), for the summary.
 ObjectOutcome OutcomeFromJson(const std::string& scene, int index, const json& o) {
   ObjectOutcome out;
@@ -512,17 +507,17 @@ ObjectOutcome OutcomeFromJson(const std::string& scene, int index, const json& o
               : out.model_free ? std::string("model-free")
                                : std::string("unknown");
   out.grasped = o.value("grasped", false);
-  out.ssm = Number(o, "ssm");
-  out.epsilon = Number(o, "epsilon");
+  out.ssm = datasets::NumberOr(o, "ssm", 0);
+  out.epsilon = datasets::NumberOr(o, "epsilon", 0);
   if (o.contains("accessibility")) {
     out.nodes = o["accessibility"].value("nodes", 0);
     out.accessible = o["accessibility"].value("reachable", 0);
   }
-  if (o.contains("timings_ms")) out.time_ms = Number(o["timings_ms"], "total");
+  if (o.contains("timings_ms")) out.time_ms = datasets::NumberOr(o["timings_ms"], "total", 0);
   out.pick_pass = o.value("pick_pass", 0);
   if (o.contains("pose_error")) {
-    out.rotation_error_deg = Number(o["pose_error"], "rotation_deg");
-    out.translation_error_mm = Number(o["pose_error"], "translation_mm");
+    out.rotation_error_deg = datasets::NumberOr(o["pose_error"], "rotation_deg", 0);
+    out.translation_error_mm = datasets::NumberOr(o["pose_error"], "translation_mm", 0);
   }
   if (o.contains("at_truth")) out.at_truth = GraspAtTruthFromJson(o["at_truth"]);
   out.reason = o.value("grasp_reason", std::string());
