@@ -27,19 +27,23 @@ if(STABLEGRASP_SANITIZE)
   # PCL was built with plain malloc: an Eigen vector PCL frees that our code allocated is then a
   # "bad-free". glibc's and ASan's malloc both align to 16 bytes, so keep plain malloc.
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
-                      -fno-sanitize-recover=undefined -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
+                      -fno-sanitize-recover=undefined -DEIGEN_MALLOC_ALREADY_ALIGNED=1
+                      -UNDEBUG)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
 # libFuzzer targets for the readers of outside input (tests/fuzz, scripts/fuzz.sh): clang only;
-# everything is compiled with coverage (fuzzer-no-link) and ASan + UBSan.
+# everything is compiled with coverage (fuzzer-no-link) and ASan + UBSan. Both checked builds keep
+# assert() on (-UNDEBUG): nlohmann::json's and Eigen's assertions then stop at a misuse (a const
+# operator[] with a missing key) that would otherwise be a heap read only sometimes caught.
 option(STABLEGRASP_FUZZ "Build the libFuzzer targets (clang)" OFF)
 if(STABLEGRASP_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "STABLEGRASP_FUZZ needs clang: -DCMAKE_CXX_COMPILER=clang++")
   endif()
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
-                      -fno-sanitize-recover=undefined -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
+                      -fno-sanitize-recover=undefined -DEIGEN_MALLOC_ALREADY_ALIGNED=1
+                      -UNDEBUG)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

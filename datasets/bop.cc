@@ -183,10 +183,12 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
       GroundTruth truth;
       truth.obj_id = g.at("obj_id").get<int>();
       truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
-      if (infos.is_object() && infos.contains(key) && i < infos[key].size())
-        truth.visib_fract = infos[key][i].value("visib_fract", -1.0);
-      if (cell.is_object() && cell.contains("objects") && i < cell["objects"].size())
-        truth.X_CO = PoseFromJson(cell["objects"][i]["X_CO"]);
+      // .at() throughout: operator[] on a const json with a missing key is undefined behaviour
+      // (found by tests/fuzz/fuzz_scene).
+      if (infos.is_object() && infos.contains(key) && i < infos.at(key).size())
+        truth.visib_fract = infos.at(key).at(i).value("visib_fract", -1.0);
+      if (cell.is_object() && cell.contains("objects") && i < cell.at("objects").size())
+        truth.X_CO = PoseFromJson(cell.at("objects").at(i).at("X_CO"));
       out.push_back(truth);
       ++i;
     }
@@ -331,16 +333,16 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
   const json cams = ReadJson(root / "scene_camera.json");
   if (!cams.contains(key))
     throw core::InputError("scene_camera.json in '" + dir + "' has no image " + key);
-  const json& cam = cams[key];
+  const json& cam = cams.at(key);
   try {
     const auto K = cam.at("cam_K");
     view.camera.fx = K.at(0).get<double>(), view.camera.cx = K.at(2).get<double>();
     view.camera.fy = K.at(4).get<double>(), view.camera.cy = K.at(5).get<double>();
     view.depth_scale = cam.value("depth_scale", 1.0);
     if (cam.contains("cam_dist"))
-      view.camera.distortion = cam["cam_dist"].get<std::array<double, 5>>();
+      view.camera.distortion = cam.at("cam_dist").get<std::array<double, 5>>();
     if (cam.contains("cam_R_w2c") && cam.contains("cam_t_w2c"))
-      view.X_WK = PoseFromBop(cam["cam_R_w2c"], cam["cam_t_w2c"]).inverse();
+      view.X_WK = PoseFromBop(cam.at("cam_R_w2c"), cam.at("cam_t_w2c")).inverse();
     core::ThrowInputErrorUnless(
         view.depth_scale > 0 && std::isfinite(view.depth_scale),
         "depth_scale of image " + key + " in '" + dir + "' is not positive");
@@ -355,7 +357,11 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
     throw core::InputError("missing or unreadable 16-bit depth image '" +
                            (root / "depth" / name).string() + "'");
   view.camera.width = depth.cols, view.camera.height = depth.rows;
-  if (cam.contains("width") && (cam["width"] != depth.cols || cam["height"] != depth.rows))
+  const auto size = [&cam](const char* k) {
+    return cam.contains(k) && cam.at(k).is_number_integer() ? cam.at(k).get<long>() : -1L;
+  };
+  if ((cam.contains("width") || cam.contains("height")) &&
+      (size("width") != depth.cols || size("height") != depth.rows))
     throw core::InputError("depth image size does not match the intrinsics in '" + dir + "'");
   view.camera.Validate();
   view.depth = core::DepthImage(depth.cols, depth.rows);
@@ -431,7 +437,7 @@ std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
     const std::string key = std::to_string(id);
     if (info.is_object() && info.contains(key)) {
       try {
-        const json& i = info[key];
+        const json& i = info.at(key);
         m.name = i.value("name", m.name);
         if (i.contains("symmetries_continuous"))
           for (const auto& c : i["symmetries_continuous"]) {

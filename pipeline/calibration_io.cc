@@ -24,7 +24,7 @@ using nlohmann::json;
 
 datasets::TagBoard ReadBoard(const std::string& path) {
   const json root = datasets::ReadJsonFile(path);
-  return datasets::BoardFromJson(root.contains("board") ? root["board"] : root,
+  return datasets::BoardFromJson(root.contains("board") ? root.at("board") : root,
                                  "board file '" + path + "'");
 }
 
@@ -46,7 +46,7 @@ core::CameraIntrinsics ReadIntrinsics(const std::string& path,
   try {
     const json* cam = &root;
     if (root.contains("intrinsics"))
-      cam = &root["intrinsics"];
+      cam = &root.at("intrinsics");
     else if (root.contains(std::to_string(im_id)) && root[std::to_string(im_id)].contains("cam_K"))
       cam = &root[std::to_string(im_id)];
     if (cam->contains("cam_K")) {
@@ -121,7 +121,7 @@ std::optional<core::Pose> ReadRobotBase(const std::string& path) {
   const nlohmann::json j = datasets::ReadJsonFile(path);  // names the file when missing or corrupt
   if (!j.contains("X_RC")) return std::nullopt;
   try {
-    return datasets::PoseFromJson(j["X_RC"]);
+    return datasets::PoseFromJson(j.at("X_RC"));
   } catch (const nlohmann::json::exception& e) {
     throw core::InputError("cell config '" + path + "' has a malformed X_RC: " + e.what());
   }

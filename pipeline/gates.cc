@@ -27,14 +27,26 @@ double Percentile(std::vector<double> v, double p) {
 bool Number(const json& j, const char* key) { return j.contains(key) && j[key].is_number(); }
 
 const std::vector<std::string>& FixedNames() {
-  static const std::vector<std::string> names = {
-      "pose.recall", "pose.identification", "pose.median_rotation_deg",
-      "pose.median_translation_mm", "pose.mean_mssd_mm", "grasps.holds_share",
-      "grasps.holds_first_pass_share", "grasps.accessible_share", "grasps.robust_share",
-      "grasps.median_ssm_kept", "grasps.median_epsilon_at_truth", "grasps.ssm_mm.p10",
-      "grasps.ssm_mm.p50", "grasps.ssm_mm.p90", "grasps.epsilon.p10", "grasps.epsilon.p50",
-      "grasps.epsilon.p90", "segmentation.matched_share", "segmentation.mean_iou",
-      "images.failed_share"};
+  static const std::vector<std::string> names = {"pose.recall",
+                                                 "pose.identification",
+                                                 "pose.median_rotation_deg",
+                                                 "pose.median_translation_mm",
+                                                 "pose.mean_mssd_mm",
+                                                 "grasps.holds_share",
+                                                 "grasps.holds_first_pass_share",
+                                                 "grasps.accessible_share",
+                                                 "grasps.robust_share",
+                                                 "grasps.median_ssm_kept",
+                                                 "grasps.median_epsilon_at_truth",
+                                                 "grasps.ssm_mm.p10",
+                                                 "grasps.ssm_mm.p50",
+                                                 "grasps.ssm_mm.p90",
+                                                 "grasps.epsilon.p10",
+                                                 "grasps.epsilon.p50",
+                                                 "grasps.epsilon.p90",
+                                                 "segmentation.matched_share",
+                                                 "segmentation.mean_iou",
+                                                 "images.failed_share"};
   return names;
 }
 
@@ -83,15 +95,17 @@ Metrics CollectMetrics(const std::string& results_dir, bool with_segmentation) {
   if (fs::exists(dir / "evaluation.json")) {
     const json e = datasets::ReadJsonFile((dir / "evaluation.json").string());
     if (e.value("objects", 0) > 0) {
-      if (Number(e, "recall")) m["pose.recall"] = e["recall"];
-      if (Number(e, "identification_accuracy")) m["pose.identification"] = e["identification_accuracy"];
-      if (Number(e, "median_rotation_deg")) m["pose.median_rotation_deg"] = e["median_rotation_deg"];
+      if (Number(e, "recall")) m["pose.recall"] = e.at("recall");
+      if (Number(e, "identification_accuracy"))
+        m["pose.identification"] = e.at("identification_accuracy");
+      if (Number(e, "median_rotation_deg"))
+        m["pose.median_rotation_deg"] = e.at("median_rotation_deg");
       if (Number(e, "median_translation_mm"))
-        m["pose.median_translation_mm"] = e["median_translation_mm"];
-      if (Number(e, "mean_mssd_mm")) m["pose.mean_mssd_mm"] = e["mean_mssd_mm"];
+        m["pose.median_translation_mm"] = e.at("median_translation_mm");
+      if (Number(e, "mean_mssd_mm")) m["pose.mean_mssd_mm"] = e.at("mean_mssd_mm");
     }
-    if (e.contains("grasps") && e["grasps"].value("ground_truth_objects", 0) > 0) {
-      const json& g = e["grasps"];
+    if (e.contains("grasps") && e.at("grasps").value("ground_truth_objects", 0) > 0) {
+      const json& g = e.at("grasps");
       const std::pair<const char*, const char*> keys[] = {
           {"grasps.holds_share", "holds_at_truth_share"},
           {"grasps.holds_first_pass_share", "holds_at_truth_first_pass_share"},
@@ -106,8 +120,8 @@ Metrics CollectMetrics(const std::string& results_dir, bool with_segmentation) {
   if (with_segmentation && fs::exists(dir / "segmentation_evaluation.json")) {
     const json s = datasets::ReadJsonFile((dir / "segmentation_evaluation.json").string());
     if (s.value("segments", 0) > 0) {
-      if (Number(s, "segment_recall")) m["segmentation.matched_share"] = s["segment_recall"];
-      if (Number(s, "mean_iou")) m["segmentation.mean_iou"] = s["mean_iou"];
+      if (Number(s, "segment_recall")) m["segmentation.matched_share"] = s.at("segment_recall");
+      if (Number(s, "mean_iou")) m["segmentation.mean_iou"] = s.at("mean_iou");
     }
   }
   // The scene JSONs: latencies, and the accepted grasps' planned quality.
@@ -125,14 +139,14 @@ Metrics CollectMetrics(const std::string& results_dir, bool with_segmentation) {
       ++failed;
       continue;
     }
-    if (j.contains("timings_ms") && j["timings_ms"].is_object())
-      for (const auto& [stage, ms] : j["timings_ms"].items())
+    if (j.contains("timings_ms") && j.at("timings_ms").is_object())
+      for (const auto& [stage, ms] : j.at("timings_ms").items())
         if (ms.is_number()) stages[stage].push_back(ms.get<double>());
     if (j.contains("objects"))
-      for (const json& o : j["objects"])
+      for (const json& o : j.at("objects"))
         if (o.value("grasped", false)) {
-          if (Number(o, "ssm")) ssm.push_back(1e3 * o["ssm"].get<double>());
-          if (Number(o, "epsilon")) epsilon.push_back(o["epsilon"]);
+          if (Number(o, "ssm")) ssm.push_back(1e3 * o.at("ssm").get<double>());
+          if (Number(o, "epsilon")) epsilon.push_back(o.at("epsilon"));
         }
   }
   if (images > 0) m["images.failed_share"] = static_cast<double>(failed) / images;
@@ -196,9 +210,9 @@ GateReport CheckGates(const Metrics& metrics, const json& thresholds,
       core::ThrowInputErrorUnless(rules.is_object(),
                                   "threshold '" + name + "' must be an object like {\"min\": 0.9}");
       for (const auto& [rule, limit] : rules.items()) {
-        core::ThrowInputErrorUnless(rule == "min" || rule == "max" || rule == "tolerance",
-                                    "threshold '" + name + "': unknown rule '" + rule +
-                                        "' (min, max or tolerance)");
+        core::ThrowInputErrorUnless(
+            rule == "min" || rule == "max" || rule == "tolerance",
+            "threshold '" + name + "': unknown rule '" + rule + "' (min, max or tolerance)");
         core::ThrowInputErrorUnless(limit.is_number(),
                                     "threshold '" + name + "." + rule + "' must be a number");
         const double x = limit.get<double>();
@@ -238,11 +252,11 @@ GateReport CheckGates(const Metrics& metrics, const json& thresholds,
 
 Metrics MetricsFromEvaluation(const json& evaluation) {
   core::ThrowInputErrorUnless(evaluation.is_object() && evaluation.contains("metrics") &&
-                                  evaluation["metrics"].is_object(),
+                                  evaluation.at("metrics").is_object(),
                               "the baseline has no \"metrics\": give an evaluation.json that "
                               "`stablegrasp evaluate` wrote");
   Metrics m;
-  for (const auto& [name, v] : evaluation["metrics"].items())
+  for (const auto& [name, v] : evaluation.at("metrics").items())
     if (v.is_number()) m[name] = v.get<double>();
   return m;
 }

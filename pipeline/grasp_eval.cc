@@ -70,12 +70,12 @@ int TrueGraspScene::TruthIndex(int geometry) const {
 }
 
 std::optional<PlannedGrasp> PlannedGraspFromJson(const json& o) {
-  if (!o.contains("contacts") || !o["contacts"].contains("C") || !o.contains("grasp") ||
-      o["grasp"].is_null())
+  if (!o.contains("contacts") || !o.at("contacts").contains("C") || !o.contains("grasp") ||
+      o.at("grasp").is_null())
     return std::nullopt;
   try {
-    const json& c = o["contacts"]["C"];
-    const json& g = o["grasp"];
+    const json& c = o.at("contacts").at("C");
+    const json& g = o.at("grasp");
     PlannedGrasp p;
     const Eigen::Index n = static_cast<Eigen::Index>(c.size());
     if (n == 0) return std::nullopt;
@@ -95,12 +95,13 @@ std::optional<PlannedGrasp> PlannedGraspFromJson(const json& o) {
     p.ssm = g.at("ssm").get<double>();
     p.grasped = o.value("grasped", false);
     p.pick_pass = o.value("pick_pass", 0);
-    if (p.pick_pass < 0) throw core::InputError("malformed grasp in a scene JSON: negative pick_pass");
+    if (p.pick_pass < 0)
+      throw core::InputError("malformed grasp in a scene JSON: negative pick_pass");
     p.params.mu = g.at("mu").get<double>();
     p.params.cone_edges = g.value("cone_edges", 8);
     p.params.torque_scale = g.value("torque_scale", 0.0);
     p.params.min_epsilon = g.value("min_epsilon", 1e-4);
-    if (g.contains("gravity")) p.params.gravity = VecFromJson(g["gravity"]);
+    if (g.contains("gravity")) p.params.gravity = VecFromJson(g.at("gravity"));
     const json& a = o.at("accessibility");
     p.params.landing.radius = a.at("fingertip_radius").get<double>();
     p.params.landing.approach_distance = a.at("approach_distance").get<double>();
@@ -113,8 +114,8 @@ std::optional<PlannedGrasp> PlannedGraspFromJson(const json& o) {
 GraspAtTruth EvaluateGraspAtTruth(const TrueGraspScene& truth, const PlannedGrasp& grasp,
                                   double min_ssm_share) {
   GraspAtTruth out;
-  out.check = grasp::CheckGraspHolds(truth.scene(), grasp.contacts_C, grasp.free_path_C,
-                                     grasp.ssm, grasp.params);
+  out.check = grasp::CheckGraspHolds(truth.scene(), grasp.contacts_C, grasp.free_path_C, grasp.ssm,
+                                     grasp.params);
   out.truth_index = truth.TruthIndex(out.check.object);
   out.robust = out.check.holds && out.check.ssm_kept >= min_ssm_share;
   out.pick_pass = grasp.pick_pass;
@@ -167,17 +168,21 @@ json GraspAtTruthToJson(const GraspAtTruth& g, const PlannedGrasp& planned) {
 
 GraspAtTruth GraspAtTruthFromJson(const json& j) {
   GraspAtTruth g;
-  g.check.holds = j.value("holds_at_truth", false);
-  g.check.landed = j.value("landed", false);
-  g.check.accessible = j.value("accessible_at_truth", false);
-  g.check.ssm_kept = datasets::NumberOr(j, "ssm_kept", std::nan(""));
-  g.check.quality.hull.epsilon = datasets::NumberOr(j, "epsilon_at_truth", std::nan(""));
-  g.check.reason = j.value("reason", std::string());
-  g.truth_index = j.contains("truth_index") && j["truth_index"].is_number_integer()
-                      ? j["truth_index"].get<int>()
-                      : -1;
-  g.robust = j.value("robust", false);
-  g.pick_pass = j.value("pick_pass", 0);
+  try {
+    g.check.holds = j.value("holds_at_truth", false);
+    g.check.landed = j.value("landed", false);
+    g.check.accessible = j.value("accessible_at_truth", false);
+    g.check.ssm_kept = datasets::NumberOr(j, "ssm_kept", std::nan(""));
+    g.check.quality.hull.epsilon = datasets::NumberOr(j, "epsilon_at_truth", std::nan(""));
+    g.check.reason = j.value("reason", std::string());
+    g.truth_index = j.contains("truth_index") && j.at("truth_index").is_number_integer()
+                        ? j.at("truth_index").get<int>()
+                        : -1;
+    g.robust = j.value("robust", false);
+    g.pick_pass = j.value("pick_pass", 0);
+  } catch (const json::exception& e) {  // a field of another type (tests/fuzz/fuzz_results)
+    throw core::InputError(std::string("malformed at_truth in a scene JSON: ") + e.what());
+  }
   return g;
 }
 
@@ -263,8 +268,8 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
       const json r = datasets::ReadJsonFile(result.string());
       if (!r.contains("objects")) continue;
       std::vector<std::pair<size_t, PlannedGrasp>> planned;
-      for (size_t o = 0; o < r["objects"].size(); ++o)
-        if (auto g = PlannedGraspFromJson(r["objects"][o]); g && g->contacts_C.size() >= 3)
+      for (size_t o = 0; o < r.at("objects").size(); ++o)
+        if (auto g = PlannedGraspFromJson(r.at("objects")[o]); g && g->contacts_C.size() >= 3)
           planned.emplace_back(o, std::move(*g));
       const std::vector<datasets::GroundTruth> truth =
           datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
@@ -274,14 +279,14 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
       }
       const std::optional<datasets::CellInfo> cell = datasets::ReadCellInfo(image.scene_dir);
       double table = 0;
-      if (r.contains("belt") && r["belt"].contains("plane")) {
-        const json& pl = r["belt"]["plane"];
+      if (r.contains("belt") && r.at("belt").contains("plane")) {
+        const json& pl = r.at("belt").at("plane");
         core::ThrowInputErrorUnless(std::abs(pl.at(2).get<double>()) > 1e-6,
                                     "the result's support plane is vertical");
         table = -pl.at(3).get<double>() / pl.at(2).get<double>();
       }
       const core::Pose X_CK =
-          r.contains("X_CK") ? datasets::PoseFromJson(r["X_CK"]) : core::Pose::Identity();
+          r.contains("X_CK") ? datasets::PoseFromJson(r.at("X_CK")) : core::Pose::Identity();
       // Pass by pass in the pick order: each pass's true scene without what the accepted grasps
       // of the passes before it hold.
       int passes = 0;
@@ -314,14 +319,15 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
     } catch (const core::InputError& e) {  // that image's evaluation only
       failures.push_back({{"image", image.name()}, {"error", e.what()}});
     } catch (const json::exception& e) {
-      failures.push_back({{"image", image.name()}, {"error", std::string("malformed: ") + e.what()}});
+      failures.push_back(
+          {{"image", image.name()}, {"error", std::string("malformed: ") + e.what()}});
     }
   }
   if (ev.images == 0 && failures.empty()) return ev;
   ev.table = ev.tally.Line();
   for (const auto& f : failures)
-    ev.table += "  grasps not evaluated " + f["image"].get<std::string>() + ": " +
-                f["error"].get<std::string>() + "\n";
+    ev.table += "  grasps not evaluated " + f.at("image").get<std::string>() + ": " +
+                f.at("error").get<std::string>() + "\n";
   const fs::path file = fs::path(results_dir) / "evaluation.json";
   json out = fs::exists(file) ? datasets::ReadJsonFile(file.string()) : json::object();
   json grasps = ev.tally.ToJson();

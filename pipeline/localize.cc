@@ -1,7 +1,6 @@
 #include "pipeline/localize.h"
 
 #include <algorithm>
-#include <tuple>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +10,7 @@
 #include <map>
 #include <numbers>
 #include <sstream>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/process.h"
@@ -23,8 +23,8 @@ namespace stablegrasp::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using core::Clock;
+using nlohmann::json;
 constexpr auto Ms = core::MillisecondsSince;
 
 std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X_KO,
@@ -54,7 +54,8 @@ LoadedModels LoadModels(const std::string& dir) {
   std::vector<std::string> unreadable, notes;
   auto models = datasets::ReadBopModels(dir, &unreadable, &notes);
   for (const std::string& why : unreadable)
-    std::fprintf(stderr, "warning: model skipped (its products will be unknown): %s\n", why.c_str());
+    std::fprintf(stderr, "warning: model skipped (its products will be unknown): %s\n",
+                 why.c_str());
   for (const std::string& why : notes) std::fprintf(stderr, "warning: %s\n", why.c_str());
   for (auto& [id, model] : models) {
     try {
@@ -72,7 +73,7 @@ std::string BopRowsFromJson(const json& image) {
   std::string out;
   if (!image.value("ok", false) || !image.contains("objects")) return out;
   const double seconds = image.at("timings_ms").at("total").get<double>() / 1e3;
-  for (const json& o : image["objects"])
+  for (const json& o : image.at("objects"))
     if (o.value("found", false))
       out += BopRow(image.at("scene_id").get<int>(), image.at("im_id").get<int>(),
                     o.at("obj_id").get<int>(), o.at("score").get<double>(),
@@ -90,8 +91,8 @@ core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh) {
 }
 
 SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
-                                const registration::ModelLibrary& library,
-                                const LocalizeParams& p, double spent_ms) {
+                                const registration::ModelLibrary& library, const LocalizeParams& p,
+                                double spent_ms) {
   SceneLocalization out;
   const auto seg_start = Clock::now();
   const bool fit = p.sensor == "fit";
@@ -250,15 +251,14 @@ FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
   return out;
 }
 
-LocalizeSummary SummarizeLocalize(const BatchSummary& batch, std::string& csv,
-                                  json& summary_json) {
+LocalizeSummary SummarizeLocalize(const BatchSummary& batch, std::string& csv, json& summary_json) {
   // The summary and the BOP file from the images' JSONs (those of a resumed run too).
   LocalizeSummary summary;
   csv = "scene_id,im_id,obj_id,score,R,t,time\n";  // rows in image order
   for (const json& image : batch.results) {
     csv += BopRowsFromJson(image);
     if (!image.value("ok", false) || !image.contains("objects")) continue;
-    for (const json& o : image["objects"]) {
+    for (const json& o : image.at("objects")) {
       summary.objects++;
       summary.objects_found += o.value("found", false) ? 1 : 0;
     }
@@ -283,9 +283,9 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
   const datasets::BopImageList images = datasets::ListBopImages(p.dataset_dir, p.split, p.targets);
   const LoadedModels models = LoadModels(
-      !p.models_dir.empty() ? p.models_dir
-                            : (fs::path(p.dataset_dir) / (p.models_eval ? "models_eval" : "models"))
-                                  .string());
+      !p.models_dir.empty()
+          ? p.models_dir
+          : (fs::path(p.dataset_dir) / (p.models_eval ? "models_eval" : "models")).string());
   for (const std::string& w : ModelScaleWarnings(models))
     std::fprintf(stderr, "warning: %s\n", w.c_str());
   const registration::ModelLibrary library(models.prepared, 0.0015, models.ids, p.cache_dir);
@@ -374,10 +374,9 @@ std::vector<Eigen::Matrix4d> SymmetryTransforms(const datasets::Symmetry& s,
   if (s.continuous_z) {
     const Eigen::Matrix3d R = R_e.transpose() * R_g;
     Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>() =
-        Eigen::AngleAxisd(std::atan2(R(0, 1) - R(1, 0), R(0, 0) + R(1, 1)),
-                          Eigen::Vector3d::UnitZ())
-            .toRotationMatrix();
+    T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::atan2(R(0, 1) - R(1, 0), R(0, 0) + R(1, 1)),
+                                                Eigen::Vector3d::UnitZ())
+                                  .toRotationMatrix();
     out.push_back(T);
   }
   if (s.continuous_z)
@@ -452,9 +451,10 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       const json r = datasets::ReadJsonFile(result.string());
       try {
         if (r.contains("objects"))
-          for (const auto& o : r["objects"])
+          for (const auto& o : r.at("objects"))
             if (o.value("found", false))
-              estimates.emplace_back(o.at("obj_id").get<int>(), datasets::PoseFromJson(o.at("X_KO")));
+              estimates.emplace_back(o.at("obj_id").get<int>(),
+                                     datasets::PoseFromJson(o.at("X_KO")));
       } catch (const json::exception& e) {
         throw core::InputError("malformed result '" + result.string() + "': " + e.what());
       }
@@ -470,13 +470,15 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       error_points[g] = PoseErrorPoints(it->second.mesh);
       const core::Points3& pts = error_points[g];
       for (Eigen::Index i = 0; i < pts.cols(); ++i)
-        diameters[g] = std::max(diameters[g], (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
+        diameters[g] =
+            std::max(diameters[g], (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
       for (size_t e = 0; e < estimates.size(); ++e) {
         const double d = (estimates[e].second.translation() - truth[g].X_KO.translation()).norm();
         if (d < 0.5 * diameters[g]) pairs.emplace_back(d, g, e);
       }
     }
-    const std::vector<int> match = PairNearestFirst(std::move(pairs), truth.size(), estimates.size());
+    const std::vector<int> match =
+        PairNearestFirst(std::move(pairs), truth.size(), estimates.size());
     for (size_t g = 0; g < truth.size(); ++g) {
       const datasets::GroundTruth& gt = truth[g];
       ev.objects++;
@@ -535,8 +537,8 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
   };
   std::map<int, Counts> per_model;
   for (const json& r : per_object) {
-    Counts& c = per_model[r["obj_id"].get<int>()];
-    const auto it = models.find(r["obj_id"].get<int>());
+    Counts& c = per_model[r.at("obj_id").get<int>()];
+    const auto it = models.find(r.at("obj_id").get<int>());
     if (it != models.end()) c.name = it->second.name;
     c.objects++;
     c.identified += r.value("identified", false) ? 1 : 0;
@@ -555,8 +557,8 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
   }
   ev.table += "\n";
   for (const auto& f : failures)
-    ev.table += "  not evaluated " + f["image"].get<std::string>() + ": " +
-                f["error"].get<std::string>() + "\n";
+    ev.table += "  not evaluated " + f.at("image").get<std::string>() + ": " +
+                f.at("error").get<std::string>() + "\n";
   datasets::WriteJsonFile(
       (fs::path(results_dir) / "evaluation.json").string(),
       {{"objects", ev.objects},

@@ -23,7 +23,8 @@ namespace {
 /// Copies `from` to `to`, written beside and renamed.
 void CopyFile(const fs::path& from, const fs::path& to) {
   fs::create_directories(to.parent_path());
-  const fs::path partial = to.parent_path() / (to.stem().string() + ".partial" + to.extension().string());
+  const fs::path partial =
+      to.parent_path() / (to.stem().string() + ".partial" + to.extension().string());
   std::error_code ec;
   fs::copy_file(from, partial, fs::copy_options::overwrite_existing, ec);
   if (!ec) fs::rename(partial, to, ec);
@@ -34,7 +35,9 @@ void CopyFile(const fs::path& from, const fs::path& to) {
   }
 }
 
-bool IsPartial(const fs::path& p) { return p.filename().string().find(".partial") != std::string::npos; }
+bool IsPartial(const fs::path& p) {
+  return p.filename().string().find(".partial") != std::string::npos;
+}
 
 }  // namespace
 
@@ -48,27 +51,30 @@ MergeResult MergeShards(const std::vector<std::string>& shard_dirs, const std::s
       throw core::InputError("--out '" + out_dir + "' is one of the shards");
     const fs::path file = fs::path(dir) / "summary.json";
     core::ThrowInputErrorUnless(fs::is_regular_file(file),
-                                "'" + dir + "' has no summary.json: not a batch output, or its "
-                                "shard has not finished (resubmit it with --resume)");
+                                "'" + dir +
+                                    "' has no summary.json: not a batch output, or its "
+                                    "shard has not finished (resubmit it with --resume)");
     json s = datasets::ReadJsonFile(file.string());
     core::ThrowInputErrorUnless(s.contains("command") && s.contains("fingerprint") &&
                                     s.contains("shard") && s.contains("shard_images"),
-                                "'" + file.string() + "' is not a summary of localize, segment or run "
-                                "(no command, fingerprint, shard or shard_images)");
+                                "'" + file.string() +
+                                    "' is not a summary of localize, segment or run "
+                                    "(no command, fingerprint, shard or shard_images)");
     summaries.push_back(std::move(s));
   }
   MergeResult out;
-  out.command = summaries[0]["command"].get<std::string>();
-  const std::string fingerprint = summaries[0]["fingerprint"].get<std::string>();
+  out.command = summaries[0].at("command").get<std::string>();
+  const std::string fingerprint = summaries[0].at("fingerprint").get<std::string>();
   std::map<int, std::string> by_index;
   int count = -1;
   for (size_t i = 0; i < summaries.size(); ++i) {
     const json& s = summaries[i];
-    if (s["fingerprint"] != fingerprint)
-      throw core::InputError("'" + shard_dirs[i] + "' and '" + shard_dirs[0] +
-                             "' come from different commands, parameters, versions or datasets:\n  " +
-                             s["fingerprint"].get<std::string>() + "\n  " + fingerprint);
-    const Shard shard = ParseShard(s["shard"].get<std::string>());
+    if (s.at("fingerprint") != fingerprint)
+      throw core::InputError(
+          "'" + shard_dirs[i] + "' and '" + shard_dirs[0] +
+          "' come from different commands, parameters, versions or datasets:\n  " +
+          s.at("fingerprint").get<std::string>() + "\n  " + fingerprint);
+    const Shard shard = ParseShard(s.at("shard").get<std::string>());
     if (count < 0) count = shard.count;
     core::ThrowInputErrorUnless(shard.count == count,
                                 "'" + shard_dirs[i] + "' is shard " + shard.ToString() +
@@ -97,8 +103,9 @@ MergeResult MergeShards(const std::vector<std::string>& shard_dirs, const std::s
       owner[name] = shard_dirs[i];
       json j = datasets::ReadJsonFile(e.path().string());
       core::ThrowInputErrorUnless(j.value("fingerprint", std::string()) == fingerprint,
-                                  "'" + e.path().string() + "' was made by another run than its "
-                                  "shard's summary (fingerprint differs)");
+                                  "'" + e.path().string() +
+                                      "' was made by another run than its "
+                                      "shard's summary (fingerprint differs)");
       results.push_back(std::move(j));
     }
   }

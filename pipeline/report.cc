@@ -7,10 +7,10 @@
 #include <fstream>
 #include <iterator>
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -52,11 +52,20 @@ std::string Escape(const std::string& s) {
   std::string out;
   for (const char c : s) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -111,9 +120,9 @@ Results Load(const std::string& dir) {
                               "'" + dir + "' has no summary.json: not a localize or run output");
   r.summary = datasets::ReadJsonFile((root / "summary.json").string());
   r.command = r.summary.value("command", r.summary.contains("grasped") ? "run" : "localize");
-  core::ThrowInputErrorUnless(r.command == "run" || r.command == "localize",
-                              "report shows localize and run outputs; '" + dir + "' is " +
-                                  r.command + "'s");
+  core::ThrowInputErrorUnless(
+      r.command == "run" || r.command == "localize",
+      "report shows localize and run outputs; '" + dir + "' is " + r.command + "'s");
   std::vector<fs::path> files;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(root / "scenes", ec))
@@ -127,14 +136,14 @@ Results Load(const std::string& dir) {
   for (const json& s : r.scenes) {
     if (!s.value("ok", false) || !s.contains("objects")) continue;
     const std::string image = s.value("image", std::string());
-    for (size_t o = 0; o < s["objects"].size(); ++o) {
-      const json& j = s["objects"][o];
+    for (size_t o = 0; o < s.at("objects").size(); ++o) {
+      const json& j = s.at("objects")[o];
       Row row;
       row.image = image;
       row.index = static_cast<int>(o);
       row.planned = r.command == "run";
       row.found = j.value("found", false);
-      row.model = row.found ? j.value("best_model", std::string("?"))
+      row.model = row.found                      ? j.value("best_model", std::string("?"))
                   : j.value("model_free", false) ? "model-free"
                                                  : "unknown";
       row.grasped = j.value("grasped", false);
@@ -142,24 +151,28 @@ Results Load(const std::string& dir) {
       row.epsilon = NumberOr(j, "epsilon");
       row.score = NumberOr(j, "score");
       row.pick_pass = j.value("pick_pass", 0);
-      if (j.contains("timings_ms")) row.time_ms = NumberOr(j["timings_ms"], "total");
-      else row.time_ms = NumberOr(j, "time_ms");
+      if (j.contains("timings_ms"))
+        row.time_ms = NumberOr(j.at("timings_ms"), "total");
+      else
+        row.time_ms = NumberOr(j, "time_ms");
       if (j.contains("accessibility")) {
-        row.nodes = j["accessibility"].value("nodes", 0);
-        row.reachable = j["accessibility"].value("reachable", 0);
+        row.nodes = j.at("accessibility").value("nodes", 0);
+        row.reachable = j.at("accessibility").value("reachable", 0);
       }
       if (j.contains("at_truth")) {
-        row.held = j["at_truth"].value("holds_at_truth", false);
-        row.ssm_kept = NumberOr(j["at_truth"], "ssm_kept");
+        row.held = j.at("at_truth").value("holds_at_truth", false);
+        row.ssm_kept = NumberOr(j.at("at_truth"), "ssm_kept");
         if (row.grasped && !*row.held)
-          row.reason = "at the truth: " + j["at_truth"].value("reason", std::string("not holding"));
+          row.reason =
+              "at the truth: " + j.at("at_truth").value("reason", std::string("not holding"));
       }
       if (j.contains("pose_error")) {
-        row.rotation_deg = NumberOr(j["pose_error"], "rotation_deg");
-        row.translation_mm = NumberOr(j["pose_error"], "translation_mm");
+        row.rotation_deg = NumberOr(j.at("pose_error"), "rotation_deg");
+        row.translation_mm = NumberOr(j.at("pose_error"), "translation_mm");
       }
       if (row.reason.empty())
-        row.reason = j.value("grasp_reason", row.found ? std::string() : j.value("reason", std::string()));
+        row.reason =
+            j.value("grasp_reason", row.found ? std::string() : j.value("reason", std::string()));
       row.figure = j.value("figure", std::string());
       row.figure_wrench = j.value("figure_wrench", std::string());
       row.figure_3d = j.value("figure_3d", std::string());
@@ -189,7 +202,8 @@ std::string ChartEnd(double lo, double hi, const std::string& unit, const std::s
   std::ostringstream s;
   s << "<line x1=\"" << kLeft << "\" y1=\"" << kH - kBottom << "\" x2=\"" << kW - 4 << "\" y2=\""
     << kH - kBottom << "\" stroke=\"#333\"/>"
-    << "<text x=\"" << kLeft << "\" y=\"" << kH - 6 << "\" font-size=\"11\">" << Num(lo) << "</text>"
+    << "<text x=\"" << kLeft << "\" y=\"" << kH - 6 << "\" font-size=\"11\">" << Num(lo)
+    << "</text>"
     << "<text x=\"" << kW - 4 << "\" y=\"" << kH - 6 << "\" font-size=\"11\" text-anchor=\"end\">"
     << Num(hi) << " " << Escape(unit) << "</text>"
     << "<text x=\"2\" y=\"14\" font-size=\"11\">" << Escape(top) << "</text></svg></figure>";
@@ -207,11 +221,13 @@ std::string Histogram(const std::vector<double>& v, const std::string& title,
   if (hi <= lo) hi = lo + 1e-9 + std::abs(lo) * 1e-6;
   std::vector<int> count(static_cast<size_t>(bins), 0);
   for (const double x : v)
-    ++count[static_cast<size_t>(std::min<int>(bins - 1, static_cast<int>((x - lo) / (hi - lo) * bins)))];
+    ++count[static_cast<size_t>(
+        std::min<int>(bins - 1, static_cast<int>((x - lo) / (hi - lo) * bins)))];
   const int most = *std::max_element(count.begin(), count.end());
   const double bw = static_cast<double>(kW - kLeft - 6) / bins;
   for (int b = 0; b < bins; ++b) {
-    const double bh = (kH - kBottom - 8) * count[static_cast<size_t>(b)] / static_cast<double>(most);
+    const double bh =
+        (kH - kBottom - 8) * count[static_cast<size_t>(b)] / static_cast<double>(most);
     s << "<rect x=\"" << Num(kLeft + b * bw, "%.1f") << "\" y=\"" << Num(kH - kBottom - bh, "%.1f")
       << "\" width=\"" << Num(bw - 1, "%.1f") << "\" height=\"" << Num(bh, "%.1f")
       << "\" fill=\"#4a7ab5\"><title>" << count[static_cast<size_t>(b)] << "</title></rect>";
@@ -243,7 +259,8 @@ std::string Image(const fs::path& png, const std::string& alt) {
   if (!fs::is_regular_file(png)) return "";
   cv::Mat img = cv::imread(png.string(), cv::IMREAD_COLOR);
   if (img.empty()) return "";
-  if (img.cols > 560) cv::resize(img, img, cv::Size(560, img.rows * 560 / img.cols), 0, 0, cv::INTER_AREA);
+  if (img.cols > 560)
+    cv::resize(img, img, cv::Size(560, img.rows * 560 / img.cols), 0, 0, cv::INTER_AREA);
   std::vector<uchar> jpeg;
   if (!cv::imencode(".jpg", img, jpeg, {cv::IMWRITE_JPEG_QUALITY, 85})) return "";
   return "<img alt=\"" + Escape(alt) + "\" src=\"data:image/jpeg;base64," +
@@ -254,11 +271,12 @@ std::string Image(const fs::path& png, const std::string& alt) {
 std::map<std::string, double> Headline(const Results& r) {
   std::map<std::string, double> m;
   if (r.evaluation.is_object() && r.evaluation.contains("metrics"))
-    for (const auto& [k, v] : r.evaluation["metrics"].items())
+    for (const auto& [k, v] : r.evaluation.at("metrics").items())
       if (v.is_number() && k.rfind("latency.", 0) != 0) m[k] = v.get<double>();
   const json& s = r.summary;
-  for (const char* k : {"scenes", "scenes_failed", "objects", "grasped", "holds_at_truth",
-                        "accessible_at_truth", "robust", "ground_truth_objects", "clusters", "found"})
+  for (const char* k :
+       {"scenes", "scenes_failed", "objects", "grasped", "holds_at_truth", "accessible_at_truth",
+        "robust", "ground_truth_objects", "clusters", "found"})
     if (s.contains(k) && s[k].is_number()) m[std::string("summary.") + k] = s[k].get<double>();
   return m;
 }
@@ -280,15 +298,17 @@ ReportSummary WriteReport(const ReportParams& p) {
   h << "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>stablegrasp report: "
     << Escape(p.results_dir) << "</title><style>"
     << "body{font-family:sans-serif;margin:24px;color:#222;background:#fff}"
-    << "table{border-collapse:collapse;margin:8px 0 20px}td,th{border:1px solid #bbb;padding:3px 7px;"
+    << "table{border-collapse:collapse;margin:8px 0 20px}td,th{border:1px solid #bbb;padding:3px "
+       "7px;"
        "font-size:13px;text-align:right}th{background:#eef}td.l,th.l{text-align:left}"
     << ".bad{background:#fbe3e0}.good{background:#e3f6e0}.chart{display:inline-block;margin:6px}"
-    << "figcaption{font-size:13px;font-weight:bold}.case{border:1px solid #ccc;margin:8px 0;padding:8px}"
+    << "figcaption{font-size:13px;font-weight:bold}.case{border:1px solid #ccc;margin:8px "
+       "0;padding:8px}"
     << ".case img{max-width:420px;margin:4px;border:1px solid #ddd}</style></head><body>";
   h << "<h1>stablegrasp " << Escape(r.command) << " report</h1><p>Results <code>"
     << Escape(p.results_dir) << "</code>"
-    << (base ? " against the baseline <code>" + Escape(p.baseline_dir) + "</code>" : "")
-    << "; " << out.images << " images, " << out.objects << " objects. <small>"
+    << (base ? " against the baseline <code>" + Escape(p.baseline_dir) + "</code>" : "") << "; "
+    << out.images << " images, " << out.objects << " objects. <small>"
     << Escape(r.summary.value("fingerprint", std::string())) << "</small></p>";
 
   // Summary.
@@ -304,21 +324,23 @@ ReportSummary WriteReport(const ReportParams& p) {
         h << "<td>-</td><td>-</td>";
       } else {
         const double d = v - it->second;
-        h << "<td>" << Num(it->second, "%.4g") << "</td><td>" << (d > 0 ? "+" : "") << Num(d, "%.3g")
-          << "</td>";
+        h << "<td>" << Num(it->second, "%.4g") << "</td><td>" << (d > 0 ? "+" : "")
+          << Num(d, "%.3g") << "</td>";
       }
     }
     h << "</tr>";
   }
   h << "</table>";
   if (r.summary.contains("scene_errors") || r.summary.contains("failures")) {
-    const json& f = r.summary.contains("failures") ? r.summary["failures"] : r.summary["scene_errors"];
+    const json& f =
+        r.summary.contains("failures") ? r.summary.at("failures") : r.summary.at("scene_errors");
     if (!f.empty()) {
       h << "<h3>Failed images</h3><ul>";
       for (const json& e : f)
-        h << "<li>" << Escape(e.is_string() ? e.get<std::string>()
-                                            : e.value("image", std::string()) + ": " +
-                                                  e.value("error", std::string()))
+        h << "<li>"
+          << Escape(e.is_string()
+                        ? e.get<std::string>()
+                        : e.value("image", std::string()) + ": " + e.value("error", std::string()))
           << "</li>";
       h << "</ul>";
     }
@@ -343,8 +365,8 @@ ReportSummary WriteReport(const ReportParams& p) {
     << (run ? "<th>grasped</th><th>held at the truth</th><th>median SSM [mm]</th>" : "") << "</tr>";
   for (auto& [name, m] : per_model) {
     std::sort(m.ssm.begin(), m.ssm.end());
-    h << "<tr><td class=\"l\">" << Escape(name) << "</td><td>" << m.objects << "</td><td>" << m.found
-      << "</td>";
+    h << "<tr><td class=\"l\">" << Escape(name) << "</td><td>" << m.objects << "</td><td>"
+      << m.found << "</td>";
     if (run)
       h << "<td>" << m.grasped << "</td><td>" << (m.evaluated ? std::to_string(m.held) : "-")
         << "</td><td>" << (m.ssm.empty() ? "-" : Num(m.ssm[m.ssm.size() / 2], "%.2f")) << "</td>";
@@ -354,7 +376,7 @@ ReportSummary WriteReport(const ReportParams& p) {
   if (r.evaluation.is_object() && r.evaluation.contains("per_model")) {
     h << "<table id=\"pose-per-model\"><tr><th class=\"l\">model (truth)</th><th>objects</th>"
          "<th>identified</th><th>recalled</th></tr>";
-    for (const auto& [id, m] : r.evaluation["per_model"].items())
+    for (const auto& [id, m] : r.evaluation.at("per_model").items())
       h << "<tr><td class=\"l\">" << Escape(m.value("name", id)) << "</td><td>"
         << m.value("objects", 0) << "</td><td>" << m.value("identified", 0) << "</td><td>"
         << m.value("recalled", 0) << "</td></tr>";
@@ -366,16 +388,16 @@ ReportSummary WriteReport(const ReportParams& p) {
   std::map<std::string, std::vector<double>> stages;
   for (const json& s : r.scenes)
     if (s.value("ok", false) && s.contains("timings_ms"))
-      for (const auto& [k, v] : s["timings_ms"].items())
+      for (const auto& [k, v] : s.at("timings_ms").items())
         if (v.is_number()) stages[k].push_back(v.get<double>());
   for (const auto& [k, v] : stages) h << Histogram(v, k, "ms");
   h << "<h2>Pose errors</h2>";
   std::vector<double> rot, trans;
   if (r.evaluation.is_object() && r.evaluation.contains("per_object")) {
-    for (const json& o : r.evaluation["per_object"])
+    for (const json& o : r.evaluation.at("per_object"))
       if (o.value("identified", false)) {
-        if (std::isfinite(NumberOr(o, "rotation_deg"))) rot.push_back(o["rotation_deg"]);
-        if (std::isfinite(NumberOr(o, "translation_mm"))) trans.push_back(o["translation_mm"]);
+        if (std::isfinite(NumberOr(o, "rotation_deg"))) rot.push_back(o.at("rotation_deg"));
+        if (std::isfinite(NumberOr(o, "translation_mm"))) trans.push_back(o.at("translation_mm"));
       }
   } else {
     for (const Row& row : r.rows) {
@@ -384,7 +406,8 @@ ReportSummary WriteReport(const ReportParams& p) {
     }
   }
   h << Cdf(rot, "rotation error CDF", "deg") << Cdf(trans, "translation error CDF", "mm");
-  if (rot.empty()) h << "<p>No ground truth evaluated (run <code>stablegrasp evaluate</code> first).</p>";
+  if (rot.empty())
+    h << "<p>No ground truth evaluated (run <code>stablegrasp evaluate</code> first).</p>";
   if (run) {
     std::vector<double> ssm, eps;
     for (const Row& row : r.rows)
@@ -401,13 +424,15 @@ ReportSummary WriteReport(const ReportParams& p) {
   for (const Row& row : r.rows) order.push_back(&row);
   std::stable_sort(order.begin(), order.end(), [](const Row* a, const Row* b) {
     if (a->severity() != b->severity()) return a->severity() < b->severity();
-    if (a->planned) return (std::isfinite(a->ssm_mm) ? a->ssm_mm : 1e9) < (std::isfinite(b->ssm_mm) ? b->ssm_mm : 1e9);
+    if (a->planned)
+      return (std::isfinite(a->ssm_mm) ? a->ssm_mm : 1e9) <
+             (std::isfinite(b->ssm_mm) ? b->ssm_mm : 1e9);
     return (std::isfinite(a->score) ? a->score : -1) < (std::isfinite(b->score) ? b->score : -1);
   });
   const fs::path figures = fs::path(p.results_dir) / "figures";
   std::map<std::string, std::string> overlay_of;
   for (const json& s : r.scenes)
-    if (s.contains("overlay")) overlay_of[s.value("image", std::string())] = s["overlay"];
+    if (s.contains("overlay")) overlay_of[s.value("image", std::string())] = s.at("overlay");
   std::set<std::string> overlays_shown;
   h << "<h2>Worst cases first</h2><section id=\"worst\">";
   int shown = 0;
@@ -416,11 +441,12 @@ ReportSummary WriteReport(const ReportParams& p) {
     ++shown;
     h << "<div class=\"case\"><b>" << Escape(row->image) << " #" << row->index << " "
       << Escape(row->model) << "</b>: "
-      << (row->planned ? (row->grasped ? (row->held ? (*row->held ? "held at the truth"
-                                                                   : "NOT holding at the truth")
-                                                     : "grasped")
-                                       : "no grasp")
-                       : (row->found ? "found" : "not found"))
+      << (row->planned
+              ? (row->grasped
+                     ? (row->held ? (*row->held ? "held at the truth" : "NOT holding at the truth")
+                                  : "grasped")
+                     : "no grasp")
+              : (row->found ? "found" : "not found"))
       << (row->reason.empty() ? "" : " - " + Escape(row->reason)) << "<br>";
     // The paper's Fig. 4 (3D), Fig. 5 (top view) and Fig. 6 (wrench space) of this grasp.
     for (const std::string* f : {&row->figure_3d, &row->figure, &row->figure_wrench})
@@ -430,7 +456,8 @@ ReportSummary WriteReport(const ReportParams& p) {
         if (!img.empty()) h << img, ++out.figures;
       }
     const auto ov = overlay_of.find(row->image);
-    if (out.figures < p.max_figures && ov != overlay_of.end() && overlays_shown.insert(row->image).second) {
+    if (out.figures < p.max_figures && ov != overlay_of.end() &&
+        overlays_shown.insert(row->image).second) {
       const std::string img = Image(figures / ov->second, row->image + " overlay");
       if (!img.empty()) h << img, ++out.figures;
     }
@@ -452,7 +479,8 @@ ReportSummary WriteReport(const ReportParams& p) {
     if (run)
       h << "<td>" << row.nodes << "</td><td>" << row.reachable << "</td><td>"
         << Num(row.ssm_mm, "%.2f") << "</td><td>" << Num(row.epsilon, "%.4f") << "</td><td>"
-        << row.pick_pass << "</td><td>" << (row.held ? (*row.held ? "held" : "no") : "-") << "</td>";
+        << row.pick_pass << "</td><td>" << (row.held ? (*row.held ? "held" : "no") : "-")
+        << "</td>";
     else
       h << "<td>" << Num(row.score, "%.3f") << "</td>";
     h << "<td>" << Num(row.rotation_deg, "%.2f") << "</td><td>" << Num(row.translation_mm, "%.2f")
@@ -465,11 +493,14 @@ ReportSummary WriteReport(const ReportParams& p) {
   if (base) {
     std::map<std::pair<std::string, int>, const Row*> before;
     for (const Row& row : base->rows) before[{row.image, row.index}] = &row;
-    h << "<h2>Changed against the baseline</h2><table id=\"baseline\"><tr><th class=\"l\">image</th>"
-         "<th>obj</th><th class=\"l\">model</th><th class=\"l\">baseline</th><th class=\"l\">now</th></tr>";
+    h << "<h2>Changed against the baseline</h2><table id=\"baseline\"><tr><th "
+         "class=\"l\">image</th>"
+         "<th>obj</th><th class=\"l\">model</th><th class=\"l\">baseline</th><th "
+         "class=\"l\">now</th></tr>";
     auto state = [&](const Row& x) {
-      return run ? std::string(x.grasped ? (x.held ? (*x.held ? "held" : "grasped, not held") : "grasped")
-                                         : "no grasp")
+      return run ? std::string(x.grasped
+                                   ? (x.held ? (*x.held ? "held" : "grasped, not held") : "grasped")
+                                   : "no grasp")
                  : std::string(x.found ? "found " + x.model : "not found");
     };
     int changed = 0;
@@ -484,7 +515,8 @@ ReportSummary WriteReport(const ReportParams& p) {
     }
     h << "</table><p>" << changed << " objects changed.</p>";
   }
-  h << "<p><small>Written by stablegrasp report; self-contained (no network).</small></p></body></html>\n";
+  h << "<p><small>Written by stablegrasp report; self-contained (no "
+       "network).</small></p></body></html>\n";
   const std::string html = h.str();
   datasets::WriteTextFile(p.out, html);
   out.bytes = html.size();

@@ -31,8 +31,8 @@ namespace stablegrasp::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using core::Clock;
+using nlohmann::json;
 constexpr auto Ms = core::MillisecondsSince;
 
 constexpr auto Vec = datasets::VectorToJson;
@@ -40,7 +40,7 @@ constexpr auto Vec = datasets::VectorToJson;
 /// Per model, what planning needs besides the library's surface samples.
 struct PlanningModel {
   Eigen::Vector3d center_of_mass_O{Eigen::Vector3d::Zero()};
-  double mass{0};  ///< kg
+  double mass{0};              ///< kg
   core::Points3 error_points;  ///< Vertices for pose errors.
   grasp::Footprint footprint;  ///< Of the library's surface samples, object frame.
 };
@@ -138,8 +138,7 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
     const std::string clearance_mm =
         std::to_string(static_cast<int>(std::lround(1e3 * fingertip.neighbour_clearance)));
     v.reason = "finger " + std::to_string(i) +
-               (ok                                           ? " passes closer than " + clearance_mm +
-                                                                   " mm to another product"
+               (ok ? " passes closer than " + clearance_mm + " mm to another product"
                 : f.outcome == grasp::Landing::kTouched && f.geometry != geometry
                     ? " meets another product before its contact"
                 : f.outcome == grasp::Landing::kBlockedByBelt ? " meets the belt or a rail"
@@ -157,7 +156,8 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
     int turned = 0;
     double most = -1;
     for (size_t i = 0; i < landed.size(); ++i) {
-      const double turn = 1 - landed[i].normal.dot(contacts.normals.col(static_cast<Eigen::Index>(i)));
+      const double turn =
+          1 - landed[i].normal.dot(contacts.normals.col(static_cast<Eigen::Index>(i)));
       if (turn > most) most = turn, turned = static_cast<int>(i);
     }
     grasp::HoldParams hp;
@@ -166,8 +166,7 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
     hp.min_epsilon = min_epsilon;
     hp.torque_scale = torque_scale;
     hp.gravity = problem.gravity;
-    const grasp::ContactQuality q =
-        grasp::QualityWhereLanded(landed, problem.center_of_mass, hp);
+    const grasp::ContactQuality q = grasp::QualityWhereLanded(landed, problem.center_of_mass, hp);
     closure_epsilon = q.hull.epsilon;
     if (!q.force_closure) {
       v.failing.push_back(turned);  // the contact whose normal turned most
@@ -176,8 +175,7 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
     }
   }
   const grasp::DepthClearance depth = grasp::CheckDepthClearance(
-      ctx.view->depth, ctx.view->camera, ctx.X_CK, *ctx.depth_scene, contacts, approach,
-      fingertip);
+      ctx.view->depth, ctx.view->camera, ctx.X_CK, *ctx.depth_scene, contacts, approach, fingertip);
   for (size_t i = 0; i < depth.blocked_samples.size(); ++i) {
     if (depth.blocked_samples[i] < depth.min_samples) continue;
     if (std::find(v.failing.begin(), v.failing.end(), static_cast<int>(i)) == v.failing.end())
@@ -393,9 +391,10 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   g["object_nodes"] = object_nodes;
   j["grasp"] = g;
   const core::Pose X_OC = r.found ? r.X_CO.inverse() : core::Pose::Identity();
-  j["contacts"] = {{"C", ContactsInFrame(core::Pose::Identity(), contacts.positions,
-                                         contacts.normals, approach)},
-                   {"R", ContactsInFrame(ctx.X_RC, contacts.positions, contacts.normals, approach)}};
+  j["contacts"] = {
+      {"C",
+       ContactsInFrame(core::Pose::Identity(), contacts.positions, contacts.normals, approach)},
+      {"R", ContactsInFrame(ctx.X_RC, contacts.positions, contacts.normals, approach)}};
   if (r.found)
     j["contacts"]["O"] = ContactsInFrame(X_OC, contacts.positions, contacts.normals, approach);
   // Quality with the full friction coefficient (closure at the planning one implies it).
@@ -470,8 +469,8 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     // Fig. 4 (3D) beside it, and Fig. 6 (the wrench space) for a closed grasp.
     const fs::path f(figure_path);
     auto beside = [&](const char* suffix) {
-      return (f.parent_path() / (f.stem().string().substr(0, f.stem().string().rfind("_top")) +
-                                 suffix))
+      return (f.parent_path() /
+              (f.stem().string().substr(0, f.stem().string().rfind("_top")) + suffix))
           .string();
     };
     const std::string view3d = beside("_3d.png");
@@ -510,16 +509,16 @@ ObjectOutcome OutcomeFromJson(const std::string& scene, int index, const json& o
   out.ssm = datasets::NumberOr(o, "ssm", 0);
   out.epsilon = datasets::NumberOr(o, "epsilon", 0);
   if (o.contains("accessibility")) {
-    out.nodes = o["accessibility"].value("nodes", 0);
-    out.accessible = o["accessibility"].value("reachable", 0);
+    out.nodes = o.at("accessibility").value("nodes", 0);
+    out.accessible = o.at("accessibility").value("reachable", 0);
   }
-  if (o.contains("timings_ms")) out.time_ms = datasets::NumberOr(o["timings_ms"], "total", 0);
+  if (o.contains("timings_ms")) out.time_ms = datasets::NumberOr(o.at("timings_ms"), "total", 0);
   out.pick_pass = o.value("pick_pass", 0);
   if (o.contains("pose_error")) {
-    out.rotation_error_deg = datasets::NumberOr(o["pose_error"], "rotation_deg", 0);
-    out.translation_error_mm = datasets::NumberOr(o["pose_error"], "translation_mm", 0);
+    out.rotation_error_deg = datasets::NumberOr(o.at("pose_error"), "rotation_deg", 0);
+    out.translation_error_mm = datasets::NumberOr(o.at("pose_error"), "translation_mm", 0);
   }
-  if (o.contains("at_truth")) out.at_truth = GraspAtTruthFromJson(o["at_truth"]);
+  if (o.contains("at_truth")) out.at_truth = GraspAtTruthFromJson(o.at("at_truth"));
   out.reason = o.value("grasp_reason", std::string());
   return out;
 }
@@ -542,8 +541,7 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
                                 "scene folder '" + p.scene_dir + "' does not exist");
     images = datasets::ListSceneImages(p.scene_dir);
     if (models_dir.empty())
-      models_dir = (fs::path(p.scene_dir).lexically_normal().parent_path().parent_path() /
-                    "models")
+      models_dir = (fs::path(p.scene_dir).lexically_normal().parent_path().parent_path() / "models")
                        .string();
   }
   const LoadedModels models = LoadModels(models_dir);
@@ -560,7 +558,8 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
   }
   std::map<int, TrueModel> true_models;  // for the evaluation at the truth
   for (size_t i = 0; i < models.prepared.size(); ++i)
-    true_models[models.ids[i]] = {&models.prepared[i].model.mesh, models.prepared[i].center_of_mass};
+    true_models[models.ids[i]] = {&models.prepared[i].model.mesh,
+                                  models.prepared[i].center_of_mass};
   CellFrameParams frame = p.localize.frame;
   frame.detector = p.detector;
   if (!p.calibration.empty()) {
@@ -691,11 +690,10 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
         outcome.pick_pass = pass;
         const perception::Cloud* cluster =
             &seg.clusters[static_cast<size_t>(loc.objects[o].cluster)];
-        const std::string figure =
-            p.figures ? (fs::path(p.out_dir) / "figures" /
-                         (name + "_object" + std::to_string(o) + "_top.png"))
-                            .string()
-                      : std::string();
+        const std::string figure = p.figures ? (fs::path(p.out_dir) / "figures" /
+                                                (name + "_object" + std::to_string(o) + "_top.png"))
+                                                   .string()
+                                             : std::string();
         json oj;
         overlays[o].clear();
         try {
@@ -716,9 +714,9 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
         if (oj.contains("at_truth")) oj["at_truth"]["pick_pass"] = pass;
         oj["pick_pass"] = pass;
         if (oj.contains("timings_ms")) {
-          access_ms += oj["timings_ms"].value("accessibility", 0.0);
-          plan_ms += oj["timings_ms"].value("plan", 0.0);
-          evaluation_ms += oj["timings_ms"].value("evaluate_at_truth", 0.0);
+          access_ms += oj.at("timings_ms").value("accessibility", 0.0);
+          plan_ms += oj.at("timings_ms").value("plan", 0.0);
+          evaluation_ms += oj.at("timings_ms").value("evaluate_at_truth", 0.0);
         }
         objects[o] = std::move(oj);
         outcomes[o] = std::move(outcome);
@@ -818,13 +816,13 @@ RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, json& summa
   for (const json& image : batch.results) {
     if (!image.value("ok", false) || !image.contains("objects")) continue;
     csv += BopRowsFromJson(image);
-    for (const auto& [stage, ms] : image["timings_ms"].items())
+    for (const auto& [stage, ms] : image.at("timings_ms").items())
       stage_totals[stage] = stage_totals.value(stage, 0.0) + ms.get<double>();
     std::vector<GraspAtTruth> accepted;
-    const json& objects = image["objects"];
+    const json& objects = image.at("objects");
     for (size_t o = 0; o < objects.size(); ++o) {
-      ObjectOutcome outcome = OutcomeFromJson(image["image"].get<std::string>(), static_cast<int>(o),
-                                              objects[o]);
+      ObjectOutcome outcome =
+          OutcomeFromJson(image.at("image").get<std::string>(), static_cast<int>(o), objects[o]);
       summary.objects++;
       summary.grasped += outcome.grasped ? 1 : 0;
       if (outcome.grasped && outcome.at_truth) accepted.push_back(*outcome.at_truth);
@@ -838,8 +836,8 @@ RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, json& summa
   summary.scenes_failed = batch.failed;
   summary.internal_errors = batch.internal_errors;
   for (const json& f : batch.failures)
-    summary.scene_errors.push_back(f["image"].get<std::string>() + ": " +
-                                   f["error"].get<std::string>());
+    summary.scene_errors.push_back(f.at("image").get<std::string>() + ": " +
+                                   f.at("error").get<std::string>());
   json mean_stage = json::object();
   const int ok_scenes = summary.scenes - summary.scenes_failed;
   for (auto& [stage, ms] : stage_totals.items())
@@ -856,7 +854,7 @@ RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, json& summa
                   {"holds_at_truth", summary.at_truth.held},
                   {"accessible_at_truth", summary.at_truth.accessible},
                   {"robust", summary.at_truth.robust},
-                  {"robust_share_of_ground_truth", at_truth["robust_share"]},
+                  {"robust_share_of_ground_truth", at_truth.at("robust_share")},
                   {"at_truth", at_truth},
                   {"mean_stage_ms_per_scene", mean_stage}};
   return summary;
@@ -865,8 +863,8 @@ RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, json& summa
 std::string SummaryTable(const RunSummary& s) {
   std::ostringstream out;
   char line[400];
-  std::snprintf(line, sizeof(line), "%-13s %3s %-22s %9s %8s %8s %9s %11s %8s  %s\n", "image", "obj",
-                "model", "rot[deg]", "t[mm]", "SSM[mm]", "epsilon", "accessible", "time[ms]",
+  std::snprintf(line, sizeof(line), "%-13s %3s %-22s %9s %8s %8s %9s %11s %8s  %s\n", "image",
+                "obj", "model", "rot[deg]", "t[mm]", "SSM[mm]", "epsilon", "accessible", "time[ms]",
                 "grasp");
   out << line;
   auto opt = [](const std::optional<double>& v, const char* fmt) {
@@ -879,18 +877,17 @@ std::string SummaryTable(const RunSummary& s) {
     std::string grasp = o.grasped ? "ok" : "NO: " + o.reason;
     if (o.grasped && o.pick_pass > 0) grasp += " (pick pass " + std::to_string(o.pick_pass) + ")";
     if (o.grasped && o.at_truth)
-      grasp += o.at_truth->robust       ? ", robust"
-               : o.at_truth->check.holds ? ", holds (SSM kept " +
-                                              std::to_string(static_cast<int>(
-                                                  100 * o.at_truth->check.ssm_kept)) +
-                                              " %)"
-                                         : ", NOT holding at truth: " + o.at_truth->check.reason;
+      grasp += o.at_truth->robust ? ", robust"
+               : o.at_truth->check.holds
+                   ? ", holds (SSM kept " +
+                         std::to_string(static_cast<int>(100 * o.at_truth->check.ssm_kept)) + " %)"
+                   : ", NOT holding at truth: " + o.at_truth->check.reason;
     if (grasp.size() > 70) grasp = grasp.substr(0, 67) + "...";
     std::snprintf(line, sizeof(line), "%-13s %3d %-22s %9s %8s %8.2f %9.4f %5d/%-5d %8.1f  %s\n",
                   o.scene.c_str(), o.index, o.model.c_str(),
                   opt(o.rotation_error_deg, "%.2f").c_str(),
-                  opt(o.translation_error_mm, "%.2f").c_str(), 1e3 * o.ssm, o.epsilon,
-                  o.accessible, o.nodes, o.time_ms, grasp.c_str());
+                  opt(o.translation_error_mm, "%.2f").c_str(), 1e3 * o.ssm, o.epsilon, o.accessible,
+                  o.nodes, o.time_ms, grasp.c_str());
     out << line;
   }
   std::snprintf(line, sizeof(line),

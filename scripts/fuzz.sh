@@ -10,7 +10,7 @@ set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${FUZZ_BUILD_DIR:-$here/build-fuzz}
 mode=${1:-quick}
-targets=(fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene)
+targets=(fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene fuzz_results)
 
 if [[ $mode == run ]]; then
   target=$2 seconds=$3 bin=$4

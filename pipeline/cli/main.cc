@@ -73,7 +73,8 @@ struct PlanOptions {
 
 int RunPlan(const PlanOptions& o) {
   if (o.mesh.empty() == o.product.empty()) {  // a usage error, like a missing option
-    std::cerr << "error: plan needs exactly one of --mesh FILE or --product NAME (see plan --help)\n";
+    std::cerr
+        << "error: plan needs exactly one of --mesh FILE or --product NAME (see plan --help)\n";
     return kExitUsage;
   }
   sg::pipeline::PlanJobParams params;
@@ -132,12 +133,13 @@ int RunPlan(const PlanOptions& o) {
     if (p.forces.feasible)
       std::printf("  mass %.4f kg, largest finger normal force %.3f N\n", job.problem.mass,
                   p.forces.max_normal_force);
-    std::printf("  %lld evaluations, %d generations, %.1f ms (search %.1f, bound %.1f, hull %.1f)%s\n",
-                static_cast<long long>(p.evaluations), p.generations, p.time_ms, p.times.search,
-                p.times.bound, p.times.hull,
-                p.proven_optimal ? ", proven optimal"
-                : p.fallback_ga ? ", NOT proven optimal (the bound gave up; the full GA ran too)"
-                                : "");
+    std::printf(
+        "  %lld evaluations, %d generations, %.1f ms (search %.1f, bound %.1f, hull %.1f)%s\n",
+        static_cast<long long>(p.evaluations), p.generations, p.time_ms, p.times.search,
+        p.times.bound, p.times.hull,
+        p.proven_optimal ? ", proven optimal"
+        : p.fallback_ga  ? ", NOT proven optimal (the bound gave up; the full GA ran too)"
+                         : "");
     if (!p.force_closure) std::printf("  reason: %s\n", p.reason.c_str());
     for (const auto* f : {&o.out, &o.figure, &o.wrench_figure})
       if (!f->empty()) std::printf("  wrote %s\n", f->c_str());
@@ -168,8 +170,8 @@ class ProgressBar {
       std::snprintf(eta, sizeof(eta), ", ETA %.0f s", (total - done) / rate);
     std::fprintf(stderr, "%s%s [%s%s] %d/%d, %.1f/s%s%s", tty_ ? "\r" : "", what_.c_str(),
                  std::string(static_cast<size_t>(filled), '#').c_str(),
-                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total,
-                 rate, eta, tty_ && done != total ? "    " : "\n");
+                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total, rate,
+                 eta, tty_ && done != total ? "    " : "\n");
     std::fflush(stderr);
   }
 
@@ -187,7 +189,7 @@ class ProgressBar {
 /// dataset lies).
 std::string Fingerprint(int argc, char** argv) {
   static const std::set<std::string> with_value = {"--out",     "--jobs",  "--shard",
-                                                    "--dataset", "--scene", "--cache-dir"};
+                                                   "--dataset", "--scene", "--cache-dir"};
   std::string out = std::string("stablegrasp ") + STABLEGRASP_VERSION;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -491,9 +493,10 @@ int main(int argc, char** argv) {
   evaluate->add_option("--baseline", eval_baseline,
                        "An earlier evaluation.json: exit 1 when a metric falls behind it by more "
                        "than its tolerance");
-  evaluate->add_option("--thresholds", eval_thresholds,
-                       "JSON {\"metric\": {\"min\": x, \"max\": y, \"tolerance\": t}}: exit 1 when a "
-                       "limit is crossed (tests/regression/thresholds.json is an example)");
+  evaluate->add_option(
+      "--thresholds", eval_thresholds,
+      "JSON {\"metric\": {\"min\": x, \"max\": y, \"tolerance\": t}}: exit 1 when a "
+      "limit is crossed (tests/regression/thresholds.json is an example)");
 
   sg::pipeline::SegmentParams seg;
   auto* segment = app.add_subcommand(
@@ -505,9 +508,10 @@ int main(int argc, char** argv) {
   segment->add_option("--calibration", seg_calibration,
                       "calibration.json: a fixed camera's pose in the cell");
   add_image_options(segment, seg.split, seg.targets, seg.frame);
-  segment->add_option("--mode", seg.mode,
-                      "convex: surfaces cut at depth edges and concave creases (a stacked box "
-                      "apart); connected: touching surfaces together")
+  segment
+      ->add_option("--mode", seg.mode,
+                   "convex: surfaces cut at depth edges and concave creases (a stacked box "
+                   "apart); connected: touching surfaces together")
       ->check(CLI::IsMember({"convex", "connected"}))
       ->capture_default_str();
   std::string seg_sensor = "kinect-v1";
@@ -587,8 +591,7 @@ int main(int argc, char** argv) {
   run->add_option("--models", run_params.models_dir,
                   "Models folder [default: DATASET/models, or SCENE/../../models]");
   run->add_option("--out", run_params.out_dir, "Output folder")->required();
-  add_image_options(run, run_params.split, run_params.localize.targets,
-                    run_params.localize.frame);
+  add_image_options(run, run_params.split, run_params.localize.targets, run_params.localize.frame);
   add_localize_options(run, run_params.localize);
   add_run_options(run);
   add_batch_options(run);
@@ -603,6 +606,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
   add_run_options(demo);
+  add_localize_options(demo, run_params.localize);
 
   std::vector<std::string> merge_dirs;
   std::string merge_out;
@@ -623,7 +627,8 @@ int main(int argc, char** argv) {
   report_cmd->footer(kExitCodes);
   report_cmd->add_option("--results", report_params.results_dir, "Output folder of localize or run")
       ->required();
-  report_cmd->add_option("--baseline", report_params.baseline_dir, "An earlier output folder to compare with");
+  report_cmd->add_option("--baseline", report_params.baseline_dir,
+                         "An earlier output folder to compare with");
   report_cmd->add_option("--out", report_params.out, "The HTML file")->required();
   report_cmd->add_option("--max-figures", report_params.max_figures, "Figures embedded at most")
       ->check(CLI::Range(0, 10000))
@@ -647,11 +652,11 @@ int main(int argc, char** argv) {
         batch.shard = sg::pipeline::ParseShard(shard_text);
       else if (const auto env = sg::pipeline::ShardFromEnvironment())
         batch.shard = *env;
-      const std::string dataset = localize->parsed() ? loc.dataset_dir
-                                  : segment->parsed() ? seg.dataset_dir
+      const std::string dataset = localize->parsed()                ? loc.dataset_dir
+                                  : segment->parsed()               ? seg.dataset_dir
                                   : !run_params.dataset_dir.empty() ? run_params.dataset_dir
                                                                     : run_params.scene_dir;
-      const std::string split = localize->parsed() ? loc.split
+      const std::string split = localize->parsed()  ? loc.split
                                 : segment->parsed() ? seg.split
                                                     : run_params.split;
       batch.fingerprint = Fingerprint(argc, argv) + " dataset " +
@@ -772,8 +777,8 @@ int main(int argc, char** argv) {
           "%s/poses_bop19.csv\n",
           r.scenes, r.scenes_failed, r.objects, r.objects_found, r.seconds, loc.out_dir.c_str());
       for (const auto& f : r.failures)
-        std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
-                    f["error"].get<std::string>().c_str());
+        std::printf("  failed %s: %s\n", f.at("image").get<std::string>().c_str(),
+                    f.at("error").get<std::string>().c_str());
       return BatchExit(r.internal_errors, r.scenes_failed == 0);
     }
     if (segment->parsed()) {
@@ -785,12 +790,12 @@ int main(int argc, char** argv) {
       ProgressBar bar("segment");
       batch.progress = std::ref(bar);
       const auto r = sg::pipeline::SegmentDataset(seg, batch);
-      std::printf("%d images (%d failed), %.1f s (%.1f ms per image); wrote %s/labels/\n",
-                  r.images, r.failed, r.seconds, 1e3 * r.seconds / std::max(1, r.images),
+      std::printf("%d images (%d failed), %.1f s (%.1f ms per image); wrote %s/labels/\n", r.images,
+                  r.failed, r.seconds, 1e3 * r.seconds / std::max(1, r.images),
                   seg.out_dir.c_str());
       for (const auto& f : r.failures)
-        std::printf("  failed %s: %s\n", f["image"].get<std::string>().c_str(),
-                    f["error"].get<std::string>().c_str());
+        std::printf("  failed %s: %s\n", f.at("image").get<std::string>().c_str(),
+                    f.at("error").get<std::string>().c_str());
       return BatchExit(r.internal_errors, r.failed == 0);
     }
     if (run->parsed() || demo->parsed()) {
@@ -806,8 +811,8 @@ int main(int argc, char** argv) {
         fs::remove_all(root / "dataset");
         fs::remove_all(root / "results");
         fs::create_directories(root);
-        sg::datasets::WriteTextFile(marker.string(),
-                                    "written by stablegrasp demo; removed and rewritten by the next\n");
+        sg::datasets::WriteTextFile(
+            marker.string(), "written by stablegrasp demo; removed and rewritten by the next\n");
         sg::pipeline::GenerateParams g;
         g.out_dir = (root / "dataset").string();
         g.scenes = demo_scenes;
@@ -822,11 +827,11 @@ int main(int argc, char** argv) {
       batch.progress = std::ref(bar);
       const auto r = sg::pipeline::RunPipeline(run_params, batch);
       std::cout << sg::pipeline::SummaryTable(r);
-      std::printf("wrote %s/scenes/*.json (grasps in O, C and R), %s/poses_bop19.csv, "
-                  "%s/summary.json%s\n",
-                  run_params.out_dir.c_str(), run_params.out_dir.c_str(),
-                  run_params.out_dir.c_str(),
-                  run_params.figures ? (" and " + run_params.out_dir + "/figures/").c_str() : "");
+      std::printf(
+          "wrote %s/scenes/*.json (grasps in O, C and R), %s/poses_bop19.csv, "
+          "%s/summary.json%s\n",
+          run_params.out_dir.c_str(), run_params.out_dir.c_str(), run_params.out_dir.c_str(),
+          run_params.figures ? (" and " + run_params.out_dir + "/figures/").c_str() : "");
       // Success when every scene and every object got a grasp (the demo's too).
       return BatchExit(r.internal_errors, r.scenes_failed == 0 && r.grasped == r.objects);
     }
@@ -842,9 +847,10 @@ int main(int argc, char** argv) {
                   m.command.c_str(), m.images, m.failed, merge_out.c_str());
       for (const auto& s : m.missing_shards) std::printf("  missing shard %s\n", s.c_str());
       if (!m.missing_images.empty())
-        std::printf("  %zu images of the given shards have no result (first: %s): resubmit their "
-                    "shards with --resume\n",
-                    m.missing_images.size(), m.missing_images.front().c_str());
+        std::printf(
+            "  %zu images of the given shards have no result (first: %s): resubmit their "
+            "shards with --resume\n",
+            m.missing_images.size(), m.missing_images.front().c_str());
       return BatchExit(m.internal_errors, m.complete() && m.failed == 0);
     }
     if (evaluate->parsed()) {
@@ -858,9 +864,11 @@ int main(int argc, char** argv) {
         if (at != std::string::npos && fp.compare(at + 9, 6, "scene-") != 0) {
           const std::string id = sg::pipeline::DatasetId(eval_dataset, eval_split);
           if (fp.substr(at + 9) != id)
-            throw sg::core::InputError("'" + eval_results + "' holds results of another dataset "
-                                       "than '" + eval_dataset + "' (dataset id " +
-                                       fp.substr(at + 9) + ", not " + id + ")");
+            throw sg::core::InputError("'" + eval_results +
+                                       "' holds results of another dataset "
+                                       "than '" +
+                                       eval_dataset + "' (dataset id " + fp.substr(at + 9) +
+                                       ", not " + id + ")");
         }
       }
       // The gates' inputs first: a bad thresholds or baseline file fails before the work.
@@ -895,11 +903,13 @@ int main(int argc, char** argv) {
                                    "' no labels/ to score against labelled segments");
       // Flat metrics (latency percentiles, SSM and epsilon distributions among them) and the
       // gates, into evaluation.json.
-      const sg::pipeline::Metrics metrics = sg::pipeline::CollectMetrics(eval_results, segmentation);
-      const sg::pipeline::GateReport gates = sg::pipeline::CheckGates(metrics, thresholds, baseline);
+      const sg::pipeline::Metrics metrics =
+          sg::pipeline::CollectMetrics(eval_results, segmentation);
+      const sg::pipeline::GateReport gates =
+          sg::pipeline::CheckGates(metrics, thresholds, baseline);
       const fs::path file = fs::path(eval_results) / "evaluation.json";
-      nlohmann::json ev = fs::exists(file) ? sg::datasets::ReadJsonFile(file.string())
-                                           : nlohmann::json::object();
+      nlohmann::json ev =
+          fs::exists(file) ? sg::datasets::ReadJsonFile(file.string()) : nlohmann::json::object();
       ev["metrics"] = metrics;
       ev["gates"] = gates.ToJson();
       sg::datasets::WriteJsonFile(file.string(), ev);

@@ -66,8 +66,10 @@ TEST(FuzzRegressions, APlyThatAbortedAssimpsTriangulationIsReadOrRefused) {
 // and Assimp opens no file but the mesh's own (datasets/mesh_io.cc, OnlyThisFile).
 TEST(FuzzRegressions, AMeshReadsNoOtherFile) {
   testing::TempDir dir;
-  const std::string tri = "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
-  for (const std::string& lib : std::vector<std::string>{"/dev/stdin", "/dev/zero", dir.File("other.mtl")}) {
+  const std::string tri =
+      "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
+  for (const std::string& lib :
+       std::vector<std::string>{"/dev/stdin", "/dev/zero", dir.File("other.mtl")}) {
     dir.Write("other.mtl", "newmtl secret\nKd 1 0 0\n");
     const std::string obj = dir.Write("m.obj", "mtllib " + lib + "\nusemtl secret\n" + tri);
     const core::TriangleMesh mesh = LoadMesh(obj);  // returns (reading stdin would block)
@@ -80,9 +82,43 @@ TEST(FuzzRegressions, AMeshReadsNoOtherFile) {
 TEST(FuzzRegressions, ASymmetryWithoutAxisIsAMalformedModelsInfo) {
   testing::TempDir dir;
   WriteBopModels(dir.File("ds"), {PrepareModel({"box", MakeBox({0.02, 0.03, 0.04}), {}})});
-  dir.Write("ds/models/models_info.json", R"({"1": {"symmetries_continuous": [{"offset": [0, 0, 0]}]}})");
+  dir.Write("ds/models/models_info.json",
+            R"({"1": {"symmetries_continuous": [{"offset": [0, 0, 0]}]}})");
   testing::ExpectThrowContaining<core::InputError>([&] { ReadBopModels(dir.File("ds/models")); },
                                                    "models_info.json");
+}
+
+// tests/fuzz/fuzz_scene's input, a scene folder as records of [file byte][length, 2 bytes][bytes],
+// unpacked into DIR/000000 as the target does.
+std::string UnpackScene(const std::string& bytes, testing::TempDir& dir) {
+  static const char* kFiles[] = {"scene_camera.json", "scene_gt.json", "scene_cell.json",
+                                 "depth/000000.png", "gray/000000.png"};
+  size_t at = 0;
+  while (at + 3 <= bytes.size()) {
+    const auto byte = [&](size_t i) { return static_cast<unsigned char>(bytes[i]); };
+    const size_t len = std::min<size_t>(bytes.size() - at - 3, byte(at + 1) | (byte(at + 2) << 8));
+    dir.Write(std::string("000000/") + kFiles[byte(at) % 5], bytes.substr(at + 3, len));
+    at += 3 + len;
+  }
+  return dir.File("000000");
+}
+
+// operator[] on a const json with a missing key is undefined behaviour: a camera entry with a
+// width but no height, or a scene_cell.json object without X_CO, read freed or foreign memory
+// (ASan: heap-use-after-free, heap-buffer-overflow in json::at). Both are input errors now.
+TEST(FuzzRegressions, AMissingKeyInASceneFileIsAnInputError) {
+  {
+    testing::TempDir dir;
+    const std::string scene =
+        UnpackScene(Regression("fuzz_scene-camera-width-without-height"), dir);
+    testing::ExpectThrowContaining<core::InputError>([&] { ReadBopScene(scene, 0); },
+                                                     "does not match the intrinsics");
+  }
+  testing::TempDir dir;
+  const std::string scene = UnpackScene(Regression("fuzz_scene-cell-object-without-X_CO"), dir);
+  EXPECT_NO_THROW(ReadBopScene(scene, 0));  // the image itself is whole
+  testing::ExpectThrowContaining<core::InputError>([&] { ReadBopGroundTruth(scene, 0); },
+                                                   "malformed ground truth");
 }
 
 }  // namespace

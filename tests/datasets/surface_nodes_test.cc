@@ -39,9 +39,12 @@ TEST(SurfaceNodes, SameSeedSameNodes) {
   NodeParams p;
   p.seed = 3;
   const auto a = SampleSurfaceNodes(m, p), b = SampleSurfaceNodes(m, p);
+  ASSERT_EQ(a.positions.cols(), b.positions.cols());
   EXPECT_TRUE(a.positions == b.positions);
   p.seed = 4;
-  EXPECT_FALSE(SampleSurfaceNodes(m, p).positions.isApprox(a.positions));
+  // Another seed may give another count (Eigen asserts on comparing matrices of two sizes).
+  const auto c = SampleSurfaceNodes(m, p);
+  EXPECT_TRUE(c.positions.cols() != a.positions.cols() || !c.positions.isApprox(a.positions));
 }
 
 TEST(SurfaceNodes, VertexModeUsesTheVerticesWithAveragedNormals) {

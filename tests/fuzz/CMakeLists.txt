@@ -2,7 +2,7 @@
 # ctest labelled `fuzz` that runs it for $FUZZ_SECONDS (default 20) from a copy of its seed
 # corpus (tests/fuzz/corpus/<target>/), so what it finds is not added to the checked-in seeds.
 set(STABLEGRASP_FUZZ_SECONDS 20 CACHE STRING "Seconds per fuzz target in ctest")
-foreach(target fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene)
+foreach(target fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene fuzz_results)
   add_executable(${target} ${target}.cc)
   target_link_libraries(${target} PRIVATE stablegrasp::datasets)
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
@@ -13,3 +13,9 @@ foreach(target fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene)
                    $<TARGET_FILE:${target}>)
   set_tests_properties(${target} PROPERTIES LABELS fuzz TIMEOUT 600)
 endforeach()
+# The set-up and results readers live in pipeline/, whose library pulls in PCL; the target
+# compiles just their two sources, so the fuzz build stays free of PCL.
+target_sources(fuzz_results PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/calibration_io.cc
+                                    ${PROJECT_SOURCE_DIR}/pipeline/grasp_eval.cc)
+target_link_libraries(fuzz_results PRIVATE stablegrasp::grasp opencv::core opencv::imgcodecs
+                                           ZLIB::ZLIB)

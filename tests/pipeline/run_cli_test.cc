@@ -6,14 +6,14 @@
 
 #include <filesystem>
 #include <fstream>
-#include <numbers>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <opencv2/imgcodecs.hpp>
 
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
-#include "datasets/raycaster.h"
 #include "datasets/products.h"
+#include "datasets/raycaster.h"
 #include "datasets/scene.h"
 #include "grasp/landing.h"
 #include "tests/test_util.h"
@@ -35,16 +35,18 @@ int DocumentedRunCode(const std::string& out) {
   return s["scenes_failed"].get<int>() == 0 && s["grasped"] == s["objects"] ? 0 : 1;
 }
 
-Eigen::Vector3d Vec(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
+Eigen::Vector3d Vec(const json& j) {
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
 
 class RunCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir;
-    ASSERT_EQ(testing::RunCli("generate --out " + dir_->File("ds") +
-                              " --scenes 2 --seed 3 --objects 3")
-                  .code,
-              0);
+    ASSERT_EQ(
+        testing::RunCli("generate --out " + dir_->File("ds") + " --scenes 2 --seed 3 --objects 3")
+            .code,
+        0);
   }
   static void TearDownTestSuite() { delete dir_; }
   static testing::TempDir* dir_;
@@ -54,11 +56,13 @@ testing::TempDir* RunCli::dir_ = nullptr;
 TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   // A robot base 1 m along x, turned a quarter about z.
   core::Pose X_RC = core::Pose::Identity();
-  X_RC.linear() = Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  X_RC.linear() =
+      Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   X_RC.translation() = Eigen::Vector3d(1.0, 0, 0);
-  const std::string cell = dir_->Write("cell.json", json({{"X_RC", datasets::PoseToJson(X_RC)}}).dump());
-  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --cell " + cell +
-                                 " --out " + dir_->File("out"));
+  const std::string cell =
+      dir_->Write("cell.json", json({{"X_RC", datasets::PoseToJson(X_RC)}}).dump());
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") +
+                                 " --cell " + cell + " --out " + dir_->File("out"));
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("grasped"), std::string::npos) << r.out;
   int grasped = 0, robust = 0, held = 0;
@@ -122,8 +126,8 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_overlay.png")));
   EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_object0_top.png")));
   // The same seed gives the same grasps.
-  ASSERT_NE(testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") + " --cell " + cell +
-                            " --no-figures --out " + dir_->File("again"))
+  ASSERT_NE(testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") +
+                            " --cell " + cell + " --no-figures --out " + dir_->File("again"))
                 .code,
             3);
   const json a = Json(dir_->File("out/scenes/000000_000000.json"));
@@ -148,7 +152,8 @@ TEST_F(RunCli, BadScenesAreReportedWhileTheOthersGoOn) {
     const auto frame = datasets::RenderScene(scene, models, datasets::DepthNoiseParams{}, rng);
     datasets::WriteBopScene(d.File("ds/test/000002"), scene, frame);
   }
-  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + d.File("ds") + " --out " + d.File("out"));
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + d.File("ds") + " --out " +
+                                 d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   const json s0 = Json(d.File("out/scenes/000000_000000.json"));
   EXPECT_FALSE(s0["ok"].get<bool>());
@@ -175,8 +180,9 @@ TEST_F(RunCli, GraspsFromAShiftedCalibrationDoNotHoldAtTheTruth) {
   core::Pose X_CK = Pose(g["X_CK"]);
   X_CK.translation() += Eigen::Vector3d(0.015, 0.015, 0);
   const json cams = Json(scene + "/scene_camera.json");
-  const std::string cal = d.Write(
-      "shifted.json", json({{"X_CK", datasets::PoseToJson(X_CK)}, {"intrinsics", cams["0"]}}).dump());
+  const std::string cal =
+      d.Write("shifted.json",
+              json({{"X_CK", datasets::PoseToJson(X_CK)}, {"intrinsics", cams["0"]}}).dump());
   const auto bad = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                    " --calibration " + cal + " --out " + d.File("bad"));
   ASSERT_EQ(bad.code, DocumentedRunCode(d.File("bad"))) << bad.out;
@@ -186,8 +192,8 @@ TEST_F(RunCli, GraspsFromAShiftedCalibrationDoNotHoldAtTheTruth) {
   EXPECT_GE(sb["grasped"].get<int>(), 2) << sb.dump();  // planned and accepted, yet not holding
   // `evaluate` on the run folders reads the grasps back and finds the same.
   for (const char* out : {"good", "bad"}) {
-    const auto e = testing::RunCli("evaluate --dataset " + dir_->File("ds") + " --results " +
-                                   d.File(out));
+    const auto e =
+        testing::RunCli("evaluate --dataset " + dir_->File("ds") + " --results " + d.File(out));
     ASSERT_EQ(e.code, 0) << e.out;
     EXPECT_NE(e.out.find("at the truth"), std::string::npos) << e.out;
     const json ev = Json(d.File(std::string(out) + "/evaluation.json"))["grasps"];
@@ -355,7 +361,8 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
   EXPECT_EQ(later, 2);
   EXPECT_EQ(sm["holds_at_truth"].get<int>(), ss["holds_at_truth"].get<int>() + later);
   // `evaluate` reads the order back and finds the same.
-  const auto e = testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("multi"));
+  const auto e =
+      testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("multi"));
   ASSERT_EQ(e.code, 0) << e.out;
   const json ev = Json(d.File("multi/evaluation.json"))["grasps"];
   EXPECT_EQ(ev["holds_at_truth"], sm["holds_at_truth"]);
@@ -369,7 +376,8 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
       r["objects"][b.get<size_t>()]["grasped"] = false;
     std::ofstream(file) << r.dump();
   }
-  const auto u = testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("unpicked"));
+  const auto u =
+      testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("unpicked"));
   ASSERT_EQ(u.code, 0) << u.out;
   size_t evaluated = 0;
   const json unpicked = Json(d.File("unpicked/evaluation.json"));
@@ -433,7 +441,8 @@ TEST_F(RunCli, AMalformedGroundTruthCostsOnlyThatImagesEvaluation) {
   EXPECT_GE(grasped, 2);
   const json good = Json(d.File("out/scenes/000000_000000.json"));
   EXPECT_TRUE(good["objects"][0].contains("at_truth"));
-  const auto e = testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("out"));
+  const auto e =
+      testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("out"));
   ASSERT_EQ(e.code, 0) << e.out;
   const json ev = Json(d.File("out/evaluation.json"));
   ASSERT_EQ(ev["failures"].size(), 1u) << ev["failures"].dump();
@@ -473,8 +482,8 @@ TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
   std::string error;
   const std::string other = testing::OtherCameraCalibration(d, &error);
   ASSERT_FALSE(other.empty()) << error;
-  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --calibration " + other +
-                                 " --out " + d.File("out"));
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") +
+                                 " --calibration " + other + " --out " + d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   const json s0 = Json(d.File("out/scenes/000000_000000.json"));
   EXPECT_NE(s0["error"].get<std::string>().find("another camera"), std::string::npos) << s0.dump();
@@ -483,13 +492,14 @@ TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
 TEST_F(RunCli, EmptyModelsFolderAndUnreachableNodesAreClearErrors) {
   testing::TempDir d;
   fs::create_directories(d.File("empty"));
-  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --models " +
-                                 d.File("empty") + " --out " + d.File("o"));
+  const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") +
+                                 " --models " + d.File("empty") + " --out " + d.File("o"));
   EXPECT_EQ(r.code, 3) << r.out;
   EXPECT_NE(r.out.find("no models"), std::string::npos) << r.out;
   // A fingertip wider than any product: nothing is reachable, every object says why.
-  const auto big = testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") +
-                                   " --fingertip-radius 0.05 --no-figures --out " + d.File("big"));
+  const auto big =
+      testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") +
+                      " --fingertip-radius 0.05 --no-figures --out " + d.File("big"));
   EXPECT_EQ(big.code, 1) << big.out;
   const json s = Json(d.File("big/scenes/000000_000000.json"));
   ASSERT_TRUE(s["ok"].get<bool>()) << s.dump();
@@ -501,13 +511,15 @@ TEST_F(RunCli, EmptyModelsFolderAndUnreachableNodesAreClearErrors) {
 
 TEST(DemoCli, RunsTheBuiltInDatasetAndPrintsTheTable) {
   testing::TempDir d;
-  const auto r = testing::RunCli("demo --scenes 1 --out " + d.File("demo"));
+  // No time budget: under load (CI's two cores, other tests beside) a cut registration would
+  // leave a product without a pose and fail the demo for a reason that is not the demo's.
+  const auto r = testing::RunCli("demo --scenes 1 --time-budget-ms 0 --out " + d.File("demo"));
   EXPECT_EQ(r.code, 0) << r.out;
   for (const char* column : {"model", "rot[deg]", "SSM[mm]", "epsilon", "accessible", "time[ms]"})
     EXPECT_NE(r.out.find(column), std::string::npos) << column;
   EXPECT_TRUE(fs::exists(d.File("demo/results/summary.json")));
   // Again into the same folder: the demo replaces its own outputs.
-  EXPECT_EQ(testing::RunCli("demo --scenes 1 --out " + d.File("demo")).code, 0);
+  EXPECT_EQ(testing::RunCli("demo --scenes 1 --time-budget-ms 0 --out " + d.File("demo")).code, 0);
   // But never a folder it did not write.
   fs::create_directories(d.File("mine"));
   d.Write("mine/file.txt", "x");
