@@ -1,21 +1,22 @@
 #include "datasets/mesh_io.h"
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
 #include <algorithm>
 #include <array>
-#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <unordered_map>
-#include <sstream>
 #include <set>
+#include <sstream>
+#include <unordered_map>
 #include <vector>
 
 #include "core/error.h"
@@ -68,8 +69,8 @@ namespace {
 /// allocated 9 GB for a 400-byte file (found by tests/fuzz/fuzz_mesh).
 void CheckPlyHeader(const std::string& path, const std::string& header) {
   static const std::set<std::string> kTypes = {
-      "char",  "uchar",  "short", "ushort", "int",    "uint",    "float",   "double",
-      "int8",  "uint8",  "int16", "uint16", "int32",  "uint32",  "float32", "float64"};
+      "char", "uchar", "short", "ushort", "int",   "uint",   "float",   "double",
+      "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
   std::istringstream lines(header);
   std::string line;
   int number = 0;
@@ -144,7 +145,15 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     std::string head(65536, '\0');
     f.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<size_t>(f.gcount()));
-    if (head.rfind("ply", 0) == 0) {
+    // Assimp takes "pLy" as a PLY signature too (and then read without end on one, found by
+    // tests/fuzz/fuzz_mesh): any case of it, or a .ply name, gets the checks, which ask for "ply".
+    std::string magic = head.substr(0, 3), ext = fs::path(path).extension().string();
+    for (std::string* t : {&magic, &ext})
+      std::transform(t->begin(), t->end(), t->begin(),
+                     [](unsigned char c) { return std::tolower(c); });
+    if (magic == "ply" || ext == ".ply") {
+      if (head.rfind("ply", 0) != 0)
+        throw InputError("PLY file '" + path + "' does not begin with the line \"ply\"");
       // "end_header", then spaces or tabs at most, then the end of its line (a header ending in
       // "end_header" and another byte made the reader loop too).
       bool ended = false;

@@ -8,6 +8,19 @@
 #include "grasp/friction_cone.h"
 
 namespace stablegrasp::grasp {
+namespace {
+
+/// GLPK keeps an environment per thread, made on first use and freed only by glp_free_env: a
+/// batch's worker threads leaked it when they ended (LeakSanitizer, `sanitize.sh full`). One
+/// guard per thread that solved frees it as the thread ends.
+struct GlpkThreadEnvironment {
+  GlpkThreadEnvironment() = default;
+  GlpkThreadEnvironment(const GlpkThreadEnvironment&) = delete;
+  GlpkThreadEnvironment& operator=(const GlpkThreadEnvironment&) = delete;
+  ~GlpkThreadEnvironment() { glp_free_env(); }
+};
+
+}  // namespace
 
 FingerForces SolveFingerForces(const core::Points3& positions, const core::Points3& normals,
                                const Eigen::Vector3d& com, const Eigen::Vector3d& gravity,
@@ -23,6 +36,7 @@ FingerForces SolveFingerForces(const core::Points3& positions, const core::Point
   const Eigen::Vector3d weight = mass * g * gravity.normalized();
   const double normal_per_unit = 1.0 / std::sqrt(1.0 + mu * mu);  // inward component of an edge
 
+  thread_local GlpkThreadEnvironment environment;  // constructed before GLPK's own, freed after
   std::unique_ptr<glp_prob, decltype(&glp_delete_prob)> lp(glp_create_prob(), &glp_delete_prob);
   glp_set_obj_dir(lp.get(), GLP_MIN);
   // Columns: lambda_1..k >= 0, s >= 0 (the largest normal force). Rows: 6 balance, n bounds.

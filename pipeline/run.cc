@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numbers>
+#include <random>
 #include <sstream>
 #include <tuple>
 
@@ -152,6 +154,12 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
   // edge meets the mean of the faces' normals there, not its own (a model's landing only: a
   // model-free product's box is not its surface).
   double closure_epsilon = -1;
+  grasp::HoldParams hold_params;
+  hold_params.mu = problem.mu;
+  hold_params.cone_edges = problem.cone_edges;
+  hold_params.min_epsilon = min_epsilon;
+  hold_params.torque_scale = torque_scale;
+  hold_params.gravity = problem.gravity;
   if (v.failing.empty() && !model_free) {
     int turned = 0;
     double most = -1;
@@ -160,18 +168,68 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
           1 - landed[i].normal.dot(contacts.normals.col(static_cast<Eigen::Index>(i)));
       if (turn > most) most = turn, turned = static_cast<int>(i);
     }
-    grasp::HoldParams hp;
-    hp.mu = problem.mu;
-    hp.cone_edges = problem.cone_edges;
-    hp.min_epsilon = min_epsilon;
-    hp.torque_scale = torque_scale;
-    hp.gravity = problem.gravity;
-    const grasp::ContactQuality q = grasp::QualityWhereLanded(landed, problem.center_of_mass, hp);
+    const grasp::ContactQuality q =
+        grasp::QualityWhereLanded(landed, problem.center_of_mass, hold_params);
     closure_epsilon = q.hull.epsilon;
     if (!q.force_closure) {
       v.failing.push_back(turned);  // the contact whose normal turned most
       v.reason = "not force closed where the fingertips land on the planned scene (finger " +
                  std::to_string(turned) + "'s normal turns most)";
+    }
+  }
+  // The same under the pose's error: moving the fingertips by a small motion about the object's
+  // centre is moving the object by its inverse. Each must land on the object and close there
+  // (the neighbours' margin is the grown sweep's above).
+  const RunParams& p = *ctx.params;
+  int perturbations_closed = 0;
+  double worst_epsilon = closure_epsilon;
+  if (v.failing.empty() && !model_free && p.pose_perturbations > 0) {
+    std::mt19937_64 rng(p.seed * 1000003ULL + static_cast<uint64_t>(geometry));
+    std::normal_distribution<double> gauss;
+    const Eigen::Vector3d centre = problem.center_of_mass;
+    const auto random_unit = [&] {
+      Eigen::Vector3d u;
+      do u = {gauss(rng), gauss(rng), gauss(rng)};
+      while (u.norm() < 1e-6);
+      return Eigen::Vector3d(u.normalized());
+    };
+    for (int k = 0; k < p.pose_perturbations; ++k) {
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(p.perturbation_deg * std::numbers::pi / 180, random_unit())
+              .toRotationMatrix();
+      const Eigen::Vector3d shift = 1e-3 * p.perturbation_mm * random_unit();
+      core::SurfaceNodes moved;
+      moved.positions = (R * (contacts.positions.colwise() - centre)).colwise() + (centre + shift);
+      moved.normals = R * contacts.normals;
+      const core::Points3 moved_path = R * approach;
+      const auto at = grasp::LandFingertips(ctx.access, moved, moved_path, lp);
+      int failed = -1;
+      for (size_t i = 0; i < at.size() && failed < 0; ++i)
+        if (at[i].outcome != grasp::Landing::kTouched || at[i].geometry != geometry)
+          failed = static_cast<int>(i);
+      std::string why = failed >= 0 ? " does not land on its object" : "";
+      if (failed < 0) {
+        const grasp::ContactQuality q =
+            grasp::QualityWhereLanded(at, problem.center_of_mass, hold_params);
+        worst_epsilon = std::min(worst_epsilon, q.hull.epsilon);
+        if (q.force_closure) {
+          ++perturbations_closed;
+          continue;
+        }
+        double most = -2;
+        for (size_t i = 0; i < at.size(); ++i) {
+          const double turn = 1 - at[i].normal.dot(moved.normals.col(static_cast<Eigen::Index>(i)));
+          if (turn > most) most = turn, failed = static_cast<int>(i);
+        }
+        why = "'s normal turns most, and the grasp is not force closed,";
+      }
+      v.failing.push_back(failed);
+      char motion[96];
+      std::snprintf(motion, sizeof motion, " with the object turned %.1f deg and shifted %.2f mm",
+                    p.perturbation_deg, p.perturbation_mm);
+      v.reason = "finger " + std::to_string(failed) + why + motion + " (pose error " +
+                 std::to_string(k + 1) + " of " + std::to_string(p.pose_perturbations) + ")";
+      break;
     }
   }
   const grasp::DepthClearance depth = grasp::CheckDepthClearance(
@@ -196,6 +254,9 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
       }
   v.report = {{"sweep", sweep},
               {"epsilon_landed", closure_epsilon >= 0 ? json(closure_epsilon) : json(nullptr)},
+              {"pose_perturbations", p.pose_perturbations},
+              {"perturbations_closed", perturbations_closed},
+              {"epsilon_landed_worst", worst_epsilon >= 0 ? json(worst_epsilon) : json(nullptr)},
               {"depth_blocked_samples", depth.blocked_samples},
               {"depth_samples", depth.samples},
               {"depth_pixels_rendered", depth.pixels_rendered}};

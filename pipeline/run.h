@@ -36,8 +36,16 @@ struct RunParams {
   /// Keep each node's friction cone against how far the normal its fingertip meets may turn
   /// (grasp::Footprint); false plans with full cones at every node.
   bool footprint{true};
-  uint64_t seed{1};      ///< Of the planner (the same seed gives the same grasps).
-  bool figures{true};    ///< Per-object top views and a scene overlay (PNG).
+  /// The final verification lands the fingertips again on the object moved by this many small
+  /// rigid motions (seeded by `seed` and the object; each a turn of perturbation_deg about a
+  /// random axis through the object and a shift of perturbation_mm): the grasp must close in
+  /// every one, as it must at the true pose, which the estimate misses by about so much. 0: off
+  /// (the default: no gain measured, README "Grasps at the truth").
+  int pose_perturbations{0};
+  double perturbation_deg{1.5};
+  double perturbation_mm{0.75};
+  uint64_t seed{1};    ///< Of the planner (the same seed gives the same grasps).
+  bool figures{true};  ///< Per-object top views and a scene overlay (PNG).
   /// Pick passes over a scan: pass 0 plans every product on the scan as it is; each pass after
   /// it plans the products not grasped yet with those grasped before taken off the belt (the
   /// order a cell picks them in), while progress is made. 1: the scan as it is only.
@@ -68,7 +76,7 @@ struct ObjectOutcome {
   std::optional<double> rotation_error_deg, translation_error_mm;  ///< Against ground truth.
   /// Where its fingertips land on the true scene (data with ground truth, a planned grasp).
   std::optional<GraspAtTruth> at_truth;
-  std::string reason;          ///< Why there is no grasp.
+  std::string reason;  ///< Why there is no grasp.
 };
 
 struct RunSummary {

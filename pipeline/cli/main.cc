@@ -569,11 +569,28 @@ int main(int argc, char** argv) {
     cmd->add_option("--approach-distance", run_params.fingertip.approach_distance,
                     "m, free path a fingertip needs beyond its contact")
         ->capture_default_str();
+    cmd->add_option("--neighbour-clearance", run_params.fingertip.neighbour_clearance,
+                    "m, gap a fingertip keeps from other products at its contact and along its "
+                    "path (their poses are estimates)")
+        ->check(CLI::Range(0.0, 0.02))
+        ->capture_default_str();
     cmd->add_option("--pick-passes", run_params.pick_passes,
                     "Passes over a scan: each after the first plans the products not grasped "
                     "yet with the ones grasped before taken off the belt, as the cell picks "
                     "them (1: the scan as it is only)")
         ->check(CLI::Range(1, 20))
+        ->capture_default_str();
+    cmd->add_option("--pose-perturbations", run_params.pose_perturbations,
+                    "The final verification lands the fingertips on the object moved by this many "
+                    "seeded small motions; the grasp must close in each (0: off)")
+        ->check(CLI::Range(0, 100))
+        ->capture_default_str();
+    cmd->add_option("--perturbation-deg", run_params.perturbation_deg,
+                    "Each motion's turn about a random axis through the object, degrees")
+        ->check(CLI::Range(0.0, 30.0))
+        ->capture_default_str();
+    cmd->add_option("--perturbation-mm", run_params.perturbation_mm, "Each motion's shift, mm")
+        ->check(CLI::Range(0.0, 20.0))
         ->capture_default_str();
     cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
     cmd->add_flag("--no-footprint", run_no_footprint,

@@ -49,6 +49,18 @@ TEST(FuzzRegressions, APlyHeaderLineThatIsNoPlyIsRefusedBeforeAssimp) {
   EXPECT_EQ(LoadMesh(good).faces.cols(), 12);
 }
 
+// Assimp's PLY reader takes "pLy" for its signature and then read without end (10 s, a timeout
+// of tests/fuzz/fuzz_mesh): a .ply file, or one with any case of the signature, must begin "ply".
+TEST(FuzzRegressions, APlySignatureInAnotherCaseIsRefusedNotAHang) {
+  testing::TempDir dir;
+  const std::string bytes = Regression("fuzz_mesh-mixed-case-ply-magic");
+  ASSERT_GT(bytes.size(), 1u);
+  const std::string ply = dir.Write("m.ply", bytes.substr(1));  // the first byte picked .ply
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(ply); }, "does not begin");
+  const std::string named = dir.Write("m.stl", bytes.substr(1));
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(named); }, "does not begin");
+}
+
 // Assimp's Triangulate step aborted (ai_assert) on this PLY; the triangulation is ours now.
 TEST(FuzzRegressions, APlyThatAbortedAssimpsTriangulationIsReadOrRefused) {
   testing::TempDir dir;

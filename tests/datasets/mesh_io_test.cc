@@ -93,7 +93,7 @@ TEST(MeshIo, BrokenFilesGiveClearErrors) {
   for (size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<char>((i * 7919u) % 251u);
   expect_error(dir.Write("garbage.stl", garbage), "cannot read");
   expect_error(dir.Write("garbage.obj", garbage), "mesh");
-  expect_error(dir.Write("garbage.ply", garbage), "cannot read");
+  expect_error(dir.Write("garbage.ply", garbage), "does not begin with the line \"ply\"");
   const float nan = std::numeric_limits<float>::quiet_NaN();
   expect_error(dir.Write("nan.stl", BinaryStl({0, 0, 0, 1, 0, 0, nan, 1, 0})), "non-finite");
   expect_error(

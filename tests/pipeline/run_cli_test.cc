@@ -392,6 +392,45 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
 
 // A cell file with a truth in it (a camera pose, objects) is configuration only: the robot base
 // is read from it, the camera's pose still comes from the tags and the objects are ignored.
+// The verification under pose errors: with motions of zero size every landing is the nominal
+// one, so every grasp closes in all of them and the grasps are those of the check switched off;
+// with 25-degree turns a landing must come off its contact somewhere and that grasp is refused.
+TEST(RunPosePerturbations, MotionsOfZeroSizeChangeNothingAndLargeOnesRefuseGrasps) {
+  testing::TempDir d;
+  ASSERT_EQ(
+      testing::RunCli("generate --out " + d.File("ds") + " --scenes 1 --seed 104 --objects 4").code,
+      0);
+  const std::string run =
+      "run --time-budget-ms 0 --no-figures --pick-passes 1 --dataset " + d.File("ds") + " --out ";
+  const auto off = testing::RunCli(run + d.File("off") + " --pose-perturbations 0");
+  const auto zero = testing::RunCli(
+      run + d.File("zero") + " --pose-perturbations 8 --perturbation-deg 0 --perturbation-mm 0");
+  const auto large = testing::RunCli(
+      run + d.File("large") + " --pose-perturbations 8 --perturbation-deg 25 --perturbation-mm 3");
+  ASSERT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
+  ASSERT_EQ(zero.code, DocumentedRunCode(d.File("zero"))) << zero.out;
+  ASSERT_EQ(large.code, DocumentedRunCode(d.File("large"))) << large.out;
+  const json o = Json(d.File("off/scenes/000000_000000.json"));
+  const json z = Json(d.File("zero/scenes/000000_000000.json"));
+  const json l = Json(d.File("large/scenes/000000_000000.json"));
+  ASSERT_EQ(o["objects"].size(), z["objects"].size());
+  int grasped = 0, refused = 0;
+  for (size_t i = 0; i < o["objects"].size(); ++i) {
+    const json& oi = o["objects"][i];
+    const json& zi = z["objects"][i];
+    EXPECT_EQ(oi.value("contacts", json()), zi.value("contacts", json())) << i;
+    if (!zi.value("grasped", false) || zi.value("model_free", false)) continue;
+    ++grasped;
+    EXPECT_EQ(zi["grasp_verification"]["perturbations_closed"], 8) << zi["grasp_verification"];
+    EXPECT_EQ(oi["grasp_verification"]["perturbations_closed"], 0);
+    for (const json& r : l["objects"][i]["grasp_verification"]["rejected"])
+      refused +=
+          r.get<std::string>().find("turned 25.0 deg and shifted 3.00 mm") != std::string::npos;
+  }
+  ASSERT_GE(grasped, 2);
+  EXPECT_GE(refused, 1);
+}
+
 TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
   testing::TempDir d;
   const std::string scene = dir_->File("ds/test/000000");
