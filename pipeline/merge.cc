@@ -39,9 +39,7 @@ bool IsPartial(const fs::path& p) {
   return p.filename().string().find(".partial") != std::string::npos;
 }
 
-}  // namespace
-
-MergeResult MergeShards(const std::vector<std::string>& shard_dirs, const std::string& out_dir) {
+MergeResult MergeShardsOf(const std::vector<std::string>& shard_dirs, const std::string& out_dir) {
   core::ThrowInputErrorUnless(!shard_dirs.empty(), "merge needs the shards' output folders");
   core::ThrowInputErrorUnless(!out_dir.empty(), "--out is required");
   std::error_code ec;
@@ -158,6 +156,17 @@ MergeResult MergeShards(const std::vector<std::string>& shard_dirs, const std::s
   out.failed = batch.failed;
   out.internal_errors = batch.internal_errors;
   return out;
+}
+
+}  // namespace
+
+MergeResult MergeShards(const std::vector<std::string>& shard_dirs, const std::string& out_dir) {
+  // Summaries and scene JSONs of another shape than ours are input errors, not internal ones.
+  try {
+    return MergeShardsOf(shard_dirs, out_dir);
+  } catch (const nlohmann::json::exception& e) {
+    throw core::InputError(std::string("malformed shard output: ") + e.what());
+  }
 }
 
 }  // namespace stablegrasp::pipeline

@@ -281,9 +281,7 @@ std::map<std::string, double> Headline(const Results& r) {
   return m;
 }
 
-}  // namespace
-
-ReportSummary WriteReport(const ReportParams& p) {
+ReportSummary WriteReportOf(const ReportParams& p) {
   core::ThrowInputErrorUnless(!p.results_dir.empty() && !p.out.empty(),
                               "report needs --results and --out");
   const Results r = Load(p.results_dir);
@@ -521,6 +519,20 @@ ReportSummary WriteReport(const ReportParams& p) {
   datasets::WriteTextFile(p.out, html);
   out.bytes = html.size();
   return out;
+}
+
+}  // namespace
+
+ReportSummary WriteReport(const ReportParams& p) {
+  // The report only reads: a JSON exception is a results file of another shape than ours (one
+  // edited by hand, or another tool's), an input error, not an internal one.
+  try {
+    return WriteReportOf(p);
+  } catch (const nlohmann::json::exception& e) {
+    throw core::InputError("malformed results in '" + p.results_dir +
+                           (p.baseline_dir.empty() ? "" : "' or '" + p.baseline_dir) +
+                           "': " + e.what());
+  }
 }
 
 }  // namespace stablegrasp::pipeline

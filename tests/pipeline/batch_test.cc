@@ -2,6 +2,8 @@
 // same outputs whatever --jobs, a resumed run after SIGKILL at seeded moments equal to one that
 // ran through, and two shards that together are the whole dataset.
 
+#include "pipeline/batch.h"
+
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -10,13 +12,13 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <set>
 #include <thread>
 
 #include "core/error.h"
 #include "datasets/json_io.h"
-#include "pipeline/batch.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp {
@@ -117,7 +119,7 @@ TEST(ForEachImage, SameResultsInTheSameOrderWhateverTheThreads) {
   EXPECT_EQ(a.failures, b.failures);
   EXPECT_EQ(b.images, 21);
   EXPECT_EQ(b.failed, 2);  // the image that threw and the list's problem
-  EXPECT_EQ(calls, 22);  // before the work, then after each image
+  EXPECT_EQ(calls, 22);    // before the work, then after each image
   EXPECT_TRUE(ascending);
   for (const json& r : b.results) EXPECT_EQ(r["fingerprint"], "f");
   for (const auto& f : fs::directory_iterator(d.File("b/scenes")))
@@ -212,29 +214,49 @@ TEST_F(BatchCli, LocalizeAndRunGiveTheSameOutputsWhateverTheJobs) {
 
 /// Starts `stablegrasp ARGS` and kills it with SIGKILL after `ms` milliseconds (if it still
 /// runs); true when it was killed.
-bool KillAfter(const std::string& args, int ms) {
+/// Finished images in a batch output: scene JSONs, not the ones being written.
+int FinishedImages(const std::string& out) {
+  int n = 0;
+  std::error_code ec;
+  for (fs::directory_iterator e(fs::path(out) / "scenes", ec), end; !ec && e != end;
+       e.increment(ec))
+    n += e->path().extension() == ".json" &&
+         e->path().filename().string().find(".partial") == std::string::npos;
+  return n;
+}
+
+/// Starts the CLI with `args` and kills it with SIGKILL `delay_ms` after `out` holds more than
+/// `finished` finished images. False when it ended on its own first.
+bool KillAfterProgress(const std::string& args, const std::string& out, int finished,
+                       int delay_ms) {
   const pid_t pid = fork();
   if (pid == 0) {
-    const std::string cmd = std::string(std::getenv("STABLEGRASP_BIN")) + " " + args +
-                            " > /dev/null 2>&1";
+    const std::string cmd =
+        std::string(std::getenv("STABLEGRASP_BIN")) + " " + args + " > /dev/null 2>&1";
     execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
   int status = 0;
-  while (std::chrono::steady_clock::now() < deadline) {
+  std::optional<std::chrono::steady_clock::time_point> deadline;
+  for (;;) {
     if (waitpid(pid, &status, WNOHANG) == pid) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    const auto now = std::chrono::steady_clock::now();
+    if (!deadline && FinishedImages(out) > finished)
+      deadline = now + std::chrono::milliseconds(delay_ms);
+    if (deadline && now >= *deadline) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   kill(pid, SIGKILL);
   waitpid(pid, &status, 0);
   return true;
 }
 
-// Killed with SIGKILL at seeded moments, again and again, each time resumed: nothing truncated
-// (every JSON parses, every PNG is whole) and the end equals the run that went through. The
-// moments are seeded shares (20-90 %) of the clean run's own duration, so that they fall inside
-// the work on a fast machine and a loaded one alike.
+// Killed with SIGKILL again and again, each time resumed: nothing truncated (every JSON parses,
+// every PNG is whole) and the end equals the run that went through. Each kill comes a seeded
+// 0-25 % of an image's time after the run finished one more image than it resumed with (with
+// --jobs 2 the other image is then half done, or being written): so every kill lands inside the
+// work, whatever the machine's speed or load (kills timed from the start alone all landed before
+// the first image under a sanitizer build's slowdown next to a compile).
 TEST_F(BatchCli, ResumeAfterKillsLosesNothing) {
   for (const std::string cmd : {"localize", "run"}) {
     const std::string args = cmd + " --time-budget-ms 0 --jobs 2 --dataset " + dir_->File("ds");
@@ -244,24 +266,27 @@ TEST_F(BatchCli, ResumeAfterKillsLosesNothing) {
     const double clean_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     ASSERT_LE(clean.code, 1) << clean.out;
-    const std::string base = args + " --out " + dir_->File(cmd + "_killed");
+    const int images = FinishedImages(reference);
+    ASSERT_GE(images, 3);
+    const std::string out = dir_->File(cmd + "_killed");
+    const std::string base = args + " --out " + out;
     std::mt19937 rng(7);
     int kills = 0;
     for (int attempt = 0; attempt < 6; ++attempt) {
-      const double share = std::uniform_real_distribution<double>(0.2, 0.9)(rng);
-      if (!KillAfter(base + " --resume", static_cast<int>(share * clean_ms))) break;
+      const double share = std::uniform_real_distribution<double>(0.0, 0.25)(rng);
+      const int delay = static_cast<int>(share * clean_ms / images);
+      if (!KillAfterProgress(base + " --resume", out, FinishedImages(out), delay)) break;
       ++kills;
-      if (!fs::exists(dir_->File(cmd + "_killed"))) continue;  // killed before it began
-      for (const auto& e : fs::recursive_directory_iterator(dir_->File(cmd + "_killed"))) {
+      for (const auto& e : fs::recursive_directory_iterator(out)) {
         if (e.path().extension() == ".json")
           EXPECT_FALSE(testing::ReadJson(e.path().string()).is_discarded()) << e.path();
       }
     }
     EXPECT_GE(kills, 2) << cmd;
     const auto done = testing::RunCli(base + " --resume");
-    const json s = testing::ReadJson(dir_->File(cmd + "_killed/summary.json"));
+    const json s = testing::ReadJson(out + "/summary.json");
     EXPECT_GE(s["resumed"].get<int>(), 1) << done.out;
-    const auto a = Outputs(reference), b = Outputs(dir_->File(cmd + "_killed"));
+    const auto a = Outputs(reference), b = Outputs(out);
     EXPECT_EQ(a.size(), b.size()) << cmd;
     for (const auto& [file, text] : a)
       if (b.count(file)) EXPECT_EQ(text, b.at(file)) << cmd << " " << file;
@@ -282,8 +307,8 @@ TEST_F(BatchCli, TwoShardsTogetherAreTheWholeDataset) {
     for (const auto& e : fs::directory_iterator(out + "/scenes")) {
       EXPECT_TRUE(names.insert(e.path().filename().string()).second) << "in two shards";
       EXPECT_EQ(testing::StableJson(testing::ReadJson(e.path().string())),
-                testing::StableJson(testing::ReadJson(dir_->File("whole/scenes/") +
-                                         e.path().filename().string())));
+                testing::StableJson(
+                    testing::ReadJson(dir_->File("whole/scenes/") + e.path().filename().string())));
     }
   }
   EXPECT_EQ(names.size(), 4u);
@@ -302,7 +327,8 @@ TEST_F(BatchCli, TwoShardsTogetherAreTheWholeDataset) {
     for (const auto& [file, text] : a) EXPECT_EQ(text, b[file]) << file;
   }
   // One shard only: merged, with the missing shard reported (exit 1).
-  const auto half = testing::RunCli("merge " + dir_->File("shard1") + " --out " + dir_->File("half"));
+  const auto half =
+      testing::RunCli("merge " + dir_->File("shard1") + " --out " + dir_->File("half"));
   EXPECT_EQ(half.code, 1) << half.out;
   EXPECT_NE(half.out.find("missing shard 0/2"), std::string::npos) << half.out;
   // Refused (exit 3): a shard twice, shards of other parameters or of another dataset, a folder
@@ -311,9 +337,11 @@ TEST_F(BatchCli, TwoShardsTogetherAreTheWholeDataset) {
                                      " --out " + dir_->File("m2"));
   EXPECT_EQ(twice.code, 3) << twice.out;
   EXPECT_NE(twice.out.find("overlap"), std::string::npos) << twice.out;
-  ASSERT_EQ(testing::RunCli(base + dir_->File("other_params") + " --shard 1/2 --max-tilt-deg 0").code,
-            0);
-  ASSERT_EQ(testing::RunCli("generate --out " + dir_->File("ds_other") + " --scenes 2 --seed 12").code, 0);
+  ASSERT_EQ(
+      testing::RunCli(base + dir_->File("other_params") + " --shard 1/2 --max-tilt-deg 0").code, 0);
+  ASSERT_EQ(
+      testing::RunCli("generate --out " + dir_->File("ds_other") + " --scenes 2 --seed 12").code,
+      0);
   ASSERT_EQ(testing::RunCli("localize --time-budget-ms 0 --jobs 1 --dataset " +
                             dir_->File("ds_other") + " --shard 1/2 --out " + dir_->File("other_ds"))
                 .code,
@@ -322,8 +350,7 @@ TEST_F(BatchCli, TwoShardsTogetherAreTheWholeDataset) {
     const auto r = testing::RunCli("merge " + dir_->File("shard0") + " " + dir_->File(other) +
                                    " --out " + dir_->File(std::string("m_") + other));
     EXPECT_EQ(r.code, 3) << other << ": " << r.out;
-    EXPECT_NE(r.out.find("different commands, parameters, versions or datasets"),
-              std::string::npos)
+    EXPECT_NE(r.out.find("different commands, parameters, versions or datasets"), std::string::npos)
         << r.out;
   }
   fs::remove(dir_->File("shard1/summary.json"));  // as a shard killed before its end leaves it

@@ -2,6 +2,8 @@
 // Chromium (the screenshot is not blank, the tables are in the DOM), with a baseline's
 // differences; a folder that is not a results folder is an input error.
 
+#include "pipeline/report.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -10,13 +12,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 
-#include "pipeline/report.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp {
 namespace {
 
 namespace fs = std::filesystem;
+using nlohmann::json;
 
 std::string Read(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
@@ -24,9 +26,13 @@ std::string Read(const std::string& path) {
 }
 
 TEST(Base64, MatchesTheRfc4648Vectors) {
-  const std::pair<const char*, const char*> vectors[] = {
-      {"", ""},         {"f", "Zg=="},         {"fo", "Zm8="},        {"foo", "Zm9v"},
-      {"foob", "Zm9vYg=="}, {"fooba", "Zm9vYmE="}, {"foobar", "Zm9vYmFy"}};
+  const std::pair<const char*, const char*> vectors[] = {{"", ""},
+                                                         {"f", "Zg=="},
+                                                         {"fo", "Zm8="},
+                                                         {"foo", "Zm9v"},
+                                                         {"foob", "Zm9vYg=="},
+                                                         {"fooba", "Zm9vYmE="},
+                                                         {"foobar", "Zm9vYmFy"}};
   for (const auto& [in, out] : vectors) EXPECT_EQ(pipeline::Base64(in), out) << in;
   EXPECT_EQ(pipeline::Base64(std::string("\xff\x00\x80", 3)), "/wCA");
 }
@@ -40,9 +46,9 @@ class ReportCli : public ::testing::Test {
                   .code,
               0);
     for (const char* out : {"a", "b"}) {
-      const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") +
-                                     " --out " + dir_->File(out) +
-                                     (std::string(out) == "b" ? " --pick-passes 1" : ""));
+      const auto r =
+          testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") + " --out " +
+                          dir_->File(out) + (std::string(out) == "b" ? " --pick-passes 1" : ""));
       ASSERT_LE(r.code, 1) << r.out;
       ASSERT_EQ(testing::RunCli("evaluate --dataset " + dir_->File("ds") + " --results " +
                                 dir_->File(out))
@@ -78,8 +84,10 @@ TEST_F(ReportCli, ASelfContainedPageWithTablesChartsAndFigures) {
     GTEST_SKIP() << "chromium is not installed (apt-get install chromium; scripts/setup.sh "
                     "installs it)";
   const std::string shot = dir_->File("shot.png");
-  const std::string chromium = "chromium --headless --no-sandbox --disable-gpu --hide-scrollbars "
-                               "--user-data-dir=" + dir_->File("chrome") + " ";
+  const std::string chromium =
+      "chromium --headless --no-sandbox --disable-gpu --hide-scrollbars "
+      "--user-data-dir=" +
+      dir_->File("chrome") + " ";
   testing::RunShell(chromium + "--window-size=1200,1600 --screenshot=" + shot + " file://" + html);
   const cv::Mat img = cv::imread(shot, cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(img.empty()) << "no screenshot";
@@ -101,11 +109,26 @@ TEST_F(ReportCli, ASelfContainedPageWithTablesChartsAndFigures) {
 }
 
 TEST_F(ReportCli, AFolderThatIsNotAResultsFolderIsAnInputError) {
-  const auto r = testing::RunCli("report --results " + dir_->File("ds") + " --out " +
-                                 dir_->File("x.html"));
+  const auto r =
+      testing::RunCli("report --results " + dir_->File("ds") + " --out " + dir_->File("x.html"));
   EXPECT_EQ(r.code, 3) << r.out;
   EXPECT_NE(r.out.find("summary.json"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(dir_->File("x.html")));
+}
+
+// A results folder edited into another shape (an object that is a number, a summary whose
+// timings are a string): an input error naming the folder, exit 3, never an internal error (4).
+TEST_F(ReportCli, ResultsOfAnotherShapeAreAnInputError) {
+  testing::TempDir d;
+  fs::copy(dir_->File("a"), d.File("a"), fs::copy_options::recursive);
+  const std::string scene = d.File("a/scenes/000000_000000.json");
+  json s = testing::ReadJson(scene);
+  s["objects"] = json::array({5, "x"});
+  d.Write("a/scenes/000000_000000.json", s.dump());
+  const auto r = testing::RunCli("report --results " + d.File("a") + " --out " + d.File("x.html"));
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find("malformed results in '" + d.File("a") + "'"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(d.File("x.html")));
 }
 
 }  // namespace
