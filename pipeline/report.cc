@@ -394,8 +394,9 @@ ReportSummary WriteReportOf(const ReportParams& p) {
   if (r.evaluation.is_object() && r.evaluation.contains("per_object")) {
     for (const json& o : r.evaluation.at("per_object"))
       if (o.value("identified", false)) {
-        if (std::isfinite(NumberOr(o, "rotation_deg"))) rot.push_back(o.at("rotation_deg"));
-        if (std::isfinite(NumberOr(o, "translation_mm"))) trans.push_back(o.at("translation_mm"));
+        const double rotation = NumberOr(o, "rotation_deg"), shift = NumberOr(o, "translation_mm");
+        if (std::isfinite(rotation)) rot.push_back(rotation);
+        if (std::isfinite(shift)) trans.push_back(shift);
       }
   } else {
     for (const Row& row : r.rows) {

@@ -96,6 +96,18 @@ struct GraspVerification {
   json report;
 };
 
+/// The finger whose landed contact normal turned most from its planned one (the first of equals).
+int MostTurnedFinger(const std::vector<grasp::FingertipLanding>& landed,
+                     const core::Points3& planned_normals) {
+  int finger = 0;
+  double most = -1;
+  for (size_t i = 0; i < landed.size(); ++i) {
+    const double turn = 1 - landed[i].normal.dot(planned_normals.col(static_cast<Eigen::Index>(i)));
+    if (turn > most) most = turn, finger = static_cast<int>(i);
+  }
+  return finger;
+}
+
 /// What the planner did not use, for the chosen contacts: the fine sweep of each fingertip onto
 /// the scene it planned in (grasp::LandFingertips; accessibility's capsule rays only sample it),
 /// which must arrive at the contact on its own object first; and the paths against the measured
@@ -161,17 +173,11 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
   hold_params.torque_scale = torque_scale;
   hold_params.gravity = problem.gravity;
   if (v.failing.empty() && !model_free) {
-    int turned = 0;
-    double most = -1;
-    for (size_t i = 0; i < landed.size(); ++i) {
-      const double turn =
-          1 - landed[i].normal.dot(contacts.normals.col(static_cast<Eigen::Index>(i)));
-      if (turn > most) most = turn, turned = static_cast<int>(i);
-    }
     const grasp::ContactQuality q =
         grasp::QualityWhereLanded(landed, problem.center_of_mass, hold_params);
     closure_epsilon = q.hull.epsilon;
     if (!q.force_closure) {
+      const int turned = MostTurnedFinger(landed, contacts.normals);
       v.failing.push_back(turned);  // the contact whose normal turned most
       v.reason = "not force closed where the fingertips land on the planned scene (finger " +
                  std::to_string(turned) + "'s normal turns most)";
@@ -216,11 +222,7 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
           ++perturbations_closed;
           continue;
         }
-        double most = -2;
-        for (size_t i = 0; i < at.size(); ++i) {
-          const double turn = 1 - at[i].normal.dot(moved.normals.col(static_cast<Eigen::Index>(i)));
-          if (turn > most) most = turn, failed = static_cast<int>(i);
-        }
+        failed = MostTurnedFinger(at, moved.normals);
         why = "'s normal turns most, and the grasp is not force closed,";
       }
       v.failing.push_back(failed);

@@ -9,6 +9,7 @@
 #include "datasets/bop.h"
 #include "datasets/mesh_io.h"
 #include "datasets/products.h"
+#include "tests/fuzz/fuzz_util.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp::datasets {
@@ -100,18 +101,10 @@ TEST(FuzzRegressions, ASymmetryWithoutAxisIsAMalformedModelsInfo) {
                                                    "models_info.json");
 }
 
-// tests/fuzz/fuzz_scene's input, a scene folder as records of [file byte][length, 2 bytes][bytes],
-// unpacked into DIR/000000 as the target does.
+// tests/fuzz/fuzz_scene's input unpacked into DIR/000000, as the target does.
 std::string UnpackScene(const std::string& bytes, testing::TempDir& dir) {
-  static const char* kFiles[] = {"scene_camera.json", "scene_gt.json", "scene_cell.json",
-                                 "depth/000000.png", "gray/000000.png"};
-  size_t at = 0;
-  while (at + 3 <= bytes.size()) {
-    const auto byte = [&](size_t i) { return static_cast<unsigned char>(bytes[i]); };
-    const size_t len = std::min<size_t>(bytes.size() - at - 3, byte(at + 1) | (byte(at + 2) << 8));
-    dir.Write(std::string("000000/") + kFiles[byte(at) % 5], bytes.substr(at + 3, len));
-    at += 3 + len;
-  }
+  fuzz::UnpackScene(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(),
+                    dir.File("000000"));
   return dir.File("000000");
 }
 

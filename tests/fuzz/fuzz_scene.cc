@@ -1,6 +1,5 @@
 // libFuzzer target: the scene loader as a whole on a mutated scene folder. The input is a small
-// archive: records of [file selector byte][length, 2 bytes little-endian][bytes]; the selector
-// picks scene_camera.json, scene_gt.json, scene_cell.json, depth/000000.png or gray/000000.png.
+// archive of the scene's files (fuzz::UnpackScene).
 // Then the images are listed, read and their truth read, as localize and run do.
 #include <cstdint>
 #include <filesystem>
@@ -14,15 +13,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto scene = fuzz::Scratch() / "scene" / "000000";
   std::filesystem::remove_all(scene);
   std::filesystem::create_directories(scene);
-  static const char* kFiles[] = {"scene_camera.json", "scene_gt.json", "scene_cell.json",
-                                 "depth/000000.png", "gray/000000.png"};
-  size_t at = 0;
-  while (at + 3 <= size) {
-    const int which = data[at] % 5;
-    const size_t len = std::min<size_t>(size - at - 3, data[at + 1] | (data[at + 2] << 8));
-    fuzz::WriteFile(scene / kFiles[which], data + at + 3, len);
-    at += 3 + len;
-  }
+  fuzz::UnpackScene(data, size, scene);
   try {
     const datasets::BopImageList list = datasets::ListSceneImages(scene.string());
     for (const datasets::BopImage& im : list.images) {
