@@ -181,7 +181,7 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
     size_t i = 0;
     for (const auto& g : gts.at(key)) {
       GroundTruth truth;
-      truth.obj_id = g.at("obj_id").get<int>();
+      truth.obj_id = IntOf(g.at("obj_id"));
       truth.X_KO = PoseFromBop(g.at("cam_R_m2c"), g.at("cam_t_m2c"));
       // .at() throughout: operator[] on a const json with a missing key is undefined behaviour
       // (found by tests/fuzz/fuzz_scene).
@@ -279,7 +279,7 @@ BopImageList ListBopImages(const std::string& dataset_dir, const std::string& sp
   std::set<std::pair<int, int>> wanted;
   try {
     for (const auto& t : targets)
-      wanted.insert({t.at("scene_id").get<int>(), t.at("im_id").get<int>()});
+      wanted.insert({IntOf(t.at("scene_id")), IntOf(t.at("im_id"))});
   } catch (const json::exception& e) {
     throw core::InputError("malformed targets file '" + targets_file + "': " + e.what());
   }

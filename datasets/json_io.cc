@@ -74,7 +74,7 @@ TagBoard BoardFromJson(const json& b, const std::string& what) {
     board.family = b.value("family", "tag36h11");
     board.tag_size = b.at("tag_size").get<double>();
     for (const auto& t : b.at("tags"))
-      board.tags.push_back({t.at("id").get<int>(), PoseFromJson(t.at("X_CT"))});
+      board.tags.push_back({IntOf(t.at("id")), PoseFromJson(t.at("X_CT"))});
   } catch (const json::exception& e) {
     throw core::InputError(what +
                            " is malformed (needs tag_size and tags with id and X_CT): " + e.what());

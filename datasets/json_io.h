@@ -26,6 +26,17 @@ nlohmann::json PoseToJson(const core::Pose& X);
 /// @throws nlohmann::json::exception for a malformed matrix.
 core::Pose PoseFromJson(const nlohmann::json& j);
 
+/// An integer field: nlohmann's get<int>() of a float outside int's range is undefined behaviour
+/// (found by tests/fuzz/fuzz_results on a board tag id of 1e86). @throws nlohmann::json's
+/// type_error (as get<int>() does for a string) when `j` is no integer that fits an int.
+inline int IntOf(const nlohmann::json& j) {
+  const double v = j.is_number() ? j.get<double>() : 0.5;
+  if (!(v >= -2147483648.0 && v <= 2147483647.0) ||
+      v != static_cast<double>(static_cast<long long>(v)))
+    throw nlohmann::json::type_error::create(302, "not an integer of int's range: " + j.dump(), &j);
+  return static_cast<int>(v);
+}
+
 /// The number under `key` of a JSON object; `fallback` when `j` is no object, the key is missing
 /// or its value is not a number (a NaN is written as null).
 inline double NumberOr(const nlohmann::json& j, const char* key, double fallback) {
