@@ -37,6 +37,12 @@ inline int IntOf(const nlohmann::json& j) {
   return static_cast<int>(v);
 }
 
+/// IntOf the value under `key` of a JSON object; `fallback` when the key is missing.
+/// @throws nlohmann::json's exceptions as IntOf, or for `j` no object.
+inline int IntOr(const nlohmann::json& j, const char* key, int fallback) {
+  return j.contains(key) ? IntOf(j.at(key)) : fallback;
+}
+
 /// The number under `key` of a JSON object; `fallback` when `j` is no object, the key is missing
 /// or its value is not a number (a NaN is written as null).
 inline double NumberOr(const nlohmann::json& j, const char* key, double fallback) {

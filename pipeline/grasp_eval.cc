@@ -94,7 +94,7 @@ std::optional<PlannedGrasp> PlannedGraspFromJson(const json& o) {
     }
     p.ssm = g.at("ssm").get<double>();
     p.grasped = o.value("grasped", false);
-    p.pick_pass = o.value("pick_pass", 0);
+    p.pick_pass = datasets::IntOr(o, "pick_pass", 0);
     if (p.pick_pass < 0)
       throw core::InputError("malformed grasp in a scene JSON: negative pick_pass");
     p.params.mu = g.at("mu").get<double>();
@@ -179,7 +179,7 @@ GraspAtTruth GraspAtTruthFromJson(const json& j) {
                         ? j.at("truth_index").get<int>()
                         : -1;
     g.robust = j.value("robust", false);
-    g.pick_pass = j.value("pick_pass", 0);
+    g.pick_pass = datasets::IntOr(j, "pick_pass", 0);
   } catch (const json::exception& e) {  // a field of another type (tests/fuzz/fuzz_results)
     throw core::InputError(std::string("malformed at_truth in a scene JSON: ") + e.what());
   }

@@ -75,8 +75,8 @@ std::string BopRowsFromJson(const json& image) {
   const double seconds = image.at("timings_ms").at("total").get<double>() / 1e3;
   for (const json& o : image.at("objects"))
     if (o.value("found", false))
-      out += BopRow(image.at("scene_id").get<int>(), image.at("im_id").get<int>(),
-                    o.at("obj_id").get<int>(), o.at("score").get<double>(),
+      out += BopRow(datasets::IntOf(image.at("scene_id")), datasets::IntOf(image.at("im_id")),
+                    datasets::IntOf(o.at("obj_id")), o.at("score").get<double>(),
                     datasets::PoseFromJson(o.at("X_KO")), seconds) +
              "\n";
   return out;
@@ -453,7 +453,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
         if (r.contains("objects"))
           for (const auto& o : r.at("objects"))
             if (o.value("found", false))
-              estimates.emplace_back(o.at("obj_id").get<int>(),
+              estimates.emplace_back(datasets::IntOf(o.at("obj_id")),
                                      datasets::PoseFromJson(o.at("X_KO")));
       } catch (const json::exception& e) {
         throw core::InputError("malformed result '" + result.string() + "': " + e.what());
@@ -537,8 +537,8 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
   };
   std::map<int, Counts> per_model;
   for (const json& r : per_object) {
-    Counts& c = per_model[r.at("obj_id").get<int>()];
-    const auto it = models.find(r.at("obj_id").get<int>());
+    Counts& c = per_model[datasets::IntOf(r.at("obj_id"))];
+    const auto it = models.find(datasets::IntOf(r.at("obj_id")));
     if (it != models.end()) c.name = it->second.name;
     c.objects++;
     c.identified += r.value("identified", false) ? 1 : 0;

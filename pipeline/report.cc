@@ -150,7 +150,7 @@ Results Load(const std::string& dir) {
       row.ssm_mm = 1e3 * NumberOr(j, "ssm");
       row.epsilon = NumberOr(j, "epsilon");
       row.score = NumberOr(j, "score");
-      row.pick_pass = j.value("pick_pass", 0);
+      row.pick_pass = datasets::IntOr(j, "pick_pass", 0);
       if (j.contains("timings_ms"))
         row.time_ms = NumberOr(j.at("timings_ms"), "total");
       else

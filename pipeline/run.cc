@@ -572,11 +572,11 @@ ObjectOutcome OutcomeFromJson(const std::string& scene, int index, const json& o
   out.ssm = datasets::NumberOr(o, "ssm", 0);
   out.epsilon = datasets::NumberOr(o, "epsilon", 0);
   if (o.contains("accessibility")) {
-    out.nodes = o.at("accessibility").value("nodes", 0);
-    out.accessible = o.at("accessibility").value("reachable", 0);
+    out.nodes = datasets::IntOr(o.at("accessibility"), "nodes", 0);
+    out.accessible = datasets::IntOr(o.at("accessibility"), "reachable", 0);
   }
   if (o.contains("timings_ms")) out.time_ms = datasets::NumberOr(o.at("timings_ms"), "total", 0);
-  out.pick_pass = o.value("pick_pass", 0);
+  out.pick_pass = datasets::IntOr(o, "pick_pass", 0);
   if (o.contains("pose_error")) {
     out.rotation_error_deg = datasets::NumberOr(o.at("pose_error"), "rotation_deg", 0);
     out.translation_error_mm = datasets::NumberOr(o.at("pose_error"), "translation_mm", 0);

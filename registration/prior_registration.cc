@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <unordered_map>
 
 #include "core/error.h"
 #include "core/process.h"
@@ -805,6 +806,51 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
 
 namespace {
 
+/// The connected pieces of a cloud from a depth image: points are linked when their pixels are
+/// at most two apart (a missing return between them) and the points at most `link` (m). Indices
+/// into `c`, largest piece first (ties by first index: deterministic).
+std::vector<std::vector<int>> ConnectedPieces(const perception::Cloud& c, const Observation& obs,
+                                              double link) {
+  const int n = c.size();
+  const int width = obs.depth != nullptr ? obs.depth->width : 0;
+  std::vector<std::vector<int>> pieces;
+  if (n == 0) return pieces;
+  if (width <= 0 || static_cast<int>(c.pixels.size()) != n) return {[&] {
+      std::vector<int> all(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
+      return all;
+    }()};
+  std::unordered_map<int, int> at_pixel;
+  for (int i = 0; i < n; ++i) at_pixel.emplace(c.pixels[static_cast<size_t>(i)], i);
+  std::vector<int> piece_of(static_cast<size_t>(n), -1);
+  for (int seed = 0; seed < n; ++seed) {
+    if (piece_of[static_cast<size_t>(seed)] >= 0) continue;
+    const int id = static_cast<int>(pieces.size());
+    std::vector<int> members{seed}, todo{seed};
+    piece_of[static_cast<size_t>(seed)] = id;
+    while (!todo.empty()) {
+      const int i = todo.back();
+      todo.pop_back();
+      const int px = c.pixels[static_cast<size_t>(i)] % width, py = c.pixels[static_cast<size_t>(i)] / width;
+      for (int dy = -2; dy <= 2; ++dy)
+        for (int dx = -2; dx <= 2; ++dx) {
+          if (px + dx < 0 || px + dx >= width || py + dy < 0) continue;
+          const auto it = at_pixel.find((py + dy) * width + px + dx);
+          if (it == at_pixel.end() || piece_of[static_cast<size_t>(it->second)] >= 0) continue;
+          if ((c.points.col(it->second) - c.points.col(i)).norm() > link) continue;
+          piece_of[static_cast<size_t>(it->second)] = id;
+          members.push_back(it->second);
+          todo.push_back(it->second);
+        }
+    }
+    std::sort(members.begin(), members.end());
+    pieces.push_back(std::move(members));
+  }
+  std::stable_sort(pieces.begin(), pieces.end(),
+                   [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  return pieces;
+}
+
 /// k-means on the xy coordinates, seeded by farthest points (deterministic).
 std::vector<std::vector<int>> SplitTopView(const perception::Cloud& c, int k) {
   const int n = c.size();
@@ -915,6 +961,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // product come from the remaining points and from their top-view k-means parts. Candidates skip
   // the image refinement (there are up to 20 per product); the chosen one's points get it.
   constexpr int kMinPartPoints = 30;
+  constexpr double kMinPieceScore = 0.2;
   // The candidates' search is narrower (fewer resting poses, hypotheses and ICP points): it only
   // has to tell which part is a product. On seeds 22 and 32 this kept recall and cut the time by
   // 2.5x.
@@ -990,20 +1037,47 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     whole.budget_cut = whole.budget_cut || cut;
     return shared({whole});
   }
-  if (remaining.size() >= kMinPartPoints &&
-      remaining.size() > static_cast<int>(0.1 * cluster.size())) {
-    PriorRegistration rest;
+  // What is left: the fringes of the products found and any product the split did not find (a
+  // small one beside large ones, or one whose resting pose the candidates' narrower search does
+  // not try). Each connected piece of it big enough to be a product gets the full search, and is
+  // kept when its likelihood is at least kMinPieceScore (pieces of a product no model knows were
+  // fitted by small models at -0.13 to 0.09 in LocalizeCli's broken-model test; right poses of
+  // pieces scored 0.3 and more on the touching seeds tuned on, 22 32 57 74 76 91 92). When
+  // the points no piece explains are a tenth of the cluster or more (less is fringe), they are
+  // reported as a product no model explains.
+  std::vector<int> left;  // indices into `remaining` that no piece's model explains
+  PriorRegistration why;  // the largest unexplained piece's result
+  for (const std::vector<int>& piece : ConnectedPieces(remaining, obs, 2 * p.inlier_distance)) {
+    if (static_cast<int>(piece.size()) >= kMinPartPoints && !cut && !expired()) {
+      PriorRegistration r = reg(perception::Subset(remaining, piece), split);
+      if (r.found && r.score >= kMinPieceScore) {
+        found.push_back(std::move(r));
+        continue;
+      }
+      if (r.found) {
+        r.found = false;
+        r.reason = "its best pose explains the depth too little (likelihood " +
+                   std::to_string(r.score) + ")";
+      }
+      if (why.reason.empty()) why = std::move(r);
+    }
+    left.insert(left.end(), piece.begin(), piece.end());
+  }
+  if (static_cast<int>(left.size()) >= kMinPartPoints &&
+      static_cast<int>(left.size()) > static_cast<int>(0.1 * cluster.size())) {
+    std::sort(left.begin(), left.end());
+    PriorRegistration rest = why;
+    if (rest.reason.empty()) rest.reason = "in pieces of under " + std::to_string(kMinPartPoints) + " points";
     if (cut || expired()) {
       rest.budget_cut = true;
       rest.reason = "the time budget ran out";
     } else {
-      rest = reg(remaining, split);
-      if (!rest.found && !expired()) fallback(remaining, rest);
+      fallback(perception::Subset(remaining, left), rest);
     }
     if (!rest.found)
-      rest.reason = std::to_string(remaining.size()) + " of the cluster's points left unexplained (" +
+      rest.reason = std::to_string(left.size()) + " of the cluster's points left unexplained (" +
                     rest.reason + ")";
-    found.push_back(rest);
+    found.push_back(std::move(rest));
   }
   return shared(std::move(found));
 }

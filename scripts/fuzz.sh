@@ -2,8 +2,11 @@
 # libFuzzer targets for the readers of outside input (README "Fuzzing", tests/fuzz/):
 #   scripts/fuzz.sh                  build them (clang, ASan + UBSan) in build-fuzz and run each
 #                                    for 20 s (ctest -L fuzz); what .ci/run runs
-#   scripts/fuzz.sh long SECONDS     each target for SECONDS, printing executions and coverage
+#   scripts/fuzz.sh long SECONDS     each target for SECONDS, printing executions and coverage,
+#                                    from a new random seed each time (to discover)
 #   scripts/fuzz.sh run TARGET SECONDS BINARY   one target (what the ctest runs)
+# libFuzzer's seed: $FUZZ_SEED, default 1 for the quick (ctest, CI) runs, so that a commit's CI
+# tries the same mutations each time; 0 (a new one each run) for `long`.
 # A crash, leak or timeout fails with the input saved under build-fuzz/artifacts/; make it a
 # regression test, then fix it. Build tree: $FUZZ_BUILD_DIR or build-fuzz.
 set -euo pipefail
@@ -29,7 +32,7 @@ if [[ $mode == run ]]; then
   done
   # -timeout: one input may take 10 s at most (a hang fails); -rss_limit_mb: 2 GiB.
   # The whole output (with any stack) is kept in build-fuzz/artifacts/TARGET.log; a summary here.
-  "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+  "$bin" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
     -artifact_prefix="$build/artifacts/$target-" "$work/corpus" 2>&1 |
     tee "$build/artifacts/$target.log" |
     grep -E "^(#[0-9]+ *DONE|stat::number_of_executed_units|stat::new_units_added|INFO: -max_len|==[0-9]+== ?ERROR|SUMMARY|artifact_prefix|Test unit written|ai_assert|terminate called|  what\(\))|cov:" |
@@ -49,6 +52,7 @@ cmake --build "$build" --parallel "$(nproc)" --target "${targets[@]}"
 cd "$build"
 if [[ $mode == long ]]; then
   seconds=${2:?usage: fuzz.sh long SECONDS}
+  export FUZZ_SEED=${FUZZ_SEED:-0}
   for t in "${targets[@]}"; do
     echo "== $t, $seconds s"
     bash "$here/scripts/fuzz.sh" run "$t" "$seconds" "$build/tests/fuzz/$t"

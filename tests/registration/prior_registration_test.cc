@@ -337,6 +337,65 @@ TEST(RegisterTouching, SplitsTwoTouchingCaps) {
   }
 }
 
+// The smallest product (blob-b, 28 mm) pushed against two large caps: its points are under a
+// tenth of the cluster, which the split once left as "fringe". RegisterTouching must return all
+// three, the blob with its position to 2 mm.
+TEST(RegisterTouching, FindsASmallPartBesideLargeOnes) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  const int a = ModelIndex(models, "closure-knurled-60"), b = ModelIndex(models, "closure-ribbed-52");
+  const int blob = ModelIndex(models, "blob-b");
+  const int rest_a = RestOnFace(models[static_cast<size_t>(a)], {0, 0, -1});
+  const int rest_b = RestOnFace(models[static_cast<size_t>(b)], {0, 0, -1});
+  ASSERT_GE(rest_a, 0);
+  ASSERT_GE(rest_b, 0);
+  ASSERT_GE(blob, 0);
+  // Each part's top-view centre and radius lying at the origin, so that they can be placed
+  // 0.5 mm into each other (the sensor's noise closes the gap): a and b side by side, the blob
+  // in the notch between them.
+  auto footprint = [&](int m, int rest) {
+    const datasets::SceneObject o = Lying(models, m, rest, 0, 0, 0);
+    const auto& v = models[static_cast<size_t>(m)].model.mesh.vertices;
+    Eigen::Vector2d lo(1, 1), hi(-1, -1);
+    for (Eigen::Index i = 0; i < v.cols(); ++i) {
+      const Eigen::Vector2d q = (o.X_CO * Eigen::Vector3d(v.col(i))).head<2>();
+      lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+    }
+    const Eigen::Vector2d centre = 0.5 * (lo + hi);
+    double r = 0;
+    for (Eigen::Index i = 0; i < v.cols(); ++i)
+      r = std::max(r, ((o.X_CO * Eigen::Vector3d(v.col(i))).head<2>() - centre).norm());
+    return std::pair{centre, r};
+  };
+  const auto [ca, ra] = footprint(a, rest_a);
+  const auto [cb, rb] = footprint(b, rest_b);
+  const auto [cc, rc] = footprint(blob, 0);
+  const double overlap = 0.0005;
+  const double xa = -(ra - overlap / 2), xb = rb - overlap / 2;
+  // The blob's centre on the perpendicular above the contact, at ra + rc - overlap from a's.
+  const double d = ra + rc - overlap, yc = std::sqrt(std::max(0.0, d * d - xa * xa));
+  const Scan scan = MakeScan(models,
+                             {Lying(models, a, rest_a, xa - ca.x(), -ca.y(), 0),
+                              Lying(models, b, rest_b, xb - cb.x(), -cb.y(), 0),
+                              Lying(models, blob, 0, -cc.x(), yc - cc.y(), 0)},
+                             9);
+  ASSERT_EQ(scan.clusters.size(), 1u) << "the three should touch";
+  const core::Pose& X_blob = scan.scene.objects[2].X_CO;
+  int blob_points = 0;
+  for (int i = 0; i < scan.clusters[0].size(); ++i)
+    blob_points += (scan.clusters[0].points.col(i) - X_blob.translation()).head<2>().norm() < 0.012;
+  ASSERT_LT(blob_points, 0.1 * scan.clusters[0].size()) << "the blob should be under a tenth";
+  const std::vector<PriorRegistration> parts =
+      RegisterTouching(scan.clusters[0], library, scan.observation());
+  for (const auto& obj : scan.scene.objects) {
+    bool matched = false;
+    for (const auto& r : parts)
+      matched |= r.found && r.model == obj.model &&
+                 (r.X_CO.translation() - obj.X_CO.translation()).norm() < 2e-3;
+    EXPECT_TRUE(matched) << models[static_cast<size_t>(obj.model)].model.name;
+  }
+}
+
 // A part tilted out of every resting pose (as if leaning on something), its lowest point on the
 // belt, for every resting pose: the FPFH fallback must find it with the right model and its
 // centre of mass to 2 mm (measured 0.6-1.7 mm on extrusion-b, 0.1-0.2 mm on the tall cap), or say
