@@ -108,6 +108,13 @@ int MostTurnedFinger(const std::vector<grasp::FingertipLanding>& landed,
   return finger;
 }
 
+/// The footprint's parameters for this run's fingertip.
+grasp::FootprintParams FootprintFor(const RunParams& p) {
+  grasp::FootprintParams f;
+  f.fingertip_radius = p.crease_check ? p.fingertip.radius : 0;
+  return f;
+}
+
 /// What the planner did not use, for the chosen contacts: the fine sweep of each fingertip onto
 /// the scene it planned in (grasp::LandFingertips; accessibility's capsule rays only sample it),
 /// which must arrive at the contact on its own object first; and the paths against the measured
@@ -162,14 +169,14 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
                                                               : " lands off its contact") +
                " (fine sweep)";
   }
-  // Where the fingertips land on the planned scene, the grasp must still close: a sample on an
-  // edge meets the mean of the faces' normals there, not its own (a model's landing only: a
-  // model-free product's box is not its surface).
+  // Where the fingertips land on the planned scene, the grasp must still close, by a margin
+  // (RunParams::min_landed_epsilon): a sample on an edge meets the mean of the faces' normals
+  // there, not its own (a model's landing only: a model-free product's box is not its surface).
   double closure_epsilon = -1;
   grasp::HoldParams hold_params;
   hold_params.mu = problem.mu;
   hold_params.cone_edges = problem.cone_edges;
-  hold_params.min_epsilon = min_epsilon;
+  hold_params.min_epsilon = std::max(min_epsilon, ctx.params->min_landed_epsilon);
   hold_params.torque_scale = torque_scale;
   hold_params.gravity = problem.gravity;
   if (v.failing.empty() && !model_free) {
@@ -327,7 +334,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
                           ? cluster->normals
                           : perception::EstimateNormals(cluster->points, ctx.X_CK.translation());
     if (p.footprint) {
-      const grasp::Footprint fp = grasp::ComputeFootprint(nodes_C);
+      const grasp::Footprint fp = grasp::ComputeFootprint(nodes_C, FootprintFor(p));
       node_mu = grasp::FootprintFriction(fp, problem.mu);
     }
     const Eigen::Vector3d mean = cluster->points.rowwise().mean();
@@ -617,7 +624,8 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
     planning[i].mass = p.density * std::abs(datasets::ComputeMassProperties(mesh).volume);
     planning[i].error_points = PoseErrorPoints(mesh);
     if (p.footprint)
-      planning[i].footprint = grasp::ComputeFootprint(library.model(static_cast<int>(i)).samples);
+      planning[i].footprint =
+          grasp::ComputeFootprint(library.model(static_cast<int>(i)).samples, FootprintFor(p));
   }
   std::map<int, TrueModel> true_models;  // for the evaluation at the truth
   for (size_t i = 0; i < models.prepared.size(); ++i)

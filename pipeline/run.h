@@ -36,12 +36,19 @@ struct RunParams {
   /// Keep each node's friction cone against how far the normal its fingertip meets may turn
   /// (grasp::Footprint); false plans with full cones at every node.
   bool footprint{true};
+  /// The footprint also turns the normal at nodes where the fingertip sphere nearly meets a
+  /// concave crease's second face (grasp::FootprintParams::fingertip_radius).
+  bool crease_check{true};
   /// The final verification lands the fingertips again on the object moved by this many small
   /// rigid motions (seeded by `seed` and the object; each a turn of perturbation_deg about a
   /// random axis through the object and a shift of perturbation_mm): the grasp must close in
   /// every one, as it must at the true pose, which the estimate misses by about so much. 0: off
   /// (the default: no gain measured, README "Grasps at the truth").
   int pose_perturbations{0};
+  /// The final verification's landed closure (and each perturbation's) must reach this epsilon,
+  /// not only the planner's min_epsilon: a grasp that closes only marginally where its fingertips
+  /// land on the estimate opens under the pose's error (README "Grasps at the truth").
+  double min_landed_epsilon{0.01};
   double perturbation_deg{1.5};
   double perturbation_mm{0.75};
   uint64_t seed{1};    ///< Of the planner (the same seed gives the same grasps).

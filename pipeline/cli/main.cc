@@ -540,7 +540,8 @@ int main(int argc, char** argv) {
 
   // run / demo
   sg::pipeline::RunParams run_params;
-  bool run_no_figures = false, run_no_cache = false, run_no_footprint = false;
+  bool run_no_figures = false, run_no_cache = false, run_no_footprint = false,
+       run_no_crease_check = false;
   auto add_run_options = [&](CLI::App* cmd) {
     cmd->add_option("--calibration", run_params.calibration,
                     "calibration.json [default: computed from each scene's tag image]");
@@ -592,10 +593,18 @@ int main(int argc, char** argv) {
     cmd->add_option("--perturbation-mm", run_params.perturbation_mm, "Each motion's shift, mm")
         ->check(CLI::Range(0.0, 20.0))
         ->capture_default_str();
+    cmd->add_option("--min-landed-epsilon", run_params.min_landed_epsilon,
+                    "The final verification's closure where the fingertips land must reach this "
+                    "epsilon (a marginal one opens under the pose's error; 0: the planner's)")
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
     cmd->add_flag("--no-footprint", run_no_footprint,
                   "Plan with full friction cones at every node, not narrowed by how far the "
                   "normal a fingertip meets may turn there (for comparison)");
+    cmd->add_flag("--no-crease-check", run_no_crease_check,
+                  "The footprint leaves out the concave creases whose second face the fingertip "
+                  "sphere nearly meets (for comparison)");
     cmd->add_option("--cache-dir", run_params.localize.cache_dir, "Model-library cache")
         ->capture_default_str();
     cmd->add_flag("--no-cache", run_no_cache, "Build the model library without the cache");
@@ -818,6 +827,7 @@ int main(int argc, char** argv) {
     if (run->parsed() || demo->parsed()) {
       run_params.figures = !run_no_figures;
       run_params.footprint = !run_no_footprint;
+      run_params.crease_check = !run_no_crease_check;
       if (run_no_cache) run_params.localize.cache_dir.clear();
       if (demo->parsed()) {
         namespace fs = std::filesystem;

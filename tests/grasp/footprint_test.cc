@@ -54,6 +54,48 @@ TEST(Footprint, FacesAreFirmAndEdgesAreNot) {
   EXPECT_GE(*std::min_element(mu.begin(), mu.end()), 0.05 - 1e-12);
 }
 
+// The crease check against its geometry. A box is convex: nothing changes. In the inner corner of
+// a floor and a wall, the sphere on a floor node x from the wall meets the wall once x < R, so
+// within R + margin of it the normal may turn by the corner's 90 degrees; beyond, nothing changes.
+TEST(Footprint, CreasesTurnTheNormalWhereTheSphereNearlyMeetsTheirSecondFace) {
+  FootprintParams off, on;
+  on.fingertip_radius = 0.004;
+  datasets::NodeParams np;
+  np.spacing = 0.001;
+  const core::SurfaceNodes box =
+      datasets::SampleSurfaceNodes(datasets::MakeBox({0.03, 0.03, 0.03}), np);
+  EXPECT_EQ(ComputeFootprint(box, on).turn_deg, ComputeFootprint(box, off).turn_deg);
+
+  const double step = 0.0005;
+  std::vector<Eigen::Vector3d> pos, nor;
+  for (double y = -0.01; y <= 0.01 + 1e-9; y += step) {
+    for (double x = step; x <= 0.03 + 1e-9; x += step) pos.emplace_back(x, y, 0), nor.emplace_back(0, 0, 1);
+    for (double z = step; z <= 0.02 + 1e-9; z += step) pos.emplace_back(0, y, z), nor.emplace_back(1, 0, 0);
+  }
+  core::SurfaceNodes corner;
+  corner.positions.resize(3, static_cast<Eigen::Index>(pos.size()));
+  corner.normals.resize(3, static_cast<Eigen::Index>(pos.size()));
+  for (size_t i = 0; i < pos.size(); ++i)
+    corner.positions.col(static_cast<Eigen::Index>(i)) = pos[i],
+    corner.normals.col(static_cast<Eigen::Index>(i)) = nor[i];
+  const Footprint with = ComputeFootprint(corner, on), without = ComputeFootprint(corner, off);
+  const double reach = on.fingertip_radius + on.crease_margin;
+  int near = 0, far = 0;
+  for (size_t i = 0; i < pos.size(); ++i) {
+    if (nor[i].z() < 0.5 || std::abs(pos[i].y()) > 0.005) continue;  // floor nodes, mid-width
+    const double x = pos[i].x();
+    if (x < reach - step) {
+      ++near;
+      EXPECT_GT(with.turn_deg[i], 85.0) << x;
+    } else if (x > reach + step) {
+      ++far;
+      EXPECT_DOUBLE_EQ(with.turn_deg[i], without.turn_deg[i]) << x;
+    }
+  }
+  EXPECT_GT(near, 100);
+  EXPECT_GT(far, 500);
+}
+
 TEST(Footprint, RejectsBadParameters) {
   core::SurfaceNodes nodes;
   nodes.positions = Eigen::Matrix3Xd::Zero(3, 1);

@@ -358,7 +358,9 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
       later_objects.emplace_back(image, static_cast<int>(o));
     }
   }
-  EXPECT_EQ(later, 2);
+  // At least the two boxed-in products (a product whose first-pass grasp the verification turns
+  // down may be grasped in a later pass too; each is checked above and below).
+  EXPECT_GE(later, 2);
   EXPECT_EQ(sm["holds_at_truth"].get<int>(), ss["holds_at_truth"].get<int>() + later);
   // `evaluate` reads the order back and finds the same.
   const auto e =
