@@ -205,6 +205,10 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
     o["best_model"] = m.name;
     o["X_CO"] = datasets::PoseToJson(r.X_CO);
     o["X_KO"] = datasets::PoseToJson(X_CK.inverse() * r.X_CO);
+    // Other poses that explain the depth about as well (PriorRegistration::alternatives).
+    json alternatives = json::array();
+    for (const core::Pose& X : r.alternatives) alternatives.push_back(datasets::PoseToJson(X));
+    o["alternative_X_CO"] = alternatives;
   }
   if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
   if (r.budget_cut) o["budget_cut"] = true;

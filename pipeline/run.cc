@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
@@ -78,6 +79,9 @@ struct ObjectContext {
   grasp::AccessScene access;
   /// Every product as registered, picked or not: what explains the measured depth.
   const datasets::Raycaster* depth_scene{nullptr};
+  /// The belt's meshes (surface and rails) at support_pose, for scenes of one product.
+  const std::vector<core::TriangleMesh>* support{nullptr};
+  core::Pose support_pose{core::Pose::Identity()};
   core::Pose X_CK{core::Pose::Identity()};
   core::Pose X_RC{core::Pose::Identity()};
   /// Per localized object, the ground-truth index it is paired with for its pose error (-1: none).
@@ -89,9 +93,11 @@ struct ObjectContext {
 };
 
 constexpr int kMaxReplans = 3;
+constexpr int kMaxAlternatives = 2;
 
 struct GraspVerification {
   std::vector<int> failing;  ///< Fingers that failed; empty when verified.
+  bool alternatives_only{false};  ///< Every check passed but an alternative pose's.
   std::string reason;
   json report;
 };
@@ -115,6 +121,16 @@ grasp::FootprintParams FootprintFor(const RunParams& p) {
   return f;
 }
 
+/// The product at one of the registration's alternative poses (PriorRegistration::alternatives)
+/// alone on the belt: where the fingertips would land were it lying that way.
+struct AlternativePose {
+  datasets::Raycaster caster;
+  grasp::AccessScene access;
+  int geometry{-1};
+  Eigen::Vector3d center_of_mass_C{Eigen::Vector3d::Zero()};
+  double turn_deg{0};  ///< From the estimate.
+};
+
 /// What the planner did not use, for the chosen contacts: the fine sweep of each fingertip onto
 /// the scene it planned in (grasp::LandFingertips; accessibility's capsule rays only sample it),
 /// which must arrive at the contact on its own object first; and the paths against the measured
@@ -124,7 +140,8 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
                               const core::SurfaceNodes& contacts, const core::Points3& approach,
                               const grasp::FingertipParams& fingertip,
                               const grasp::GraspProblem& problem, double torque_scale,
-                              double min_epsilon) {
+                              double min_epsilon,
+                              const std::vector<std::unique_ptr<AlternativePose>>& alternatives) {
   GraspVerification v;
   constexpr double kLandingTolerance = 0.001;  // m, from the planned contact along the approach
   grasp::LandingParams lp;
@@ -261,11 +278,44 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
                    std::to_string(b) + " cross";
         break;
       }
+  // Last, the registration's alternatives: poses of the same model that explain the depth about
+  // as well as the estimate (a blob upside down). The fingertips, where they are, should land on
+  // the product lying that way and close there too; a grasp that does not is replanned, and kept
+  // when no replan closes in all (GraspObject: it still holds on the estimate).
+  int alternatives_closed = 0;
+  for (size_t k = 0; k < alternatives.size() && v.failing.empty() && !model_free; ++k) {
+    const AlternativePose& alt = *alternatives[k];
+    const auto at = grasp::LandFingertips(alt.access, contacts, approach, lp);
+    int failed = -1;
+    for (size_t i = 0; i < at.size() && failed < 0; ++i)
+      if (at[i].outcome != grasp::Landing::kTouched || at[i].geometry != alt.geometry)
+        failed = static_cast<int>(i);
+    std::string why = failed >= 0 ? " does not land on it" : "";
+    if (failed < 0) {
+      const grasp::ContactQuality q = grasp::QualityWhereLanded(at, alt.center_of_mass_C, hold_params);
+      worst_epsilon = std::min(worst_epsilon, q.hull.epsilon);
+      if (q.force_closure) {
+        ++alternatives_closed;
+        continue;
+      }
+      failed = MostTurnedFinger(at, contacts.normals);
+      why = "'s normal turns most, and the grasp is not force closed there";
+    }
+    v.failing.push_back(failed);
+    v.alternatives_only = true;
+    char turn[48];
+    std::snprintf(turn, sizeof turn, "%.0f deg", alt.turn_deg);
+    v.reason = "with the product in the registration's alternative pose " +
+               std::to_string(k + 1) + " (" + turn + " from the estimate), finger " +
+               std::to_string(failed) + why;
+  }
   v.report = {{"sweep", sweep},
               {"epsilon_landed", closure_epsilon >= 0 ? json(closure_epsilon) : json(nullptr)},
               {"pose_perturbations", p.pose_perturbations},
               {"perturbations_closed", perturbations_closed},
               {"epsilon_landed_worst", worst_epsilon >= 0 ? json(worst_epsilon) : json(nullptr)},
+              {"pose_alternatives", alternatives.size()},
+              {"alternatives_closed", alternatives_closed},
               {"depth_blocked_samples", depth.blocked_samples},
               {"depth_samples", depth.samples},
               {"depth_pixels_rendered", depth.pixels_rendered}};
@@ -399,14 +449,49 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   double plan_ms = 0, verify_ms = 0;
   int replans = 0;
   json verification;
-  for (int attempt = 0;; ++attempt) {
-    verification = json::object();  // this attempt's checks only
-    problem.nodes.positions = nodes_C.positions(Eigen::all, usable);
-    problem.nodes.normals = nodes_C.normals(Eigen::all, usable);
-    problem.approach = access.approach(Eigen::all, usable);
+  // The registration's alternative poses (at most kMaxAlternatives), each in a scene of its own.
+  std::vector<std::unique_ptr<AlternativePose>> alternatives;
+  if (r.found && p.check_alternatives && ctx.support != nullptr) {
+    const auto& mesh = (*ctx.models).prepared[static_cast<size_t>(r.model)].model.mesh;
+    const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
+    for (const core::Pose& X : r.alternatives) {
+      if (static_cast<int>(alternatives.size()) == kMaxAlternatives) break;
+      auto alt = std::make_unique<AlternativePose>();
+      for (const auto& belt : *ctx.support)
+        alt->access.belt_geometries.push_back(alt->caster.Add(belt, ctx.support_pose));
+      alt->geometry = alt->caster.Add(mesh, X);
+      alt->caster.Commit();
+      alt->access.scene = &alt->caster;
+      alt->access.belt_height = ctx.access.belt_height;
+      alt->center_of_mass_C = X * pm.center_of_mass_O;
+      alt->turn_deg = Eigen::AngleAxisd(X.linear().transpose() * r.X_CO.linear()).angle() * 180 /
+                      std::numbers::pi;
+      alternatives.push_back(std::move(alt));
+    }
+  }
+  // The planner's nodes: the usable ones of the posed object's.
+  auto set_problem_nodes = [&](const std::vector<int>& nodes) {
+    problem.nodes.positions = nodes_C.positions(Eigen::all, nodes);
+    problem.nodes.normals = nodes_C.normals(Eigen::all, nodes);
+    problem.approach = access.approach(Eigen::all, nodes);
     problem.node_mu.clear();
     if (!node_mu.empty())
-      for (const int i : usable) problem.node_mu.push_back(node_mu[static_cast<size_t>(i)]);
+      for (const int i : nodes) problem.node_mu.push_back(node_mu[static_cast<size_t>(i)]);
+  };
+  // A grasp that passed every check but an alternative pose's, kept in case no replan passes all.
+  struct Attempt {
+    grasp::PlanResult plan;
+    std::vector<int> chosen;
+    core::SurfaceNodes contacts;
+    core::Points3 approach;
+    std::vector<int> object_nodes, usable;
+    json verification;
+    std::string reason;
+  };
+  std::optional<Attempt> fallback;
+  for (int attempt = 0;; ++attempt) {
+    verification = json::object();  // this attempt's checks only
+    set_problem_nodes(usable);
     const auto plan_start = Clock::now();
     plan = grasp::PlanGrasp(problem, p.planner);
     plan_ms += Ms(plan_start);
@@ -430,10 +515,12 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
       const auto verify_start = Clock::now();
       const GraspVerification v =
           VerifyGrasp(ctx, geometry, outcome.model_free, contacts, approach, p.fingertip, problem,
-                      plan.torque_scale, p.planner.min_epsilon);
+                      plan.torque_scale, p.planner.min_epsilon, alternatives);
       verify_ms += Ms(verify_start);
       verification = v.report;
       if (v.failing.empty()) break;
+      if (v.alternatives_only && !fallback)
+        fallback = Attempt{plan, chosen, contacts, approach, object_nodes, usable, verification, v.reason};
       verify_reason = v.reason;
       rejected.push_back(v.reason);
       if (attempt == kMaxReplans) break;
@@ -450,6 +537,15 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     }
     usable = std::move(keep);
     if (static_cast<int>(usable.size()) < p.fingers) break;
+  }
+  if ((!plan.force_closure || !verify_reason.empty()) && fallback) {
+    // No replan closed in every alternative pose: the first grasp that passed all else.
+    plan = fallback->plan, chosen = fallback->chosen, contacts = fallback->contacts;
+    approach = fallback->approach, object_nodes = fallback->object_nodes;
+    set_problem_nodes(fallback->usable);
+    verification = fallback->verification;
+    verification["alternatives_failed"] = fallback->reason;
+    verify_reason.clear();
   }
   verification["replans"] = replans;
   verification["rejected"] = rejected;
@@ -728,6 +824,8 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
         }
         caster.Commit();
       };
+      ctx.support = &support;
+      ctx.support_pose = support_pose;
       datasets::Raycaster caster;  // pass 0's: every product, also the depth's explanation
       std::vector<bool> picked(n_objects, false);
       std::vector<int> geometry;

@@ -49,6 +49,11 @@ struct RunParams {
   /// not only the planner's min_epsilon: a grasp that closes only marginally where its fingertips
   /// land on the estimate opens under the pose's error (README "Grasps at the truth").
   double min_landed_epsilon{0.01};
+  /// The final verification lands the fingertips on the product in each of the registration's
+  /// alternative poses too (PriorRegistration::alternatives, at most two) and replans unless the
+  /// grasp closes in each; the first grasp that passed all else is kept when no replan does.
+  /// Off by default: no gain measured (README "Grasps at the truth").
+  bool check_alternatives{false};
   double perturbation_deg{1.5};
   double perturbation_mm{0.75};
   uint64_t seed{1};    ///< Of the planner (the same seed gives the same grasps).

@@ -742,6 +742,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   const size_t finalists =
       std::min(refined.size(), static_cast<size_t>(std::max(1, p.image_refine_candidates)));
   double best = -std::numeric_limits<double>::infinity();
+  std::vector<std::pair<double, PriorRegistration>> finished;  // (key, finalist), for alternatives
   for (size_t k = 0; k < finalists; ++k) {
     if (expired()) {  // the best refined hypothesis, evaluated already, when no finalist was
       cut = true;
@@ -761,7 +762,19 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     best_score[static_cast<size_t>(c.model)] =
         std::max(best_score[static_cast<size_t>(c.model)], e.score);
     const double key = e.score + (refined[k].key - c.score);
+    finished.emplace_back(key, e);
     if (key > best) best = key, out = std::move(e);
+  }
+  // The other finalists of the winner's model that the likelihood cannot tell from it: verified,
+  // within kAlternativeKeyGap of its key and turned or moved from it (a blob lying upside down,
+  // an extrusion turned over).
+  for (auto& [key, e] : finished) {
+    Decide(e, p);
+    if (!e.found || e.model != out.model || key < best - kAlternativeKeyGap) continue;
+    const double turn = Eigen::AngleAxisd(e.X_CO.linear().transpose() * out.X_CO.linear()).angle();
+    if (turn * 180 / std::numbers::pi > kAlternativeMinTurnDeg ||
+        (e.X_CO.translation() - out.X_CO.translation()).norm() > kAlternativeMinShift)
+      out.alternatives.push_back(e.X_CO);
   }
   // A real part leans a few degrees (on a neighbour, a seam) and a measured plane has an error:
   // the winner is tilted with its lowest point kept on the belt, and the tilted pose is kept when

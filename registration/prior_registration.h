@@ -137,8 +137,19 @@ struct PriorRegistration {
   bool budget_cut{false};     ///< The time budget ended the search early.
   double tilt_deg{0};         ///< The 6-DoF refinement's tilt from the resting pose (0: none).
   bool skipped{false};        ///< Not tried: too small to be any model (localize).
+  /// Other poses of the same model that explain the depth about as well (the final candidates
+  /// within kAlternativeKeyGap of the winner's score, turned or moved from it): what the
+  /// registration cannot rule out. A grasp planned on X_CO can be checked on each.
+  std::vector<core::Pose> alternatives;
   RegistrationTimes times;
 };
+
+/// PriorRegistration::alternatives: a final candidate whose score (with its resting pose's prior)
+/// is within this of the winner's ...
+inline constexpr double kAlternativeKeyGap = 0.05;
+/// ... and whose pose is turned by more than this (degrees) or moved by more (m) from it.
+inline constexpr double kAlternativeMinTurnDeg = 3;
+inline constexpr double kAlternativeMinShift = 0.0015;
 
 /// Registers `cluster_C` (cell frame, belt at z = 0) to every library model. A pose must explain
 /// the cluster (fitness), and the rendered model must agree with the observed depth (explained)

@@ -433,6 +433,47 @@ TEST(RunPosePerturbations, MotionsOfZeroSizeChangeNothingAndLargeOnesRefuseGrasp
   EXPECT_GE(refused, 1);
 }
 
+// The registration's alternative poses: a turned-over extrusion or an upside-down blob explains
+// the depth about as well as the estimate. With --pose-alternatives each accepted grasp was
+// landed on the product in every one of them and closed there, or is the kept first grasp that
+// passed all else (alternatives_failed); at least one grasp is turned down by an alternative (the
+// check can fail). Without the flag nothing is landed there.
+TEST(RunPoseAlternatives, GraspsAreLandedOnTheAlternativesAndCanBeTurnedDown) {
+  testing::TempDir d;
+  ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") +
+                            " --scenes 3 --seed 6 --objects 4 --products random")
+                .code,
+            0);
+  const std::string run = "run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") + " --out ";
+  const auto with = testing::RunCli(run + d.File("with") + " --pose-alternatives");
+  const auto without = testing::RunCli(run + d.File("without"));
+  ASSERT_EQ(with.code, DocumentedRunCode(d.File("with"))) << with.out;
+  ASSERT_EQ(without.code, DocumentedRunCode(d.File("without"))) << without.out;
+  int with_alternatives = 0, checked = 0, turned_down = 0;
+  for (const char* image : {"000000_000000", "000001_000000", "000002_000000"}) {
+    const json w = Json(d.File(std::string("with/scenes/") + image + ".json"));
+    const json n = Json(d.File(std::string("without/scenes/") + image + ".json"));
+    for (const json& o : n["objects"])
+      if (o.contains("grasp_verification") && o["grasp_verification"].contains("pose_alternatives"))
+        EXPECT_EQ(o["grasp_verification"]["pose_alternatives"], 0);
+    for (const json& o : w["objects"]) {
+      const size_t alternatives = o.value("alternative_X_CO", json::array()).size();
+      with_alternatives += alternatives > 0;
+      if (!o.value("grasped", false) || alternatives == 0) continue;
+      const json& v = o["grasp_verification"];
+      ++checked;
+      EXPECT_EQ(v["pose_alternatives"].get<size_t>(), std::min<size_t>(alternatives, 2));
+      if (!v.contains("alternatives_failed"))
+        EXPECT_EQ(v["alternatives_closed"], v["pose_alternatives"]) << v.dump();
+      for (const json& r : v["rejected"])
+        turned_down += r.get<std::string>().find("alternative pose") != std::string::npos;
+    }
+  }
+  EXPECT_GE(with_alternatives, 3);
+  EXPECT_GE(checked, 2);
+  EXPECT_GE(turned_down, 1);
+}
+
 TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
   testing::TempDir d;
   const std::string scene = dir_->File("ds/test/000000");
