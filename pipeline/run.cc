@@ -121,6 +121,33 @@ grasp::FootprintParams FootprintFor(const RunParams& p) {
   return f;
 }
 
+/// Fingertips landed on `geometry` in `scene` (grasp::LandFingertips) and the grasp's closure
+/// there: `failed` is -1 when every finger touches it and the grasp closes, else the first finger
+/// that lands elsewhere (`off_object`) or, closure lost, the one whose normal turned most.
+struct LandedClosure {
+  int failed{-1};
+  bool off_object{false};
+  double epsilon{-1};  ///< Where all landed on it; -1 otherwise.
+};
+LandedClosure CheckLandedClosure(const grasp::AccessScene& scene, int geometry,
+                                 const core::SurfaceNodes& contacts, const core::Points3& approach,
+                                 const grasp::LandingParams& lp,
+                                 const Eigen::Vector3d& center_of_mass,
+                                 const grasp::HoldParams& hold) {
+  LandedClosure out;
+  const auto at = grasp::LandFingertips(scene, contacts, approach, lp);
+  for (size_t i = 0; i < at.size(); ++i)
+    if (at[i].outcome != grasp::Landing::kTouched || at[i].geometry != geometry) {
+      out.failed = static_cast<int>(i);
+      out.off_object = true;
+      return out;
+    }
+  const grasp::ContactQuality q = grasp::QualityWhereLanded(at, center_of_mass, hold);
+  out.epsilon = q.hull.epsilon;
+  if (!q.force_closure) out.failed = MostTurnedFinger(at, contacts.normals);
+  return out;
+}
+
 /// The product at one of the registration's alternative poses (PriorRegistration::alternatives)
 /// alone on the belt: where the fingertips would land were it lying that way.
 struct AlternativePose {
@@ -232,23 +259,16 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
       moved.positions = (R * (contacts.positions.colwise() - centre)).colwise() + (centre + shift);
       moved.normals = R * contacts.normals;
       const core::Points3 moved_path = R * approach;
-      const auto at = grasp::LandFingertips(ctx.access, moved, moved_path, lp);
-      int failed = -1;
-      for (size_t i = 0; i < at.size() && failed < 0; ++i)
-        if (at[i].outcome != grasp::Landing::kTouched || at[i].geometry != geometry)
-          failed = static_cast<int>(i);
-      std::string why = failed >= 0 ? " does not land on its object" : "";
-      if (failed < 0) {
-        const grasp::ContactQuality q =
-            grasp::QualityWhereLanded(at, problem.center_of_mass, hold_params);
-        worst_epsilon = std::min(worst_epsilon, q.hull.epsilon);
-        if (q.force_closure) {
-          ++perturbations_closed;
-          continue;
-        }
-        failed = MostTurnedFinger(at, moved.normals);
-        why = "'s normal turns most, and the grasp is not force closed,";
+      const LandedClosure c = CheckLandedClosure(ctx.access, geometry, moved, moved_path, lp,
+                                                 problem.center_of_mass, hold_params);
+      if (c.epsilon >= 0) worst_epsilon = std::min(worst_epsilon, c.epsilon);
+      if (c.failed < 0) {
+        ++perturbations_closed;
+        continue;
       }
+      const std::string why = c.off_object ? " does not land on its object"
+                                            : "'s normal turns most, and the grasp is not force closed,";
+      const int failed = c.failed;
       v.failing.push_back(failed);
       char motion[96];
       std::snprintf(motion, sizeof motion, " with the object turned %.1f deg and shifted %.2f mm",
@@ -285,22 +305,16 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
   int alternatives_closed = 0;
   for (size_t k = 0; k < alternatives.size() && v.failing.empty() && !model_free; ++k) {
     const AlternativePose& alt = *alternatives[k];
-    const auto at = grasp::LandFingertips(alt.access, contacts, approach, lp);
-    int failed = -1;
-    for (size_t i = 0; i < at.size() && failed < 0; ++i)
-      if (at[i].outcome != grasp::Landing::kTouched || at[i].geometry != alt.geometry)
-        failed = static_cast<int>(i);
-    std::string why = failed >= 0 ? " does not land on it" : "";
-    if (failed < 0) {
-      const grasp::ContactQuality q = grasp::QualityWhereLanded(at, alt.center_of_mass_C, hold_params);
-      worst_epsilon = std::min(worst_epsilon, q.hull.epsilon);
-      if (q.force_closure) {
-        ++alternatives_closed;
-        continue;
-      }
-      failed = MostTurnedFinger(at, contacts.normals);
-      why = "'s normal turns most, and the grasp is not force closed there";
+    const LandedClosure c = CheckLandedClosure(alt.access, alt.geometry, contacts, approach, lp,
+                                               alt.center_of_mass_C, hold_params);
+    if (c.epsilon >= 0) worst_epsilon = std::min(worst_epsilon, c.epsilon);
+    if (c.failed < 0) {
+      ++alternatives_closed;
+      continue;
     }
+    const std::string why = c.off_object ? " does not land on it"
+                                         : "'s normal turns most, and the grasp is not force closed there";
+    const int failed = c.failed;
     v.failing.push_back(failed);
     v.alternatives_only = true;
     char turn[48];
