@@ -801,6 +801,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       if (e.score > out.score + kTiltGain) {
         e.resting_pose = out.resting_pose;
         e.tilt_deg = tilt;
+        e.alternatives = std::move(out.alternatives);
         best_score[static_cast<size_t>(out.model)] =
             std::max(best_score[static_cast<size_t>(out.model)], e.score);
         out = std::move(e);
@@ -828,11 +829,11 @@ std::vector<std::vector<int>> ConnectedPieces(const perception::Cloud& c, const 
   const int width = obs.depth != nullptr ? obs.depth->width : 0;
   std::vector<std::vector<int>> pieces;
   if (n == 0) return pieces;
-  if (width <= 0 || static_cast<int>(c.pixels.size()) != n) return {[&] {
-      std::vector<int> all(static_cast<size_t>(n));
-      for (int i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
-      return all;
-    }()};
+  if (width <= 0 || static_cast<int>(c.pixels.size()) != n) {  // no pixels: one piece
+    std::vector<int> all(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
+    return {all};
+  }
   std::unordered_map<int, int> at_pixel;
   for (int i = 0; i < n; ++i) at_pixel.emplace(c.pixels[static_cast<size_t>(i)], i);
   std::vector<int> piece_of(static_cast<size_t>(n), -1);
@@ -1054,8 +1055,8 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // small one beside large ones, or one whose resting pose the candidates' narrower search does
   // not try). Each connected piece of it big enough to be a product gets the full search, and is
   // kept when its likelihood is at least kMinPieceScore (pieces of a product no model knows were
-  // fitted by small models at -0.13 to 0.09 in LocalizeCli's broken-model test; right poses of
-  // pieces scored 0.3 and more on the touching seeds tuned on, 22 32 57 74 76 91 92). When
+  // fitted by small models at -0.13 to 0.09 in LocalizeCli's broken-model test; a right pose of
+  // a piece, a bracket-l on touching seed 76 (tuned on), scored 0.299, and 0.3 lost it). When
   // the points no piece explains are a tenth of the cluster or more (less is fringe), they are
   // reported as a product no model explains.
   std::vector<int> left;  // indices into `remaining` that no piece's model explains
