@@ -311,6 +311,18 @@ TEST(PriorRegistration, TellsTurnedOverExtrusionsApart) {
   EXPECT_EQ(right, checked);
 }
 
+/// Every object of the scan is among `parts`: found, its model, its position within `tolerance` (m).
+void ExpectEveryObjectFound(const std::vector<PriorRegistration>& parts, const Scan& scan,
+                            const std::vector<datasets::PreparedModel>& models, double tolerance) {
+  for (const auto& obj : scan.scene.objects) {
+    bool matched = false;
+    for (const auto& r : parts)
+      matched |= r.found && r.model == obj.model &&
+                 (r.X_CO.translation() - obj.X_CO.translation()).norm() < tolerance;
+    EXPECT_TRUE(matched) << models[static_cast<size_t>(obj.model)].model.name;
+  }
+}
+
 // Two caps pushed together are one cluster; RegisterTouching must return both, each with the
 // right model and its position to a millimetre.
 TEST(RegisterTouching, SplitsTwoTouchingCaps) {
@@ -328,13 +340,7 @@ TEST(RegisterTouching, SplitsTwoTouchingCaps) {
   const std::vector<PriorRegistration> parts =
       RegisterTouching(scan.clusters[0], library, scan.observation());
   ASSERT_EQ(parts.size(), 2u);
-  for (const auto& obj : scan.scene.objects) {
-    bool matched = false;
-    for (const auto& r : parts)
-      matched |= r.found && r.model == obj.model &&
-                 (r.X_CO.translation() - obj.X_CO.translation()).norm() < 1e-3;
-    EXPECT_TRUE(matched) << models[static_cast<size_t>(obj.model)].model.name;
-  }
+  ExpectEveryObjectFound(parts, scan, models, 1e-3);
 }
 
 // The smallest product (blob-b, 28 mm) pushed against two large caps: its points are under a
@@ -385,15 +391,8 @@ TEST(RegisterTouching, FindsASmallPartBesideLargeOnes) {
   for (int i = 0; i < scan.clusters[0].size(); ++i)
     blob_points += (scan.clusters[0].points.col(i) - X_blob.translation()).head<2>().norm() < 0.012;
   ASSERT_LT(blob_points, 0.1 * scan.clusters[0].size()) << "the blob should be under a tenth";
-  const std::vector<PriorRegistration> parts =
-      RegisterTouching(scan.clusters[0], library, scan.observation());
-  for (const auto& obj : scan.scene.objects) {
-    bool matched = false;
-    for (const auto& r : parts)
-      matched |= r.found && r.model == obj.model &&
-                 (r.X_CO.translation() - obj.X_CO.translation()).norm() < 2e-3;
-    EXPECT_TRUE(matched) << models[static_cast<size_t>(obj.model)].model.name;
-  }
+  ExpectEveryObjectFound(RegisterTouching(scan.clusters[0], library, scan.observation()), scan,
+                         models, 2e-3);
 }
 
 // A part tilted out of every resting pose (as if leaning on something), its lowest point on the
