@@ -121,30 +121,29 @@ grasp::FootprintParams FootprintFor(const RunParams& p) {
   return f;
 }
 
-/// Fingertips landed on `geometry` in `scene` (grasp::LandFingertips) and the grasp's closure
-/// there: `failed` is -1 when every finger touches it and the grasp closes, else the first finger
-/// that lands elsewhere (`off_object`) or, closure lost, the one whose normal turned most.
+/// The grasp's closure where its fingertips landed (grasp::LandFingertips) on `geometry`:
+/// `failed` is -1 when every finger touched it and the grasp closes, else the first finger that
+/// landed elsewhere (`off_object`) or, closure lost, the one whose normal turned most from
+/// `planned_normals`.
 struct LandedClosure {
   int failed{-1};
   bool off_object{false};
   double epsilon{-1};  ///< Where all landed on it; -1 otherwise.
 };
-LandedClosure CheckLandedClosure(const grasp::AccessScene& scene, int geometry,
-                                 const core::SurfaceNodes& contacts, const core::Points3& approach,
-                                 const grasp::LandingParams& lp,
+LandedClosure ClosureWhereLanded(const std::vector<grasp::FingertipLanding>& landed, int geometry,
+                                 const core::Points3& planned_normals,
                                  const Eigen::Vector3d& center_of_mass,
                                  const grasp::HoldParams& hold) {
   LandedClosure out;
-  const auto at = grasp::LandFingertips(scene, contacts, approach, lp);
-  for (size_t i = 0; i < at.size(); ++i)
-    if (at[i].outcome != grasp::Landing::kTouched || at[i].geometry != geometry) {
+  for (size_t i = 0; i < landed.size(); ++i)
+    if (landed[i].outcome != grasp::Landing::kTouched || landed[i].geometry != geometry) {
       out.failed = static_cast<int>(i);
       out.off_object = true;
       return out;
     }
-  const grasp::ContactQuality q = grasp::QualityWhereLanded(at, center_of_mass, hold);
+  const grasp::ContactQuality q = grasp::QualityWhereLanded(landed, center_of_mass, hold);
   out.epsilon = q.hull.epsilon;
-  if (!q.force_closure) out.failed = MostTurnedFinger(at, contacts.normals);
+  if (!q.force_closure) out.failed = MostTurnedFinger(landed, planned_normals);
   return out;
 }
 
@@ -223,23 +222,33 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
   hold_params.min_epsilon = std::max(min_epsilon, ctx.params->min_landed_epsilon);
   hold_params.torque_scale = torque_scale;
   hold_params.gravity = problem.gravity;
-  if (v.failing.empty() && !model_free) {
-    const grasp::ContactQuality q =
-        grasp::QualityWhereLanded(landed, problem.center_of_mass, hold_params);
-    closure_epsilon = q.hull.epsilon;
-    if (!q.force_closure) {
-      const int turned = MostTurnedFinger(landed, contacts.normals);
-      v.failing.push_back(turned);  // the contact whose normal turned most
+  if (v.failing.empty() && !model_free) {  // every finger landed on its object (the sweep)
+    const LandedClosure c =
+        ClosureWhereLanded(landed, geometry, contacts.normals, problem.center_of_mass, hold_params);
+    closure_epsilon = c.epsilon;
+    if (c.failed >= 0) {
+      v.failing.push_back(c.failed);  // the contact whose normal turned most
       v.reason = "not force closed where the fingertips land on the planned scene (finger " +
-                 std::to_string(turned) + "'s normal turns most)";
+                 std::to_string(c.failed) + "'s normal turns most)";
     }
   }
+  // The pose perturbations and the alternative poses below: a landing that closes is counted,
+  // one that does not records its failing finger (true).
+  double worst_epsilon = closure_epsilon;
+  auto refused = [&](const LandedClosure& c, int& closed) {
+    if (c.epsilon >= 0) worst_epsilon = std::min(worst_epsilon, c.epsilon);
+    if (c.failed < 0) {
+      ++closed;
+      return false;
+    }
+    v.failing.push_back(c.failed);
+    return true;
+  };
   // The same under the pose's error: moving the fingertips by a small motion about the object's
   // centre is moving the object by its inverse. Each must land on the object and close there
   // (the neighbours' margin is the grown sweep's above).
   const RunParams& p = *ctx.params;
   int perturbations_closed = 0;
-  double worst_epsilon = closure_epsilon;
   if (v.failing.empty() && !model_free && p.pose_perturbations > 0) {
     std::mt19937_64 rng(p.seed * 1000003ULL + static_cast<uint64_t>(geometry));
     std::normal_distribution<double> gauss;
@@ -259,21 +268,16 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
       moved.positions = (R * (contacts.positions.colwise() - centre)).colwise() + (centre + shift);
       moved.normals = R * contacts.normals;
       const core::Points3 moved_path = R * approach;
-      const LandedClosure c = CheckLandedClosure(ctx.access, geometry, moved, moved_path, lp,
-                                                 problem.center_of_mass, hold_params);
-      if (c.epsilon >= 0) worst_epsilon = std::min(worst_epsilon, c.epsilon);
-      if (c.failed < 0) {
-        ++perturbations_closed;
-        continue;
-      }
+      const LandedClosure c =
+          ClosureWhereLanded(grasp::LandFingertips(ctx.access, moved, moved_path, lp), geometry,
+                             moved.normals, problem.center_of_mass, hold_params);
+      if (!refused(c, perturbations_closed)) continue;
       const std::string why = c.off_object ? " does not land on its object"
                                             : "'s normal turns most, and the grasp is not force closed,";
-      const int failed = c.failed;
-      v.failing.push_back(failed);
       char motion[96];
       std::snprintf(motion, sizeof motion, " with the object turned %.1f deg and shifted %.2f mm",
                     p.perturbation_deg, p.perturbation_mm);
-      v.reason = "finger " + std::to_string(failed) + why + motion + " (pose error " +
+      v.reason = "finger " + std::to_string(c.failed) + why + motion + " (pose error " +
                  std::to_string(k + 1) + " of " + std::to_string(p.pose_perturbations) + ")";
       break;
     }
@@ -305,23 +309,18 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
   int alternatives_closed = 0;
   for (size_t k = 0; k < alternatives.size() && v.failing.empty() && !model_free; ++k) {
     const AlternativePose& alt = *alternatives[k];
-    const LandedClosure c = CheckLandedClosure(alt.access, alt.geometry, contacts, approach, lp,
-                                               alt.center_of_mass_C, hold_params);
-    if (c.epsilon >= 0) worst_epsilon = std::min(worst_epsilon, c.epsilon);
-    if (c.failed < 0) {
-      ++alternatives_closed;
-      continue;
-    }
+    const LandedClosure c =
+        ClosureWhereLanded(grasp::LandFingertips(alt.access, contacts, approach, lp), alt.geometry,
+                           contacts.normals, alt.center_of_mass_C, hold_params);
+    if (!refused(c, alternatives_closed)) continue;
     const std::string why = c.off_object ? " does not land on it"
                                          : "'s normal turns most, and the grasp is not force closed there";
-    const int failed = c.failed;
-    v.failing.push_back(failed);
     v.alternatives_only = true;
     char turn[48];
     std::snprintf(turn, sizeof turn, "%.0f deg", alt.turn_deg);
     v.reason = "with the product in the registration's alternative pose " +
                std::to_string(k + 1) + " (" + turn + " from the estimate), finger " +
-               std::to_string(failed) + why;
+               std::to_string(c.failed) + why;
   }
   v.report = {{"sweep", sweep},
               {"epsilon_landed", closure_epsilon >= 0 ? json(closure_epsilon) : json(nullptr)},

@@ -541,7 +541,7 @@ int main(int argc, char** argv) {
   // run / demo
   sg::pipeline::RunParams run_params;
   bool run_no_figures = false, run_no_cache = false, run_no_footprint = false,
-       run_no_crease_check = false, run_alternatives = false;
+       run_no_crease_check = false;
   auto add_run_options = [&](CLI::App* cmd) {
     cmd->add_option("--calibration", run_params.calibration,
                     "calibration.json [default: computed from each scene's tag image]");
@@ -602,7 +602,7 @@ int main(int argc, char** argv) {
     cmd->add_flag("--no-footprint", run_no_footprint,
                   "Plan with full friction cones at every node, not narrowed by how far the "
                   "normal a fingertip meets may turn there (for comparison)");
-    cmd->add_flag("--pose-alternatives", run_alternatives,
+    cmd->add_flag("--pose-alternatives", run_params.check_alternatives,
                   "The final verification also lands the fingertips on the product in the "
                   "registration's alternative poses (those it cannot tell from the estimate) and "
                   "replans unless the grasp closes in each (kept when no replan does)");
@@ -832,7 +832,6 @@ int main(int argc, char** argv) {
       run_params.figures = !run_no_figures;
       run_params.footprint = !run_no_footprint;
       run_params.crease_check = !run_no_crease_check;
-      run_params.check_alternatives = run_alternatives;
       if (run_no_cache) run_params.localize.cache_dir.clear();
       if (demo->parsed()) {
         namespace fs = std::filesystem;
