@@ -212,8 +212,6 @@ TEST_F(BatchCli, LocalizeAndRunGiveTheSameOutputsWhateverTheJobs) {
   }
 }
 
-/// Starts `stablegrasp ARGS` and kills it with SIGKILL after `ms` milliseconds (if it still
-/// runs); true when it was killed.
 /// Finished images in a batch output: scene JSONs, not the ones being written.
 int FinishedImages(const std::string& out) {
   int n = 0;
@@ -258,8 +256,12 @@ bool KillAfterProgress(const std::string& args, const std::string& out, int fini
 // work, whatever the machine's speed or load (kills timed from the start alone all landed before
 // the first image under a sanitizer build's slowdown next to a compile).
 TEST_F(BatchCli, ResumeAfterKillsLosesNothing) {
+  // Six images (the suite's four gave one kill only when the last two, processed together,
+  // finished within one kill's delay of each other: seen under load on two cores).
+  const std::string ds = dir_->File("ds6");
+  ASSERT_EQ(testing::RunCli("generate --out " + ds + " --scenes 6 --seed 11 --objects 2-3").code, 0);
   for (const std::string cmd : {"localize", "run"}) {
-    const std::string args = cmd + " --time-budget-ms 0 --jobs 2 --dataset " + dir_->File("ds");
+    const std::string args = cmd + " --time-budget-ms 0 --jobs 2 --dataset " + ds;
     const std::string reference = dir_->File(cmd + "_ref");
     const auto start = std::chrono::steady_clock::now();
     const auto clean = testing::RunCli(args + " --out " + reference);
