@@ -522,6 +522,45 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
   return X;
 }
 
+namespace {
+
+/// The hypotheses of one model that go on to the local search and ICP, best score first, at most
+/// refine_candidates: the best yaw of each resting pose first, then the next best yaws at least
+/// min_yaw_separation from those kept of the same resting pose (a lying cap seen end to end scores
+/// nearly alike both ways round); none turned less than min_view_separation from one kept. A
+/// shape's own near-symmetries otherwise fill the candidates with one resting pose and one yaw,
+/// and a blob's dozens of near-alike resting poses with one view.
+std::vector<Hypothesis> KeepDiverse(std::vector<Hypothesis> hyps,
+                                    const PriorRegistrationParams& p) {
+  std::stable_sort(hyps.begin(), hyps.end(),
+                   [](const auto& a, const auto& b) { return a.score > b.score; });
+  const double view_separation = p.min_view_separation_deg * std::numbers::pi / 180;
+  std::vector<Hypothesis> kept;
+  auto full = [&] { return static_cast<int>(kept.size()) >= p.refine_candidates; };
+  auto keep_unless = [&](const Hypothesis& h, auto&& same) {
+    const bool alike = std::any_of(kept.begin(), kept.end(), [&](const Hypothesis& q) {
+      return same(q) ||
+             Eigen::AngleAxisd(q.X_CO.linear().transpose() * h.X_CO.linear()).angle() <
+                 view_separation;
+    });
+    if (!alike) kept.push_back(h);
+  };
+  for (const Hypothesis& h : hyps) {
+    if (full()) break;
+    keep_unless(h, [&](const Hypothesis& q) { return q.rest == h.rest; });
+  }
+  for (const Hypothesis& h : hyps) {
+    if (full()) break;
+    keep_unless(h, [&](const Hypothesis& q) {
+      return q.rest == h.rest &&
+             std::abs(std::remainder(q.yaw_deg - h.yaw_deg, 360.0)) < p.min_yaw_separation_deg;
+    });
+  }
+  return kept;
+}
+
+}  // namespace
+
 PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
                                            const ModelLibrary& library, const Observation& obs,
                                            const PriorRegistrationParams& params) {
@@ -644,28 +683,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         best_raw = std::max(best_raw, hyps.back().score);
       }
     }
-    // Diversity: the best yaw of each resting pose first, then the next best yaws at least
-    // min_yaw_separation from those kept of the same resting pose (a lying cap seen end to end
-    // scores nearly alike both ways round); a shape's own near-symmetries otherwise fill the
-    // candidates with one resting pose and one yaw.
-    std::sort(hyps.begin(), hyps.end(),
-              [](const auto& a, const auto& b) { return a.score > b.score; });
-    std::vector<Hypothesis> kept;
-    for (const auto& h : hyps)
-      if (std::none_of(kept.begin(), kept.end(),
-                       [&](const Hypothesis& q) { return q.rest == h.rest; }))
-        kept.push_back(h);
-    for (const auto& h : hyps) {
-      if (static_cast<int>(kept.size()) >= p.refine_candidates) break;
-      if (std::none_of(kept.begin(), kept.end(), [&](const Hypothesis& q) {
-            const double d = std::abs(std::remainder(q.yaw_deg - h.yaw_deg, 360.0));
-            return q.rest == h.rest && d < p.min_yaw_separation_deg;
-          }))
-        kept.push_back(h);
-    }
-    hyps = std::move(kept);
-    hyps.resize(std::min(hyps.size(), static_cast<size_t>(p.refine_candidates)));
-    model_hyps[static_cast<size_t>(mi)] = std::move(hyps);
+    model_hyps[static_cast<size_t>(mi)] = KeepDiverse(std::move(hyps), p);
   }
   // The grid placement is off by up to half a yaw step and a few millimetres: search finer yaws and
   // a small grid of shifts for each kept hypothesis that is not far behind the best of any model.

@@ -64,6 +64,11 @@ struct PriorRegistrationParams {
   int refine_candidates{10};  ///< Hypotheses (poses) refined by ICP per model: the best yaw of
                               ///< each resting pose first, then other yaws ...
   double min_yaw_separation_deg{30};  ///< ... at least this far from one of the same rest.
+  /// ... and, of any resting pose, turned at least this far (degrees) from every one kept: a smooth
+  /// part's dozens of resting poses are mostly the same few views a few degrees apart, and the
+  /// coarse score (distances only) ranks a blob lying upside down with them, so without this the
+  /// candidates can all be one wrong view. <= 0 keeps every resting pose's best yaw.
+  double min_view_separation_deg{15};
   /// Hypotheses whose coarse score is below this share of the best one (of any model) skip ICP.
   double refine_score_ratio{0.7};
   /// Kept hypotheses whose grid score is below this share of the best one (of any model) skip the

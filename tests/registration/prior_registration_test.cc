@@ -311,6 +311,41 @@ TEST(PriorRegistration, TellsTurnedOverExtrusionsApart) {
   EXPECT_EQ(right, checked);
 }
 
+// A smooth part has dozens of resting poses, most of them the same few views a few degrees
+// apart, and the coarse (distance-only) score ranks a blob lying upside down with them: when the
+// candidates were the best resting poses by that score, they were often all one wrong view. The
+// candidates keep views min_view_separation_deg apart. blob-b (28 mm, 85-110 points here) in its
+// common resting poses (probability >= 0.025) under two cameras: 24 of 68 were more than 10 deg
+// off with min_view_separation_deg = 0, 16 with 15; most of those left are turned over, where
+// the depth at this resolution tells the two sides apart by less than the sensor's noise (the
+// flipped pose often explains it better than the truth).
+TEST(PriorRegistration, TriesDistinctViewsOfASmoothPart) {
+  const auto models = datasets::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  const int b = ModelIndex(models, "blob-b");
+  ASSERT_GE(b, 0);
+  const auto& rests = models[static_cast<size_t>(b)].resting_poses;
+  int checked = 0, off = 0;
+  for (const uint64_t camera_seed : {13, 14})
+    for (size_t rest = 0; rest < rests.size(); ++rest) {
+      if (rests[rest].probability < 0.025) continue;
+      for (const double yaw : {0.7, 3.9}) {
+        const Scan scan =
+            MakeScan(models, {Lying(models, b, static_cast<int>(rest), 0.02, -0.01, yaw)},
+                     camera_seed);
+        ASSERT_EQ(scan.clusters.size(), 1u);
+        const PriorRegistration r =
+            RegisterWithRestingPrior(scan.clusters[0], library, scan.observation());
+        ++checked;
+        off += r.found && r.model == b && RotationErrorDeg(r.X_CO, scan.scene.objects[0].X_CO) < 10
+                   ? 0
+                   : 1;
+      }
+    }
+  EXPECT_EQ(checked, 68);
+  EXPECT_LE(off, 17) << "of " << checked;
+}
+
 /// Every object of the scan is among `parts`: found, its model, its position within `tolerance` (m).
 void ExpectEveryObjectFound(const std::vector<PriorRegistration>& parts, const Scan& scan,
                             const std::vector<datasets::PreparedModel>& models, double tolerance) {
