@@ -112,7 +112,8 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   }
   registration::PriorRegistrationParams rp = p.registration;
   rp.sensor = out.sensor;
-  const registration::Observation obs{&view.depth, view.camera, X_CK};
+  const registration::Observation obs{&view.depth, view.camera, X_CK,
+                                      &out.segmentation.segment_labels};
   const auto reg_start = Clock::now();
   const auto& clusters = out.segmentation.clusters;
   // A cluster whose seen area is under min_cluster_share of the smallest face of every model's

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <map>
+#include <set>
 #include <unordered_map>
 
 #include "core/error.h"
@@ -187,7 +189,9 @@ void Decide(PriorRegistration& out, const PriorRegistrationParams& p) {
               out.contradicted <= p.max_contradicted && out.missed <= p.max_missed &&
               out.rmse <= p.max_rmse;
   out.reason.clear();
-  if (!out.found)
+  if (out.model < 0)
+    out.reason = "no model fits: none has the cluster's size and height in a resting pose";
+  else if (!out.found)
     out.reason = "no model fits: best inlier share " + std::to_string(out.fitness) +
                  ", render explains " + std::to_string(out.explained) + " and contradicts " +
                  std::to_string(out.contradicted) + ", misses " + std::to_string(out.missed) +
@@ -923,6 +927,48 @@ std::vector<std::vector<int>> SplitTopView(const perception::Cloud& c, int k) {
   return parts;
 }
 
+/// Split candidates from the segmentation's surfaces (Observation::surfaces): each surface of
+/// `c` with at least `min_points` points, and each union of two surfaces whose pixels come within
+/// two of each other. Indices into `c`; none without surfaces or pixels.
+std::vector<std::vector<int>> SurfaceParts(const perception::Cloud& c, const Observation& obs,
+                                           int min_points) {
+  std::vector<std::vector<int>> out;
+  const core::Image<int32_t>* labels = obs.surfaces;
+  if (labels == nullptr || labels->empty() || static_cast<int>(c.pixels.size()) != c.size())
+    return out;
+  const int width = labels->width;
+  std::map<int32_t, std::vector<int>> by_surface;
+  std::unordered_map<int, int32_t> surface_at;  // pixel -> surface, of c's points
+  for (int i = 0; i < c.size(); ++i) {
+    const int pixel = c.pixels[static_cast<size_t>(i)];
+    if (pixel < 0 || static_cast<size_t>(pixel) >= labels->data.size()) continue;
+    const int32_t s = labels->data[static_cast<size_t>(pixel)];
+    if (s <= 0) continue;
+    by_surface[s].push_back(i);
+    surface_at.emplace(pixel, s);
+  }
+  if (by_surface.size() < 2) return out;
+  std::set<std::pair<int32_t, int32_t>> touching;
+  for (const auto& [pixel, s] : surface_at) {
+    const int px = pixel % width, py = pixel / width;
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dx = -2; dx <= 2; ++dx) {
+        if (px + dx < 0 || px + dx >= width || py + dy < 0) continue;
+        const auto it = surface_at.find((py + dy) * width + px + dx);
+        if (it != surface_at.end() && it->second > s) touching.emplace(s, it->second);
+      }
+  }
+  for (const auto& [s, idx] : by_surface)
+    if (static_cast<int>(idx.size()) >= min_points) out.push_back(idx);
+  for (const auto& [a, b] : touching) {
+    std::vector<int> both = by_surface[a];
+    both.insert(both.end(), by_surface[b].begin(), by_surface[b].end());
+    std::sort(both.begin(), both.end());
+    if (static_cast<int>(both.size()) >= min_points) out.push_back(std::move(both));
+  }
+  return out;
+}
+
 }  // namespace
 
 std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster,
@@ -1044,12 +1090,30 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     // The candidate that explains the most of the remaining points with a verified pose.
     int best = -1;
     double best_key = 0;
-    for (size_t c = 0; c < candidates.size(); ++c) {
-      if (!candidates[c].found) continue;
-      const double explained = static_cast<double>(remaining.size()) -
-                               static_cast<double>(unexplained(candidates[c]).size());
-      const double key = explained * candidates[c].score;
-      if (key > best_key) best_key = key, best = static_cast<int>(c);
+    auto choose = [&](size_t from) {
+      for (size_t c = from; c < candidates.size(); ++c) {
+        if (!candidates[c].found) continue;
+        const double explained = static_cast<double>(remaining.size()) -
+                                 static_cast<double>(unexplained(candidates[c]).size());
+        const double key = explained * candidates[c].score;
+        if (key > best_key) best_key = key, best = static_cast<int>(c);
+      }
+    };
+    choose(0);
+    // None: the segmentation's surfaces, one by one and in adjacent pairs, as products (a k-means
+    // part cuts across products, and one that holds a neighbour's pixels fails `missed`).
+    if (best < 0) {
+      const size_t from = candidates.size();
+      for (auto& idx : SurfaceParts(remaining, obs, kMinPartPoints)) {
+        if (static_cast<int>(idx.size()) == remaining.size()) continue;
+        if (expired()) {
+          cut = true;
+          break;
+        }
+        candidates.push_back(reg(perception::Subset(remaining, idx), quick));
+        candidate_points.push_back(std::move(idx));
+      }
+      choose(from);
     }
     if (best < 0) break;
     PriorRegistration chosen = candidates[static_cast<size_t>(best)];

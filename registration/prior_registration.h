@@ -111,6 +111,10 @@ struct Observation {
   const core::DepthImage* depth{nullptr};  ///< m, the camera's depth image.
   core::CameraIntrinsics camera;
   core::Pose X_CK{core::Pose::Identity()};
+  /// Optional, the segmentation's surfaces per pixel (0: none; Segmentation::segment_labels):
+  /// RegisterTouching also tries each surface of a touching cluster, and each with a neighbour,
+  /// as a product (they end at depth edges and creases, where touching products meet).
+  const core::Image<int32_t>* surfaces{nullptr};
 };
 
 /// Where a registration's time went, ms (RegisterTouching: all its calls, shared among the parts).

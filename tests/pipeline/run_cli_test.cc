@@ -397,6 +397,24 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
 // The verification under pose errors: with motions of zero size every landing is the nominal
 // one, so every grasp closes in all of them and the grasps are those of the check switched off;
 // with 25-degree turns a landing must come off its contact somewhere and that grasp is refused.
+// Six products pushed together in one cluster (generate --seed 402 --clutter 1, scene 9): after
+// the first one, none of the top-view k-means parts of the rest verified (each cut across
+// products and held a neighbour's pixels), and five products were left unexplained. The
+// segmentation's surfaces, one by one and in adjacent pairs, are the split's fallback: all six
+// are found and hold at the truth (one of six without it).
+TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
+  testing::TempDir d;
+  ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") + " --scenes 10 --seed 402 --clutter 1")
+                .code,
+            0);
+  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " +
+                                 d.File("ds/test/000009") + " --out " + d.File("out"));
+  ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
+  const json s = Json(d.File("out/summary.json"));
+  EXPECT_EQ(s["ground_truth_objects"], 6);
+  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << r.out;
+}
+
 TEST(RunPosePerturbations, MotionsOfZeroSizeChangeNothingAndLargeOnesRefuseGrasps) {
   testing::TempDir d;
   ASSERT_EQ(
