@@ -112,8 +112,9 @@ struct Observation {
   core::CameraIntrinsics camera;
   core::Pose X_CK{core::Pose::Identity()};
   /// Optional, the segmentation's surfaces per pixel (0: none; Segmentation::segment_labels):
-  /// RegisterTouching also tries each surface of a touching cluster, and each with a neighbour,
-  /// as a product (they end at depth edges and creases, where touching products meet).
+  /// when no k-means part of a touching cluster's rest verifies, RegisterTouching tries each
+  /// surface of it, and each with a neighbour, as a product (surfaces end at depth edges and
+  /// creases, where touching products meet).
   const core::Image<int32_t>* surfaces{nullptr};
 };
 
@@ -171,7 +172,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C,
 
 /// Registers a cluster that may hold several touching products: the whole cluster first (on the
 /// plane; then, with max_sink, standing lower than it); when no model explains it, the product that explains most of its points is taken (candidates: the
-/// remaining points as a whole and their top-view k-means parts, k = 2 .. max_parts, registered
+/// remaining points as a whole and their top-view k-means parts, k = 2 .. max_parts, or, when none
+/// of those verifies, the observation's surfaces one by one and in adjacent pairs; registered
 /// without image refinement; the winner's points are registered again with it), its points are
 /// removed and the rest goes on. Returns one result per product (a single not-found result when
 /// nothing fits).
