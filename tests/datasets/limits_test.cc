@@ -109,8 +109,9 @@ TEST(Limits, AMeshOverTheTriangleLimitIsRefused) {
       LoadMesh(path);
       ADD_FAILURE() << path;
     } catch (const core::InputError& e) {
-      if (path == stl)  // by its header's count
+      if (path == stl) {  // by its header's count
         EXPECT_NE(std::string(e.what()).find("12 triangles"), std::string::npos) << e.what();
+      }
       EXPECT_NE(std::string(e.what()).find("--max-triangles"), std::string::npos) << e.what();
     }
   }
