@@ -23,6 +23,22 @@ struct Hypothesis {
   double score{0};
 };
 
+/// Radians between the orientations of two poses.
+double Turn(const core::Pose& a, const core::Pose& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+}
+
+/// Calls `f(q)` for each pixel index q of an image `width` wide within two pixels of `pixel` in x
+/// and y (itself included; rows past the bottom are the caller's to reject, by finding nothing
+/// there).
+template <class F>
+void ForNearPixels(int pixel, int width, F&& f) {
+  const int px = pixel % width, py = pixel / width;
+  for (int dy = -2; dy <= 2; ++dy)
+    for (int dx = -2; dx <= 2; ++dx)
+      if (px + dx >= 0 && px + dx < width && py + dy >= 0) f((py + dy) * width + px + dx);
+}
+
 /// Sum over points of max(0, 1 - d^2 / tau^2) with d the distance to the posed model, over the
 /// point count. When the first third of the points (every third one) scores below `abandon`, the
 /// rest is skipped and that third's score returned: such a hypothesis is far behind anyway.
@@ -543,9 +559,7 @@ std::vector<Hypothesis> KeepDiverse(std::vector<Hypothesis> hyps,
   auto full = [&] { return static_cast<int>(kept.size()) >= p.refine_candidates; };
   auto keep_unless = [&](const Hypothesis& h, auto&& same) {
     const bool alike = std::any_of(kept.begin(), kept.end(), [&](const Hypothesis& q) {
-      return same(q) ||
-             Eigen::AngleAxisd(q.X_CO.linear().transpose() * h.X_CO.linear()).angle() <
-                 view_separation;
+      return same(q) || Turn(q.X_CO, h.X_CO) < view_separation;
     });
     if (!alike) kept.push_back(h);
   };
@@ -793,7 +807,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   for (auto& [key, e] : finished) {
     Decide(e, p);
     if (!e.found || e.model != out.model || key < best - kAlternativeKeyGap) continue;
-    const double turn = Eigen::AngleAxisd(e.X_CO.linear().transpose() * out.X_CO.linear()).angle();
+    const double turn = Turn(e.X_CO, out.X_CO);
     if (turn * 180 / std::numbers::pi > kAlternativeMinTurnDeg ||
         (e.X_CO.translation() - out.X_CO.translation()).norm() > kAlternativeMinShift)
       out.alternatives.push_back(e.X_CO);
@@ -867,17 +881,14 @@ std::vector<std::vector<int>> ConnectedPieces(const perception::Cloud& c, const 
     while (!todo.empty()) {
       const int i = todo.back();
       todo.pop_back();
-      const int px = c.pixels[static_cast<size_t>(i)] % width, py = c.pixels[static_cast<size_t>(i)] / width;
-      for (int dy = -2; dy <= 2; ++dy)
-        for (int dx = -2; dx <= 2; ++dx) {
-          if (px + dx < 0 || px + dx >= width || py + dy < 0) continue;
-          const auto it = at_pixel.find((py + dy) * width + px + dx);
-          if (it == at_pixel.end() || piece_of[static_cast<size_t>(it->second)] >= 0) continue;
-          if ((c.points.col(it->second) - c.points.col(i)).norm() > link) continue;
-          piece_of[static_cast<size_t>(it->second)] = id;
-          members.push_back(it->second);
-          todo.push_back(it->second);
-        }
+      ForNearPixels(c.pixels[static_cast<size_t>(i)], width, [&](int q) {
+        const auto it = at_pixel.find(q);
+        if (it == at_pixel.end() || piece_of[static_cast<size_t>(it->second)] >= 0) return;
+        if ((c.points.col(it->second) - c.points.col(i)).norm() > link) return;
+        piece_of[static_cast<size_t>(it->second)] = id;
+        members.push_back(it->second);
+        todo.push_back(it->second);
+      });
     }
     std::sort(members.begin(), members.end());
     pieces.push_back(std::move(members));
@@ -949,15 +960,11 @@ std::vector<std::vector<int>> SurfaceParts(const perception::Cloud& c, const Obs
   }
   if (by_surface.size() < 2) return out;
   std::set<std::pair<int32_t, int32_t>> touching;
-  for (const auto& [pixel, s] : surface_at) {
-    const int px = pixel % width, py = pixel / width;
-    for (int dy = -2; dy <= 2; ++dy)
-      for (int dx = -2; dx <= 2; ++dx) {
-        if (px + dx < 0 || px + dx >= width || py + dy < 0) continue;
-        const auto it = surface_at.find((py + dy) * width + px + dx);
-        if (it != surface_at.end() && it->second > s) touching.emplace(s, it->second);
-      }
-  }
+  for (const auto& [pixel, s] : surface_at)
+    ForNearPixels(pixel, width, [&, s = s](int q) {
+      const auto it = surface_at.find(q);
+      if (it != surface_at.end() && it->second > s) touching.emplace(s, it->second);
+    });
   for (const auto& [s, idx] : by_surface)
     if (static_cast<int>(idx.size()) >= min_points) out.push_back(idx);
   for (const auto& [a, b] : touching) {
@@ -1070,6 +1077,10 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     }
     std::vector<PriorRegistration> candidates;
     std::vector<std::vector<int>> candidate_points;  // indices into `remaining`; empty: all
+    auto candidate = [&](std::vector<int> idx) {  // a part of `remaining`, quickly registered
+      candidates.push_back(reg(perception::Subset(remaining, idx), quick));
+      candidate_points.push_back(std::move(idx));
+    };
     if (!found.empty()) {
       candidates.push_back(reg(remaining, quick));
       candidate_points.emplace_back();
@@ -1081,11 +1092,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
         break;
       }
       for (auto& idx : SplitTopView(remaining, k))
-        if (static_cast<int>(idx.size()) >= kMinPartPoints && !expired()) {
-          candidates.push_back(
-              reg(perception::Subset(remaining, idx), quick));
-          candidate_points.push_back(std::move(idx));
-        }
+        if (static_cast<int>(idx.size()) >= kMinPartPoints && !expired()) candidate(std::move(idx));
     }
     // The candidate that explains the most of the remaining points with a verified pose.
     int best = -1;
@@ -1110,8 +1117,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
           cut = true;
           break;
         }
-        candidates.push_back(reg(perception::Subset(remaining, idx), quick));
-        candidate_points.push_back(std::move(idx));
+        candidate(std::move(idx));
       }
       choose(from);
     }

@@ -392,11 +392,6 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
   EXPECT_EQ(evaluated, later_objects.size());
 }
 
-// A cell file with a truth in it (a camera pose, objects) is configuration only: the robot base
-// is read from it, the camera's pose still comes from the tags and the objects are ignored.
-// The verification under pose errors: with motions of zero size every landing is the nominal
-// one, so every grasp closes in all of them and the grasps are those of the check switched off;
-// with 25-degree turns a landing must come off its contact somewhere and that grasp is refused.
 // Six products pushed together in one cluster (generate --seed 402 --clutter 1, scene 9): after
 // the first one, none of the top-view k-means parts of the rest verified (each cut across
 // products and held a neighbour's pixels), and five products were left unexplained. The
@@ -415,6 +410,9 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
   EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << r.out;
 }
 
+// The verification under pose errors: with motions of zero size every landing is the nominal
+// one, so every grasp closes in all of them and the grasps are those of the check switched off;
+// with 25-degree turns a landing must come off its contact somewhere and that grasp is refused.
 TEST(RunPosePerturbations, MotionsOfZeroSizeChangeNothingAndLargeOnesRefuseGrasps) {
   testing::TempDir d;
   ASSERT_EQ(
@@ -472,8 +470,9 @@ TEST(RunPoseAlternatives, GraspsAreLandedOnTheAlternativesAndCanBeTurnedDown) {
     const json w = Json(d.File(std::string("with/scenes/") + image + ".json"));
     const json n = Json(d.File(std::string("without/scenes/") + image + ".json"));
     for (const json& o : n["objects"])
-      if (o.contains("grasp_verification") && o["grasp_verification"].contains("pose_alternatives"))
+      if (o.contains("grasp_verification") && o["grasp_verification"].contains("pose_alternatives")) {
         EXPECT_EQ(o["grasp_verification"]["pose_alternatives"], 0);
+      }
     for (const json& o : w["objects"]) {
       const size_t alternatives = o.value("alternative_X_CO", json::array()).size();
       with_alternatives += alternatives > 0;
@@ -481,8 +480,9 @@ TEST(RunPoseAlternatives, GraspsAreLandedOnTheAlternativesAndCanBeTurnedDown) {
       const json& v = o["grasp_verification"];
       ++checked;
       EXPECT_EQ(v["pose_alternatives"].get<size_t>(), std::min<size_t>(alternatives, 2));
-      if (!v.contains("alternatives_failed"))
+      if (!v.contains("alternatives_failed")) {
         EXPECT_EQ(v["alternatives_closed"], v["pose_alternatives"]) << v.dump();
+      }
       for (const json& r : v["rejected"])
         turned_down += r.get<std::string>().find("alternative pose") != std::string::npos;
     }
@@ -492,6 +492,8 @@ TEST(RunPoseAlternatives, GraspsAreLandedOnTheAlternativesAndCanBeTurnedDown) {
   EXPECT_GE(turned_down, 1);
 }
 
+// A cell file with a truth in it (a camera pose, objects) is configuration only: the robot base
+// is read from it, the camera's pose still comes from the tags and the objects are ignored.
 TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
   testing::TempDir d;
   const std::string scene = dir_->File("ds/test/000000");
