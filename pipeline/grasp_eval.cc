@@ -1,6 +1,7 @@
 #include "pipeline/grasp_eval.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -186,6 +187,34 @@ GraspAtTruth GraspAtTruthFromJson(const json& j) {
   return g;
 }
 
+namespace {
+
+/// The kind of a reason: each number after "finger " replaced by N and the parenthesised details
+/// left out ("finger 2 met another object first" and "... (SSM -1.08 mm)" tally by kind); an
+/// empty one reads "no reason given".
+std::string ReasonKind(const std::string& reason) {
+  std::string out;
+  int depth = 0;
+  for (size_t i = 0; i < reason.size(); ++i) {
+    const char c = reason[i];
+    if (c == '(') ++depth;
+    if (depth == 0) {
+      out += c;
+      if (out.size() >= 7 && out.compare(out.size() - 7, 7, "finger ") == 0 &&
+          i + 1 < reason.size() && std::isdigit(static_cast<unsigned char>(reason[i + 1]))) {
+        out += 'N';
+        while (i + 1 < reason.size() && std::isdigit(static_cast<unsigned char>(reason[i + 1])))
+          ++i;
+      }
+    }
+    if (c == ')' && depth > 0) --depth;
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out.empty() ? "no reason given" : out;
+}
+
+}  // namespace
+
 void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted) {
   ground_truth_objects += truth_objects;
   std::set<int> held_set, first_pass_set, accessible_set, robust_set;
@@ -201,6 +230,14 @@ void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth
     if (g.check.holds && g.pick_pass == 0) first_pass_set.insert(g.truth_index);
     if (g.robust) robust_set.insert(g.truth_index);
   }
+  for (int t = 0; t < truth_objects; ++t) {
+    if (held_set.count(t) > 0) continue;
+    const auto first = std::find_if(accepted.begin(), accepted.end(),
+                                    [&](const GraspAtTruth& g) { return g.truth_index == t; });
+    ++not_held[first == accepted.end() ? "no accepted grasp" : ReasonKind(first->check.reason)];
+  }
+  off_truth += static_cast<int>(std::count_if(
+      accepted.begin(), accepted.end(), [](const GraspAtTruth& g) { return g.truth_index < 0; }));
   held += static_cast<int>(held_set.size());
   held_first_pass += static_cast<int>(first_pass_set.size());
   accessible += static_cast<int>(accessible_set.size());
@@ -227,7 +264,9 @@ json GraspTruthTally::ToJson() const {
           {"robust_share", share(robust)},
           {"median_ssm_kept", median(ssm_kept)},
           {"median_epsilon_at_truth", median(epsilon)},
-          {"truth_objects_without_model", without_model}};
+          {"truth_objects_without_model", without_model},
+          {"not_held", not_held},
+          {"accepted_grasps_off_truth", off_truth}};
 }
 
 std::string GraspTruthTally::Line() const {
@@ -249,6 +288,12 @@ std::string GraspTruthTally::Line() const {
     out += "  " + std::to_string(without_model) +
            " ground-truth objects have no model: left out of the true scene (fingers may pass "
            "through them)\n";
+  // Why the others are not held, most common first (summary.json at_truth.not_held has all).
+  std::vector<std::pair<int, std::string>> causes;
+  for (const auto& [why, count] : not_held) causes.emplace_back(-count, why);
+  std::sort(causes.begin(), causes.end());
+  for (size_t k = 0; k < causes.size() && k < 5; ++k)
+    out += "  not held, " + std::to_string(-causes[k].first) + ": " + causes[k].second + "\n";
   return out;
 }
 

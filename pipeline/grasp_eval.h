@@ -95,6 +95,12 @@ struct GraspTruthTally {
   /// Ground-truth objects left out of the true scenes for want of a model (counted in
   /// ground_truth_objects all the same).
   int without_model{0};
+  /// Ground-truth objects no accepted grasp holds, by why: "no accepted grasp" (none of the
+  /// accepted grasps is on it: not localized, taken for another model, or no grasp passed), else
+  /// the kind of reason at the truth of its first accepted grasp (finger numbers and the
+  /// parenthesised details left out: "finger N met another object first").
+  std::map<std::string, int> not_held;
+  int off_truth{0};  ///< Accepted grasps on no ground-truth object (a wrong model, a phantom).
   /// One image: its ground-truth object count and its accepted grasps' evaluations.
   void AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted);
   nlohmann::json ToJson() const;
