@@ -129,6 +129,7 @@ struct LandedClosure {
   int failed{-1};
   bool off_object{false};
   double epsilon{-1};  ///< Where all landed on it; -1 otherwise.
+  double ssm{0};       ///< m, likewise (0 otherwise).
 };
 LandedClosure ClosureWhereLanded(const std::vector<grasp::FingertipLanding>& landed, int geometry,
                                  const core::Points3& planned_normals,
@@ -143,6 +144,7 @@ LandedClosure ClosureWhereLanded(const std::vector<grasp::FingertipLanding>& lan
     }
   const grasp::ContactQuality q = grasp::QualityWhereLanded(landed, center_of_mass, hold);
   out.epsilon = q.hull.epsilon;
+  out.ssm = q.ssm;
   if (!q.force_closure) out.failed = MostTurnedFinger(landed, planned_normals);
   return out;
 }
@@ -230,6 +232,14 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
       v.failing.push_back(c.failed);  // the contact whose normal turned most
       v.reason = "not force closed where the fingertips land on the planned scene (finger " +
                  std::to_string(c.failed) + "'s normal turns most)";
+    } else if (c.ssm <= 0) {  // the evaluation at the truth asks the same (grasp::HoldCheck)
+      v.failing.push_back(MostTurnedFinger(landed, contacts.normals));
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "the centre of mass is outside the support polygon where the fingertips land "
+                    "on the planned scene (SSM %.2f mm)",
+                    1e3 * c.ssm);
+      v.reason = buf;
     }
   }
   // The pose perturbations and the alternative poses below: a landing that closes is counted,
@@ -524,6 +534,18 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
       if (!plan.best.closure || attempt == kMaxReplans) break;
       rejected.push_back(plan.reason);
       for (int f = 0; f < static_cast<int>(chosen.size()); ++f) failing.push_back(f);
+    } else if (plan.best.ssm <= 0) {
+      // Force closed, but no placement of the reachable nodes has the centre of mass inside the
+      // fingertips' support polygon: not a stable grasp (the truth's HoldCheck asks for SSM > 0),
+      // and planning again on fewer nodes finds no larger SSM.
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "no stable grasp: the best force-closed contacts leave the centre of mass "
+                    "outside their support polygon (SSM %.2f mm)",
+                    1e3 * plan.best.ssm);
+      verify_reason = buf;
+      rejected.push_back(verify_reason);
+      break;
     } else {
       const auto verify_start = Clock::now();
       const GraspVerification v =

@@ -410,6 +410,37 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
   EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << r.out;
 }
 
+// A bracket-l boxed in by its neighbours (generate --seed 95 --clutter 1, scene 17): on the scan
+// as it is, the best force-closed contacts its reachable nodes allow leave the centre of mass
+// outside their support polygon (SSM -8.8 mm), a grasp the truth does not hold. It was accepted
+// all the same; now it is refused as not stable, and once its neighbours are picked the next pass
+// grasps it with the centre of mass inside. No accepted grasp has SSM <= 0.
+TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
+  testing::TempDir d;
+  ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") + " --scenes 18 --seed 95 --clutter 1")
+                .code,
+            0);
+  const std::string run =
+      "run --time-budget-ms 0 --no-figures --scene " + d.File("ds/test/000017") + " --out ";
+  const auto one = testing::RunCli(run + d.File("one") + " --pick-passes 1");
+  const auto all = testing::RunCli(run + d.File("all"));
+  ASSERT_EQ(one.code, DocumentedRunCode(d.File("one"))) << one.out;
+  ASSERT_EQ(all.code, DocumentedRunCode(d.File("all"))) << all.out;
+  int unstable = 0;
+  for (const std::string out : {"one", "all"}) {
+    const json scene = Json(d.File(out + "/scenes/000017_000000.json"));
+    for (const json& o : scene["objects"]) {
+      if (o.value("grasped", false)) EXPECT_GT(o["ssm"].get<double>(), 0) << o["best_model"];
+      unstable += o.value("grasp_reason", "").rfind("no stable grasp", 0) == 0 ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(unstable, 1) << one.out;  // the bracket, on the first pass only
+  EXPECT_EQ(Json(d.File("one/summary.json"))["at_truth"]["holds_at_truth"], 5) << one.out;
+  const json s = Json(d.File("all/summary.json"));
+  EXPECT_EQ(s["ground_truth_objects"], 6);
+  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << all.out;
+}
+
 // The verification under pose errors: with motions of zero size every landing is the nominal
 // one, so every grasp closes in all of them and the grasps are those of the check switched off;
 // with 25-degree turns a landing must come off its contact somewhere and that grasp is refused.
