@@ -1,5 +1,5 @@
 stablegrasp_library(datasets
-  SOURCES limits.cc mesh_io.cc mesh_topology.cc mass_properties.cc surface_nodes.cc products.cc convex_hull.cc resting_poses.cc
+  SOURCES limits.cc mesh_io.cc polygon_files.cc mesh_topology.cc mass_properties.cc surface_nodes.cc products.cc convex_hull.cc resting_poses.cc
           raycaster.cc tag_board.cc sensor_noise.cc scene.cc bop.cc json_io.cc
   PUBLIC_DEPS stablegrasp::core nlohmann_json::nlohmann_json
   PRIVATE_DEPS assimp::assimp embree apriltag::apriltag apriltag::apriltag-utils Qhull::qhullcpp Qhull::qhull_r 

@@ -14,13 +14,12 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <set>
-#include <sstream>
 #include <unordered_map>
 #include <vector>
 
 #include "core/error.h"
 #include "datasets/limits.h"
+#include "datasets/polygon_files.h"
 
 namespace stablegrasp::datasets {
 namespace {
@@ -64,42 +63,6 @@ double MetresPerUnit(LengthUnit unit) { return unit == LengthUnit::kMillimetre ?
 
 namespace {
 
-/// Every line of a PLY header (before end_header) must be one PLY defines, with known property
-/// types: Assimp 5.2 read a header with a mistyped property line ("propeytf rloat z") and then
-/// allocated 9 GB for a 400-byte file (found by tests/fuzz/fuzz_mesh).
-void CheckPlyHeader(const std::string& path, const std::string& header) {
-  static const std::set<std::string> kTypes = {
-      "char", "uchar", "short", "ushort", "int",   "uint",   "float",   "double",
-      "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
-  std::istringstream lines(header);
-  std::string line;
-  int number = 0;
-  while (std::getline(lines, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::istringstream words(line);
-    std::vector<std::string> w;
-    for (std::string x; words >> x;) w.push_back(x);
-    bool ok = false;
-    if (number == 1) {
-      ok = w.size() == 1 && w[0] == "ply";
-    } else if (w.empty()) {
-      ok = true;
-    } else if (w[0] == "comment" || w[0] == "obj_info" || w[0] == "format") {
-      ok = true;
-    } else if (w[0] == "element") {
-      ok = w.size() == 3 && !w[2].empty() &&
-           w[2].find_first_not_of("0123456789") == std::string::npos;
-    } else if (w[0] == "property") {
-      ok = (w.size() == 3 && kTypes.count(w[1]) != 0) ||
-           (w.size() == 5 && w[1] == "list" && kTypes.count(w[2]) != 0 && kTypes.count(w[3]) != 0);
-    }
-    if (!ok)
-      throw InputError("PLY file '" + path + "' has a malformed header line " +
-                       std::to_string(number) + ": '" + line.substr(0, 60) + "'");
-  }
-}
-
 /// Assimp's file access limited to the mesh file itself: formats that name other files (an OBJ's
 /// mtllib, ...) may not open them, so a mesh from outside reads no other file (a device, a
 /// secret) and depends on nothing beside it; we use no materials.
@@ -124,6 +87,57 @@ class OnlyThisFile : public Assimp::DefaultIOSystem {
   std::string allowed_;
 };
 
+/// The soup welded (bit-identical positions become one vertex), scaled by `scale`, its polygons
+/// fanned into triangles; points, lines and triangles that became degenerate are dropped.
+core::TriangleMesh Triangulate(const std::string& path, const PolygonSoup& soup, double scale,
+                               const ReadLimits& limits) {
+  std::unordered_map<FloatKey, int, FloatKeyHash> index_of;
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<int> remap(soup.positions.size());
+  for (size_t v = 0; v < soup.positions.size(); ++v) {
+    const auto& q = soup.positions[v];
+    const aiVector3D p(q[0], q[1], q[2]);
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+      throw InputError("mesh file '" + path + "' has a non-finite coordinate at vertex " +
+                       std::to_string(v));
+    }
+    auto [it, inserted] = index_of.try_emplace(KeyOf(p), static_cast<int>(vertices.size()));
+    if (inserted) vertices.emplace_back(scale * p.x, scale * p.y, scale * p.z);
+    remap[v] = it->second;
+  }
+  std::vector<Eigen::Vector3i> faces;
+  size_t begin = 0;
+  for (const size_t end : soup.polygon_ends) {
+    const uint32_t* corner = soup.corners.data() + begin;
+    const size_t n = end - begin;
+    begin = end;
+    if (n < 3) continue;  // points and lines
+    for (size_t k = 0; k < n; ++k)
+      if (corner[k] >= soup.positions.size())
+        throw InputError("mesh file '" + path + "' has a face naming vertex " +
+                         std::to_string(corner[k]) + " of " +
+                         std::to_string(soup.positions.size()));
+    for (size_t k = 1; k + 1 < n; ++k) {  // a fan over the polygon
+      const Eigen::Vector3i tri(remap[corner[0]], remap[corner[k]], remap[corner[k + 1]]);
+      if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;  // degenerate
+      faces.push_back(tri);
+      if (static_cast<int64_t>(faces.size()) > limits.max_triangles)
+        throw InputError("mesh file '" + path + "' has more than " +
+                         std::to_string(limits.max_triangles) +
+                         " triangles, the limit (--max-triangles)");
+    }
+  }
+  if (faces.empty()) throw InputError("mesh file '" + path + "' holds no triangles");
+
+  core::TriangleMesh out;
+  out.vertices.resize(3, static_cast<Eigen::Index>(vertices.size()));
+  for (size_t i = 0; i < vertices.size(); ++i)
+    out.vertices.col(static_cast<Eigen::Index>(i)) = vertices[i];
+  out.faces.resize(3, static_cast<Eigen::Index>(faces.size()));
+  for (size_t i = 0; i < faces.size(); ++i) out.faces.col(static_cast<Eigen::Index>(i)) = faces[i];
+  return out;
+}
+
 }  // namespace
 
 core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
@@ -131,42 +145,30 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError("mesh file '" + path + "' does not exist");
   if (fs::is_directory(path, ec)) throw InputError("mesh path '" + path + "' is a directory");
-  const auto bytes = fs::file_size(path, ec);
-  if (bytes == 0) throw InputError("mesh file '" + path + "' is empty");
+  const auto file_bytes = fs::file_size(path, ec);
+  if (file_bytes == 0) throw InputError("mesh file '" + path + "' is empty");
   const ReadLimits limits = GetReadLimits();
-  if (static_cast<int64_t>(bytes) > limits.max_mesh_bytes)
-    throw InputError("mesh file '" + path + "' is " + std::to_string(bytes >> 20) +
+  if (static_cast<int64_t>(file_bytes) > limits.max_mesh_bytes)
+    throw InputError("mesh file '" + path + "' is " + std::to_string(file_bytes >> 20) +
                      " MiB, more than the limit of " + std::to_string(limits.max_mesh_bytes >> 20) +
                      " MiB");
-  // A PLY header must end (an end_header line) within its first 64 kB: Assimp 5.2's PLY reader
-  // loops forever on a header without one (found by tests/fuzz/fuzz_mesh).
+  std::string head(3, '\0');
   {
     std::ifstream f(path, std::ios::binary);
-    std::string head(65536, '\0');
-    f.read(head.data(), static_cast<std::streamsize>(head.size()));
+    f.read(head.data(), 3);
     head.resize(static_cast<size_t>(f.gcount()));
-    // Assimp takes "pLy" as a PLY signature too (and then read without end on one, found by
-    // tests/fuzz/fuzz_mesh): any case of it, or a .ply name, gets the checks, which ask for "ply".
-    std::string magic = head.substr(0, 3), ext = fs::path(path).extension().string();
-    for (std::string* t : {&magic, &ext})
-      std::transform(t->begin(), t->end(), t->begin(),
-                     [](unsigned char c) { return std::tolower(c); });
-    if (magic == "ply" || ext == ".ply") {
-      if (head.rfind("ply", 0) != 0)
-        throw InputError("PLY file '" + path + "' does not begin with the line \"ply\"");
-      // "end_header", then spaces or tabs at most, then the end of its line (a header ending in
-      // "end_header" and another byte made the reader loop too).
-      bool ended = false;
-      for (size_t at = head.find("\nend_header"); at != std::string::npos && !ended;
-           at = head.find("\nend_header", at + 1)) {
-        size_t k = at + 11;
-        while (k < head.size() && (head[k] == ' ' || head[k] == '\t')) ++k;
-        ended = k < head.size() && (head[k] == '\n' || head[k] == '\r');
-      }
-      if (!ended)
-        throw InputError("PLY file '" + path + "' has no end_header line in its first 64 kB");
-      CheckPlyHeader(path, head.substr(0, head.find("\nend_header")));
-    }
+  }
+  const std::string ext = Lower(fs::path(path).extension().string());
+  // PLY and OFF are read by our own readers (datasets/polygon_files.h): Assimp 5.2's allocate
+  // what a file declares. What Assimp would take for either (its signatures, in any case) goes
+  // there too.
+  if (LooksLikePly(head, ext) || LooksLikeOff(head, ext)) {
+    std::ifstream f(path, std::ios::binary);
+    std::string bytes(static_cast<size_t>(file_bytes), '\0');
+    if (!f.read(bytes.data(), static_cast<std::streamsize>(bytes.size())))
+      throw InputError("cannot read mesh file '" + path + "'");
+    const PolygonSoup soup = LooksLikePly(head, ext) ? ReadPly(path, bytes) : ReadOff(path, bytes);
+    return Triangulate(path, soup, MetresPerUnit(unit), limits);
   }
   // A binary STL says how many triangles it holds at byte 80: refused before Assimp reads it.
   {
@@ -176,7 +178,7 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
       uint32_t count = 0;
       std::memcpy(&count, head + 80, 4);
       if (static_cast<int64_t>(count) > limits.max_triangles &&
-          static_cast<int64_t>(bytes) >= 84 + 50LL * count)
+          static_cast<int64_t>(file_bytes) >= 84 + 50LL * count)
         throw InputError("mesh file '" + path + "' has " + std::to_string(count) +
                          " triangles, more than the limit of " +
                          std::to_string(limits.max_triangles) + " (--max-triangles)");
@@ -218,52 +220,28 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     }
   }
 
-  const double scale = MetresPerUnit(unit);
-  std::unordered_map<FloatKey, int, FloatKeyHash> index_of;
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<Eigen::Vector3i> faces;
+  // Assimp's meshes, placed, into one soup; each face's indices checked against its own mesh.
+  PolygonSoup soup;
   for (const auto& [m, T] : placed) {
     const aiMesh* mesh = scene->mMeshes[m];
-    std::vector<int> remap(mesh->mNumVertices);
+    const auto base = static_cast<uint32_t>(soup.positions.size());
     for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
       const aiVector3D p = T * mesh->mVertices[v];
-      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
-        throw InputError("mesh file '" + path + "' has a non-finite coordinate at vertex " +
-                         std::to_string(v) + " of sub-mesh " + std::to_string(m));
-      }
-      auto [it, inserted] = index_of.try_emplace(KeyOf(p), static_cast<int>(vertices.size()));
-      if (inserted) vertices.emplace_back(scale * p.x, scale * p.y, scale * p.z);
-      remap[v] = it->second;
+      soup.positions.push_back({p.x, p.y, p.z});
     }
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
-      if (face.mNumIndices < 3) continue;  // points and lines
-      for (unsigned k = 0; k < face.mNumIndices; ++k)
+      for (unsigned k = 0; k < face.mNumIndices; ++k) {
         if (face.mIndices[k] >= mesh->mNumVertices)
           throw InputError("mesh file '" + path + "' has a face naming vertex " +
                            std::to_string(face.mIndices[k]) + " of " +
                            std::to_string(mesh->mNumVertices));
-      for (unsigned k = 1; k + 1 < face.mNumIndices; ++k) {  // a fan over the polygon
-        const Eigen::Vector3i tri(remap[face.mIndices[0]], remap[face.mIndices[k]],
-                                  remap[face.mIndices[k + 1]]);
-        if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2]) continue;  // degenerate
-        faces.push_back(tri);
-        if (static_cast<int64_t>(faces.size()) > limits.max_triangles)
-          throw InputError("mesh file '" + path + "' has more than " +
-                           std::to_string(limits.max_triangles) +
-                           " triangles, the limit (--max-triangles)");
+        soup.corners.push_back(base + face.mIndices[k]);
       }
+      soup.polygon_ends.push_back(soup.corners.size());
     }
   }
-  if (faces.empty()) throw InputError("mesh file '" + path + "' holds no triangles");
-
-  core::TriangleMesh out;
-  out.vertices.resize(3, static_cast<Eigen::Index>(vertices.size()));
-  for (size_t i = 0; i < vertices.size(); ++i)
-    out.vertices.col(static_cast<Eigen::Index>(i)) = vertices[i];
-  out.faces.resize(3, static_cast<Eigen::Index>(faces.size()));
-  for (size_t i = 0; i < faces.size(); ++i) out.faces.col(static_cast<Eigen::Index>(i)) = faces[i];
-  return out;
+  return Triangulate(path, soup, MetresPerUnit(unit), limits);
 }
 
 void SaveMesh(const std::string& path, const core::TriangleMesh& mesh, LengthUnit unit) {

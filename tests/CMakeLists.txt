@@ -25,8 +25,9 @@ endfunction()
 stablegrasp_test(core_test core/polygon2d_test.cc core/camera_test.cc LIBS stablegrasp::core)
 stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties_test.cc datasets/surface_nodes_test.cc
                  datasets/scene_test.cc datasets/bop_test.cc datasets/limits_test.cc datasets/fuzz_regressions_test.cc
+                 datasets/polygon_files_test.cc
                  LIBS stablegrasp::datasets)
-target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils)
+target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils assimp::assimp)
 stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc)
 stablegrasp_test(registration_test registration/prior_registration_test.cc)
 stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_test.cc grasp/wrench_hull_test.cc

@@ -26,14 +26,18 @@ TEST(FuzzRegressions, APlyHeaderWithoutEndHeaderIsAnErrorNotAHang) {
   testing::TempDir dir;
   const std::string ply = dir.Write(
       "m.ply",
-      "ply\nformat ascii 1.0\ncomment s12\nproperty list uchar int vertex_indices\nend_h%ader\n"
-      "-20 -15 -10\n20 -15 -10\n-20 15 -10\n3 0 1 2\n");
-  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(ply); }, "end_header");
-  // ... nor on one whose end_header runs on into another byte than the line's end.
+      "ply\nformat ascii 1.0\ncomment s12\nelement face 1\nproperty list uchar int vertex_indices\n"
+      "end_h%ader\n-20 -15 -10\n20 -15 -10\n-20 15 -10\n3 0 1 2\n");
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(ply); },
+                                                   "malformed header line 6");
+  const std::string cut = dir.Write("c.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(cut); }, "no end_header");
+  // ... nor on one whose end_header runs on into another byte than the line's end (our reader
+  // refuses its header at an earlier line now).
   const std::string bytes = Regression("fuzz_mesh-end-header-without-newline");
   ASSERT_GT(bytes.size(), 1u);
   const std::string run_on = dir.Write("r.ply", bytes.substr(1));  // the first byte picked .ply
-  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(run_on); }, "end_header");
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(run_on); }, "malformed header");
 }
 
 // A mistyped property line ("propeytf rloat z") made Assimp allocate 9 GB for a 400-byte PLY
