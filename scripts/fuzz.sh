@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # libFuzzer targets for the readers of outside input (README "Fuzzing", tests/fuzz/):
 #   scripts/fuzz.sh                  build them (clang, ASan + UBSan) in build-fuzz and run each
-#                                    for 20 s (ctest -L fuzz); what .ci/run runs
+#                                    on a fixed number of inputs (ctest -L fuzz); what .ci/run runs
 #   scripts/fuzz.sh long SECONDS     each target for SECONDS, printing executions and coverage,
 #                                    from a new random seed each time (to discover)
 #   scripts/fuzz.sh run TARGET SECONDS BINARY   one target (what the ctest runs)
-# libFuzzer's seed: $FUZZ_SEED, default 1 for the quick (ctest, CI) runs, so that a commit's CI
-# tries the same mutations each time; 0 (a new one each run) for `long`.
+# libFuzzer's seed: $FUZZ_SEED, default 1 for the quick (ctest, CI) runs, which also stop after a
+# fixed number of inputs (about 15 s each here; SECONDS is then only a cap), so that a commit's CI
+# tries the same mutations on any machine (a time limit alone made CI, slower or faster, meet an
+# input the same seed never reached here); 0 (a new one each run, time-limited) for `long`.
 # A crash, leak or timeout fails with the input saved under build-fuzz/artifacts/; make it a
 # regression test, then fix it. Build tree: $FUZZ_BUILD_DIR or build-fuzz.
 set -euo pipefail
@@ -32,7 +34,11 @@ if [[ $mode == run ]]; then
   done
   # -timeout: one input may take 10 s at most (a hang fails); -rss_limit_mb: 2 GiB.
   # The whole output (with any stack) is kept in build-fuzz/artifacts/TARGET.log; a summary here.
-  "$bin" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+  declare -A runs=([fuzz_mesh]=8000 [fuzz_bop_json]=25000 [fuzz_png]=75000 [fuzz_scene]=16000
+                   [fuzz_results]=40000)
+  limit=()
+  [[ ${FUZZ_SEED:-1} != 0 ]] && limit=(-runs="${FUZZ_RUNS:-${runs[$target]}}")
+  "$bin" -seed="${FUZZ_SEED:-1}" "${limit[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
     -artifact_prefix="$build/artifacts/$target-" "$work/corpus" 2>&1 |
     tee "$build/artifacts/$target.log" |
     grep -E "^(#[0-9]+ *DONE|stat::number_of_executed_units|stat::new_units_added|INFO: -max_len|==[0-9]+== ?ERROR|SUMMARY|artifact_prefix|Test unit written|ai_assert|terminate called|  what\(\))|cov:" |
