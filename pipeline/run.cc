@@ -96,7 +96,7 @@ constexpr int kMaxReplans = 3;
 constexpr int kMaxAlternatives = 2;
 
 struct GraspVerification {
-  std::vector<int> failing;  ///< Fingers that failed; empty when verified.
+  std::vector<int> failing;       ///< Fingers that failed; empty when verified.
   bool alternatives_only{false};  ///< Every check passed but an alternative pose's.
   std::string reason;
   json report;
@@ -191,10 +191,15 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
                                      f.outcome == grasp::Landing::kMissed
                                : on_object && std::abs(f.shortfall) <= kLandingTolerance;
     const grasp::FingertipLanding& g = grown[i];
-    // (The belt is where the plane says: belt_clearance keeps the fingertip off it.)
-    const bool clear = g.outcome == grasp::Landing::kMissed ||
-                       g.outcome == grasp::Landing::kBlockedByBelt ||
-                       (g.outcome == grasp::Landing::kTouched && g.geometry == geometry);
+    // (The belt is where the plane says: belt_clearance keeps the fingertip off it.) Grown, the
+    // fingertip's planned centre moved out by the clearance too, so on its own object it should
+    // touch where it was planned to: touching it much earlier, it grazes another part of it (an
+    // arm of an outline, a rib) on the way, which a pose error makes a collision.
+    const bool grazes_self = !model_free && g.outcome == grasp::Landing::kTouched &&
+                             g.geometry == geometry && g.shortfall > kLandingTolerance;
+    const bool clear =
+        g.outcome == grasp::Landing::kMissed || g.outcome == grasp::Landing::kBlockedByBelt ||
+        (g.outcome == grasp::Landing::kTouched && g.geometry == geometry && !grazes_self);
     sweep.push_back({{"outcome", grasp::ToString(f.outcome)},
                      {"shortfall_mm", 1e3 * f.shortfall},
                      {"clearance_ok", clear}});
@@ -204,7 +209,9 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
     const std::string clearance_mm =
         std::to_string(static_cast<int>(std::lround(1e3 * fingertip.neighbour_clearance)));
     v.reason = "finger " + std::to_string(i) +
-               (ok ? " passes closer than " + clearance_mm + " mm to another product"
+               (ok && grazes_self ? " passes closer than " + clearance_mm +
+                                        " mm to its own object before its contact"
+                : ok ? " passes closer than " + clearance_mm + " mm to another product"
                 : f.outcome == grasp::Landing::kTouched && f.geometry != geometry
                     ? " meets another product before its contact"
                 : f.outcome == grasp::Landing::kBlockedByBelt ? " meets the belt or a rail"
@@ -282,8 +289,9 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
           ClosureWhereLanded(grasp::LandFingertips(ctx.access, moved, moved_path, lp), geometry,
                              moved.normals, problem.center_of_mass, hold_params);
       if (!refused(c, perturbations_closed)) continue;
-      const std::string why = c.off_object ? " does not land on its object"
-                                            : "'s normal turns most, and the grasp is not force closed,";
+      const std::string why = c.off_object
+                                  ? " does not land on its object"
+                                  : "'s normal turns most, and the grasp is not force closed,";
       char motion[96];
       std::snprintf(motion, sizeof motion, " with the object turned %.1f deg and shifted %.2f mm",
                     p.perturbation_deg, p.perturbation_mm);
@@ -323,14 +331,14 @@ GraspVerification VerifyGrasp(const ObjectContext& ctx, int geometry, bool model
         ClosureWhereLanded(grasp::LandFingertips(alt.access, contacts, approach, lp), alt.geometry,
                            contacts.normals, alt.center_of_mass_C, hold_params);
     if (!refused(c, alternatives_closed)) continue;
-    const std::string why = c.off_object ? " does not land on it"
-                                         : "'s normal turns most, and the grasp is not force closed there";
+    const std::string why = c.off_object
+                                ? " does not land on it"
+                                : "'s normal turns most, and the grasp is not force closed there";
     v.alternatives_only = true;
     char turn[48];
     std::snprintf(turn, sizeof turn, "%.0f deg", alt.turn_deg);
-    v.reason = "with the product in the registration's alternative pose " +
-               std::to_string(k + 1) + " (" + turn + " from the estimate), finger " +
-               std::to_string(c.failed) + why;
+    v.reason = "with the product in the registration's alternative pose " + std::to_string(k + 1) +
+               " (" + turn + " from the estimate), finger " + std::to_string(c.failed) + why;
   }
   v.report = {{"sweep", sweep},
               {"epsilon_landed", closure_epsilon >= 0 ? json(closure_epsilon) : json(nullptr)},
@@ -555,7 +563,8 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
       verification = v.report;
       if (v.failing.empty()) break;
       if (v.alternatives_only && !fallback)
-        fallback = Attempt{plan, chosen, contacts, approach, object_nodes, usable, verification, v.reason};
+        fallback =
+            Attempt{plan, chosen, contacts, approach, object_nodes, usable, verification, v.reason};
       verify_reason = v.reason;
       rejected.push_back(v.reason);
       if (attempt == kMaxReplans) break;

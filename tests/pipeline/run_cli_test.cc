@@ -399,9 +399,10 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
 // are found and hold at the truth (one of six without it).
 TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
   testing::TempDir d;
-  ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") + " --scenes 10 --seed 402 --clutter 1")
-                .code,
-            0);
+  ASSERT_EQ(
+      testing::RunCli("generate --out " + d.File("ds") + " --scenes 10 --seed 402 --clutter 1")
+          .code,
+      0);
   const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " +
                                  d.File("ds/test/000009") + " --out " + d.File("out"));
   ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
@@ -417,9 +418,9 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
 // grasps it with the centre of mass inside. No accepted grasp has SSM <= 0.
 TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   testing::TempDir d;
-  ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") + " --scenes 18 --seed 95 --clutter 1")
-                .code,
-            0);
+  ASSERT_EQ(
+      testing::RunCli("generate --out " + d.File("ds") + " --scenes 18 --seed 95 --clutter 1").code,
+      0);
   const std::string run =
       "run --time-budget-ms 0 --no-figures --scene " + d.File("ds/test/000017") + " --out ";
   const auto one = testing::RunCli(run + d.File("one") + " --pick-passes 1");
@@ -430,7 +431,9 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   for (const std::string out : {"one", "all"}) {
     const json scene = Json(d.File(out + "/scenes/000017_000000.json"));
     for (const json& o : scene["objects"]) {
-      if (o.value("grasped", false)) EXPECT_GT(o["ssm"].get<double>(), 0) << o["best_model"];
+      if (o.value("grasped", false)) {
+        EXPECT_GT(o["ssm"].get<double>(), 0) << o["best_model"];
+      }
       unstable += o.value("grasp_reason", "").rfind("no stable grasp", 0) == 0 ? 1 : 0;
     }
   }
@@ -439,6 +442,36 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   const json s = Json(d.File("all/summary.json"));
   EXPECT_EQ(s["ground_truth_objects"], 6);
   EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << all.out;
+}
+
+// A fingertip whose approach passes within the neighbour clearance of another part of its own
+// object (an extrusion's spike next to the contact) reaches its contact on the planned scene, but
+// a small pose error turns that into a collision: at the truth it meets the spike 2-8 mm early
+// on a face turned 50-100 degrees, and the grasp does not close. Seed 303 (touching), scene 14:
+// the extrusion's first grasp did that (3 of 4 held before the check); it is turned down and the
+// replanned one holds.
+TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
+  testing::TempDir d;
+  ASSERT_EQ(
+      testing::RunCli("generate --out " + d.File("ds") + " --scenes 15 --seed 303 --clutter 1")
+          .code,
+      0);
+  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " +
+                                 d.File("ds/test/000014") + " --out " + d.File("out"));
+  ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
+  int grazing = 0;
+  const json scene = Json(d.File("out/scenes/000014_000000.json"));
+  for (const json& o : scene["objects"]) {
+    const json rejected =
+        o.value("grasp_verification", json::object()).value("rejected", json::array());
+    for (const json& reason : rejected)
+      grazing += reason.get<std::string>().find("to its own object before its contact") !=
+                 std::string::npos;
+  }
+  EXPECT_GE(grazing, 1) << r.out;
+  const json s = Json(d.File("out/summary.json"));
+  EXPECT_EQ(s["ground_truth_objects"], 4);
+  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 4) << r.out;
 }
 
 // The verification under pose errors: with motions of zero size every landing is the nominal
@@ -491,7 +524,8 @@ TEST(RunPoseAlternatives, GraspsAreLandedOnTheAlternativesAndCanBeTurnedDown) {
                             " --scenes 3 --seed 6 --objects 4 --products random")
                 .code,
             0);
-  const std::string run = "run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") + " --out ";
+  const std::string run =
+      "run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") + " --out ";
   const auto with = testing::RunCli(run + d.File("with") + " --pose-alternatives");
   const auto without = testing::RunCli(run + d.File("without"));
   ASSERT_EQ(with.code, DocumentedRunCode(d.File("with"))) << with.out;
@@ -501,7 +535,8 @@ TEST(RunPoseAlternatives, GraspsAreLandedOnTheAlternativesAndCanBeTurnedDown) {
     const json w = Json(d.File(std::string("with/scenes/") + image + ".json"));
     const json n = Json(d.File(std::string("without/scenes/") + image + ".json"));
     for (const json& o : n["objects"])
-      if (o.contains("grasp_verification") && o["grasp_verification"].contains("pose_alternatives")) {
+      if (o.contains("grasp_verification") &&
+          o["grasp_verification"].contains("pose_alternatives")) {
         EXPECT_EQ(o["grasp_verification"]["pose_alternatives"], 0);
       }
     for (const json& o : w["objects"]) {
