@@ -117,6 +117,18 @@ int RunPlan(const PlanOptions& o) {
                                     ? nlohmann::json(params.nodes.spacing)
                                     : nlohmann::json(nullptr)}};
   j["warnings"] = job.warnings;
+  // Force closed with the centre of mass outside the fingertips' support polygon (SSM <= 0) is
+  // no stable grasp (what run refuses too): said so, and exit 1 like no force closure.
+  const bool stable = job.plan.force_closure && job.plan.best.ssm > 0;
+  j["stable"] = stable;
+  if (job.plan.force_closure && !stable) {
+    char why[160];
+    std::snprintf(why, sizeof why,
+                  "no stable grasp: the centre of mass is outside the fingertips' support polygon "
+                  "(SSM %.3f mm)",
+                  1e3 * job.plan.best.ssm);
+    j["reason"] = why;
+  }
   if (!o.out.empty()) sg::datasets::WriteJsonFile(o.out, j);
   if (!o.figure.empty()) sg::pipeline::DrawTopView(job.problem, job.plan, o.figure);
   if (!o.wrench_figure.empty())
@@ -127,9 +139,10 @@ int RunPlan(const PlanOptions& o) {
                 o.product.empty() ? o.mesh.c_str() : o.product.c_str(), o.fingers,
                 job.problem.nodes.size(), o.method.c_str(),
                 static_cast<unsigned long long>(o.seed));
-    std::printf("  SSM %.3f mm (initial random %.3f mm), epsilon %.5f, force closure %s\n",
-                1e3 * p.best.ssm, 1e3 * p.initial.ssm, p.hull.epsilon,
-                p.force_closure ? "yes" : "NO");
+    std::printf(
+        "  SSM %.3f mm (initial random %.3f mm), epsilon %.5f, force closure %s, stable %s\n",
+        1e3 * p.best.ssm, 1e3 * p.initial.ssm, p.hull.epsilon, p.force_closure ? "yes" : "NO",
+        stable ? "yes" : "NO");
     if (p.forces.feasible)
       std::printf("  mass %.4f kg, largest finger normal force %.3f N\n", job.problem.mass,
                   p.forces.max_normal_force);
@@ -140,11 +153,11 @@ int RunPlan(const PlanOptions& o) {
         p.proven_optimal ? ", proven optimal"
         : p.fallback_ga  ? ", NOT proven optimal (the bound gave up; the full GA ran too)"
                          : "");
-    if (!p.force_closure) std::printf("  reason: %s\n", p.reason.c_str());
+    if (!stable) std::printf("  reason: %s\n", j["reason"].get<std::string>().c_str());
     for (const auto* f : {&o.out, &o.figure, &o.wrench_figure})
       if (!f->empty()) std::printf("  wrote %s\n", f->c_str());
   }
-  return job.plan.force_closure ? kExitOk : kExitNoGrasp;
+  return stable ? kExitOk : kExitNoGrasp;
 }
 
 /// A progress bar on stderr: redrawn in place on a terminal, a line per 10 % otherwise.

@@ -99,6 +99,29 @@ TEST(Cli, NoForceClosureIsAnExplicitResultWithExitCode1) {
   EXPECT_EQ(j["contacts"].size(), 3u);
 }
 
+// Force closed but with the centre of mass outside the support polygon: the box's fingertips
+// kept within 21 mm of each other and a short search give SSM -7.6 mm (the full search finds a
+// positive one). That is no stable grasp: said in the JSON and the summary, and exit 1 (it was
+// "force closure yes" and exit 0).
+TEST(Cli, AForceClosedGraspWithTheCentreOfMassOutsideItsSupportIsNotStable) {
+  testing::TempDir dir;
+  const std::string base = "plan --product box --max-span 0.021 --out ";
+  const CliRun r = Cli(base + dir.File("g.json") + " --evaluations 3000");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("stable NO"), std::string::npos) << r.out;
+  const nlohmann::json j = testing::ReadJson(dir.File("g.json"));
+  EXPECT_TRUE(j["force_closure"].get<bool>());
+  EXPECT_LE(j["ssm"].get<double>(), 0);
+  EXPECT_FALSE(j["stable"].get<bool>());
+  EXPECT_EQ(j["reason"].get<std::string>().rfind("no stable grasp", 0), 0u) << j["reason"];
+  // The full search: stable, exit 0.
+  const CliRun full = Cli(base + dir.File("full.json"));
+  EXPECT_EQ(full.code, 0) << full.out;
+  const nlohmann::json f = testing::ReadJson(dir.File("full.json"));
+  EXPECT_GT(f["ssm"].get<double>(), 0);
+  EXPECT_TRUE(f["stable"].get<bool>());
+}
+
 // table1 prints the paper's nine rows (three products, 3-5 fingers); the GA never ends below the
 // SSM it started from and every row is force-closed.
 TEST(Cli, ExportsProductsAndPrintsTable1) {
@@ -115,7 +138,8 @@ TEST(Cli, ExportsProductsAndPrintsTable1) {
     std::string product, closure;
     int fingers = 0, nodes = 0;
     double initial = 0, final_ssm = 0, epsilon = 0;
-    if (!(in >> product >> fingers >> nodes >> initial >> final_ssm >> epsilon >> closure)) continue;
+    if (!(in >> product >> fingers >> nodes >> initial >> final_ssm >> epsilon >> closure))
+      continue;
     ++rows;
     EXPECT_GE(fingers, 3) << line;
     EXPECT_LE(fingers, 5) << line;
