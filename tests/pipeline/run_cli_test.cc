@@ -35,6 +35,25 @@ int DocumentedRunCode(const std::string& out) {
   return s["scenes_failed"].get<int>() == 0 && s["grasped"] == s["objects"] ? 0 : 1;
 }
 
+/// d/ds: `scenes` touching scenes (generate --clutter 1) from `seed`; the last one's folder.
+std::string GenerateTouching(testing::TempDir& d, int seed, int scenes) {
+  const auto g =
+      testing::RunCli("generate --out " + d.File("ds") + " --scenes " + std::to_string(scenes) +
+                      " --seed " + std::to_string(seed) + " --clutter 1");
+  EXPECT_EQ(g.code, 0) << g.out;
+  char last[32];
+  std::snprintf(last, sizeof last, "ds/test/%06d", scenes - 1);
+  return d.File(last);
+}
+
+/// run (budget off, no figures) on the scene folder `scene` into `out`, its exit code checked.
+testing::CliResult RunScene(const std::string& scene, const std::string& out) {
+  const auto r =
+      testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene + " --out " + out);
+  EXPECT_EQ(r.code, DocumentedRunCode(out)) << r.out;
+  return r;
+}
+
 Eigen::Vector3d Vec(const json& j) {
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
 }
@@ -399,13 +418,7 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
 // are found and hold at the truth (one of six without it).
 TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
   testing::TempDir d;
-  ASSERT_EQ(
-      testing::RunCli("generate --out " + d.File("ds") + " --scenes 10 --seed 402 --clutter 1")
-          .code,
-      0);
-  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " +
-                                 d.File("ds/test/000009") + " --out " + d.File("out"));
-  ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
+  const auto r = RunScene(GenerateTouching(d, 402, 10), d.File("out"));
   const json s = Json(d.File("out/summary.json"));
   EXPECT_EQ(s["ground_truth_objects"], 6);
   EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << r.out;
@@ -418,11 +431,8 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
 // grasps it with the centre of mass inside. No accepted grasp has SSM <= 0.
 TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   testing::TempDir d;
-  ASSERT_EQ(
-      testing::RunCli("generate --out " + d.File("ds") + " --scenes 18 --seed 95 --clutter 1").code,
-      0);
   const std::string run =
-      "run --time-budget-ms 0 --no-figures --scene " + d.File("ds/test/000017") + " --out ";
+      "run --time-budget-ms 0 --no-figures --scene " + GenerateTouching(d, 95, 18) + " --out ";
   const auto one = testing::RunCli(run + d.File("one") + " --pick-passes 1");
   const auto all = testing::RunCli(run + d.File("all"));
   ASSERT_EQ(one.code, DocumentedRunCode(d.File("one"))) << one.out;
@@ -452,13 +462,7 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
 // replanned one holds.
 TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
   testing::TempDir d;
-  ASSERT_EQ(
-      testing::RunCli("generate --out " + d.File("ds") + " --scenes 15 --seed 303 --clutter 1")
-          .code,
-      0);
-  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " +
-                                 d.File("ds/test/000014") + " --out " + d.File("out"));
-  ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
+  const auto r = RunScene(GenerateTouching(d, 303, 15), d.File("out"));
   int grazing = 0;
   const json scene = Json(d.File("out/scenes/000014_000000.json"));
   for (const json& o : scene["objects"]) {
