@@ -42,8 +42,8 @@ void ForNearPixels(int pixel, int width, F&& f) {
 /// Sum over points of max(0, 1 - d^2 / tau^2) with d the distance to the posed model, over the
 /// point count. When the first third of the points (every third one) scores below `abandon`, the
 /// rest is skipped and that third's score returned: such a hypothesis is far behind anyway.
-double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose& X_CO,
-             double tau, double abandon = 0) {
+double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose& X_CO, double tau,
+             double abandon = 0) {
   const core::Pose X_OC = X_CO.inverse();
   double s = 0, d2 = 0;
   const Eigen::Index n = pts_C.cols();
@@ -220,14 +220,15 @@ std::vector<int> ClusterPixels(const perception::Cloud& cluster, const Observati
   std::vector<int> out;
   if (static_cast<int>(cluster.pixels.size()) == cluster.size()) {
     out = cluster.pixels;  // the pixels the points came from
-  } else {  // a cloud without pixels: project (pixel centres at integer coordinates)
+  } else {                 // a cloud without pixels: project (pixel centres at integer coordinates)
     const core::Pose X_KC = obs.X_CK.inverse();
     out.reserve(static_cast<size_t>(cluster.size()));
     for (int i = 0; i < cluster.size(); ++i) {
       const Eigen::Vector3d p_K = X_KC * cluster.points.col(i);
       if (p_K.z() <= 0) continue;
       const Eigen::Vector2d uv = obs.camera.Project(p_K);
-      const int x = static_cast<int>(std::lround(uv.x())), y = static_cast<int>(std::lround(uv.y()));
+      const int x = static_cast<int>(std::lround(uv.x())),
+                y = static_cast<int>(std::lround(uv.y()));
       if (x >= 0 && y >= 0 && x < obs.camera.width && y < obs.camera.height)
         out.push_back(y * obs.camera.width + x);
     }
@@ -255,8 +256,8 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
   // pixel's rim, which the coarse grid does not resolve).
   const int full_w = box.x1 - box.x0, full_h = box.y1 - box.y0;
   const int s = std::max(
-      1, static_cast<int>(std::ceil(std::sqrt(std::max(0.0, static_cast<double>(full_w) * full_h) /
-                                              kFullBoxPixels))));
+      1, static_cast<int>(std::ceil(
+             std::sqrt(std::max(0.0, static_cast<double>(full_w) * full_h) / kFullBoxPixels))));
   const int box_w = (full_w + s - 1) / s, box_h = (full_h + s - 1) / s;
   const size_t area = static_cast<size_t>(std::max(0, box_w * box_h));
   std::vector<uint8_t> covered(area, 0), in_cluster(area, 0);
@@ -338,7 +339,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
           gain += (belt_occluded ? 0 : cost(z_obs, belt[k], sigma)) - cost_model;
         }
       }
-  // Explained and contradicted over the silhouette's interior (a thin part is mostly rim).
+      // Explained and contradicted over the silhouette's interior (a thin part is mostly rim).
       if (!covered[k] || border || !covered[k - 1] || !covered[k + 1] ||
           !covered[k - static_cast<size_t>(box_w)] || !covered[k + static_cast<size_t>(box_w)])
         continue;
@@ -354,8 +355,10 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
         continue;
       }
       ++v.rendered;
-      if (std::abs(residual) <= tol) ++agree;
-      else if (residual > tol) ++through;
+      if (std::abs(residual) <= tol)
+        ++agree;
+      else if (residual > tol)
+        ++through;
     }
   if (v.rendered > 0) {
     v.explained = static_cast<double>(agree) / v.rendered;
@@ -378,6 +381,11 @@ constexpr int kFeaturePoints = 4000;
 constexpr Eigen::Index kFacingSamples = 4000;
 /// Points of a cluster the final ICP steps use at most.
 constexpr int kPolishPoints = 4000;
+/// The half-turn twin's start: yaws 180 +- this (degrees) in these steps, each with a 3 x 3 grid
+/// of shifts of this step (m): 81 renders.
+constexpr int kTwinYawSpanDeg = 8;
+constexpr int kTwinYawStepDeg = 2;
+constexpr double kTwinShiftStep = 0.0015;
 
 /// The indices 0, k, 2k, ... of n items with k = max(1, n / most): every item up to `most`, an
 /// even share of more (at most twice `most`).
@@ -394,7 +402,8 @@ std::vector<Eigen::Index> EvenShare(Eigen::Index n, Eigen::Index most) {
 double MedianSpacing(const core::Points3& points) {
   if (points.cols() < 2) return 0;
   std::vector<double> d;
-  for (Eigen::Index i = 1; i < points.cols(); ++i) d.push_back((points.col(i) - points.col(i - 1)).norm());
+  for (Eigen::Index i = 1; i < points.cols(); ++i)
+    d.push_back((points.col(i) - points.col(i - 1)).norm());
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   return d[d.size() / 2];
 }
@@ -505,9 +514,9 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
   // the part's centre (with the yaw about that centre too).
   std::vector<Eigen::Vector3d> axes{Eigen::Vector3d::UnitZ()};
   if (tilt)
-    axes.insert(axes.end(), {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
-                             Eigen::Vector3d(1, 1, 0).normalized(),
-                             Eigen::Vector3d(1, -1, 0).normalized()});
+    axes.insert(axes.end(),
+                {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+                 Eigen::Vector3d(1, 1, 0).normalized(), Eigen::Vector3d(1, -1, 0).normalized()});
   const int directions = 4 + 2 * static_cast<int>(axes.size());
   const int levels = tilt ? 3 : 4;
   double step = 0.002 * SizeScale(m), angle = 2 * std::numbers::pi / 180;
@@ -598,7 +607,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     return out;
   }
   // Coarse-score subsample.
-  const core::Points3 sample = cluster.points(Eigen::all, EvenShare(cluster.size(), p.score_points));
+  const core::Points3 sample =
+      cluster.points(Eigen::all, EvenShare(cluster.size(), p.score_points));
   const Eigen::Vector2d centroid = cluster.points.topRows<2>().rowwise().mean();
   const Eigen::Vector3d centroid_C(centroid.x(), centroid.y(), 0);  // on the belt
   const Eigen::Vector3d view_dir =
@@ -662,12 +672,12 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
       double sink = 0;
       if (p.sunk) {
         sink = cluster_top - view0.top;
-        if (sink > -p.max_height_difference || sink < -std::max(p.max_height_difference,
-                                                                 p.max_sink * view0.top))
+        if (sink > -p.max_height_difference ||
+            sink < -std::max(p.max_height_difference, p.max_sink * view0.top))
           continue;
       } else if (cluster_top > view0.top + p.max_height_difference ||
-                 cluster_top < view0.top - std::max(p.max_height_difference,
-                                                    p.max_top_missing * view0.top)) {
+                 cluster_top <
+                     view0.top - std::max(p.max_height_difference, p.max_top_missing * view0.top)) {
         continue;
       }
       // The samples the camera may see (which of them face it depends on the yaw).
@@ -697,7 +707,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         if (count == 0) continue;
         X.translation().head<2>() += centroid - Eigen::Rotation2Dd(a) * (facing / count);
         for (int it = 0; it < p.coarse_shift_iterations; ++it) ShiftXY(sample, m, X);
-        hyps.push_back({r, yaw, X, Score(sample, m, X, p.inlier_distance, kAbandonShare * best_raw)});
+        hyps.push_back(
+            {r, yaw, X, Score(sample, m, X, p.inlier_distance, kAbandonShare * best_raw)});
         best_raw = std::max(best_raw, hyps.back().score);
       }
     }
@@ -719,13 +730,14 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         const double start_yaw = hyp.yaw_deg;
         for (const double sign : {-1.0, 1.0}) {
           core::Pose turn = core::Pose::Identity();
-          turn.linear() = Eigen::AngleAxisd(sign * dyaw * std::numbers::pi / 180,
-                                            Eigen::Vector3d::UnitZ())
-                              .toRotationMatrix();
+          turn.linear() =
+              Eigen::AngleAxisd(sign * dyaw * std::numbers::pi / 180, Eigen::Vector3d::UnitZ())
+                  .toRotationMatrix();
           turn.translation() = centroid_C - turn.linear() * centroid_C;
           const core::Pose X = turn * start;
           const double score = Score(sample, m, X, p.inlier_distance);
-          if (score > hyp.score) hyp.score = score, hyp.X_CO = X, hyp.yaw_deg = start_yaw + sign * dyaw;
+          if (score > hyp.score)
+            hyp.score = score, hyp.X_CO = X, hyp.yaw_deg = start_yaw + sign * dyaw;
         }
       }
       // Coarse to fine: a 3 x 3 grid at shift_step x 2^(shift_levels-1), then halving the step
@@ -760,8 +772,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         cut = true;
         break;
       }
-      PriorRegistration e = evaluate(
-          mi, icp(icp_points, m, hyp.X_CO, p.planar_icp));
+      PriorRegistration e = evaluate(mi, icp(icp_points, m, hyp.X_CO, p.planar_icp));
       e.resting_pose = hyp.rest;
       best_score[static_cast<size_t>(mi)] = std::max(best_score[static_cast<size_t>(mi)], e.score);
       // The resting pose's probability breaks near-ties: views that fit about equally well are
@@ -811,6 +822,56 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     if (turn * 180 / std::numbers::pi > kAlternativeMinTurnDeg ||
         (e.X_CO.translation() - out.X_CO.translation()).norm() > kAlternativeMinShift)
       out.alternatives.push_back(e.X_CO);
+  }
+  // The winner's half-turn twin: a part whose top view nearly repeats itself turned half round
+  // (an outline of six spikes, a bracket) is placed by the grid and the local search in whichever
+  // basin the coarse score liked, and ICP cannot turn a flat top by 180 degrees. The winner turned
+  // half round about the vertical through its samples' centroid, on a small grid of yaws and
+  // shifts round that (the twin's spikes are a few degrees and millimetres off), is refined like
+  // a finalist; it wins when it explains the depth better, and is an alternative when it nearly
+  // does.
+  if (p.half_turn && out.model >= 0 && !expired()) {
+    const LibraryModel& m = library.model(out.model);
+    const auto twin_start = core::Clock::now();
+    const Eigen::Vector3d c_C = out.X_CO * Eigen::Vector3d(m.samples.positions.rowwise().mean());
+    core::Pose start = out.X_CO;
+    double start_score = -std::numeric_limits<double>::infinity();
+    for (int dyaw = -kTwinYawSpanDeg; dyaw <= kTwinYawSpanDeg; dyaw += kTwinYawStepDeg)
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) {
+          core::Pose turn = core::Pose::Identity();
+          turn.linear() =
+              Eigen::AngleAxisd((180.0 + dyaw) * std::numbers::pi / 180, Eigen::Vector3d::UnitZ())
+                  .toRotationMatrix();
+          turn.translation() =
+              c_C - turn.linear() * c_C + kTwinShiftStep * Eigen::Vector3d(dx, dy, 0);
+          const core::Pose X = turn * out.X_CO;
+          const double score =
+              VerifyByRendering(m, X, obs, pixels, p.depth_tolerance, p.sensor).likelihood;
+          if (score > start_score) start_score = score, start = X;
+        }
+    times.verify += core::MillisecondsSince(twin_start);
+    core::Pose X = icp(icp_points, m, start, p.planar_icp);
+    if (p.image_refine_candidates > 0) {
+      const auto refine_start = core::Clock::now();
+      X = RefineOnImage(m, X, obs, pixels, centroid_C, p.sensor, p.deadline);
+      times.verify += core::MillisecondsSince(refine_start);
+    }
+    PriorRegistration e = evaluate(out.model, X);
+    Decide(e, p);
+    bool distinct = Turn(e.X_CO, out.X_CO) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
+    for (const core::Pose& a : out.alternatives)
+      distinct = distinct && Turn(e.X_CO, a) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
+    if (e.found && distinct && e.score > out.score) {
+      e.resting_pose = out.resting_pose;
+      e.alternatives = std::move(out.alternatives);
+      e.alternatives.push_back(out.X_CO);
+      best_score[static_cast<size_t>(out.model)] =
+          std::max(best_score[static_cast<size_t>(out.model)], e.score);
+      out = std::move(e);
+    } else if (e.found && distinct && e.score >= out.score - kAlternativeKeyGap) {
+      out.alternatives.push_back(e.X_CO);
+    }
   }
   // A real part leans a few degrees (on a neighbour, a seam) and a measured plane has an error:
   // the winner is tilted with its lowest point kept on the belt, and the tilted pose is kept when
@@ -995,7 +1056,9 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                std::chrono::microseconds(static_cast<int64_t>(1e3 * p.max_product_ms));
   };
   open_window();
-  auto deadline = [&] { return window && (!p.deadline || *window < *p.deadline) ? window : p.deadline; };
+  auto deadline = [&] {
+    return window && (!p.deadline || *window < *p.deadline) ? window : p.deadline;
+  };
   auto limited = [&](PriorRegistrationParams q) {
     q.deadline = deadline();
     return q;
@@ -1038,8 +1101,10 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     if (!p.feature_fallback) return;
     PriorRegistration f = RegisterByFeatures(points, library, obs, limited(p));
     total += f.times;
-    if (f.found) result = std::move(f);
-    else result.budget_cut = result.budget_cut || f.budget_cut;
+    if (f.found)
+      result = std::move(f);
+    else
+      result.budget_cut = result.budget_cut || f.budget_cut;
   };
   // Several products: register the best one, remove the points it explains, go on with the rest.
   // A model placed at the centroid of two products fits neither, so the candidates for the next
@@ -1077,7 +1142,7 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
     }
     std::vector<PriorRegistration> candidates;
     std::vector<std::vector<int>> candidate_points;  // indices into `remaining`; empty: all
-    auto candidate = [&](std::vector<int> idx) {  // a part of `remaining`, quickly registered
+    auto candidate = [&](std::vector<int> idx) {     // a part of `remaining`, quickly registered
       candidates.push_back(reg(perception::Subset(remaining, idx), quick));
       candidate_points.push_back(std::move(idx));
     };
@@ -1169,7 +1234,8 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
       static_cast<int>(left.size()) > static_cast<int>(0.1 * cluster.size())) {
     std::sort(left.begin(), left.end());
     PriorRegistration rest = why;
-    if (rest.reason.empty()) rest.reason = "in pieces of under " + std::to_string(kMinPartPoints) + " points";
+    if (rest.reason.empty())
+      rest.reason = "in pieces of under " + std::to_string(kMinPartPoints) + " points";
     if (cut || expired()) {
       rest.budget_cut = true;
       rest.reason = "the time budget ran out";

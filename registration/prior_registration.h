@@ -3,13 +3,12 @@
 /// a stable face, so a pose is (resting pose, x, y, yaw), searched exhaustively on a yaw grid and
 /// refined by point-to-plane ICP.
 
+#include <optional>
 #include <string>
 
-#include <optional>
-
 #include "core/process.h"
-#include "perception/sensor_profile.h"
 #include "perception/point_cloud.h"
+#include "perception/sensor_profile.h"
 #include "registration/feature_registration.h"
 #include "registration/model_library.h"
 
@@ -59,6 +58,9 @@ struct PriorRegistrationParams {
   /// Degrees: after the resting-pose search the winner is refined in 6-DoF and kept when it tilts
   /// at most this far from its resting pose (and explains the depth better); 0 turns it off.
   double max_tilt_deg{8};
+  /// The winner's half-turn twin about the vertical is tried too and wins when it explains the
+  /// depth better (a part whose top view nearly repeats itself turned half round); false: not.
+  bool half_turn{true};
   /// Weight of log(resting-pose probability) added to the score when choosing among hypotheses.
   double rest_prior_weight{0.01};
   int refine_candidates{10};  ///< Hypotheses (poses) refined by ICP per model: the best yaw of
@@ -75,7 +77,8 @@ struct PriorRegistrationParams {
   /// local search of yaw and shift (and so ICP). 0.6 to 0.8 gave the same recall on five seeds.
   double local_search_ratio{0.7};
   double shift_step{0.004};  ///< m, finest xy shift tried around the centroid placement ...
-  int shift_levels{2};  ///< ... in this many levels from shift_step x 2^(levels-1) down, 3 x 3 each.
+  int shift_levels{
+      2};  ///< ... in this many levels from shift_step x 2^(levels-1) down, 3 x 3 each.
   int icp_points{400};  ///< Cluster points each hypothesis's ICP uses (the best ones: all).
   /// The best hypotheses after ICP (of any model) that are polished on all points and then
   /// refined on the image (x, y, yaw by pattern search on VerifyByRendering's likelihood); the
@@ -141,7 +144,7 @@ struct PriorRegistration {
   double contradicted{0};  ///< Likewise.
   double missed{0};        ///< Likewise.
   double rmse{0};          ///< m, of those inliers.
-  double score{0};            ///< The likelihood of the verification (Verification::likelihood).
+  double score{0};         ///< The likelihood of the verification (Verification::likelihood).
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
   bool by_features{false};    ///< Found by the 6-DoF feature fallback, not a resting pose.
   bool budget_cut{false};     ///< The time budget ended the search early.
@@ -171,12 +174,12 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster_C,
                                            const PriorRegistrationParams& params = {});
 
 /// Registers a cluster that may hold several touching products: the whole cluster first (on the
-/// plane; then, with max_sink, standing lower than it); when no model explains it, the product that explains most of its points is taken (candidates: the
-/// remaining points as a whole and their top-view k-means parts, k = 2 .. max_parts, or, when none
-/// of those verifies, the observation's surfaces one by one and in adjacent pairs; registered
-/// without image refinement; the winner's points are registered again with it), its points are
-/// removed and the rest goes on. Returns one result per product (a single not-found result when
-/// nothing fits).
+/// plane; then, with max_sink, standing lower than it); when no model explains it, the product that
+/// explains most of its points is taken (candidates: the remaining points as a whole and their
+/// top-view k-means parts, k = 2 .. max_parts, or, when none of those verifies, the observation's
+/// surfaces one by one and in adjacent pairs; registered without image refinement; the winner's
+/// points are registered again with it), its points are removed and the rest goes on. Returns one
+/// result per product (a single not-found result when nothing fits).
 std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster_C,
                                                 const ModelLibrary& library,
                                                 const Observation& observation,
@@ -212,8 +215,8 @@ struct Verification {
   /// and cost nothing. The score is the summed cost saving over 9 x cluster pixels: 1 is
   /// unreachable (noise), a good pose scores about 0.8, a wrong one less, the bare belt 0.
   double likelihood{0};
-  int rendered{0};  ///< Interior pixels the shares are over.
-  int occluded{0};  ///< Interior pixels hidden by something else, left out.
+  int rendered{0};   ///< Interior pixels the shares are over.
+  int occluded{0};   ///< Interior pixels hidden by something else, left out.
   int no_return{0};  ///< Interior pixels without depth (dark, shiny, shadowed), left out.
 };
 /// m: observed and rendered depth agree within this (`explained`; about 3 sigma at 1 m).
@@ -238,7 +241,8 @@ core::Pose RefineOnImage(const LibraryModel& model, core::Pose X_CO, const Obser
                          std::optional<core::Clock::time_point> deadline = std::nullopt,
                          double max_tilt_deg = 0);
 
-/// Degrees between the up axes (cell z) of two poses of one part: how far `X_CO` tilts from `X0_CO`.
+/// Degrees between the up axes (cell z) of two poses of one part: how far `X_CO` tilts from
+/// `X0_CO`.
 double TiltDeg(const core::Pose& X_CO, const core::Pose& X0_CO);
 
 /// The sorted, unique pixel indices (y * width + x) of a cluster: the pixels its points came

@@ -475,6 +475,9 @@ int main(int argc, char** argv) {
     cmd->add_option("--max-tilt-deg", params.registration.max_tilt_deg,
                     "Largest lean from a resting pose the refinement may find (0: none)")
         ->capture_default_str();
+    cmd->add_flag_callback(
+        "--no-half-turn", [&params] { params.registration.half_turn = false; },
+        "Do not try each winner's half-turn twin about the vertical (for ablations)");
   };
   sg::pipeline::LocalizeParams loc;
   auto* localize = app.add_subcommand(

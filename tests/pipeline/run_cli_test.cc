@@ -478,6 +478,31 @@ TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
   EXPECT_EQ(s["at_truth"]["holds_at_truth"], 4) << r.out;
 }
 
+// extrusion-a's outline (six long spikes and six short ones) nearly repeats itself turned half
+// round: the search placed it 180 degrees from the truth in six of the tuned touching sets, and
+// the grasp planned on that pose did not close on the true part. The winner's half-turn twin,
+// refined, explains the depth better (0.84 against 0.80 here) and wins. Seed 32 (touching),
+// scene 6: 180 degrees off with --no-half-turn, a degree or less without; all six held.
+TEST(RunHalfTurn, ANearlySymmetricPartTurnedHalfRoundIsPosedTheRightWayRound) {
+  testing::TempDir d;
+  const std::string scene = GenerateTouching(d, 32, 7);
+  const auto on = RunScene(scene, d.File("on"));
+  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
+                                   scene + " --out " + d.File("off"));
+  ASSERT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
+  auto extrusion_turn = [&](const std::string& out) {
+    const json s = Json(d.File(out + "/scenes/000006_000000.json"));
+    for (const json& o : s["objects"])
+      if (o.value("best_model", "") == "extrusion-a")
+        return o.at("pose_error").at("rotation_deg").get<double>();
+    ADD_FAILURE() << "no extrusion-a in " << out;
+    return -1.0;
+  };
+  EXPECT_GT(extrusion_turn("off"), 170) << off.out;  // the case the twin is for
+  EXPECT_LT(extrusion_turn("on"), 3) << on.out;
+  EXPECT_EQ(Json(d.File("on/summary.json"))["at_truth"]["holds_at_truth"], 6) << on.out;
+}
+
 // The verification under pose errors: with motions of zero size every landing is the nominal
 // one, so every grasp closes in all of them and the grasps are those of the check switched off;
 // with 25-degree turns a landing must come off its contact somewhere and that grasp is refused.
