@@ -830,7 +830,13 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   // shifts round that (the twin's spikes are a few degrees and millimetres off), is refined like
   // a finalist; it wins when it explains the depth better, and is an alternative when it nearly
   // does.
-  if (p.half_turn && out.model >= 0 && !expired()) {
+  // Only a winner near acceptance (as for the tilt below): the twin of a pose that leaves most of
+  // the cluster unexplained is no better.
+  auto near_acceptance = [&](const PriorRegistration& r) {
+    return r.fitness >= kTiltMinFitnessShare * p.min_fitness &&
+           r.contradicted <= kTiltMaxContradictedFactor * p.max_contradicted;
+  };
+  if (p.half_turn && out.model >= 0 && near_acceptance(out) && !expired()) {
     const LibraryModel& m = library.model(out.model);
     const auto twin_start = core::Clock::now();
     const Eigen::Vector3d c_C = out.X_CO * Eigen::Vector3d(m.samples.positions.rowwise().mean());
@@ -879,9 +885,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   // Only a winner near acceptance is tried: a lean moves a part's points by a few millimetres,
   // it does not rescue a pose that leaves most of them unexplained (a touching cluster taken
   // whole, an unknown product), and the search costs a hundred renders.
-  const bool near = out.fitness >= kTiltMinFitnessShare * p.min_fitness &&
-                    out.contradicted <= kTiltMaxContradictedFactor * p.max_contradicted;
-  if (p.max_tilt_deg > 0 && out.model >= 0 && near && !expired()) {
+  if (p.max_tilt_deg > 0 && out.model >= 0 && near_acceptance(out) && !expired()) {
     const LibraryModel& m = library.model(out.model);
     const auto refine_start = core::Clock::now();
     // Point-to-plane ICP on the camera-facing samples tilts it most of the way (kept unless it
