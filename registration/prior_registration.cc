@@ -868,14 +868,19 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     bool distinct = Turn(e.X_CO, out.X_CO) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
     for (const core::Pose& a : out.alternatives)
       distinct = distinct && Turn(e.X_CO, a) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
-    if (e.found && distinct && e.score > out.score) {
+    // A winner the thresholds turn down stays so: the cluster may hold more than one product,
+    // which the split below handles, and a twin that passes them there is a product's pose fitted
+    // across two.
+    PriorRegistration winner = out;
+    Decide(winner, p);
+    if (winner.found && e.found && distinct && e.score > out.score) {
       e.resting_pose = out.resting_pose;
       e.alternatives = std::move(out.alternatives);
       e.alternatives.push_back(out.X_CO);
       best_score[static_cast<size_t>(out.model)] =
           std::max(best_score[static_cast<size_t>(out.model)], e.score);
       out = std::move(e);
-    } else if (e.found && distinct && e.score >= out.score - kAlternativeKeyGap) {
+    } else if (winner.found && e.found && distinct && e.score >= out.score - kAlternativeKeyGap) {
       out.alternatives.push_back(e.X_CO);
     }
   }
