@@ -836,7 +836,9 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     return r.fitness >= kTiltMinFitnessShare * p.min_fitness &&
            r.contradicted <= kTiltMaxContradictedFactor * p.max_contradicted;
   };
-  if (p.half_turn && out.model >= 0 && near_acceptance(out) && !expired()) {
+  // Without a deadline only: under the default 1 s budget its 81 renders and refinement per
+  // product cut the other clusters' searches and it lost more than it mended (README).
+  if (p.half_turn && !p.deadline && out.model >= 0 && near_acceptance(out)) {
     const LibraryModel& m = library.model(out.model);
     const auto twin_start = core::Clock::now();
     const Eigen::Vector3d c_C = out.X_CO * Eigen::Vector3d(m.samples.positions.rowwise().mean());

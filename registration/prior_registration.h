@@ -59,7 +59,8 @@ struct PriorRegistrationParams {
   /// at most this far from its resting pose (and explains the depth better); 0 turns it off.
   double max_tilt_deg{8};
   /// The winner's half-turn twin about the vertical is tried too and wins when it explains the
-  /// depth better (a part whose top view nearly repeats itself turned half round); false: not.
+  /// depth better (a part whose top view nearly repeats itself turned half round); only when
+  /// there is no deadline (a time budget of 0); false: never.
   bool half_turn{true};
   /// Weight of log(resting-pose probability) added to the score when choosing among hypotheses.
   double rest_prior_weight{0.01};
