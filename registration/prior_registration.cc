@@ -830,15 +830,14 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   // shifts round that (the twin's spikes are a few degrees and millimetres off), is refined like
   // a finalist; it wins when it explains the depth better, and is an alternative when it nearly
   // does.
-  // Only a winner near acceptance (as for the tilt below): the twin of a pose that leaves most of
-  // the cluster unexplained is no better.
-  auto near_acceptance = [&](const PriorRegistration& r) {
-    return r.fitness >= kTiltMinFitnessShare * p.min_fitness &&
-           r.contradicted <= kTiltMaxContradictedFactor * p.max_contradicted;
-  };
-  // Without a deadline only: under the default 1 s budget its 81 renders and refinement per
-  // product cut the other clusters' searches and it lost more than it mended (README).
-  if (p.half_turn && !p.deadline && out.model >= 0 && near_acceptance(out)) {
+  // Only for a winner that passes the thresholds itself: the cluster may hold more than one
+  // product, which the split below handles, and a twin that passes them there is a product's pose
+  // fitted across two. And without a deadline only: under the default 1 s budget its 81 renders
+  // and refinement per product cut the other clusters' searches and it lost more than it mended
+  // (README).
+  PriorRegistration winner = out;
+  Decide(winner, p);
+  if (p.half_turn && !p.deadline && winner.found) {
     const LibraryModel& m = library.model(out.model);
     const auto twin_start = core::Clock::now();
     const Eigen::Vector3d c_C = out.X_CO * Eigen::Vector3d(m.samples.positions.rowwise().mean());
@@ -870,19 +869,14 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     bool distinct = Turn(e.X_CO, out.X_CO) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
     for (const core::Pose& a : out.alternatives)
       distinct = distinct && Turn(e.X_CO, a) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
-    // A winner the thresholds turn down stays so: the cluster may hold more than one product,
-    // which the split below handles, and a twin that passes them there is a product's pose fitted
-    // across two.
-    PriorRegistration winner = out;
-    Decide(winner, p);
-    if (winner.found && e.found && distinct && e.score > out.score) {
+    if (e.found && distinct && e.score > out.score) {
       e.resting_pose = out.resting_pose;
       e.alternatives = std::move(out.alternatives);
       e.alternatives.push_back(out.X_CO);
       best_score[static_cast<size_t>(out.model)] =
           std::max(best_score[static_cast<size_t>(out.model)], e.score);
       out = std::move(e);
-    } else if (winner.found && e.found && distinct && e.score >= out.score - kAlternativeKeyGap) {
+    } else if (e.found && distinct && e.score >= out.score - kAlternativeKeyGap) {
       out.alternatives.push_back(e.X_CO);
     }
   }
@@ -892,7 +886,9 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   // Only a winner near acceptance is tried: a lean moves a part's points by a few millimetres,
   // it does not rescue a pose that leaves most of them unexplained (a touching cluster taken
   // whole, an unknown product), and the search costs a hundred renders.
-  if (p.max_tilt_deg > 0 && out.model >= 0 && near_acceptance(out) && !expired()) {
+  const bool near = out.fitness >= kTiltMinFitnessShare * p.min_fitness &&
+                    out.contradicted <= kTiltMaxContradictedFactor * p.max_contradicted;
+  if (p.max_tilt_deg > 0 && out.model >= 0 && near && !expired()) {
     const LibraryModel& m = library.model(out.model);
     const auto refine_start = core::Clock::now();
     // Point-to-plane ICP on the camera-facing samples tilts it most of the way (kept unless it

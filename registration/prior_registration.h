@@ -78,8 +78,8 @@ struct PriorRegistrationParams {
   /// local search of yaw and shift (and so ICP). 0.6 to 0.8 gave the same recall on five seeds.
   double local_search_ratio{0.7};
   double shift_step{0.004};  ///< m, finest xy shift tried around the centroid placement ...
-  int shift_levels{
-      2};  ///< ... in this many levels from shift_step x 2^(levels-1) down, 3 x 3 each.
+  /// ... in this many levels from shift_step x 2^(levels-1) down, 3 x 3 each.
+  int shift_levels{2};
   int icp_points{400};  ///< Cluster points each hypothesis's ICP uses (the best ones: all).
   /// The best hypotheses after ICP (of any model) that are polished on all points and then
   /// refined on the image (x, y, yaw by pattern search on VerifyByRendering's likelihood); the
