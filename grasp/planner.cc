@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -968,6 +969,17 @@ PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params) {
   result.times.forces = Ms(forces_start);
   result.time_ms = Ms(start);
   return result;
+}
+
+bool IsStable(const PlanResult& plan) { return plan.force_closure && plan.best.ssm > 0; }
+
+std::string NoStableGraspReason(const PlanResult& plan) {
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "no stable grasp: the best force-closed contacts leave the centre of mass outside "
+                "their support polygon (SSM %.2f mm)",
+                1e3 * plan.best.ssm);
+  return buf;
 }
 
 }  // namespace stablegrasp::grasp

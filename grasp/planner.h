@@ -105,6 +105,12 @@ struct PlanResult {
 /// @throws core::InputError for an invalid problem or parameters.
 PlanResult PlanGrasp(const GraspProblem& problem, const PlannerParams& params = {});
 
+/// A stable grasp: force closed with the centre of mass inside the fingertips' support polygon
+/// (SSM > 0, as the check at the truth asks too).
+bool IsStable(const PlanResult& plan);
+/// For a force-closed plan that is not stable: "no stable grasp: ..." with its SSM.
+std::string NoStableGraspReason(const PlanResult& plan);
+
 /// The quality of given contacts (node indices of `problem`): signed SSM in the plane orthogonal
 /// to gravity and Liu's 6-D wrench-hull check, with the problem's torque scale. For re-checking a
 /// planned grasp on another pose of the object (the true one, a perturbed one).

@@ -542,16 +542,11 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
       if (!plan.best.closure || attempt == kMaxReplans) break;
       rejected.push_back(plan.reason);
       for (int f = 0; f < static_cast<int>(chosen.size()); ++f) failing.push_back(f);
-    } else if (plan.best.ssm <= 0) {
+    } else if (!grasp::IsStable(plan)) {
       // Force closed, but no placement of the reachable nodes has the centre of mass inside the
-      // fingertips' support polygon: not a stable grasp (the truth's HoldCheck asks for SSM > 0),
-      // and planning again on fewer nodes finds no larger SSM.
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "no stable grasp: the best force-closed contacts leave the centre of mass "
-                    "outside their support polygon (SSM %.2f mm)",
-                    1e3 * plan.best.ssm);
-      verify_reason = buf;
+      // fingertips' support polygon: not a stable grasp, and planning again on fewer nodes finds
+      // no larger SSM.
+      verify_reason = grasp::NoStableGraspReason(plan);
       rejected.push_back(verify_reason);
       break;
     } else {

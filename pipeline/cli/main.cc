@@ -119,16 +119,9 @@ int RunPlan(const PlanOptions& o) {
   j["warnings"] = job.warnings;
   // Force closed with the centre of mass outside the fingertips' support polygon (SSM <= 0) is
   // no stable grasp (what run refuses too): said so, and exit 1 like no force closure.
-  const bool stable = job.plan.force_closure && job.plan.best.ssm > 0;
+  const bool stable = sg::grasp::IsStable(job.plan);
   j["stable"] = stable;
-  if (job.plan.force_closure && !stable) {
-    char why[160];
-    std::snprintf(why, sizeof why,
-                  "no stable grasp: the centre of mass is outside the fingertips' support polygon "
-                  "(SSM %.3f mm)",
-                  1e3 * job.plan.best.ssm);
-    j["reason"] = why;
-  }
+  if (job.plan.force_closure && !stable) j["reason"] = sg::grasp::NoStableGraspReason(job.plan);
   if (!o.out.empty()) sg::datasets::WriteJsonFile(o.out, j);
   if (!o.figure.empty()) sg::pipeline::DrawTopView(job.problem, job.plan, o.figure);
   if (!o.wrench_figure.empty())
