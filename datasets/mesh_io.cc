@@ -152,10 +152,11 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     throw InputError("mesh file '" + path + "' is " + std::to_string(file_bytes >> 20) +
                      " MiB, more than the limit of " + std::to_string(limits.max_mesh_bytes >> 20) +
                      " MiB");
-  std::string head(3, '\0');
+  // The first 84 bytes: the signature (PLY, OFF) and a binary STL's triangle count.
+  std::string head(84, '\0');
   {
     std::ifstream f(path, std::ios::binary);
-    f.read(head.data(), 3);
+    f.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<size_t>(f.gcount()));
   }
   const std::string ext = Lower(fs::path(path).extension().string());
@@ -171,18 +172,14 @@ core::TriangleMesh LoadMesh(const std::string& path, LengthUnit unit) {
     return Triangulate(path, soup, MetresPerUnit(unit), limits);
   }
   // A binary STL says how many triangles it holds at byte 80: refused before Assimp reads it.
-  {
-    std::ifstream f(path, std::ios::binary);
-    char head[84];
-    if (f.read(head, 84) && std::strncmp(head, "solid", 5) != 0) {
-      uint32_t count = 0;
-      std::memcpy(&count, head + 80, 4);
-      if (static_cast<int64_t>(count) > limits.max_triangles &&
-          static_cast<int64_t>(file_bytes) >= 84 + 50LL * count)
-        throw InputError("mesh file '" + path + "' has " + std::to_string(count) +
-                         " triangles, more than the limit of " +
-                         std::to_string(limits.max_triangles) + " (--max-triangles)");
-    }
+  if (head.size() == 84 && head.compare(0, 5, "solid") != 0) {
+    uint32_t count = 0;
+    std::memcpy(&count, head.data() + 80, 4);
+    if (static_cast<int64_t>(count) > limits.max_triangles &&
+        static_cast<int64_t>(file_bytes) >= 84 + 50LL * count)
+      throw InputError("mesh file '" + path + "' has " + std::to_string(count) +
+                       " triangles, more than the limit of " +
+                       std::to_string(limits.max_triangles) + " (--max-triangles)");
   }
 
   // Only Assimp's import and its validation: its post-processing steps assert (abort) on some
