@@ -39,6 +39,12 @@ class TempDir {
   static inline int counter_ = 0;
 };
 
+/// The whole file at `path` ("" when it cannot be read).
+inline std::string ReadBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
 /// A JSON file's contents (null when missing or invalid, so the assertions that follow fail).
 inline nlohmann::json ReadJson(const std::string& path) {
   std::ifstream f(path);

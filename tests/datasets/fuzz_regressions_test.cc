@@ -16,9 +16,8 @@ namespace stablegrasp::datasets {
 namespace {
 
 std::string Regression(const std::string& name) {
-  std::ifstream f(std::string(STABLEGRASP_SOURCE_DIR) + "/tests/fuzz/regressions/" + name,
-                  std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), {});
+  return testing::ReadBytes(std::string(STABLEGRASP_SOURCE_DIR) + "/tests/fuzz/regressions/" +
+                            name);
 }
 
 // Assimp 5.2's PLY reader looped forever on a header without end_header.

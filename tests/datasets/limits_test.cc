@@ -61,8 +61,7 @@ TEST(Limits, APngHeaderIsReadBeforeDecoding) {
 TEST(Limits, A16000By16000DepthImageIsRefusedByItsHeader) {
   testing::TempDir dir;
   const std::string scene = SceneWithDepth(dir, PngHeader(16000, 16000));
-  testing::ExpectThrowContaining<core::InputError>([&] { ReadBopScene(scene, 0); },
-                                                   "16000x16000");
+  testing::ExpectThrowContaining<core::InputError>([&] { ReadBopScene(scene, 0); }, "16000x16000");
   testing::ExpectThrowContaining<core::InputError>([&] { ReadBopScene(scene, 0); },
                                                    "--max-image-pixels");
 }
@@ -84,8 +83,7 @@ TEST(Limits, APngWhoseHeaderLiesAboutItsSizeIsUnreadableNotACrash) {
   frame.gray = core::GrayImage(640, 480, 90);
   frame.labels = core::LabelImage(640, 480, -1);
   WriteBopScene(dir.File("ours"), s, frame, 1.0);
-  std::ifstream real(dir.File("ours/depth/000000.png"), std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(real)), {});
+  const std::string bytes = testing::ReadBytes(dir.File("ours/depth/000000.png"));
   EXPECT_NO_THROW(ReadBopScene(SceneWithDepth(dir, bytes), 0));
   // ... and is refused under a lower limit.
   ReadLimits low;
@@ -117,11 +115,7 @@ TEST(Limits, AMeshOverTheTriangleLimitIsRefused) {
   }
   // A binary STL whose header claims 10 million triangles but holds 12: Assimp's error, not a
   // 500 MB allocation by ours.
-  std::string bytes;
-  {
-    std::ifstream f(stl, std::ios::binary);
-    bytes.assign((std::istreambuf_iterator<char>(f)), {});
-  }
+  std::string bytes = testing::ReadBytes(stl);
   const uint32_t claimed = 10'000'000;
   std::memcpy(bytes.data() + 80, &claimed, 4);
   const std::string liar = dir.Write("liar.stl", bytes);

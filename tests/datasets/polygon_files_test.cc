@@ -67,13 +67,8 @@ PolygonSoup AssimpSoup(const std::string& path) {
   return soup;
 }
 
-std::string Read(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
-
 PolygonSoup Ours(const std::string& path) {
-  const std::string bytes = Read(path);
+  const std::string bytes = testing::ReadBytes(path);
   const std::string ext = std::filesystem::path(path).extension().string();
   return LooksLikePly(bytes, ext) ? ReadPly(path, bytes) : ReadOff(path, bytes);
 }
