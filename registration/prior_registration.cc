@@ -290,7 +290,7 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
     const bool grid = (x - box.x0) % s == 0 && (y - box.y0) % s == 0;
     if (inside && grid) in_cluster[k] = 1;
     on_grid += inside ? (grid ? 1.0 : 0.0) : 1.0 / (s * s);
-    missed += inside && covered[k] ? 0 : 1;
+    if (!(inside && covered[k])) ++missed, v.missed_pixels.push_back(pixel);
   }
   // Lateral jitter: a pixel's sample comes from itself or a 4- or 8-neighbour with these weights.
   const double w0 = sensor.LateralCentreWeight(), w1 = (1 - w0) / 2;
@@ -966,6 +966,14 @@ std::vector<std::vector<int>> ConnectedPieces(const perception::Cloud& c, const 
   return pieces;
 }
 
+/// 0 .. n-1 without the sorted indices `without`.
+std::vector<int> Complement(int n, const std::vector<int>& without) {
+  std::vector<int> out;
+  for (int i = 0; i < n; ++i)
+    if (!std::binary_search(without.begin(), without.end(), i)) out.push_back(i);
+  return out;
+}
+
 /// k-means on the xy coordinates, seeded by farthest points (deterministic).
 std::vector<std::vector<int>> SplitTopView(const perception::Cloud& c, int k) {
   const int n = c.size();
@@ -1131,15 +1139,42 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   quick.max_tilt_deg = 0;  // the chosen one's points get the tilt refinement too
   std::vector<PriorRegistration> found;
   perception::Cloud remaining = cluster;
-  auto unexplained = [&](const PriorRegistration& r) {
+  // The points of `c` that r's posed model does not come within `reach` of (indices into c).
+  auto unexplained_of = [&](const PriorRegistration& r, const perception::Cloud& c, double reach) {
     const core::Pose X_OC = r.X_CO.inverse();
     std::vector<int> rest;
     double d2 = 0;
-    for (int i = 0; i < remaining.size(); ++i)
-      if (library.model(r.model).grid.Nearest(X_OC * remaining.points.col(i),
-                                              1.5 * p.inlier_distance, &d2) < 0)
+    for (int i = 0; i < c.size(); ++i)
+      if (library.model(r.model).grid.Nearest(X_OC * c.points.col(i), reach, &d2) < 0)
         rest.push_back(i);
     return rest;
+  };
+  auto unexplained = [&](const PriorRegistration& r) {
+    return unexplained_of(r, remaining, 1.5 * p.inlier_distance);
+  };
+  // The points of `c` whose pixels r's render covers (indices into c): without the few pixels of
+  // a neighbour's fringe that a part or piece holds, which fail `missed` on a small product. All
+  // of them without pixels.
+  auto covered = [&](const perception::Cloud& c, const PriorRegistration& r) {
+    if (static_cast<int>(c.pixels.size()) != c.size()) return Complement(c.size(), {});
+    const Verification v = VerifyByRendering(library.model(r.model), r.X_CO, obs,
+                                             ClusterPixels(c, obs), p.depth_tolerance, p.sensor);
+    std::vector<int> missed = v.missed_pixels;
+    std::sort(missed.begin(), missed.end());
+    std::vector<int> out;
+    for (int i = 0; i < c.size(); ++i)
+      if (!std::binary_search(missed.begin(), missed.end(), c.pixels[static_cast<size_t>(i)]))
+        out.push_back(i);
+    return out;
+  };
+  // A candidate whose pose explains the depth well (likelihood kTrimScore or more) and fails by
+  // missing a little of its part only (at most twice max_missed) is tried again on the points its
+  // render covers.
+  constexpr double kTrimScore = 0.5;
+  auto trimmable = [&](const PriorRegistration& r) {
+    return !r.found && r.model >= 0 && r.score >= kTrimScore && r.missed > p.max_missed &&
+           r.missed <= 2 * p.max_missed && r.fitness >= p.min_fitness &&
+           r.contradicted <= p.max_contradicted && r.explained >= p.min_explained;
   };
   bool cut = false;
   while (static_cast<int>(found.size()) < max_parts && remaining.size() >= kMinPartPoints) {
@@ -1193,6 +1228,25 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
       }
       choose(from);
     }
+    // None still, and none found before (the pieces below get a wider search): the
+    // well-explained candidates without the fringe their parts hold.
+    if (best < 0 && found.empty()) {
+      const size_t from = candidates.size();
+      for (size_t c = 0; c < from && !expired(); ++c) {
+        if (!trimmable(candidates[c])) continue;
+        const perception::Cloud part = candidate_points[c].empty()
+                                           ? remaining
+                                           : perception::Subset(remaining, candidate_points[c]);
+        std::vector<int> idx;  // into `remaining`
+        for (const int i : covered(part, candidates[c]))
+          idx.push_back(candidate_points[c].empty() ? i
+                                                    : candidate_points[c][static_cast<size_t>(i)]);
+        if (static_cast<int>(idx.size()) >= kMinPartPoints &&
+            idx.size() < static_cast<size_t>(part.size()))
+          candidate(std::move(idx));
+      }
+      choose(from);
+    }
     if (best < 0) break;
     PriorRegistration chosen = candidates[static_cast<size_t>(best)];
     const std::vector<int>& idx = candidate_points[static_cast<size_t>(best)];
@@ -1219,14 +1273,60 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
   // a piece, a bracket-l on touching seed 76 (tuned on), scored 0.299, and 0.3 lost it). When
   // the points no piece explains are a tenth of the cluster or more (less is fringe), they are
   // reported as a product no model explains.
+  //
+  // A piece whose best pose fails the thresholds yet explains the depth well (likelihood at least
+  // kSplitPieceScore; pieces of an unknown product score under 0.1, as above) holds more than one
+  // product: a second product touching it (two blob-b side by side, which one pose straddles) or
+  // a neighbour's fringe. Its parts are tried as products (the points its best pose explains,
+  // those its render covers, and its top-view k-means parts, k = 2, 3); the one that explains
+  // most (as above) is kept and the piece's other points go on as a piece.
+  constexpr double kSplitPieceScore = 0.3;
+  auto piece_parts = [&](const perception::Cloud& c, const PriorRegistration& r) {
+    std::vector<std::vector<int>> parts;
+    const std::vector<int> out = unexplained_of(r, c, 1.5 * p.inlier_distance);
+    if (!out.empty()) parts.push_back(Complement(c.size(), out));
+    parts.push_back(covered(c, r));
+    for (int k = 2; k <= 3 && c.size() >= 2 * k * kMinPartPoints; ++k)
+      for (auto& idx : SplitTopView(c, k)) parts.push_back(std::move(idx));
+    std::erase_if(parts, [&](const auto& idx) {
+      return static_cast<int>(idx.size()) < kMinPartPoints ||
+             static_cast<int>(idx.size()) == c.size();
+    });
+    return parts;
+  };
   std::vector<int> left;  // indices into `remaining` that no piece's model explains
   PriorRegistration why;  // the largest unexplained piece's result
-  for (const std::vector<int>& piece : ConnectedPieces(remaining, obs, 2 * p.inlier_distance)) {
+  std::vector<std::vector<int>> pieces = ConnectedPieces(remaining, obs, 2 * p.inlier_distance);
+  for (size_t next = 0; next < pieces.size(); ++next) {
+    const std::vector<int> piece = pieces[next];  // a copy: `pieces` may grow below
     if (static_cast<int>(piece.size()) >= kMinPartPoints && !cut && !expired()) {
-      PriorRegistration r = reg(perception::Subset(remaining, piece), split);
+      const perception::Cloud piece_points = perception::Subset(remaining, piece);
+      PriorRegistration r = reg(piece_points, split);
       if (r.found && r.score >= kMinPieceScore) {
         found.push_back(std::move(r));
         continue;
+      }
+      if (!r.found && r.model >= 0 && r.score >= kSplitPieceScore) {
+        std::optional<PriorRegistration> best;
+        double best_key = 0;
+        for (const std::vector<int>& part : piece_parts(piece_points, r)) {
+          if (expired()) break;
+          PriorRegistration q = reg(perception::Subset(piece_points, part), split);
+          if (!q.found || q.score < kMinPieceScore) continue;
+          const double key =
+              static_cast<double>(piece_points.size() -
+                                  unexplained_of(q, piece_points, 1.5 * p.inlier_distance).size()) *
+              q.score;
+          if (key > best_key) best_key = key, best = std::move(q);
+        }
+        if (best) {
+          std::vector<int> rest;  // indices into `remaining`
+          for (const int i : unexplained_of(*best, piece_points, 1.5 * p.inlier_distance))
+            rest.push_back(piece[static_cast<size_t>(i)]);
+          found.push_back(std::move(*best));
+          if (!rest.empty()) pieces.push_back(std::move(rest));
+          continue;
+        }
       }
       if (r.found) {
         r.found = false;

@@ -219,6 +219,8 @@ struct Verification {
   int rendered{0};   ///< Interior pixels the shares are over.
   int occluded{0};   ///< Interior pixels hidden by something else, left out.
   int no_return{0};  ///< Interior pixels without depth (dark, shiny, shadowed), left out.
+  /// The cluster pixels the render does not cover (`missed`'s), in the order given.
+  std::vector<int> missed_pixels;
 };
 /// m: observed and rendered depth agree within this (`explained`; about 3 sigma at 1 m).
 inline constexpr double kDepthTolerance = 0.006;

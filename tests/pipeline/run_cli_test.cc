@@ -503,6 +503,28 @@ TEST(RunHalfTurn, ANearlySymmetricPartTurnedHalfRoundIsPosedTheRightWayRound) {
   EXPECT_EQ(Json(d.File("on/summary.json"))["at_truth"]["holds_at_truth"], 6) << on.out;
 }
 
+// A k-means part of a touching cluster holds a few pixels of a neighbour besides its product:
+// on seed 57 (touching), scene 1 (a bracket-l, a closure-round-22, an extrusion-b and a blob-b in
+// one cluster) the blob-b's part of 124 points was posed well (likelihood 0.75) but missed 0.14
+// of its pixels (max_missed 0.12), no part verified, and none of the four was reported. Tried
+// again on the pixels its render covers, it verifies, and the others follow; all four are posed
+// and held.
+TEST(RunPieces, APartHoldingANeighboursFringeIsPosedWithoutIt) {
+  testing::TempDir d;
+  const auto r = RunScene(GenerateTouching(d, 57, 2), d.File("out"));
+  const json scene = Json(d.File("out/scenes/000001_000000.json"));
+  int posed = 0;
+  for (const json& o : scene["objects"])
+    if (o.contains("pose_error") && o["pose_error"].is_object()) {
+      ++posed;
+      EXPECT_LT(o["pose_error"].at("mssd_mm").get<double>(), 3) << o.value("best_model", "");
+    }
+  EXPECT_EQ(posed, 4) << r.out;
+  const json s = Json(d.File("out/summary.json"));
+  EXPECT_EQ(s["ground_truth_objects"], 4);
+  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 4) << r.out;
+}
+
 // The verification under pose errors: with motions of zero size every landing is the nominal
 // one, so every grasp closes in all of them and the grasps are those of the check switched off;
 // with 25-degree turns a landing must come off its contact somewhere and that grasp is refused.

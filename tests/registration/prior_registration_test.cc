@@ -204,6 +204,18 @@ TEST(VerifyByRendering, LikelihoodPeaksAtTheTruePoseAndIsNegativeOverBareBelt) {
   EXPECT_LT(VerifyByRendering(library.model(ex), X, scan.observation(), pixels).missed, 0.05);
   EXPECT_EQ(VerifyByRendering(library.model(ex), shifted(0.2), scan.observation(), pixels).missed,
             1.0);
+  // The pixels missed are named: the cluster's own, as many as `missed` counts, and all of them
+  // when the model is 20 cm away.
+  const Verification near =
+      VerifyByRendering(library.model(ex), shifted(0.004), scan.observation(), pixels);
+  EXPECT_GT(near.missed, 0.01);
+  EXPECT_EQ(near.missed_pixels.size(),
+            static_cast<size_t>(std::lround(near.missed * pixels.size())));
+  for (const int q : near.missed_pixels)
+    EXPECT_TRUE(std::binary_search(pixels.begin(), pixels.end(), q)) << q;
+  EXPECT_EQ(
+      VerifyByRendering(library.model(ex), shifted(0.2), scan.observation(), pixels).missed_pixels,
+      pixels);
 }
 
 // A pixel without a return (a dark or shiny surface on a real sensor) says nothing about the pose:
