@@ -28,6 +28,17 @@ double Turn(const core::Pose& a, const core::Pose& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
 }
 
+/// The resting pose of `m` whose face looks most nearly down (cell -z) in X_CO.
+int NearestRest(const LibraryModel& m, const core::Pose& X_CO) {
+  const Eigen::Vector3d down_O = X_CO.linear().transpose() * Eigen::Vector3d(0, 0, -1);
+  int best = -1;
+  double best_dot = -2;
+  for (size_t i = 0; i < m.resting_poses.size(); ++i)
+    if (const double d = m.resting_poses[i].normal_O.dot(down_O); d > best_dot)
+      best_dot = d, best = static_cast<int>(i);
+  return best;
+}
+
 /// Calls `f(q)` for each pixel index q of an image `width` wide within two pixels of `pixel` in x
 /// and y (itself included; rows past the bottom are the caller's to reject, by finding nothing
 /// there).
@@ -386,6 +397,8 @@ constexpr int kPolishPoints = 4000;
 constexpr int kTwinYawSpanDeg = 8;
 constexpr int kTwinYawStepDeg = 2;
 constexpr double kTwinShiftStep = 0.0015;
+constexpr int kTwinAxisStepDeg = 15;
+constexpr double kTwinMinGain = 0.01;
 
 /// The indices 0, k, 2k, ... of n items with k = max(1, n / most): every item up to `most`, an
 /// even share of more (at most twice `most`).
@@ -823,13 +836,13 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         (e.X_CO.translation() - out.X_CO.translation()).norm() > kAlternativeMinShift)
       out.alternatives.push_back(e.X_CO);
   }
-  // The winner's half-turn twin: a part whose top view nearly repeats itself turned half round
-  // (an outline of six spikes, a bracket) is placed by the grid and the local search in whichever
-  // basin the coarse score liked, and ICP cannot turn a flat top by 180 degrees. The winner turned
-  // half round about the vertical through its samples' centroid, on a small grid of yaws and
-  // shifts round that (the twin's spikes are a few degrees and millimetres off), is refined like
-  // a finalist; it wins when it explains the depth better, and is an alternative when it nearly
-  // does.
+  // The winner's twins: a part whose top view nearly repeats itself turned half round (an outline
+  // of six spikes, a bracket) or turned over (a mirrored outline) is placed by the grid and the
+  // local search in whichever basin the coarse score liked, and ICP cannot turn a flat top by 180
+  // degrees. The best twin (below), on a small grid of yaws and shifts round it (the twin's
+  // spikes are a few degrees and millimetres off), is refined like a finalist; it wins when it
+  // explains the depth better by kTwinMinGain (0.0015 better turned extrusion-a over wrongly on
+  // tuned seed 32), and is an alternative when it nearly does.
   // Only for a winner that passes the thresholds itself: the cluster may hold more than one
   // product, which the split below handles, and a twin that passes them there is a product's pose
   // fitted across two. And without a deadline only: under the default 1 s budget its 81 renders
@@ -840,19 +853,57 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   if (p.half_turn && !p.deadline && winner.found) {
     const LibraryModel& m = library.model(out.model);
     const auto twin_start = core::Clock::now();
-    const Eigen::Vector3d c_C = out.X_CO * Eigen::Vector3d(m.samples.positions.rowwise().mean());
-    core::Pose start = out.X_CO;
+    const Eigen::Vector3d mean_O = m.samples.positions.rowwise().mean();
+    // About the vertical through c_C by `deg`, then shifted by `shift`.
+    auto turned = [](const Eigen::Vector3d& c_C, double deg, const Eigen::Vector3d& shift) {
+      core::Pose turn = core::Pose::Identity();
+      turn.linear() = Eigen::AngleAxisd(deg * std::numbers::pi / 180, Eigen::Vector3d::UnitZ())
+                          .toRotationMatrix();
+      turn.translation() = c_C - turn.linear() * c_C + shift;
+      return turn;
+    };
+    // The twins: the winner turned half round about the vertical through its centroid, and turned
+    // over (half round about a horizontal axis through it, every kTwinAxisStepDeg, its lowest
+    // point kept where the winner's is: an extrusion lying on its other face shows its outline
+    // mirrored, and a mirrored outline can nearly repeat the true one; on tuned touching seeds
+    // 310 and 311 the truth was such a twin, 0.03-0.05 above the winner). Each is aligned by ICP
+    // to the winner's own samples (the part's best match to itself there: the centre an outline
+    // nearly repeats about is not its centroid), and the one that explains the depth best goes
+    // on to a grid of yaws and shifts about its centroid.
+    const core::Points3 own =
+        out.X_CO *
+        m.samples.positions(Eigen::all,
+                            EvenShare(static_cast<int>(m.samples.positions.cols()), p.icp_points));
+    const Eigen::Vector3d c0_C = out.X_CO * mean_O;
+    const double low = own.row(2).minCoeff();
+    std::vector<core::Pose> starts{turned(c0_C, 180, Eigen::Vector3d::Zero()) * out.X_CO};
+    for (int axis = 0; axis < 180; axis += kTwinAxisStepDeg) {
+      const double a = axis * std::numbers::pi / 180;
+      core::Pose over = core::Pose::Identity();
+      over.linear() =
+          Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d(std::cos(a), std::sin(a), 0))
+              .toRotationMatrix();
+      over.translation() = c0_C - over.linear() * c0_C;
+      core::Pose X = over * out.X_CO;
+      X.translation().z() += low - (X * m.samples.positions).row(2).minCoeff();
+      starts.push_back(X);
+    }
+    core::Pose twin = out.X_CO;
+    double twin_score = -std::numeric_limits<double>::infinity();
+    for (const core::Pose& X0 : starts) {
+      const core::Pose X = icp(own, m, X0, true);
+      const double score =
+          VerifyByRendering(m, X, obs, pixels, p.depth_tolerance, p.sensor).likelihood;
+      if (score > twin_score) twin_score = score, twin = X;
+    }
+    const Eigen::Vector3d c_C = twin * mean_O;
+    core::Pose start = twin;
     double start_score = -std::numeric_limits<double>::infinity();
     for (int dyaw = -kTwinYawSpanDeg; dyaw <= kTwinYawSpanDeg; dyaw += kTwinYawStepDeg)
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy) {
-          core::Pose turn = core::Pose::Identity();
-          turn.linear() =
-              Eigen::AngleAxisd((180.0 + dyaw) * std::numbers::pi / 180, Eigen::Vector3d::UnitZ())
-                  .toRotationMatrix();
-          turn.translation() =
-              c_C - turn.linear() * c_C + kTwinShiftStep * Eigen::Vector3d(dx, dy, 0);
-          const core::Pose X = turn * out.X_CO;
+          const core::Pose X =
+              turned(c_C, dyaw, kTwinShiftStep * Eigen::Vector3d(dx, dy, 0)) * twin;
           const double score =
               VerifyByRendering(m, X, obs, pixels, p.depth_tolerance, p.sensor).likelihood;
           if (score > start_score) start_score = score, start = X;
@@ -869,8 +920,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     bool distinct = Turn(e.X_CO, out.X_CO) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
     for (const core::Pose& a : out.alternatives)
       distinct = distinct && Turn(e.X_CO, a) * 180 / std::numbers::pi > kAlternativeMinTurnDeg;
-    if (e.found && distinct && e.score > out.score) {
-      e.resting_pose = out.resting_pose;
+    if (e.found && distinct && e.score > out.score + kTwinMinGain) {
+      e.resting_pose = NearestRest(m, e.X_CO);  // a twin turned over lies on another face
       e.alternatives = std::move(out.alternatives);
       e.alternatives.push_back(out.X_CO);
       best_score[static_cast<size_t>(out.model)] =

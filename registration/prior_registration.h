@@ -58,9 +58,10 @@ struct PriorRegistrationParams {
   /// Degrees: after the resting-pose search the winner is refined in 6-DoF and kept when it tilts
   /// at most this far from its resting pose (and explains the depth better); 0 turns it off.
   double max_tilt_deg{8};
-  /// The winner's half-turn twin about the vertical is tried too and wins when it explains the
-  /// depth better (a part whose top view nearly repeats itself turned half round); only when
-  /// there is no deadline (a time budget of 0); false: never.
+  /// The winner's twins, turned half round about the vertical and turned over, are tried too and
+  /// the best wins when it explains the depth better (a part whose top view nearly repeats itself
+  /// turned half round, or mirrored); only when there is no deadline (a time budget of 0); false:
+  /// never.
   bool half_turn{true};
   /// Weight of log(resting-pose probability) added to the score when choosing among hypotheses.
   double rest_prior_weight{0.01};

@@ -470,7 +470,8 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     cmd->add_flag_callback(
         "--no-half-turn", [&params] { params.registration.half_turn = false; },
-        "Do not try each winner's half-turn twin about the vertical (for ablations)");
+        "Do not try each winner's twins, turned half round about the vertical or turned over "
+        "(for ablations)");
   };
   sg::pipeline::LocalizeParams loc;
   auto* localize = app.add_subcommand(

@@ -428,11 +428,13 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
 // as it is, the best force-closed contacts its reachable nodes allow leave the centre of mass
 // outside their support polygon (SSM -8.8 mm), a grasp the truth does not hold. It was accepted
 // all the same; now it is refused as not stable, and once its neighbours are picked the next pass
-// grasps it with the centre of mass inside. No accepted grasp has SSM <= 0.
+// grasps it with the centre of mass inside. No accepted grasp has SSM <= 0. (Without the
+// registration's twins: with them the bracket is posed as its turned-over twin, the same part
+// by its symmetry, and a stable grasp is found on the first pass.)
 TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   testing::TempDir d;
-  const std::string run =
-      "run --time-budget-ms 0 --no-figures --scene " + GenerateTouching(d, 95, 18) + " --out ";
+  const std::string run = "run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
+                          GenerateTouching(d, 95, 18) + " --out ";
   const auto one = testing::RunCli(run + d.File("one") + " --pick-passes 1");
   const auto all = testing::RunCli(run + d.File("all"));
   ASSERT_EQ(one.code, DocumentedRunCode(d.File("one"))) << one.out;
@@ -523,6 +525,33 @@ TEST(RunPieces, APartHoldingANeighboursFringeIsPosedWithoutIt) {
   const json s = Json(d.File("out/summary.json"));
   EXPECT_EQ(s["ground_truth_objects"], 4);
   EXPECT_EQ(s["at_truth"]["holds_at_truth"], 4) << r.out;
+}
+
+// An extrusion lying on its other face shows its outline mirrored, and extrusion-a's mirrored
+// outline nearly repeats the true one: on seed 310 (touching), scene 15, registration placed the
+// lone extrusion-a on the wrong face (a half turn about a horizontal axis from the truth; the
+// truth explains the depth better, 0.81 against 0.76) and its grasp did not close on the true
+// part. The winner's turned-over twin wins now; all five products are held.
+TEST(RunHalfTurn, APartLyingOnItsOtherFaceIsTurnedOver) {
+  testing::TempDir d;
+  const std::string scene = GenerateTouching(d, 310, 16);
+  const auto on = RunScene(scene, d.File("on"));
+  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
+                                   scene + " --out " + d.File("off"));
+  ASSERT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
+  auto worst_extrusion_turn = [&](const std::string& out) {
+    double worst = -1;
+    const json s = Json(d.File(out + "/scenes/000015_000000.json"));
+    for (const json& o : s["objects"])
+      if (o.value("best_model", "") == "extrusion-a")
+        worst = std::max(worst, o.at("pose_error").at("rotation_deg").get<double>());
+    return worst;
+  };
+  EXPECT_GT(worst_extrusion_turn("off"), 170) << off.out;  // the case the twin is for
+  const double turn = worst_extrusion_turn("on");
+  EXPECT_GE(turn, 0) << "no extrusion-a posed\n" << on.out;
+  EXPECT_LT(turn, 3) << on.out;
+  EXPECT_EQ(Json(d.File("on/summary.json"))["at_truth"]["holds_at_truth"], 5) << on.out;
 }
 
 // The verification under pose errors: with motions of zero size every landing is the nominal
