@@ -54,8 +54,43 @@ testing::CliResult RunScene(const std::string& scene, const std::string& out) {
   return r;
 }
 
+/// The summary in `out`: `objects` true objects, every one held at the truth.
+void ExpectEveryTrueObjectHeld(const std::string& out, int objects, const std::string& log) {
+  const json s = testing::ReadJson(out + "/summary.json");
+  EXPECT_EQ(s["ground_truth_objects"], objects);
+  EXPECT_EQ(s["at_truth"]["holds_at_truth"], objects) << log;
+}
+
 Eigen::Vector3d Vec(const json& j) {
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+/// run on the last of `scenes` touching scenes from `seed` without the registration's twins
+/// (--no-half-turn): a `model` posed turned half round or over from the truth (the case the twin
+/// is for); and with them: every `model` within 3 degrees and `held` products held.
+void ExpectTheTwinPosesIt(int seed, int scenes, const std::string& model, int held) {
+  testing::TempDir d;
+  const std::string scene = GenerateTouching(d, seed, scenes);
+  const auto on = RunScene(scene, d.File("on"));
+  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
+                                   scene + " --out " + d.File("off"));
+  EXPECT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
+  char name[48];
+  std::snprintf(name, sizeof name, "/scenes/%06d_000000.json", scenes - 1);
+  auto worst_turn = [&](const std::string& out) {  // -1: none posed
+    double worst = -1;
+    const json s = testing::ReadJson(d.File(out) + name);
+    for (const json& o : s["objects"])
+      if (o.value("best_model", "") == model)
+        worst = std::max(worst, o.at("pose_error").at("rotation_deg").get<double>());
+    return worst;
+  };
+  EXPECT_GT(worst_turn("off"), 170) << off.out;
+  const double turn = worst_turn("on");
+  EXPECT_GE(turn, 0) << on.out;
+  EXPECT_LT(turn, 3) << on.out;
+  EXPECT_EQ(testing::ReadJson(d.File("on/summary.json"))["at_truth"]["holds_at_truth"], held)
+      << on.out;
 }
 
 class RunCli : public ::testing::Test {
@@ -419,9 +454,7 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
 TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
   testing::TempDir d;
   const auto r = RunScene(GenerateTouching(d, 402, 10), d.File("out"));
-  const json s = Json(d.File("out/summary.json"));
-  EXPECT_EQ(s["ground_truth_objects"], 6);
-  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << r.out;
+  ExpectEveryTrueObjectHeld(d.File("out"), 6, r.out);
 }
 
 // A bracket-l boxed in by its neighbours (generate --seed 95 --clutter 1, scene 17): on the scan
@@ -451,9 +484,7 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   }
   EXPECT_EQ(unstable, 1) << one.out;  // the bracket, on the first pass only
   EXPECT_EQ(Json(d.File("one/summary.json"))["at_truth"]["holds_at_truth"], 5) << one.out;
-  const json s = Json(d.File("all/summary.json"));
-  EXPECT_EQ(s["ground_truth_objects"], 6);
-  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 6) << all.out;
+  ExpectEveryTrueObjectHeld(d.File("all"), 6, all.out);
 }
 
 // A fingertip whose approach passes within the neighbour clearance of another part of its own
@@ -475,9 +506,7 @@ TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
                  std::string::npos;
   }
   EXPECT_GE(grazing, 1) << r.out;
-  const json s = Json(d.File("out/summary.json"));
-  EXPECT_EQ(s["ground_truth_objects"], 4);
-  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 4) << r.out;
+  ExpectEveryTrueObjectHeld(d.File("out"), 4, r.out);
 }
 
 // extrusion-a's outline (six long spikes and six short ones) nearly repeats itself turned half
@@ -486,23 +515,7 @@ TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
 // refined, explains the depth better (0.84 against 0.80 here) and wins. Seed 32 (touching),
 // scene 6: 180 degrees off with --no-half-turn, a degree or less without; all six held.
 TEST(RunHalfTurn, ANearlySymmetricPartTurnedHalfRoundIsPosedTheRightWayRound) {
-  testing::TempDir d;
-  const std::string scene = GenerateTouching(d, 32, 7);
-  const auto on = RunScene(scene, d.File("on"));
-  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
-                                   scene + " --out " + d.File("off"));
-  ASSERT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
-  auto extrusion_turn = [&](const std::string& out) {
-    const json s = Json(d.File(out + "/scenes/000006_000000.json"));
-    for (const json& o : s["objects"])
-      if (o.value("best_model", "") == "extrusion-a")
-        return o.at("pose_error").at("rotation_deg").get<double>();
-    ADD_FAILURE() << "no extrusion-a in " << out;
-    return -1.0;
-  };
-  EXPECT_GT(extrusion_turn("off"), 170) << off.out;  // the case the twin is for
-  EXPECT_LT(extrusion_turn("on"), 3) << on.out;
-  EXPECT_EQ(Json(d.File("on/summary.json"))["at_truth"]["holds_at_truth"], 6) << on.out;
+  ExpectTheTwinPosesIt(32, 7, "extrusion-a", 6);
 }
 
 // A k-means part of a touching cluster holds a few pixels of a neighbour besides its product:
@@ -522,9 +535,7 @@ TEST(RunPieces, APartHoldingANeighboursFringeIsPosedWithoutIt) {
       EXPECT_LT(o["pose_error"].at("mssd_mm").get<double>(), 3) << o.value("best_model", "");
     }
   EXPECT_EQ(posed, 4) << r.out;
-  const json s = Json(d.File("out/summary.json"));
-  EXPECT_EQ(s["ground_truth_objects"], 4);
-  EXPECT_EQ(s["at_truth"]["holds_at_truth"], 4) << r.out;
+  ExpectEveryTrueObjectHeld(d.File("out"), 4, r.out);
 }
 
 // An extrusion lying on its other face shows its outline mirrored, and extrusion-a's mirrored
@@ -533,25 +544,7 @@ TEST(RunPieces, APartHoldingANeighboursFringeIsPosedWithoutIt) {
 // truth explains the depth better, 0.81 against 0.76) and its grasp did not close on the true
 // part. The winner's turned-over twin wins now; all five products are held.
 TEST(RunHalfTurn, APartLyingOnItsOtherFaceIsTurnedOver) {
-  testing::TempDir d;
-  const std::string scene = GenerateTouching(d, 310, 16);
-  const auto on = RunScene(scene, d.File("on"));
-  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
-                                   scene + " --out " + d.File("off"));
-  ASSERT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
-  auto worst_extrusion_turn = [&](const std::string& out) {
-    double worst = -1;
-    const json s = Json(d.File(out + "/scenes/000015_000000.json"));
-    for (const json& o : s["objects"])
-      if (o.value("best_model", "") == "extrusion-a")
-        worst = std::max(worst, o.at("pose_error").at("rotation_deg").get<double>());
-    return worst;
-  };
-  EXPECT_GT(worst_extrusion_turn("off"), 170) << off.out;  // the case the twin is for
-  const double turn = worst_extrusion_turn("on");
-  EXPECT_GE(turn, 0) << "no extrusion-a posed\n" << on.out;
-  EXPECT_LT(turn, 3) << on.out;
-  EXPECT_EQ(Json(d.File("on/summary.json"))["at_truth"]["holds_at_truth"], 5) << on.out;
+  ExpectTheTwinPosesIt(310, 16, "extrusion-a", 5);
 }
 
 // The verification under pose errors: with motions of zero size every landing is the nominal
