@@ -28,6 +28,14 @@ double Turn(const core::Pose& a, const core::Pose& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
 }
 
+/// The turn by `radians` about the unit `axis` through `c` (a point of the frame it acts in).
+core::Pose TurnAbout(const Eigen::Vector3d& c, const Eigen::Vector3d& axis, double radians) {
+  core::Pose turn = core::Pose::Identity();
+  turn.linear() = Eigen::AngleAxisd(radians, axis).toRotationMatrix();
+  turn.translation() = c - turn.linear() * c;
+  return turn;
+}
+
 /// The resting pose of `m` whose face looks most nearly down (cell -z) in X_CO.
 int NearestRest(const LibraryModel& m, const core::Pose& X_CO) {
   const Eigen::Vector3d down_O = X_CO.linear().transpose() * Eigen::Vector3d(0, 0, -1);
@@ -392,12 +400,15 @@ constexpr int kFeaturePoints = 4000;
 constexpr Eigen::Index kFacingSamples = 4000;
 /// Points of a cluster the final ICP steps use at most.
 constexpr int kPolishPoints = 4000;
-/// The half-turn twin's start: yaws 180 +- this (degrees) in these steps, each with a 3 x 3 grid
-/// of shifts of this step (m): 81 renders.
+/// The winner's twins (RegisterWithRestingPrior): turned over about horizontal axes this far
+/// apart (degrees) ...
+constexpr int kTwinAxisStepDeg = 15;
+/// ... and the best twin's start: yaws within +- this (degrees) of it in these steps, each with a
+/// 3 x 3 grid of shifts of this step (m): 81 renders ...
 constexpr int kTwinYawSpanDeg = 8;
 constexpr int kTwinYawStepDeg = 2;
 constexpr double kTwinShiftStep = 0.0015;
-constexpr int kTwinAxisStepDeg = 15;
+/// ... and it wins when its likelihood is at least this much above the winner's.
 constexpr double kTwinMinGain = 0.01;
 
 /// The indices 0, k, 2k, ... of n items with k = max(1, n / most): every item up to `most`, an
@@ -547,9 +558,7 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
           dX.translation().y() = sign * step;
         } else {
           const Eigen::Vector3d c = tilt ? Eigen::Vector3d(X * centre_O) : centre;
-          dX.linear() = Eigen::AngleAxisd(sign * angle, axes[static_cast<size_t>((d - 4) / 2)])
-                            .toRotationMatrix();
-          dX.translation() = c - dX.linear() * c;
+          dX = TurnAbout(c, axes[static_cast<size_t>((d - 4) / 2)], sign * angle);
         }
         core::Pose Y = dX * X;
         if (tilt && d >= 4) {
@@ -742,12 +751,9 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         const core::Pose start = hyp.X_CO;
         const double start_yaw = hyp.yaw_deg;
         for (const double sign : {-1.0, 1.0}) {
-          core::Pose turn = core::Pose::Identity();
-          turn.linear() =
-              Eigen::AngleAxisd(sign * dyaw * std::numbers::pi / 180, Eigen::Vector3d::UnitZ())
-                  .toRotationMatrix();
-          turn.translation() = centroid_C - turn.linear() * centroid_C;
-          const core::Pose X = turn * start;
+          const core::Pose X = TurnAbout(centroid_C, Eigen::Vector3d::UnitZ(),
+                                         sign * dyaw * std::numbers::pi / 180) *
+                               start;
           const double score = Score(sample, m, X, p.inlier_distance);
           if (score > hyp.score)
             hyp.score = score, hyp.X_CO = X, hyp.yaw_deg = start_yaw + sign * dyaw;
@@ -856,10 +862,8 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const Eigen::Vector3d mean_O = m.samples.positions.rowwise().mean();
     // About the vertical through c_C by `deg`, then shifted by `shift`.
     auto turned = [](const Eigen::Vector3d& c_C, double deg, const Eigen::Vector3d& shift) {
-      core::Pose turn = core::Pose::Identity();
-      turn.linear() = Eigen::AngleAxisd(deg * std::numbers::pi / 180, Eigen::Vector3d::UnitZ())
-                          .toRotationMatrix();
-      turn.translation() = c_C - turn.linear() * c_C + shift;
+      core::Pose turn = TurnAbout(c_C, Eigen::Vector3d::UnitZ(), deg * std::numbers::pi / 180);
+      turn.translation() += shift;
       return turn;
     };
     // The twins: the winner turned half round about the vertical through its centroid, and turned
@@ -879,13 +883,10 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     std::vector<core::Pose> starts{turned(c0_C, 180, Eigen::Vector3d::Zero()) * out.X_CO};
     for (int axis = 0; axis < 180; axis += kTwinAxisStepDeg) {
       const double a = axis * std::numbers::pi / 180;
-      core::Pose over = core::Pose::Identity();
-      over.linear() =
-          Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d(std::cos(a), std::sin(a), 0))
-              .toRotationMatrix();
-      over.translation() = c0_C - over.linear() * c0_C;
-      core::Pose X = over * out.X_CO;
-      X.translation().z() += low - (X * m.samples.positions).row(2).minCoeff();
+      core::Pose X =
+          TurnAbout(c0_C, Eigen::Vector3d(std::cos(a), std::sin(a), 0), std::numbers::pi) *
+          out.X_CO;
+      X.translation().z() += low - LowestZ(m, X);
       starts.push_back(X);
     }
     core::Pose twin = out.X_CO;
@@ -1359,21 +1360,19 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
       }
       if (!r.found && r.model >= 0 && r.score >= kSplitPieceScore) {
         std::optional<PriorRegistration> best;
+        std::vector<int> best_out;  // the piece's points it does not explain (into piece_points)
         double best_key = 0;
         for (const std::vector<int>& part : piece_parts(piece_points, r)) {
           if (expired()) break;
           PriorRegistration q = reg(perception::Subset(piece_points, part), split);
           if (!q.found || q.score < kMinPieceScore) continue;
-          const double key =
-              static_cast<double>(piece_points.size() -
-                                  unexplained_of(q, piece_points, 1.5 * p.inlier_distance).size()) *
-              q.score;
-          if (key > best_key) best_key = key, best = std::move(q);
+          std::vector<int> out = unexplained_of(q, piece_points, 1.5 * p.inlier_distance);
+          const double key = static_cast<double>(piece_points.size() - out.size()) * q.score;
+          if (key > best_key) best_key = key, best = std::move(q), best_out = std::move(out);
         }
         if (best) {
           std::vector<int> rest;  // indices into `remaining`
-          for (const int i : unexplained_of(*best, piece_points, 1.5 * p.inlier_distance))
-            rest.push_back(piece[static_cast<size_t>(i)]);
+          for (const int i : best_out) rest.push_back(piece[static_cast<size_t>(i)]);
           found.push_back(std::move(*best));
           if (!rest.empty()) pieces.push_back(std::move(rest));
           continue;
