@@ -53,4 +53,18 @@ Cloud Subset(const Cloud& in, const std::vector<int>& indices) {
   return out;
 }
 
+Cloud Concatenate(const Cloud& a, const Cloud& b) {
+  Cloud out;
+  out.points.resize(3, a.points.cols() + b.points.cols());
+  out.points << a.points, b.points;
+  if (a.normals.cols() == a.points.cols() && b.normals.cols() == b.points.cols() &&
+      a.normals.cols() + b.normals.cols() > 0) {
+    out.normals.resize(3, out.points.cols());
+    out.normals << a.normals, b.normals;
+  }
+  out.pixels = a.pixels;
+  out.pixels.insert(out.pixels.end(), b.pixels.begin(), b.pixels.end());
+  return out;
+}
+
 }  // namespace stablegrasp::perception

@@ -32,4 +32,7 @@ Cloud Transform(const Cloud& cloud_B, const core::Pose& X_AB);
 /// The points of `cloud` at the given indices.
 Cloud Subset(const Cloud& cloud, const std::vector<int>& indices);
 
+/// The points of `a`, then those of `b` (normals only when both have them).
+Cloud Concatenate(const Cloud& a, const Cloud& b);
+
 }  // namespace stablegrasp::perception

@@ -12,6 +12,8 @@
 #include <map>
 #include <numbers>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "core/error.h"
 #include "core/polygon2d.h"
@@ -110,6 +112,20 @@ Grid MakeGrid(const core::DepthImage& depth, const core::CameraIntrinsics& k) {
 }
 
 }  // namespace
+
+void MergeClusters(Segmentation& s, int a, int b) {
+  const int n = static_cast<int>(s.clusters.size());
+  if (a < 0 || b < 0 || a >= n || b >= n || a == b)
+    throw std::out_of_range("MergeClusters: clusters " + std::to_string(a) + " and " +
+                            std::to_string(b) + " of " + std::to_string(n));
+  s.clusters[static_cast<size_t>(a)] =
+      Concatenate(s.clusters[static_cast<size_t>(a)], s.clusters[static_cast<size_t>(b)]);
+  s.clusters.erase(s.clusters.begin() + b);
+  for (Segment& seg : s.segments) {
+    if (seg.cluster == b) seg.cluster = a;
+    if (seg.cluster > b) --seg.cluster;
+  }
+}
 
 core::Image<int32_t> ClusterLabels(const Segmentation& s) {
   core::Image<int32_t> out(s.segment_labels.width, s.segment_labels.height, 0);

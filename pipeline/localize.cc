@@ -7,7 +7,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
+#include <set>
 #include <numbers>
 #include <sstream>
 #include <tuple>
@@ -37,6 +39,99 @@ std::string BopRow(int scene, int im, int obj, double score, const core::Pose& X
   s << "," << 1e3 * X_KO.translation().x() << " " << 1e3 * X_KO.translation().y() << " "
     << 1e3 * X_KO.translation().z() << "," << seconds;
   return s.str();
+}
+
+// The smallest top-view (x, y) distance between two clouds (cell frame), over at most about
+// kMaxGapPoints of each; infinite when their boxes are farther apart than `within`.
+double TopViewGap(const perception::Cloud& a, const perception::Cloud& b, double within) {
+  if (a.size() == 0 || b.size() == 0) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector2d a_lo = a.points.topRows<2>().rowwise().minCoeff();
+  const Eigen::Vector2d a_hi = a.points.topRows<2>().rowwise().maxCoeff();
+  const Eigen::Vector2d b_lo = b.points.topRows<2>().rowwise().minCoeff();
+  const Eigen::Vector2d b_hi = b.points.topRows<2>().rowwise().maxCoeff();
+  if (((b_lo - a_hi).array() > within).any() || ((a_lo - b_hi).array() > within).any())
+    return std::numeric_limits<double>::infinity();
+  constexpr int kMaxGapPoints = 400;
+  const int sa = std::max(1, a.size() / kMaxGapPoints), sb = std::max(1, b.size() / kMaxGapPoints);
+  double best2 = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < a.size(); i += sa)
+    for (int j = 0; j < b.size(); j += sb)
+      best2 =
+          std::min(best2, (a.points.col(i).head<2>() - b.points.col(j).head<2>()).squaredNorm());
+  return std::sqrt(best2);
+}
+
+int CountFound(const std::vector<registration::PriorRegistration>& results) {
+  return static_cast<int>(std::count_if(results.begin(), results.end(),
+                                        [](const auto& r) { return r.found; }));
+}
+// Registered and not explained (skipped and budget-cut clusters are not counted).
+int CountUnexplained(const std::vector<registration::PriorRegistration>& results) {
+  return static_cast<int>(std::count_if(results.begin(), results.end(), [](const auto& r) {
+    return !r.found && !r.skipped && !r.budget_cut;
+  }));
+}
+
+// LocalizeParams::merge_gap: a cluster with unexplained points and a cluster within `gap` of it
+// (top view) are registered together; when the union finds at least as many products and leaves
+// fewer unexplained, the two clusters become one (in the segmentation too). Pairs are tried once.
+void MergeApartSurfaces(perception::Segmentation& seg,
+                        std::vector<std::vector<registration::PriorRegistration>>& per_cluster,
+                        std::vector<double>& cluster_ms, std::vector<int>& joined,
+                        const registration::ModelLibrary& library,
+                        const registration::Observation& obs,
+                        const registration::PriorRegistrationParams& rp, double gap) {
+  auto skipped = [](const std::vector<registration::PriorRegistration>& results) {
+    return std::any_of(results.begin(), results.end(),
+                       [](const auto& r) { return r.skipped || r.budget_cut; });
+  };
+  // A cluster is known by its first pixel and its size (a union keeps its first cluster's pixel).
+  auto identity = [&](int c) {
+    const perception::Cloud& cloud = seg.clusters[static_cast<size_t>(c)];
+    return std::pair<int, int>(cloud.pixels.empty() ? -1 : cloud.pixels.front(), cloud.size());
+  };
+  std::set<std::pair<std::pair<int, int>, std::pair<int, int>>> tried;
+  for (bool again = true; again;) {
+    again = false;
+    const int n = static_cast<int>(seg.clusters.size());
+    for (int a = 0; a < n && !again; ++a) {
+      const auto& ra = per_cluster[static_cast<size_t>(a)];
+      if (CountUnexplained(ra) == 0 || skipped(ra)) continue;
+      for (int b = 0; b < n && !again; ++b) {
+        const auto& rb = per_cluster[static_cast<size_t>(b)];
+        if (b == a || skipped(rb) || core::Past(rp.deadline)) continue;
+        if (!tried.insert({identity(a), identity(b)}).second ||
+            tried.count({identity(b), identity(a)}) > 0)
+          continue;
+        const perception::Cloud& ca = seg.clusters[static_cast<size_t>(a)];
+        const perception::Cloud& cb = seg.clusters[static_cast<size_t>(b)];
+        if (TopViewGap(ca, cb, gap) > gap) continue;
+        const auto t0 = Clock::now();
+        std::vector<registration::PriorRegistration> both =
+            registration::RegisterTouching(perception::Concatenate(ca, cb), library, obs, rp);
+        const double ms = Ms(t0);
+        const bool better = CountFound(both) >= CountFound(ra) + CountFound(rb) &&
+                            CountUnexplained(both) < CountUnexplained(ra) + CountUnexplained(rb);
+        if (!better) {
+          cluster_ms[static_cast<size_t>(a)] += ms;
+          continue;
+        }
+        // MergeClusters leaves the union at a, one lower when b came before it.
+        const size_t keep = static_cast<size_t>(a < b ? a : a - 1);
+        const double spent =
+            cluster_ms[static_cast<size_t>(a)] + cluster_ms[static_cast<size_t>(b)] + ms;
+        perception::MergeClusters(seg, a, b);
+        per_cluster.erase(per_cluster.begin() + b);
+        const int count = joined[static_cast<size_t>(a)] + joined[static_cast<size_t>(b)];
+        cluster_ms.erase(cluster_ms.begin() + b);
+        joined.erase(joined.begin() + b);
+        per_cluster[keep] = std::move(both);
+        cluster_ms[keep] = spent;
+        joined[keep] = count;
+        again = true;
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -130,9 +225,12 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   if (p.time_budget_ms > 0)
     rp.max_product_ms = kDeadlineSlack * p.max_product_share * p.time_budget_ms;
 
+  std::vector<std::vector<registration::PriorRegistration>> per_cluster(clusters.size());
+  std::vector<double> cluster_ms(clusters.size(), 0.0);
+  std::vector<int> joined(clusters.size(), 1);  // segmentation's clusters in each
   for (size_t c = 0; c < clusters.size(); ++c) {
     const auto t0 = Clock::now();
-    std::vector<registration::PriorRegistration> results;
+    std::vector<registration::PriorRegistration>& results = per_cluster[c];
     if (area[c] < p.min_cluster_share * smallest_face) {
       registration::PriorRegistration small;
       char buf[200];
@@ -164,11 +262,24 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
       }
       results = registration::RegisterTouching(clusters[c], library, obs, rp);
     }
-    const double ms = Ms(t0) / static_cast<double>(results.size());
+    cluster_ms[c] = Ms(t0);
+  }
+  if (p.merge_gap > 0) {
+    registration::PriorRegistrationParams mp = rp;
+    mp.deadline.reset();
+    if (p.time_budget_ms > 0)
+      mp.deadline = reg_start + std::chrono::microseconds(static_cast<int64_t>(1e3 * budget));
+    MergeApartSurfaces(out.segmentation, per_cluster, cluster_ms, joined, library, obs, mp,
+                       p.merge_gap);
+  }
+  const auto& merged = out.segmentation.clusters;
+  for (size_t c = 0; c < merged.size(); ++c) {
+    const std::vector<registration::PriorRegistration>& results = per_cluster[c];
+    const double ms = cluster_ms[c] / static_cast<double>(std::max<size_t>(1, results.size()));
     for (size_t part = 0; part < results.size(); ++part)
       out.objects.push_back({static_cast<int>(c), static_cast<int>(part),
-                             static_cast<int>(results.size()), clusters[c].size(), results[part],
-                             ms});
+                             static_cast<int>(results.size()), merged[c].size(), results[part],
+                             ms, joined[c]});
   }
   out.register_ms = Ms(reg_start);
   return out;
@@ -214,6 +325,7 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
   if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
   if (r.budget_cut) o["budget_cut"] = true;
   if (r.skipped) o["skipped"] = true;
+  if (object.joined_clusters > 1) o["joined_clusters"] = object.joined_clusters;
   return o;
 }
 

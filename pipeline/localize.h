@@ -45,6 +45,11 @@ struct LocalizeParams {
   /// Clusters seeing less than this share of the smallest face of every model's bounding box are
   /// skipped (reported, not registered).
   double min_cluster_share{0.1};
+  /// A cluster with points no model explains is registered again together with each cluster
+  /// within merge_gap of it in the top view, and the two become one when that explains more (a
+  /// product whose visible surfaces are apart in depth: an L bracket on its side, its upright
+  /// arm's top seen without the wall that joins it to the lower arm). 0: off.
+  double merge_gap{0.005};
   /// Where the model library is cached (DefaultCacheDir() unless set); "" disables the cache.
   std::string cache_dir{DefaultCacheDir()};
   perception::SegmentationParams segmentation;
@@ -84,6 +89,8 @@ struct LocalizedObject {
   int points{0};  ///< Of the cluster.
   registration::PriorRegistration registration;
   double time_ms{0};  ///< Registration time (a split cluster's shared among its parts).
+  /// Segmentation clusters this cluster was made of (LocalizeParams::merge_gap), 1 for most.
+  int joined_clusters{1};
 };
 
 struct SceneLocalization {

@@ -472,6 +472,11 @@ int main(int argc, char** argv) {
         "--no-half-turn", [&params] { params.registration.half_turn = false; },
         "Do not try each winner's twins, turned half round about the vertical or turned over "
         "(for ablations)");
+    cmd->add_option("--merge-gap", params.merge_gap,
+                    "A cluster no model explains is registered again with each cluster this close "
+                    "(m, top view), kept joined when that explains more (0: off)")
+        ->check(CLI::Range(0.0, 0.05))
+        ->capture_default_str();
   };
   sg::pipeline::LocalizeParams loc;
   auto* localize = app.add_subcommand(

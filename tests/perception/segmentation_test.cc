@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <stdexcept>
+#include <vector>
 
 #include "core/error.h"
 #include "datasets/raycaster.h"
@@ -286,6 +288,56 @@ TEST(Segmentation, ThresholdsFittedToSmallPartsKeepThem) {
   EXPECT_EQ(same.crease_arm, SegmentationParams{}.crease_arm);
   EXPECT_EQ(same.min_segment_area, SegmentationParams{}.min_segment_area);
   EXPECT_EQ(same.max_height, SegmentationParams{}.max_height);
+}
+
+// Three clusters of 1, 2 and 3 points (x = the cluster's index), four surfaces: merging the
+// third into the first moves its points and its surface to the first and removes it; merging the
+// first into the second (a > b) leaves the union where the second was, and the clusters after
+// the removed one move down.
+TEST(Segmentation, MergeClustersJoinsTwoAndRenumbersTheRest) {
+  auto cloud = [](int cluster, int n) {
+    Cloud c;
+    c.points = core::Points3::Constant(3, n, cluster);
+    for (int i = 0; i < n; ++i) c.pixels.push_back(10 * cluster + i);
+    return c;
+  };
+  Segmentation s;
+  s.clusters = {cloud(0, 1), cloud(1, 2), cloud(2, 3)};
+  s.segments.resize(4);
+  s.segments[0].cluster = 0, s.segments[1].cluster = 1, s.segments[2].cluster = 2;
+  s.segments[3].cluster = 2;
+  MergeClusters(s, 0, 2);
+  ASSERT_EQ(s.clusters.size(), 2u);
+  EXPECT_EQ(s.clusters[0].size(), 4);
+  EXPECT_EQ(s.clusters[0].pixels, (std::vector<int>{0, 20, 21, 22}));
+  EXPECT_EQ(s.clusters[0].points(0, 3), 2);
+  EXPECT_EQ(s.clusters[0].normals.cols(), 0);  // neither had normals
+  EXPECT_EQ(s.clusters[1].size(), 2);
+  EXPECT_EQ(s.segments[0].cluster, 0);
+  EXPECT_EQ(s.segments[1].cluster, 1);
+  EXPECT_EQ(s.segments[2].cluster, 0);
+  EXPECT_EQ(s.segments[3].cluster, 0);
+  MergeClusters(s, 1, 0);  // a > b: the union (second's points first) at index 0
+  ASSERT_EQ(s.clusters.size(), 1u);
+  EXPECT_EQ(s.clusters[0].pixels, (std::vector<int>{10, 11, 0, 20, 21, 22}));
+  for (const Segment& seg : s.segments) EXPECT_EQ(seg.cluster, 0);
+  EXPECT_THROW(MergeClusters(s, 0, 0), std::out_of_range);
+  EXPECT_THROW(MergeClusters(s, 0, 1), std::out_of_range);
+}
+
+TEST(PointCloud, ConcatenateKeepsNormalsOnlyWhenBothHaveThem) {
+  Cloud a, b;
+  a.points = core::Points3::Zero(3, 2), a.normals = core::Points3::Ones(3, 2), a.pixels = {1, 2};
+  b.points = core::Points3::Ones(3, 1), b.pixels = {3};
+  const Cloud ab = Concatenate(a, b);
+  EXPECT_EQ(ab.size(), 3);
+  EXPECT_EQ(ab.normals.cols(), 0);
+  EXPECT_EQ(ab.pixels, (std::vector<int>{1, 2, 3}));
+  b.normals = core::Points3::Constant(3, 1, 2);
+  const Cloud both = Concatenate(a, b);
+  ASSERT_EQ(both.normals.cols(), 3);
+  EXPECT_EQ(both.normals(0, 2), 2);
+  EXPECT_EQ(both.points(0, 2), 1);
 }
 
 TEST(PlaneFrame, RecoversTheTableFromTheDepthAlone) {

@@ -538,6 +538,53 @@ TEST(RunPieces, APartHoldingANeighboursFringeIsPosedWithoutIt) {
   ExpectEveryTrueObjectHeld(d.File("out"), 4, r.out);
 }
 
+// A bracket-l lying on its side shows the top of its upright arm apart from its lower arm (the
+// wall between them faces away from the camera): on seed 693 (touching; its misses read), scene
+// 3, segmentation made them two clusters, one of them joined to a touching closure-ribbed-52,
+// and the bracket was posed as a bracket-t on a piece (likelihood 0.24) beside a cluster no model
+// explained. Registered together, the two clusters are one bracket-l; all four products are held.
+// Without the merge (--merge-gap 0) no bracket-l is posed.
+TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
+  testing::TempDir d;
+  const std::string scene = GenerateTouching(d, 693, 4);
+  const auto on = RunScene(scene, d.File("on"));
+  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --merge-gap 0 --scene " +
+                                   scene + " --out " + d.File("off"));
+  EXPECT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
+  auto brackets = [&](const std::string& out, int& joined) {  // bracket-l posed within 3 deg
+    int n = 0;
+    joined = 0;
+    const json scene = Json(d.File(out + "/scenes/000003_000000.json"));
+    for (const json& o : scene["objects"]) {
+      if (o.value("best_model", "") != "bracket-l" || !o.value("found", false)) continue;
+      joined = std::max(joined, o.value("joined_clusters", 1));
+      n += o.contains("pose_error") && o["pose_error"].at("rotation_deg").get<double>() < 3;
+    }
+    return n;
+  };
+  int joined = 0;
+  EXPECT_EQ(brackets("off", joined), 0) << off.out;
+  EXPECT_EQ(joined, 0);
+  EXPECT_EQ(brackets("on", joined), 1) << on.out;
+  EXPECT_GE(joined, 2);
+  ExpectEveryTrueObjectHeld(d.File("on"), 4, on.out);
+}
+
+// The merge when the cluster with unexplained points comes after its partner (the clusters are
+// renumbered): on seed 714 (touching, fresh until this case was read), scene 3, the top of a
+// standing bracket-t was a cluster of its own that no model explained, beside a cluster of three
+// products. Joined, every product keeps its own points: all five are held (a first version put
+// the union's results on the wrong cluster, and none was grasped).
+TEST(RunMerge, AClusterJoinedToOneBeforeItKeepsEveryProductWithItsPoints) {
+  testing::TempDir d;
+  const auto r = RunScene(GenerateTouching(d, 714, 4), d.File("out"));
+  int joined = 0;
+  const json scene = Json(d.File("out/scenes/000003_000000.json"));
+  for (const json& o : scene["objects"]) joined = std::max(joined, o.value("joined_clusters", 1));
+  EXPECT_GE(joined, 2) << r.out;
+  ExpectEveryTrueObjectHeld(d.File("out"), 5, r.out);
+}
+
 // An extrusion lying on its other face shows its outline mirrored, and extrusion-a's mirrored
 // outline nearly repeats the true one: on seed 310 (touching), scene 15, registration placed the
 // lone extrusion-a on the wrong face (a half turn about a horizontal axis from the truth; the
