@@ -571,9 +571,10 @@ TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
 }
 
 // The merge when the cluster with unexplained points comes after its partner (the clusters are
-// renumbered): on seed 714 (touching, fresh until this case was read), scene 3, the top of a
-// standing bracket-t was a cluster of its own that no model explained, beside a cluster of three
-// products. Joined, every product keeps its own points: all five are held (a first version put
+// renumbered): on seed 714 (touching, fresh until this case was read), scene 3, 85 points at a
+// standing bracket-t were a cluster of their own that no model explained, beside the cluster of
+// three products the bracket-t is posed in. Joined, every product keeps its own points: all five
+// are held, as without the merge (a first version put
 // the union's results on the wrong cluster, and none was grasped).
 TEST(RunMerge, AClusterJoinedToOneBeforeItKeepsEveryProductWithItsPoints) {
   testing::TempDir d;
