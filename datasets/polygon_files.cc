@@ -5,6 +5,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <optional>
@@ -341,8 +342,11 @@ PolygonSoup ReadPly(const std::string& path, const std::string& bytes) {
           const auto v = values.Next(p.type);
           if (!v) throw fail("ends inside a list");
           if (keep) {
-            if (*v < 0 || *v > std::numeric_limits<uint32_t>::max())
-              throw fail("has the vertex index " + std::to_string(static_cast<int64_t>(*v)));
+            if (*v < 0 || *v > std::numeric_limits<uint32_t>::max()) {
+              char index[32];  // %g: an index past int64's range cannot be cast to it
+              std::snprintf(index, sizeof index, "%.17g", *v);
+              throw fail(std::string("has the vertex index ") + index);
+            }
             soup.corners.push_back(static_cast<uint32_t>(*v));
           }
         }

@@ -78,6 +78,18 @@ TEST(FuzzRegressions, APlyThatAbortedAssimpsTriangulationIsReadOrRefused) {
   }
 }
 
+// A face's vertex index of 10^100 (a run of 1s) was refused, but its message cast the value to
+// int64, which is undefined for it (UBSan in fuzz_mesh, 2026-12-21, a new machine's first CI run
+// of the fixed-seed fuzz): the message prints the number as it was read.
+TEST(FuzzRegressions, AVertexIndexPastInt64IsRefusedWithItsValue) {
+  testing::TempDir dir;
+  const std::string bytes = Regression("fuzz_mesh-ply-vertex-index-past-int64");
+  ASSERT_GT(bytes.size(), 1u);
+  const std::string ply = dir.Write("m.ply", bytes.substr(1));  // the first byte picked .ply
+  testing::ExpectThrowContaining<core::InputError>([&] { LoadMesh(ply); },
+                                                   "has the vertex index 1.1111111111111111e+");
+}
+
 // An OBJ naming material libraries (a device, another file): the mesh is read all the same,
 // and Assimp opens no file but the mesh's own (datasets/mesh_io.cc, OnlyThisFile).
 TEST(FuzzRegressions, AMeshReadsNoOtherFile) {
