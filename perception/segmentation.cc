@@ -113,7 +113,7 @@ Grid MakeGrid(const core::DepthImage& depth, const core::CameraIntrinsics& k) {
 
 }  // namespace
 
-void MergeClusters(Segmentation& s, int a, int b) {
+int MergeClusters(Segmentation& s, int a, int b) {
   const int n = static_cast<int>(s.clusters.size());
   if (a < 0 || b < 0 || a >= n || b >= n || a == b)
     throw std::out_of_range("MergeClusters: clusters " + std::to_string(a) + " and " +
@@ -125,6 +125,7 @@ void MergeClusters(Segmentation& s, int a, int b) {
     if (seg.cluster == b) seg.cluster = a;
     if (seg.cluster > b) --seg.cluster;
   }
+  return a < b ? a : a - 1;
 }
 
 core::Image<int32_t> ClusterLabels(const Segmentation& s) {

@@ -131,9 +131,9 @@ core::Points3 EstimateNormals(const core::Points3& points, const Eigen::Vector3d
 
 /// Makes clusters a and b (a != b) one: clusters[a] becomes both clouds, b's surfaces join a, and
 /// b is removed (the clusters after it move down by one). Clusters and surfaces keep their order
-/// otherwise (the merged cluster is no longer sorted by size). @throws std::out_of_range on an
-/// index outside the clusters.
-void MergeClusters(Segmentation& segmentation, int a, int b);
+/// otherwise (the merged cluster is no longer sorted by size). Returns the union's index: a, or
+/// a - 1 when b came before it. @throws std::out_of_range on an index outside the clusters.
+int MergeClusters(Segmentation& segmentation, int a, int b);
 
 /// The cluster labels of a segmentation: 0 = none, k >= 1 = clusters[k - 1].
 core::Image<int32_t> ClusterLabels(const Segmentation& segmentation);

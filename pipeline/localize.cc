@@ -9,8 +9,8 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <set>
 #include <numbers>
+#include <set>
 #include <sstream>
 #include <tuple>
 
@@ -72,12 +72,18 @@ int CountUnexplained(const std::vector<registration::PriorRegistration>& results
   }));
 }
 
+// One segmentation cluster's registration: its products, the ms they took and how many of the
+// segmentation's clusters it was made of (LocalizeParams::merge_gap).
+struct ClusterResults {
+  std::vector<registration::PriorRegistration> results;
+  double ms{0};
+  int joined{1};
+};
+
 // LocalizeParams::merge_gap: a cluster with unexplained points and a cluster within `gap` of it
 // (top view) are registered together; when the union finds at least as many products and leaves
 // fewer unexplained, the two clusters become one (in the segmentation too). Pairs are tried once.
-void MergeApartSurfaces(perception::Segmentation& seg,
-                        std::vector<std::vector<registration::PriorRegistration>>& per_cluster,
-                        std::vector<double>& cluster_ms, std::vector<int>& joined,
+void MergeApartSurfaces(perception::Segmentation& seg, std::vector<ClusterResults>& per_cluster,
                         const registration::ModelLibrary& library,
                         const registration::Observation& obs,
                         const registration::PriorRegistrationParams& rp, double gap) {
@@ -85,49 +91,46 @@ void MergeApartSurfaces(perception::Segmentation& seg,
     return std::any_of(results.begin(), results.end(),
                        [](const auto& r) { return r.skipped || r.budget_cut; });
   };
-  // A cluster is known by its first pixel and its size (a union keeps its first cluster's pixel).
+  // A cluster is known by its first pixel and its size (a union keeps its first cluster's pixel);
+  // a pair by its two clusters in either order.
+  using Identity = std::pair<int, int>;
   auto identity = [&](int c) {
     const perception::Cloud& cloud = seg.clusters[static_cast<size_t>(c)];
-    return std::pair<int, int>(cloud.pixels.empty() ? -1 : cloud.pixels.front(), cloud.size());
+    return Identity(cloud.pixels.empty() ? -1 : cloud.pixels.front(), cloud.size());
   };
-  std::set<std::pair<std::pair<int, int>, std::pair<int, int>>> tried;
+  std::set<std::pair<Identity, Identity>> tried;
   for (bool again = true; again;) {
     again = false;
     const int n = static_cast<int>(seg.clusters.size());
     for (int a = 0; a < n && !again; ++a) {
-      const auto& ra = per_cluster[static_cast<size_t>(a)];
+      const auto& ra = per_cluster[static_cast<size_t>(a)].results;
       if (CountUnexplained(ra) == 0 || skipped(ra)) continue;
       for (int b = 0; b < n && !again; ++b) {
-        const auto& rb = per_cluster[static_cast<size_t>(b)];
+        const auto& rb = per_cluster[static_cast<size_t>(b)].results;
         if (b == a || skipped(rb) || core::Past(rp.deadline)) continue;
-        if (!tried.insert({identity(a), identity(b)}).second ||
-            tried.count({identity(b), identity(a)}) > 0)
-          continue;
+        if (!tried.insert(std::minmax(identity(a), identity(b))).second) continue;
         const perception::Cloud& ca = seg.clusters[static_cast<size_t>(a)];
         const perception::Cloud& cb = seg.clusters[static_cast<size_t>(b)];
         if (TopViewGap(ca, cb, gap) > gap) continue;
         const auto t0 = Clock::now();
-        std::vector<registration::PriorRegistration> both =
+        ClusterResults both;
+        both.results =
             registration::RegisterTouching(perception::Concatenate(ca, cb), library, obs, rp);
         const double ms = Ms(t0);
-        const bool better = CountFound(both) >= CountFound(ra) + CountFound(rb) &&
-                            CountUnexplained(both) < CountUnexplained(ra) + CountUnexplained(rb);
+        const bool better =
+            CountFound(both.results) >= CountFound(ra) + CountFound(rb) &&
+            CountUnexplained(both.results) < CountUnexplained(ra) + CountUnexplained(rb);
+        ClusterResults& first = per_cluster[static_cast<size_t>(a)];
         if (!better) {
-          cluster_ms[static_cast<size_t>(a)] += ms;
+          first.ms += ms;
           continue;
         }
-        // MergeClusters leaves the union at a, one lower when b came before it.
-        const size_t keep = static_cast<size_t>(a < b ? a : a - 1);
-        const double spent =
-            cluster_ms[static_cast<size_t>(a)] + cluster_ms[static_cast<size_t>(b)] + ms;
-        perception::MergeClusters(seg, a, b);
+        const ClusterResults& second = per_cluster[static_cast<size_t>(b)];
+        both.ms = first.ms + second.ms + ms;
+        both.joined = first.joined + second.joined;
+        const int keep = perception::MergeClusters(seg, a, b);
         per_cluster.erase(per_cluster.begin() + b);
-        const int count = joined[static_cast<size_t>(a)] + joined[static_cast<size_t>(b)];
-        cluster_ms.erase(cluster_ms.begin() + b);
-        joined.erase(joined.begin() + b);
-        per_cluster[keep] = std::move(both);
-        cluster_ms[keep] = spent;
-        joined[keep] = count;
+        per_cluster[static_cast<size_t>(keep)] = std::move(both);
         again = true;
       }
     }
@@ -225,12 +228,10 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   if (p.time_budget_ms > 0)
     rp.max_product_ms = kDeadlineSlack * p.max_product_share * p.time_budget_ms;
 
-  std::vector<std::vector<registration::PriorRegistration>> per_cluster(clusters.size());
-  std::vector<double> cluster_ms(clusters.size(), 0.0);
-  std::vector<int> joined(clusters.size(), 1);  // segmentation's clusters in each
+  std::vector<ClusterResults> per_cluster(clusters.size());
   for (size_t c = 0; c < clusters.size(); ++c) {
     const auto t0 = Clock::now();
-    std::vector<registration::PriorRegistration>& results = per_cluster[c];
+    std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
     if (area[c] < p.min_cluster_share * smallest_face) {
       registration::PriorRegistration small;
       char buf[200];
@@ -262,24 +263,23 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
       }
       results = registration::RegisterTouching(clusters[c], library, obs, rp);
     }
-    cluster_ms[c] = Ms(t0);
+    per_cluster[c].ms = Ms(t0);
   }
   if (p.merge_gap > 0) {
     registration::PriorRegistrationParams mp = rp;
     mp.deadline.reset();
     if (p.time_budget_ms > 0)
       mp.deadline = reg_start + std::chrono::microseconds(static_cast<int64_t>(1e3 * budget));
-    MergeApartSurfaces(out.segmentation, per_cluster, cluster_ms, joined, library, obs, mp,
-                       p.merge_gap);
+    MergeApartSurfaces(out.segmentation, per_cluster, library, obs, mp, p.merge_gap);
   }
   const auto& merged = out.segmentation.clusters;
   for (size_t c = 0; c < merged.size(); ++c) {
-    const std::vector<registration::PriorRegistration>& results = per_cluster[c];
-    const double ms = cluster_ms[c] / static_cast<double>(std::max<size_t>(1, results.size()));
+    const std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
+    const double ms = per_cluster[c].ms / static_cast<double>(std::max<size_t>(1, results.size()));
     for (size_t part = 0; part < results.size(); ++part)
       out.objects.push_back({static_cast<int>(c), static_cast<int>(part),
                              static_cast<int>(results.size()), merged[c].size(), results[part],
-                             ms, joined[c]});
+                             ms, per_cluster[c].joined});
   }
   out.register_ms = Ms(reg_start);
   return out;

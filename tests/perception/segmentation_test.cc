@@ -306,7 +306,7 @@ TEST(Segmentation, MergeClustersJoinsTwoAndRenumbersTheRest) {
   s.segments.resize(4);
   s.segments[0].cluster = 0, s.segments[1].cluster = 1, s.segments[2].cluster = 2;
   s.segments[3].cluster = 2;
-  MergeClusters(s, 0, 2);
+  EXPECT_EQ(MergeClusters(s, 0, 2), 0);
   ASSERT_EQ(s.clusters.size(), 2u);
   EXPECT_EQ(s.clusters[0].size(), 4);
   EXPECT_EQ(s.clusters[0].pixels, (std::vector<int>{0, 20, 21, 22}));
@@ -317,7 +317,7 @@ TEST(Segmentation, MergeClustersJoinsTwoAndRenumbersTheRest) {
   EXPECT_EQ(s.segments[1].cluster, 1);
   EXPECT_EQ(s.segments[2].cluster, 0);
   EXPECT_EQ(s.segments[3].cluster, 0);
-  MergeClusters(s, 1, 0);  // a > b: the union (second's points first) at index 0
+  EXPECT_EQ(MergeClusters(s, 1, 0), 0);  // a > b: the union (second's points first) at 0
   ASSERT_EQ(s.clusters.size(), 1u);
   EXPECT_EQ(s.clusters[0].pixels, (std::vector<int>{10, 11, 0, 20, 21, 22}));
   for (const Segment& seg : s.segments) EXPECT_EQ(seg.cluster, 0);

@@ -61,6 +61,16 @@ void ExpectEveryTrueObjectHeld(const std::string& out, int objects, const std::s
   EXPECT_EQ(s["at_truth"]["holds_at_truth"], objects) << log;
 }
 
+/// The most segmentation clusters any object of a scene JSON was registered from (its
+/// `joined_clusters`, 1 when absent); with `model`, only that model's found objects; 0 for none.
+int MostJoinedClusters(const json& scene, const std::string& model = "") {
+  int most = 0;
+  for (const json& o : scene["objects"])
+    if (model.empty() || (o.value("best_model", "") == model && o.value("found", false)))
+      most = std::max(most, o.value("joined_clusters", 1));
+  return most;
+}
+
 Eigen::Vector3d Vec(const json& j) {
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
 }
@@ -551,22 +561,21 @@ TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
   const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --merge-gap 0 --scene " +
                                    scene + " --out " + d.File("off"));
   EXPECT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
-  auto brackets = [&](const std::string& out, int& joined) {  // bracket-l posed within 3 deg
+  auto scene_of = [&](const std::string& out) {
+    return Json(d.File(out + "/scenes/000003_000000.json"));
+  };
+  auto posed = [&](const std::string& out) {  // bracket-l posed within 3 deg
     int n = 0;
-    joined = 0;
-    const json scene = Json(d.File(out + "/scenes/000003_000000.json"));
-    for (const json& o : scene["objects"]) {
-      if (o.value("best_model", "") != "bracket-l" || !o.value("found", false)) continue;
-      joined = std::max(joined, o.value("joined_clusters", 1));
-      n += o.contains("pose_error") && o["pose_error"].at("rotation_deg").get<double>() < 3;
-    }
+    const json s = scene_of(out);
+    for (const json& o : s["objects"])
+      n += o.value("best_model", "") == "bracket-l" && o.value("found", false) &&
+           o.contains("pose_error") && o["pose_error"].at("rotation_deg").get<double>() < 3;
     return n;
   };
-  int joined = 0;
-  EXPECT_EQ(brackets("off", joined), 0) << off.out;
-  EXPECT_EQ(joined, 0);
-  EXPECT_EQ(brackets("on", joined), 1) << on.out;
-  EXPECT_GE(joined, 2);
+  EXPECT_EQ(posed("off"), 0) << off.out;
+  EXPECT_EQ(MostJoinedClusters(scene_of("off"), "bracket-l"), 0);
+  EXPECT_EQ(posed("on"), 1) << on.out;
+  EXPECT_GE(MostJoinedClusters(scene_of("on"), "bracket-l"), 2);
   ExpectEveryTrueObjectHeld(d.File("on"), 4, on.out);
 }
 
@@ -579,10 +588,7 @@ TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
 TEST(RunMerge, AClusterJoinedToOneBeforeItKeepsEveryProductWithItsPoints) {
   testing::TempDir d;
   const auto r = RunScene(GenerateTouching(d, 714, 4), d.File("out"));
-  int joined = 0;
-  const json scene = Json(d.File("out/scenes/000003_000000.json"));
-  for (const json& o : scene["objects"]) joined = std::max(joined, o.value("joined_clusters", 1));
-  EXPECT_GE(joined, 2) << r.out;
+  EXPECT_GE(MostJoinedClusters(Json(d.File("out/scenes/000003_000000.json"))), 2) << r.out;
   ExpectEveryTrueObjectHeld(d.File("out"), 5, r.out);
 }
 
