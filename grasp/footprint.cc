@@ -42,6 +42,7 @@ Footprint ComputeFootprint(const core::SurfaceNodes& nodes, const FootprintParam
     });
     out.turn_deg[static_cast<size_t>(i)] += scale * std::acos(1 - widest) * 180 / std::numbers::pi;
   }
+  out.crease.assign(static_cast<size_t>(n), false);
   if (p.fingertip_radius > 0) {
     const double reach = p.fingertip_radius + p.crease_margin;
     const double min_cos = std::cos(p.crease_angle_deg * std::numbers::pi / 180);
@@ -61,10 +62,11 @@ Footprint ComputeFootprint(const core::SurfaceNodes& nodes, const FootprintParam
           lowest_cos = std::min(lowest_cos, mi.dot(mj));
         return true;
       });
-      if (lowest_cos < 1)
-        out.turn_deg[static_cast<size_t>(i)] =
-            std::max(out.turn_deg[static_cast<size_t>(i)],
-                     std::acos(std::clamp(lowest_cos, -1.0, 1.0)) * 180 / std::numbers::pi);
+      if (lowest_cos == 1) continue;
+      out.crease[static_cast<size_t>(i)] = true;
+      out.turn_deg[static_cast<size_t>(i)] =
+          std::max(out.turn_deg[static_cast<size_t>(i)],
+                   std::acos(std::clamp(lowest_cos, -1.0, 1.0)) * 180 / std::numbers::pi);
     }
   }
   return out;

@@ -33,6 +33,11 @@ struct FootprintParams {
 struct Footprint {
   core::Points3 normals;        ///< Per node, the unit mean normal over its contact patch.
   std::vector<double> turn_deg;  ///< Per node, how far the patch normal may turn (degrees).
+  /// Per node (with fingertip_radius > 0), a concave crease's second face comes within
+  /// crease_margin of the sphere resting on it: under a fraction of a millimetre of pose error
+  /// the fingertip lands on that face instead, so no cone, however narrow, describes the contact
+  /// (the planner leaves these nodes out).
+  std::vector<bool> crease;
 };
 
 /// For every node: the mean of the nodes' normals within patch_radius, and the turn that patch

@@ -393,6 +393,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   problem.hand.approach_distance = p.fingertip.approach_distance;
   core::SurfaceNodes nodes_C;
   std::vector<double> node_mu;  // per node of nodes_C; empty: problem.mu everywhere
+  std::vector<bool> crease;     // per node of nodes_C: left out (Footprint::crease); empty: none
   if (r.found) {
     const registration::LibraryModel& m = ctx.library->model(r.model);
     const PlanningModel& pm = (*ctx.planning)[static_cast<size_t>(r.model)];
@@ -401,6 +402,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     // pose's error (grasp::Footprint: wide on and near edges and ribs); full cones without.
     nodes_C.normals = r.X_CO.linear() * m.samples.normals;
     if (p.footprint) node_mu = grasp::FootprintFriction(pm.footprint, problem.mu);
+    if (p.footprint && p.crease_check) crease = pm.footprint.crease;
     problem.center_of_mass = r.X_CO * pm.center_of_mass_O;
     problem.mass = pm.mass;
     outcome.model = m.name;
@@ -454,12 +456,22 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
                         {"fingertip_radius", p.fingertip.radius},
                         {"approach_distance", p.fingertip.approach_distance},
                         {"time_ms", access.time_ms}};
-  const std::vector<int> reachable = access.ReachableNodes();
+  // The reachable nodes, but not those in a concave crease (a model's clean samples only: on a
+  // cluster's measured normals a crease is as often noise, and there the cone is narrowed).
+  std::vector<int> reachable;
+  int in_crease = 0;
+  for (const int i : access.ReachableNodes())
+    if (!crease.empty() && crease[static_cast<size_t>(i)])
+      ++in_crease;
+    else
+      reachable.push_back(i);
+  j["accessibility"]["reachable_in_crease"] = in_crease;
   json timings = {{"register", object.time_ms}, {"accessibility", access.time_ms}};
   if (static_cast<int>(reachable.size()) < p.fingers) {
     outcome.reason = "only " + std::to_string(reachable.size()) + " of " +
                      std::to_string(nodes_C.positions.cols()) +
-                     " nodes are reachable by a fingertip";
+                     " nodes are reachable by a fingertip" +
+                     (in_crease > 0 ? " outside a concave crease" : "");
     j["grasped"] = false;
     j["grasp"] = nullptr;
     j["grasp_reason"] = outcome.reason;
@@ -594,6 +606,12 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
   json g = GraspToJson(problem, plan, p.planner);
   g["frame"] = "C";
   g["object_nodes"] = object_nodes;
+  if (!problem.node_mu.empty()) {
+    // The friction each contact's cone kept (the footprint's narrowing of planning_mu).
+    json kept = json::array();
+    for (const int c : chosen) kept.push_back(problem.node_mu[static_cast<size_t>(c)]);
+    g["contact_mu"] = kept;
+  }
   j["grasp"] = g;
   const core::Pose X_OC = r.found ? r.X_CO.inverse() : core::Pose::Identity();
   j["contacts"] = {

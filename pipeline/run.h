@@ -36,8 +36,10 @@ struct RunParams {
   /// Keep each node's friction cone against how far the normal its fingertip meets may turn
   /// (grasp::Footprint); false plans with full cones at every node.
   bool footprint{true};
-  /// The footprint also turns the normal at nodes where the fingertip sphere nearly meets a
-  /// concave crease's second face (grasp::FootprintParams::fingertip_radius).
+  /// Nodes of a model where the fingertip sphere nearly meets a concave crease's second face
+  /// (grasp::Footprint::crease) are not planned on: under a fraction of a millimetre of pose
+  /// error the fingertip lands on that face instead. false: planned on, their cones not
+  /// narrowed for it either (for comparison).
   bool crease_check{true};
   /// The final verification lands the fingertips again on the object moved by this many small
   /// rigid motions (seeded by `seed` and the object; each a turn of perturbation_deg about a

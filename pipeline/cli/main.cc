@@ -622,8 +622,9 @@ int main(int argc, char** argv) {
                   "registration's alternative poses (those it cannot tell from the estimate) and "
                   "replans unless the grasp closes in each (kept when no replan does)");
     cmd->add_flag("--no-crease-check", run_no_crease_check,
-                  "The footprint leaves out the concave creases whose second face the fingertip "
-                  "sphere nearly meets (for comparison)");
+                  "Plan on model nodes in concave creases too (where the fingertip sphere "
+                  "nearly meets the crease's second face), their cones not narrowed for it (for "
+                  "comparison)");
     cmd->add_option("--cache-dir", run_params.localize.cache_dir, "Model-library cache")
         ->capture_default_str();
     cmd->add_flag("--no-cache", run_no_cache, "Build the model library without the cache");

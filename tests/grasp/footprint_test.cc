@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -57,7 +58,7 @@ TEST(Footprint, FacesAreFirmAndEdgesAreNot) {
 // The crease check against its geometry. A box is convex: nothing changes. In the inner corner of
 // a floor and a wall, the sphere on a floor node x from the wall meets the wall once x < R, so
 // within R + margin of it the normal may turn by the corner's 90 degrees; beyond, nothing changes.
-TEST(Footprint, CreasesTurnTheNormalWhereTheSphereNearlyMeetsTheirSecondFace) {
+TEST(Footprint, CreasesAreMarkedWhereTheSphereNearlyMeetsTheirSecondFace) {
   FootprintParams off, on;
   on.fingertip_radius = 0.004;
   datasets::NodeParams np;
@@ -65,6 +66,8 @@ TEST(Footprint, CreasesTurnTheNormalWhereTheSphereNearlyMeetsTheirSecondFace) {
   const core::SurfaceNodes box =
       datasets::SampleSurfaceNodes(datasets::MakeBox({0.03, 0.03, 0.03}), np);
   EXPECT_EQ(ComputeFootprint(box, on).turn_deg, ComputeFootprint(box, off).turn_deg);
+  const std::vector<bool> box_crease = ComputeFootprint(box, on).crease;
+  EXPECT_EQ(std::count(box_crease.begin(), box_crease.end(), true), 0);
 
   const double step = 0.0005;
   std::vector<Eigen::Vector3d> pos, nor;
@@ -87,9 +90,12 @@ TEST(Footprint, CreasesTurnTheNormalWhereTheSphereNearlyMeetsTheirSecondFace) {
     if (x < reach - step) {
       ++near;
       EXPECT_GT(with.turn_deg[i], 85.0) << x;
+      EXPECT_TRUE(with.crease[i]) << x;
+      EXPECT_FALSE(without.crease[i]) << x;  // no fingertip radius: no crease check
     } else if (x > reach + step) {
       ++far;
       EXPECT_DOUBLE_EQ(with.turn_deg[i], without.turn_deg[i]) << x;
+      EXPECT_FALSE(with.crease[i]) << x;
     }
   }
   EXPECT_GT(near, 100);

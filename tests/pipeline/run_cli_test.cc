@@ -473,10 +473,13 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
 // all the same; now it is refused as not stable, and once its neighbours are picked the next pass
 // grasps it with the centre of mass inside. No accepted grasp has SSM <= 0. (Without the
 // registration's twins: with them the bracket is posed as its turned-over twin, the same part
-// by its symmetry, and a stable grasp is found on the first pass.)
+// by its symmetry, and a stable grasp is found on the first pass; and without the crease check,
+// since with it the bracket's inner-corner nodes are left out and the GA finds a stable grasp on
+// the first pass too.)
 TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   testing::TempDir d;
-  const std::string run = "run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
+  const std::string run =
+      "run --time-budget-ms 0 --no-figures --no-half-turn --no-crease-check --scene " +
                           GenerateTouching(d, 95, 18) + " --out ";
   const auto one = testing::RunCli(run + d.File("one") + " --pick-passes 1");
   const auto all = testing::RunCli(run + d.File("all"));
@@ -500,14 +503,16 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
 // A fingertip whose approach passes within the neighbour clearance of another part of its own
 // object (an extrusion's spike next to the contact) reaches its contact on the planned scene, but
 // a small pose error turns that into a collision: at the truth it meets the spike 2-8 mm early
-// on a face turned 50-100 degrees, and the grasp does not close. Seed 303 (touching), scene 14:
-// the extrusion's first grasp did that (3 of 4 held before the check); it is turned down and the
-// replanned one holds.
+// on a face turned 50-100 degrees, and the grasp does not close. The extrusion's first grasp
+// does that and is turned down, and the replanned one holds: seed 75 (separated), scene 1 (seed
+// 303, touching, scene 14, was the case until the crease check left the nodes between its
+// spikes out and the first grasp no longer passed one).
 TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
   testing::TempDir d;
-  const auto r = RunScene(GenerateTouching(d, 303, 15), d.File("out"));
+  ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") + " --scenes 2 --seed 75").code, 0);
+  const auto r = RunScene(d.File("ds/test/000001"), d.File("out"));
   int grazing = 0;
-  const json scene = Json(d.File("out/scenes/000014_000000.json"));
+  const json scene = Json(d.File("out/scenes/000001_000000.json"));
   for (const json& o : scene["objects"]) {
     const json rejected =
         o.value("grasp_verification", json::object()).value("rejected", json::array());
@@ -516,7 +521,7 @@ TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
                  std::string::npos;
   }
   EXPECT_GE(grazing, 1) << r.out;
-  ExpectEveryTrueObjectHeld(d.File("out"), 4, r.out);
+  ExpectEveryTrueObjectHeld(d.File("out"), 5, r.out);
 }
 
 // extrusion-a's outline (six long spikes and six short ones) nearly repeats itself turned half
@@ -590,6 +595,31 @@ TEST(RunMerge, AClusterJoinedToOneBeforeItKeepsEveryProductWithItsPoints) {
   const auto r = RunScene(GenerateTouching(d, 714, 4), d.File("out"));
   EXPECT_GE(MostJoinedClusters(Json(d.File("out/scenes/000003_000000.json"))), 2) << r.out;
   ExpectEveryTrueObjectHeld(d.File("out"), 5, r.out);
+}
+
+// A node in a concave crease is left out of planning, not planned with a narrow cone: on seed 302
+// (touching, a tuned set), scene 5, extrusion-a's third fingertip was planned on a spike's side
+// 2.1 mm from the inner corner between two spikes, its sphere 0.14 mm from the next face, with
+// the crease's floor cone (mu 0.05); at the truth (0.1 deg, 0.2 mm off) it landed on that face,
+// its normal turned 52 deg, and the grasp did not close. Now no contact lies in a crease, every
+// fingertip meets the face it was planned on, and both products are held.
+TEST(RunCrease, NoFingertipIsPlannedInAConcaveCrease) {
+  testing::TempDir d;
+  const auto r = RunScene(GenerateTouching(d, 302, 6), d.File("out"));
+  const json s = Json(d.File("out/scenes/000005_000000.json"));
+  int extrusions = 0;
+  for (const json& o : s["objects"]) {
+    if (o.value("best_model", "") != "extrusion-a" || !o.value("grasped", false)) continue;
+    ++extrusions;
+    EXPECT_GT(o.at("accessibility").value("reachable_in_crease", 0), 0);
+    const json kept = o.at("grasp").value("contact_mu", json::array());
+    EXPECT_EQ(kept.size(), 3);
+    for (const json& mu : kept) EXPECT_GT(mu.get<double>(), 0.05) << o["grasp"].dump();
+    for (const json& f : o["at_truth"]["fingers"])
+      EXPECT_LT(f.at("normal_change_deg").get<double>(), 10) << o["at_truth"].dump();
+  }
+  EXPECT_EQ(extrusions, 1) << r.out;
+  ExpectEveryTrueObjectHeld(d.File("out"), 2, r.out);
 }
 
 // An extrusion lying on its other face shows its outline mirrored, and extrusion-a's mirrored
