@@ -92,7 +92,6 @@ struct ObjectContext {
   const TrueGraspScene* true_scene{nullptr};
 };
 
-constexpr int kMaxReplans = 3;
 constexpr int kMaxAlternatives = 2;
 
 struct GraspVerification {
@@ -480,7 +479,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
     return j;
   }
   // Plan, then verify what the planner did not use; a contact that fails takes the nodes within
-  // a fingertip's width of it out, and the planner goes again (kMaxReplans times at most).
+  // a fingertip's width of it out, and the planner goes again (RunParams::max_replans times at most).
   std::vector<int> usable = reachable;
   grasp::PlanResult plan;
   std::vector<int> chosen;
@@ -551,7 +550,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
       // Closed by the search's LP but not by the final 6-D check (marginal, or open): the same
       // turn-down as a failed verification, all its contacts' neighbourhoods out. Nothing closed
       // at all: planning again would find nothing either.
-      if (!plan.best.closure || attempt == kMaxReplans) break;
+      if (!plan.best.closure || attempt == p.max_replans) break;
       rejected.push_back(plan.reason);
       for (int f = 0; f < static_cast<int>(chosen.size()); ++f) failing.push_back(f);
     } else if (!grasp::IsStable(plan)) {
@@ -574,7 +573,7 @@ json GraspObject(const ObjectContext& ctx, const LocalizedObject& object,
             Attempt{plan, chosen, contacts, approach, object_nodes, usable, verification, v.reason};
       verify_reason = v.reason;
       rejected.push_back(v.reason);
-      if (attempt == kMaxReplans) break;
+      if (attempt == p.max_replans) break;
       failing = v.failing;
     }
     ++replans;

@@ -51,6 +51,9 @@ struct RunParams {
   /// not only the planner's min_epsilon: a grasp that closes only marginally where its fingertips
   /// land on the estimate opens under the pose's error (README "Grasps at the truth").
   double min_landed_epsilon{0.01};
+  /// A grasp the verification turns down takes the nodes within a fingertip's width of its
+  /// failing contacts out, and the planner goes again, at most this many times.
+  int max_replans{6};
   /// The final verification lands the fingertips on the product in each of the registration's
   /// alternative poses too (PriorRegistration::alternatives, at most two) and replans unless the
   /// grasp closes in each; the first grasp that passed all else is kept when no replan does.

@@ -613,6 +613,11 @@ int main(int argc, char** argv) {
                     "epsilon (a marginal one opens under the pose's error; 0: the planner's)")
         ->check(CLI::Range(0.0, 1.0))
         ->capture_default_str();
+    cmd->add_option("--max-replans", run_params.max_replans,
+                    "A grasp the final verification turns down is planned again without the "
+                    "nodes around its failing contacts, at most this many times")
+        ->check(CLI::Range(0, 20))
+        ->capture_default_str();
     cmd->add_flag("--no-figures", run_no_figures, "Skip the PNG figures");
     cmd->add_flag("--no-footprint", run_no_footprint,
                   "Plan with full friction cones at every node, not narrowed by how far the "

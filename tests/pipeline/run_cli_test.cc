@@ -378,12 +378,14 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
 // objects stay in the true scene and the later grasp meets them.
 TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
   testing::TempDir d;
-  // Touching products; 2 scenes, each with one product no grasp reaches on the scan as it is.
+  // Touching products; 2 scenes, each with one product no grasp reaches on the scan as it is
+  // within three replans (with six, the planner finds one of them a first-pass grasp).
   ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") +
                             " --scenes 2 --seed 103 --objects 6 --clutter 1")
                 .code,
             0);
-  const std::string run = "run --time-budget-ms 0 --no-figures --dataset " + d.File("ds");
+  const std::string run =
+      "run --time-budget-ms 0 --no-figures --max-replans 3 --dataset " + d.File("ds");
   const auto multi = testing::RunCli(run + " --out " + d.File("multi"));
   const auto single = testing::RunCli(run + " --pick-passes 1 --out " + d.File("single"));
   ASSERT_EQ(multi.code, DocumentedRunCode(d.File("multi"))) << multi.out;
