@@ -272,13 +272,12 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
       mp.deadline = reg_start + std::chrono::microseconds(static_cast<int64_t>(1e3 * budget));
     MergeApartSurfaces(out.segmentation, per_cluster, library, obs, mp, p.merge_gap);
   }
-  const auto& merged = out.segmentation.clusters;
-  for (size_t c = 0; c < merged.size(); ++c) {
+  for (size_t c = 0; c < clusters.size(); ++c) {  // the segmentation's, merged by now
     const std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
     const double ms = per_cluster[c].ms / static_cast<double>(std::max<size_t>(1, results.size()));
     for (size_t part = 0; part < results.size(); ++part)
       out.objects.push_back({static_cast<int>(c), static_cast<int>(part),
-                             static_cast<int>(results.size()), merged[c].size(), results[part],
+                             static_cast<int>(results.size()), clusters[c].size(), results[part],
                              ms, per_cluster[c].joined});
   }
   out.register_ms = Ms(reg_start);

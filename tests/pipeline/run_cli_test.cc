@@ -46,10 +46,12 @@ std::string GenerateTouching(testing::TempDir& d, int seed, int scenes) {
   return d.File(last);
 }
 
-/// run (budget off, no figures) on the scene folder `scene` into `out`, its exit code checked.
-testing::CliResult RunScene(const std::string& scene, const std::string& out) {
-  const auto r =
-      testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene + " --out " + out);
+/// run (budget off, no figures, then `flags`) on the scene folder `scene` into `out`, its exit
+/// code checked.
+testing::CliResult RunScene(const std::string& scene, const std::string& out,
+                            const std::string& flags = "") {
+  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures " + flags + " --scene " +
+                                 scene + " --out " + out);
   EXPECT_EQ(r.code, DocumentedRunCode(out)) << r.out;
   return r;
 }
@@ -82,9 +84,7 @@ void ExpectTheTwinPosesIt(int seed, int scenes, const std::string& model, int he
   testing::TempDir d;
   const std::string scene = GenerateTouching(d, seed, scenes);
   const auto on = RunScene(scene, d.File("on"));
-  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --no-half-turn --scene " +
-                                   scene + " --out " + d.File("off"));
-  EXPECT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
+  const auto off = RunScene(scene, d.File("off"), "--no-half-turn");
   char name[48];
   std::snprintf(name, sizeof name, "/scenes/%06d_000000.json", scenes - 1);
   auto worst_turn = [&](const std::string& out) {  // -1: none posed
@@ -565,9 +565,7 @@ TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
   testing::TempDir d;
   const std::string scene = GenerateTouching(d, 693, 4);
   const auto on = RunScene(scene, d.File("on"));
-  const auto off = testing::RunCli("run --time-budget-ms 0 --no-figures --merge-gap 0 --scene " +
-                                   scene + " --out " + d.File("off"));
-  EXPECT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
+  const auto off = RunScene(scene, d.File("off"), "--merge-gap 0");
   auto scene_of = [&](const std::string& out) {
     return Json(d.File(out + "/scenes/000003_000000.json"));
   };
