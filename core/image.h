@@ -1,6 +1,7 @@
 #pragma once
 /// @file A plain row-major image, so that no OpenCV type crosses a module border.
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 

@@ -1,7 +1,8 @@
 #pragma once
 /// @file Segmentation of a depth image on its pixel grid: the support plane (belt or table), the
-/// points above it, surfaces cut at depth edges and concave creases, and clusters of touching
-/// surfaces, with normals. PCL (the plane's RANSAC) stays inside segmentation.cc.
+/// points above it, segments (objects: surface patches joined across convex boundaries and cut at
+/// concave ones and depth edges), and clusters of touching segments, with normals. PCL stays
+/// inside the .cc files.
 
 #include <limits>
 #include <string>
@@ -11,16 +12,43 @@
 #include "core/image.h"
 #include "core/types.h"
 #include "datasets/scene.h"
+#include "perception/convex_segments.h"
 #include "perception/point_cloud.h"
 #include "perception/sensor_profile.h"
+#include "perception/support_relations.h"
 
 namespace stablegrasp::perception {
 
+/// PCL's supervoxels and LCCP, the baseline segmenter ("lccp"): the support plane removed, then
+/// pcl::SupervoxelClustering (single-camera transform, colour ignored) and pcl::LCCPSegmentation
+/// (smoothness check on, no k-convexity).
+struct LccpParams {
+  double voxel_size{0.0075};  ///< m.
+  double seed_size{0.03};     ///< m.
+  double normal_importance{4};  ///< Against spatial importance 1.
+  double concavity_tolerance_deg{15};
+  bool sanity_check{true};
+  int min_supervoxels{3};  ///< Segments of fewer supervoxels join their largest neighbour.
+};
+
 struct SegmentationParams {
+  /// What cuts the points above the plane into segments: "convex" (surface patches joined across
+  /// convex boundaries and cut at concave ones: ConvexParams), "lccp" (PCL's supervoxels and
+  /// LCCP: LccpParams, the baseline), "crease" (surfaces cut at depth edges and at concave creases
+  /// found pixel by pixel: the crease_* parameters).
+  std::string method{"convex"};
+  ConvexParams convex;
+  LccpParams lccp;
+  SupportParams support;  ///< Which segment rests on which.
+  /// Where no support plane is found (a bin, a wall), segment every valid point all the same:
+  /// belt_found stays false and the reason says so; no segment has a support.
+  bool without_support{true};
+
   // The support plane.
   double plane_distance{0.004};   ///< m, RANSAC inlier distance to the plane.
   double max_plane_tilt_deg{10};  ///< The plane's normal may deviate this much from the cell's z.
   int ransac_iterations{300};
+  int plane_sample_points{4000};  ///< RANSAC runs on an even subsample of about this many points.
   /// m, keep points at least this far above the plane (3 sigma of the noise at 1 m), and at
   /// least min_height_sigmas x the sensor's sigma at the point's depth (farther than about 1 m) ...
   double min_height{0.006};
@@ -40,9 +68,12 @@ struct SegmentationParams {
     belt_half_width = width / 2 - 0.005, belt_half_length = length / 2;
     max_plane_offset = 0.05;
   }
-  /// Keep only points above the plane's own region: the convex hull (top view) of the largest
-  /// connected patch of plane pixels, grown by `region_margin` (m).
+  /// Keep only points above the plane's own region, the convex hull (top view) of its connected
+  /// patches of pixels at least region_min_share of the largest (objects part a table's pixels)
+  /// grown by `region_margin` (m): each connected piece of points above the plane with a point in
+  /// it (an object overhanging the table's edge is kept whole).
   bool bound_by_plane_region{true};
+  double region_min_share{0.05};
   double region_margin{0.01};
 
   // Surfaces on the pixel grid.
@@ -85,10 +116,11 @@ struct PartSizes {
 };
 
 /// `base` with its lengths fitted to the parts: min_height at most half the thinnest rest (a part
-/// lying flat keeps its top), crease_arm at most half the narrowest view (an arm reaching across a
-/// small part standing between taller ones would make all of it a crease), min_segment_area at most
-/// a quarter of the smallest face, and max_height at least 1.2 x the largest part. Parts of 20 mm
-/// and more leave the defaults as they are. Sizes <= 0 are ignored.
+/// lying flat keeps its top), crease_arm and the convex patches' size at most half the narrowest
+/// view (an arm reaching across a small part standing between taller ones would make all of it a
+/// crease), min_segment_area at most a quarter of the smallest face, and max_height at least 1.2 x
+/// the largest part. Parts of 20 mm and more leave the defaults as they are. Sizes <= 0 are
+/// ignored.
 SegmentationParams ForParts(const PartSizes& parts, SegmentationParams base = {});
 
 /// `base` limited to the points inside a cell configuration's belt (LimitToBelt).
@@ -97,9 +129,11 @@ inline SegmentationParams ForBelt(const datasets::Belt& belt, SegmentationParams
   return base;
 }
 
-/// One surface found on the image: a convex part of a product, in the best case a whole product.
+/// One segment found on the image: an object, or a part of one ("crease": a surface).
 struct Segment {
   int cluster{-1};  ///< The cluster (index into Segmentation::clusters) it belongs to.
+  bool image_cut{false};  ///< Cut off its neighbour along an edge of the grey image.
+  SegmentSupport support;  ///< What it rests on (segment indices), its layer in a pile.
   int pixels{0};
   double area{0};  ///< m^2, of the surface seen (pixel footprints at their depth).
   Eigen::Vector3d centroid_C{Eigen::Vector3d::Zero()};
@@ -107,6 +141,7 @@ struct Segment {
 };
 
 struct Segmentation {
+  std::string method;  ///< The segmenter (SegmentationParams::method).
   bool belt_found{false};
   std::string reason;                 ///< Why nothing could be segmented, empty on success.
   Eigen::Vector4d plane{0, 0, 1, 0};  ///< Support plane in the cell: n . p + d = 0, n up.
@@ -115,7 +150,7 @@ struct Segmentation {
   /// Cell frame (normals towards the camera when compute_normals), each a connected group of
   /// surfaces (touching products stay together), largest first.
   std::vector<Cloud> clusters;
-  std::vector<Segment> segments;  ///< The surfaces, ordered by cluster, then largest first.
+  std::vector<Segment> segments;  ///< Ordered by cluster, then largest first.
   /// Per pixel: 0 = none, k >= 1 = segments[k - 1].
   core::Image<int32_t> segment_labels;
   int small_clusters_dropped{0};  ///< Clusters under min_segment_area or min_cluster_points.
@@ -139,12 +174,15 @@ int MergeClusters(Segmentation& segmentation, int a, int b);
 core::Image<int32_t> ClusterLabels(const Segmentation& segmentation);
 
 /// Segments a depth image (m) seen by `camera` at X_CK in the cell: the support plane (RANSAC,
-/// within max_plane_tilt of the cell's z), the points above it and inside its region, surfaces
-/// split at depth edges and concave creases, and clusters of surfaces that touch. Expected
-/// failures (no valid pixel, no plane) are values with a reason.
-/// @throws core::InputError when the image and the intrinsics differ in size.
+/// within max_plane_tilt of the cell's z), the points above it and inside its region, segments
+/// (params.method) and clusters of segments that touch. Expected failures (no valid pixel, no
+/// plane) are values with a reason.
+/// @throws core::InputError when the image and the intrinsics differ in size, or for an unknown
+/// method.
+/// With `gray` (depth-aligned, the same size), the convex segmenter may cut along its edges.
 Segmentation SegmentScene(const core::DepthImage& depth, const core::CameraIntrinsics& camera,
-                          const core::Pose& X_CK, const SegmentationParams& params = {});
+                          const core::Pose& X_CK, const SegmentationParams& params = {},
+                          const core::GrayImage* gray = nullptr);
 
 /// A cell frame measured from the depth alone: the dominant plane facing the camera (its normal
 /// within max_tilt_deg of the optical axis) becomes z = 0 with z towards the camera, x along the

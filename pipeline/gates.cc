@@ -46,6 +46,9 @@ const std::vector<std::string>& FixedNames() {
                                                  "grasps.epsilon.p90",
                                                  "segmentation.matched_share",
                                                  "segmentation.mean_iou",
+                                                 "segmentation.weighted_overlap",
+                                                 "segmentation.over_segmentation_rate",
+                                                 "segmentation.under_segmentation_rate",
                                                  "images.failed_share"};
   return names;
 }
@@ -69,7 +72,7 @@ std::string Format(double v) {
 double DefaultTolerance(const std::string& name, double base) {
   if (IsLatency(name)) return 0.5 * std::abs(base) + 5;
   if (name.find("share") != std::string::npos || name == "pose.recall" ||
-      name == "pose.identification" || name == "segmentation.mean_iou")
+      name == "pose.identification" || name.rfind("segmentation.", 0) == 0)
     return 0.01;
   if (name.rfind("pose.", 0) == 0) return 0.25 * std::abs(base) + 0.05;
   return 0.1 * std::abs(base);
@@ -84,7 +87,7 @@ bool IsKnownMetric(const std::string& name) {
 
 int MetricDirection(const std::string& name) {
   if (IsLatency(name) || name == "images.failed_share" || name.rfind("pose.median_", 0) == 0 ||
-      name == "pose.mean_mssd_mm")
+      name == "pose.mean_mssd_mm" || EndsWith(name, "_segmentation_rate"))
     return -1;
   return IsKnownMetric(name) ? +1 : 0;
 }
@@ -122,6 +125,9 @@ Metrics CollectMetrics(const std::string& results_dir, bool with_segmentation) {
     if (s.value("segments", 0) > 0) {
       if (Number(s, "segment_recall")) m["segmentation.matched_share"] = s.at("segment_recall");
       if (Number(s, "mean_iou")) m["segmentation.mean_iou"] = s.at("mean_iou");
+      for (const char* key :
+           {"weighted_overlap", "over_segmentation_rate", "under_segmentation_rate"})
+        if (Number(s, key)) m[std::string("segmentation.") + key] = s.at(key);
     }
   }
   // The scene JSONs: latencies, and the accepted grasps' planned quality.

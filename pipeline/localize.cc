@@ -20,6 +20,7 @@
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
 #include "pipeline/calibration_io.h"
+#include "pipeline/segment.h"
 
 namespace stablegrasp::pipeline {
 namespace {
@@ -199,7 +200,7 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
   perception::SegmentationParams sp = perception::ForParts(sizes, p.segmentation);
   sp.sensor = out.sensor;
   if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
-  out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp);
+  out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp, &view.gray);
   out.segment_ms = Ms(seg_start);
   if (fit && out.segmentation.belt_found) {
     // The plane's residuals at its distance from the camera give the axial noise there.
@@ -444,6 +445,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
         }
         if (!seg.reason.empty()) j["segmentation"] = seg.reason;
         j["small_clusters_dropped"] = seg.small_clusters_dropped;
+        j["segments"] = SegmentsToJson(seg);
         WriteLabelPng((labels_dir / (image.name() + ".png")).string(),
                       perception::ClusterLabels(seg));
         json objects = json::array();

@@ -29,6 +29,7 @@
 #include "pipeline/figures.h"
 #include "pipeline/grasp_eval.h"
 #include "pipeline/grasp_json.h"
+#include "pipeline/segment.h"
 
 namespace stablegrasp::pipeline {
 namespace {
@@ -832,6 +833,7 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
                    {"plane", {seg.plane[0], seg.plane[1], seg.plane[2], seg.plane[3]}}};
       if (!seg.belt_found) throw core::InputError(seg.reason);
       if (!seg.reason.empty()) j["segmentation"] = seg.reason;
+      j["segments"] = SegmentsToJson(seg);
       WriteLabelPng((fs::path(p.out_dir) / "labels" / (name + ".png")).string(),
                     perception::ClusterLabels(seg));
 

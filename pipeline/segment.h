@@ -3,6 +3,7 @@
 /// as label images and JSON; and the segmentation scorer against labelled segments.
 
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -25,9 +26,14 @@ struct SegmentParams {
   perception::SegmentationParams segmentation;
 };
 
-/// The JSON of an image's segmentation: plane (cell frame), plane_inliers, plane_rms_mm, and
-/// "clusters": one per label (k-th = label k) with pixels, centroid (cell frame, m), height (m),
-/// area_m2, and for "convex" the connected group it belongs to.
+/// The segments of a segmentation, the k-th labelled k: pixels, centroid (cell frame, m), height
+/// (m, above the plane), area_m2, connected_group (its cluster, from 1), on_plane, rests_on (the
+/// labels of the segments it rests on), layer (0: on nothing but the plane), top (nothing rests
+/// on it) and image_cut (cut off a neighbour along an edge of the grey image).
+nlohmann::json SegmentsToJson(const perception::Segmentation& segmentation);
+/// The JSON of an image's segmentation: plane (cell frame), plane_inliers, plane_rms_mm,
+/// segmenter, and "clusters": one per label (k-th = label k): for "convex" the segments
+/// (SegmentsToJson), for "connected" the clusters (pixels, centroid, height, area_m2, surfaces).
 nlohmann::json SegmentationToJson(const perception::Segmentation& segmentation,
                                   const std::string& mode);
 /// The label image of `mode`.
@@ -45,6 +51,11 @@ nlohmann::json SegmentSummaryJson(const BatchSummary& batch);
 /// matched when some predicted segment overlaps it with IoU >= 0.5; it is over-segmented when
 /// two or more predicted segments lie mostly (> 50 % of their pixels) in it, each covering >= 10 %
 /// of it; a predicted segment under-segments when it covers >= 50 % of two or more truth segments.
+/// Pixel rates as the field scores them (Richtsfeld et al. 2012, Stein et al. 2014), each truth
+/// segment g with the predicted segment p that overlaps it most: the over-segmentation rate is the
+/// share of truth pixels outside their p (sum |g \ p| / sum |g|), the under-segmentation rate the
+/// pixels of each p outside its g over the truth pixels (sum |p \ g| / sum |g|), and the weighted
+/// overlap each g's best IoU weighted by its size (sum |g| IoU / sum |g|).
 struct SegmentationScore {
   int segments{0};  ///< Truth segments.
   int matched{0};
@@ -52,8 +63,19 @@ struct SegmentationScore {
   int over_segmented{0};
   int under_segmented{0};
   int predicted{0};
+  double truth_pixels{0};
+  double weighted_iou_sum{0};  ///< sum |g| x g's best IoU.
+  double missed_pixels{0};  ///< sum |g \ p|.
+  double extra_pixels{0};   ///< sum |p \ g|.
   double recall() const { return segments > 0 ? static_cast<double>(matched) / segments : 0; }
   double mean_iou() const { return segments > 0 ? iou_sum / segments : 0; }
+  double weighted_overlap() const { return truth_pixels > 0 ? weighted_iou_sum / truth_pixels : 0; }
+  double over_segmentation_rate() const {
+    return truth_pixels > 0 ? missed_pixels / truth_pixels : 0;
+  }
+  double under_segmentation_rate() const {
+    return truth_pixels > 0 ? extra_pixels / truth_pixels : 0;
+  }
   SegmentationScore& operator+=(const SegmentationScore& o);
 };
 SegmentationScore ScoreSegmentation(const core::Image<int32_t>& truth,
@@ -64,17 +86,33 @@ SegmentationScore ScoreSegmentation(const core::Image<int32_t>& truth,
 /// segment each). Empty when the scene has neither. @throws core::InputError for a corrupt file.
 core::Image<int32_t> ReadTruthSegments(const std::string& scene_dir, int im_id);
 
+/// The kind of scene each scene id of a dataset is, for scores per kind: from `file` when given
+/// (JSON {"kind": [ids or "first-last" ranges, ...]}), else from the dataset's dataset_info.json
+/// (a generated set: "separated" for clutter 0, "touching" above, "pile" for piles), else "all".
+/// @throws core::InputError for a malformed file or an id given two kinds.
+class SceneKinds {
+ public:
+  SceneKinds(const std::string& dataset_dir, const std::string& file = "");
+  std::string Of(int scene_id) const;
+
+ private:
+  std::map<int, std::string> by_id_;
+  std::string otherwise_{"all"};
+};
+
 struct SegmentationEvaluation {
   int images{0};   ///< With truth segments and results.
   int missing{0};  ///< With truth but no label image in the results.
   SegmentationScore pooled;
+  std::map<std::string, SegmentationScore> by_kind;  ///< SceneKinds' kinds.
   nlohmann::json per_image = nlohmann::json::array();
   std::string table;
 };
-/// Scores results_dir/labels/ against the dataset's truth segments; writes
-/// results_dir/segmentation_evaluation.json.
+/// Scores results_dir/labels/ against the dataset's truth segments, pooled and per kind of scene
+/// (SceneKinds of `scene_kinds`); writes results_dir/segmentation_evaluation.json.
 SegmentationEvaluation EvaluateSegmentation(const std::string& dataset_dir,
                                             const std::string& results_dir,
-                                            const std::string& split = "test");
+                                            const std::string& split = "test",
+                                            const std::string& scene_kinds = "");
 
 }  // namespace stablegrasp::pipeline

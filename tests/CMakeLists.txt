@@ -28,7 +28,8 @@ stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties
                  datasets/polygon_files_test.cc
                  LIBS stablegrasp::datasets)
 target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils assimp::assimp)
-stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc)
+stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc
+                 perception/convex_segments_test.cc)
 stablegrasp_test(registration_test registration/prior_registration_test.cc)
 stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_test.cc grasp/wrench_hull_test.cc
                  grasp/finger_forces_test.cc grasp/planner_test.cc grasp/accessibility_test.cc

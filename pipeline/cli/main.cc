@@ -457,8 +457,22 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->excludes(oracle);
   };
+  auto add_segmenter_option = [&](CLI::App* cmd, sg::perception::SegmentationParams& seg) {
+    cmd->add_flag_callback(
+        "--no-image-cuts", [&seg] { seg.convex.image_cuts.enabled = false; },
+        "Do not cut segments along the grey image's edges where they continue a crease (for "
+        "comparison)");
+    cmd->add_option("--segmenter", seg.method,
+                    "What cuts the points above the support plane into objects: convex (surface "
+                    "patches joined across convex boundaries, cut at concave ones), lccp (PCL's "
+                    "supervoxels and LCCP, the baseline), crease (surfaces cut at concave creases "
+                    "found pixel by pixel, the earlier method)")
+        ->check(CLI::IsMember({"convex", "lccp", "crease"}))
+        ->capture_default_str();
+  };
   // Options of every command that localizes (localize, run).
   auto add_localize_options = [&](CLI::App* cmd, sg::pipeline::LocalizeParams& params) {
+    add_segmenter_option(cmd, params.segmentation);
     cmd->add_option("--sensor", params.sensor, "Depth sensor profile (" + sensors + ")")
         ->capture_default_str();
     cmd->add_option("--time-budget-ms", params.time_budget_ms,
@@ -504,7 +518,10 @@ int main(int argc, char** argv) {
   evaluate->add_option("--results", eval_results, "Output folder of localize, run or segment")
       ->required();
   evaluate->add_option("--split", eval_split, "Dataset split")->capture_default_str();
-  std::string eval_baseline, eval_thresholds;
+  std::string eval_baseline, eval_thresholds, eval_scene_kinds;
+  evaluate->add_option("--scene-kinds", eval_scene_kinds,
+                       "JSON {\"kind\": [scene ids or \"first-last\" ranges]}: segmentation scores "
+                       "per kind of scene [default: from the dataset's dataset_info.json]");
   evaluate->add_option("--baseline", eval_baseline,
                        "An earlier evaluation.json: exit 1 when a metric falls behind it by more "
                        "than its tolerance");
@@ -523,10 +540,11 @@ int main(int argc, char** argv) {
   segment->add_option("--calibration", seg_calibration,
                       "calibration.json: a fixed camera's pose in the cell");
   add_image_options(segment, seg.split, seg.targets, seg.frame);
+  add_segmenter_option(segment, seg.segmentation);
   segment
       ->add_option("--mode", seg.mode,
-                   "convex: surfaces cut at depth edges and concave creases (a stacked box "
-                   "apart); connected: touching surfaces together")
+                   "convex: one label per segment (an object: cut at depth edges and concave "
+                   "boundaries, a stacked box apart); connected: touching segments together")
       ->check(CLI::IsMember({"convex", "connected"}))
       ->capture_default_str();
   std::string seg_sensor = "kinect-v1";
@@ -946,7 +964,8 @@ int main(int argc, char** argv) {
         any = true;
       }
       if (fs::is_directory(fs::path(eval_results) / "labels")) {
-        const auto s = sg::pipeline::EvaluateSegmentation(eval_dataset, eval_results, eval_split);
+        const auto s = sg::pipeline::EvaluateSegmentation(eval_dataset, eval_results, eval_split,
+                                                           eval_scene_kinds);
         if (s.images > 0 || s.missing > 0) std::cout << s.table, any = segmentation = true;
       }
       if (!any)

@@ -1,7 +1,9 @@
-// Segmentation (plane, surfaces, clusters; no normals) on generated 640x480 scans with Kinect
-// noise, and on the 45 real Kinect scans of ../shared/real/osd-learn in the plane's own frame.
-// Run: build/tests/bench/segmentation_bench. Also reports how often every visible product (>= 60
-// pixels) became exactly one cluster, for separated products (default 4 mm gaps).
+// Segmentation (plane, segments, clusters; no normals) on generated 640x480 scans with Kinect
+// noise, and on the real Kinect scans of ../shared/real/osd-clutter and osd-learn in the plane's
+// own frame, with each segmenter (ours, PCL's LCCP, the crease method) side by side.
+// Run: build/tests/bench/segmentation_bench [--benchmark_filter=Real]. Also reports how often
+// every visible product (>= 60 pixels) became exactly one cluster, for separated products, and
+// the real scans' recall and mean IoU.
 
 #include <benchmark/benchmark.h>
 
@@ -16,6 +18,7 @@
 #include "datasets/scene.h"
 #include "pipeline/cell_frame.h"
 #include "perception/segmentation.h"
+#include "pipeline/segment.h"
 
 namespace {
 
@@ -79,47 +82,75 @@ void BM_Segment(benchmark::State& state) {
 }
 BENCHMARK(BM_Segment)->Unit(benchmark::kMillisecond);
 
-// The real scans (read once, outside the timing), each in its plane frame: the segmentation of
-// `stablegrasp segment` (the frame's own plane fit is timed apart).
+// The real scans (read once, outside the timing), each in its plane frame, as `stablegrasp
+// segment` sees them (the frame's own plane fit is timed apart), with their labelled truth.
 struct RealShot {
   datasets::SceneView view;
   core::Pose X_CK;
+  core::Image<int32_t> truth;
 };
-const std::vector<RealShot>& RealShots() {
-  static const std::vector<RealShot> shots = [] {
-    std::vector<RealShot> out;
-    const std::filesystem::path dir =
-        std::filesystem::path(STABLEGRASP_SOURCE_DIR) / ".." / "shared" / "real" / "osd-learn";
-    if (!std::filesystem::exists(dir / "test")) return out;
-    for (const auto& image : datasets::ListBopImages(dir.string()).images) {
-      RealShot s{datasets::ReadBopScene(image.scene_dir, image.im_id), {}};
-      s.X_CK = pipeline::PlaneCellFrame(s.view).X_CK;
-      out.push_back(std::move(s));
-    }
-    return out;
-  }();
-  return shots;
+const std::vector<RealShot>& RealShots(const std::string& set) {
+  static std::map<std::string, std::vector<RealShot>> sets;
+  auto& out = sets[set];
+  if (!out.empty()) return out;
+  const std::filesystem::path dir =
+      std::filesystem::path(STABLEGRASP_SOURCE_DIR) / ".." / "shared" / "real" / set;
+  if (!std::filesystem::exists(dir / "test")) return out;
+  for (const auto& image : datasets::ListBopImages(dir.string()).images) {
+    RealShot s{datasets::ReadBopScene(image.scene_dir, image.im_id), {},
+               pipeline::ReadTruthSegments(image.scene_dir, image.im_id)};
+    s.X_CK = pipeline::PlaneCellFrame(s.view).X_CK;
+    out.push_back(std::move(s));
+  }
+  return out;
 }
-/// Runs `stage` on the real scans in turn.
-template <typename Stage>
-void OverRealShots(benchmark::State& state, Stage&& stage) {
-  if (RealShots().empty()) {
+
+const char* const kMethods[] = {"convex", "lccp", "crease"};
+const char* const kSets[] = {"osd-clutter", "osd-learn"};
+
+/// One segmenter (range 0: kMethods) on one set of real scans (range 1: kSets), the default
+/// parameters and the grey image, in turn; the recall at IoU 0.5 and the mean IoU over the set
+/// (scored outside the timing) as counters: the baseline and ours side by side.
+void BM_SegmentReal(benchmark::State& state) {
+  const std::vector<RealShot>& shots = RealShots(kSets[state.range(1)]);
+  if (shots.empty()) {
+    state.SkipWithError("../shared/real is not beside the project");
+    return;
+  }
+  perception::SegmentationParams p;
+  p.method = kMethods[state.range(0)];
+  state.SetLabel(std::string(kMethods[state.range(0)]) + " " + kSets[state.range(1)]);
+  size_t i = 0;
+  for (auto _ : state) {
+    const RealShot& s = shots[i++ % shots.size()];
+    benchmark::DoNotOptimize(perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK, p,
+                                                      &s.view.gray));
+  }
+  pipeline::SegmentationScore score;
+  for (const RealShot& s : shots)
+    score += pipeline::ScoreSegmentation(
+        s.truth,
+        perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK, p, &s.view.gray)
+            .segment_labels);
+  state.counters["recall"] = score.recall();
+  state.counters["mean_iou"] = score.mean_iou();
+  state.counters["weighted_overlap"] = score.weighted_overlap();
+}
+BENCHMARK(BM_SegmentReal)
+    ->ArgsProduct({{0, 1, 2}, {0, 1}})
+    ->Unit(benchmark::kMillisecond);
+
+void BM_PlaneFrameOsd(benchmark::State& state) {
+  const std::vector<RealShot>& shots = RealShots("osd-learn");
+  if (shots.empty()) {
     state.SkipWithError("../shared/real/osd-learn is not beside the project");
     return;
   }
   size_t i = 0;
-  for (auto _ : state) benchmark::DoNotOptimize(stage(RealShots()[i++ % RealShots().size()]));
-}
-void BM_SegmentOsd(benchmark::State& state) {
-  OverRealShots(state, [](const RealShot& s) {
-    return perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK);
-  });
-}
-BENCHMARK(BM_SegmentOsd)->Unit(benchmark::kMillisecond);
-void BM_PlaneFrameOsd(benchmark::State& state) {
-  OverRealShots(state, [](const RealShot& s) {
-    return perception::EstimatePlaneFrame(s.view.depth, s.view.camera);
-  });
+  for (auto _ : state) {
+    const RealShot& s = shots[i++ % shots.size()];
+    benchmark::DoNotOptimize(perception::EstimatePlaneFrame(s.view.depth, s.view.camera));
+  }
 }
 BENCHMARK(BM_PlaneFrameOsd)->Unit(benchmark::kMillisecond);
 

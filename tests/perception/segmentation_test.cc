@@ -158,6 +158,7 @@ TEST_P(StackedBoxes, CreasesCutTheStackAndTheTouchingBoxWhileTheClusterHoldsThem
     depth = datasets::ApplyDepthNoise(s.view, s.camera, datasets::DepthNoiseParams{}, rng);
   }
   SegmentationParams with_normals;
+  with_normals.method = "crease";
   with_normals.compute_normals = true;
   const Segmentation seg = SegmentScene(depth, s.camera, s.X_CK, with_normals);
   ASSERT_TRUE(seg.belt_found) << seg.reason;
@@ -181,6 +182,7 @@ TEST_P(StackedBoxes, CreasesCutTheStackAndTheTouchingBoxWhileTheClusterHoldsThem
   }
   // Without the crease cut, the three are one surface: the test can fail.
   SegmentationParams no_creases;
+  no_creases.method = "crease";
   no_creases.cut_creases = false;
   const Segmentation merged = SegmentScene(depth, s.camera, s.X_CK, no_creases);
   EXPECT_EQ(merged.segments.size(), 1u);
@@ -267,6 +269,7 @@ TEST(Segmentation, ThresholdsFittedToSmallPartsKeepThem) {
   s.view = datasets::RenderView(caster, s.camera, s.X_CK);
   const core::Image<int32_t> truth = BoxTruth(s.view, s.view.depth);
   SegmentationParams defaults;
+  defaults.method = "crease";  // the crease arm's fitting; the convex segmenter's patches below
   defaults.sensor = SensorProfile::Named("ideal");
   const PartSizes parts{.thinnest = 0.004, .narrowest = 0.010, .smallest_face = 0.012 * 0.012,
                         .largest = 0.09};
@@ -281,6 +284,12 @@ TEST(Segmentation, ThresholdsFittedToSmallPartsKeepThem) {
     EXPECT_GE(BestSegmentIoU(truth, kept, part), 0.8) << "part " << part << " fitted";
   }
   for (const int box : {3, 4}) EXPECT_GE(BestSegmentIoU(truth, kept, box), 0.8) << "box " << box;
+  // The convex segmenter with the fitted sizes keeps the chip and the boxes too (the narrow part
+  // between the tall boxes it joins to one of them in part).
+  SegmentationParams convex = fitted;
+  convex.method = "convex";
+  const Segmentation patches = SegmentScene(s.view.depth, s.camera, s.X_CK, convex);
+  for (const int part : {1, 3, 4}) EXPECT_GE(BestSegmentIoU(truth, patches, part), 0.8) << part;
   // Parts of 20 mm and more leave the defaults as they are.
   const SegmentationParams same =
       ForParts({.thinnest = 0.02, .narrowest = 0.024, .smallest_face = 4e-4, .largest = 0.2});

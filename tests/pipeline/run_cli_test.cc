@@ -378,10 +378,11 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
 // objects stay in the true scene and the later grasp meets them.
 TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
   testing::TempDir d;
-  // Touching products; 2 scenes, each with one product no grasp reaches on the scan as it is
-  // within three replans (with six, the planner finds one of them a first-pass grasp).
+  // Touching products; 2 scenes, each with two products no grasp reaches on the scan as it is
+  // within three replans (a found case, like the scene of RunStableGrasps below: seed 103 showed
+  // it until the convex segmenter).
   ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") +
-                            " --scenes 2 --seed 103 --objects 6 --clutter 1")
+                            " --scenes 2 --seed 106 --objects 6 --clutter 1")
                 .code,
             0);
   const std::string run =
@@ -469,27 +470,26 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
   ExpectEveryTrueObjectHeld(d.File("out"), 6, r.out);
 }
 
-// A bracket-l boxed in by its neighbours (generate --seed 95 --clutter 1, scene 17): on the scan
-// as it is, the best force-closed contacts its reachable nodes allow leave the centre of mass
-// outside their support polygon (SSM -8.8 mm), a grasp the truth does not hold. It was accepted
-// all the same; now it is refused as not stable, and once its neighbours are picked the next pass
-// grasps it with the centre of mass inside. No accepted grasp has SSM <= 0. (Without the
-// registration's twins: with them the bracket is posed as its turned-over twin, the same part
-// by its symmetry, and a stable grasp is found on the first pass; and without the crease check,
-// since with it the bracket's inner-corner nodes are left out and the GA finds a stable grasp on
-// the first pass too.)
+// An extrusion-a boxed in by its neighbours (generate --seed 801 --clutter 1, scene 14): on the
+// scan as it is, the best force-closed contacts its reachable nodes allow leave the centre of mass
+// outside their support polygon (SSM -1.1 mm), a grasp the truth does not hold. It is refused as
+// not stable, and once its neighbours are picked the next pass grasps it with the centre of mass
+// inside. No accepted grasp has SSM <= 0. (Without the registration's twins and the crease
+// check, as the scene was found with. The scene is a found case: when segmentation or
+// registration changes, the boxed-in product may find a stable first-pass grasp, and another
+// scene of the touching dev pools that shows the refusal takes its place.)
 TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   testing::TempDir d;
   const std::string run =
       "run --time-budget-ms 0 --no-figures --no-half-turn --no-crease-check --scene " +
-                          GenerateTouching(d, 95, 18) + " --out ";
+      GenerateTouching(d, 801, 15) + " --out ";
   const auto one = testing::RunCli(run + d.File("one") + " --pick-passes 1");
   const auto all = testing::RunCli(run + d.File("all"));
   ASSERT_EQ(one.code, DocumentedRunCode(d.File("one"))) << one.out;
   ASSERT_EQ(all.code, DocumentedRunCode(d.File("all"))) << all.out;
   int unstable = 0;
   for (const std::string out : {"one", "all"}) {
-    const json scene = Json(d.File(out + "/scenes/000017_000000.json"));
+    const json scene = Json(d.File(out + "/scenes/000014_000000.json"));
     for (const json& o : scene["objects"]) {
       if (o.value("grasped", false)) {
         EXPECT_GT(o["ssm"].get<double>(), 0) << o["best_model"];
@@ -497,9 +497,9 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
       unstable += o.value("grasp_reason", "").rfind("no stable grasp", 0) == 0 ? 1 : 0;
     }
   }
-  EXPECT_EQ(unstable, 1) << one.out;  // the bracket, on the first pass only
-  EXPECT_EQ(Json(d.File("one/summary.json"))["at_truth"]["holds_at_truth"], 5) << one.out;
-  ExpectEveryTrueObjectHeld(d.File("all"), 6, all.out);
+  EXPECT_EQ(unstable, 1) << one.out;  // the extrusion, on the first pass only
+  EXPECT_EQ(Json(d.File("one/summary.json"))["at_truth"]["holds_at_truth"], 4) << one.out;
+  ExpectEveryTrueObjectHeld(d.File("all"), 5, all.out);
 }
 
 // A fingertip whose approach passes within the neighbour clearance of another part of its own

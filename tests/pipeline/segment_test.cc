@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "datasets/json_io.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp::pipeline {
@@ -61,6 +62,60 @@ TEST(ScoreSegmentation, PerfectMergedSplitShiftedAndEmpty) {
   EXPECT_EQ(s.matched, 0);
   EXPECT_EQ(s.recall(), 0.0);
   EXPECT_THROW(ScoreSegmentation(truth, core::Image<int32_t>(10, 10, 0)), core::InputError);
+}
+
+// The pixel rates against the same cases worked by hand: a perfect labelling, one label over both
+// halves (each truth segment's best IoU 0.5; every pixel of the other half extra), and the left
+// half split in two (a quarter of the truth pixels outside their best segment).
+TEST(ScoreSegmentation, WeightedOverlapAndTheOverAndUnderSegmentationRates) {
+  const core::Image<int32_t> truth = Halves();
+  SegmentationScore s = ScoreSegmentation(truth, truth);
+  EXPECT_DOUBLE_EQ(s.truth_pixels, 200);
+  EXPECT_DOUBLE_EQ(s.weighted_overlap(), 1.0);
+  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 0.0);
+  EXPECT_DOUBLE_EQ(s.under_segmentation_rate(), 0.0);
+  s = ScoreSegmentation(truth, core::Image<int32_t>(20, 10, 1));
+  EXPECT_DOUBLE_EQ(s.weighted_overlap(), 0.5);
+  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 0.0);
+  EXPECT_DOUBLE_EQ(s.under_segmentation_rate(), 1.0);
+  core::Image<int32_t> split = truth;
+  for (int y = 0; y < 10; ++y)
+    for (int x = 5; x < 10; ++x) split.at(x, y) = 9;
+  s = ScoreSegmentation(truth, split);
+  EXPECT_DOUBLE_EQ(s.weighted_overlap(), 0.75);
+  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 0.25);
+  EXPECT_DOUBLE_EQ(s.under_segmentation_rate(), 0.0);
+  // Nothing predicted: every truth pixel missed.
+  s = ScoreSegmentation(truth, core::Image<int32_t>(20, 10, 0));
+  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 1.0);
+  EXPECT_DOUBLE_EQ(s.weighted_overlap(), 0.0);
+  // Pooling adds pixels, not rates.
+  SegmentationScore pooled = ScoreSegmentation(truth, truth);
+  pooled += ScoreSegmentation(truth, split);
+  EXPECT_DOUBLE_EQ(pooled.over_segmentation_rate(), 50.0 / 400);
+}
+
+TEST(SceneKinds, FromAFileOfRangesOrTheGeneratorsClutter) {
+  testing::TempDir dir;
+  fs::create_directories(dir.File("ds"));
+  datasets::WriteJsonFile(dir.File("kinds.json"), {{"boxes", {"0-2", 7}}, {"piles", {"3-4"}}});
+  const SceneKinds k(dir.File("ds"), dir.File("kinds.json"));
+  EXPECT_EQ(k.Of(0), "boxes");
+  EXPECT_EQ(k.Of(2), "boxes");
+  EXPECT_EQ(k.Of(7), "boxes");
+  EXPECT_EQ(k.Of(4), "piles");
+  EXPECT_EQ(k.Of(5), "other");
+  datasets::WriteJsonFile(dir.File("twice.json"), {{"a", {"0-3"}}, {"b", {3}}});
+  EXPECT_THROW(SceneKinds(dir.File("ds"), dir.File("twice.json")), core::InputError);
+  datasets::WriteJsonFile(dir.File("bad.json"), {{"a", {"3-1"}}});
+  EXPECT_THROW(SceneKinds(dir.File("ds"), dir.File("bad.json")), core::InputError);
+  datasets::WriteJsonFile(dir.File("bad2.json"), {{"a", "0-3"}});
+  EXPECT_THROW(SceneKinds(dir.File("ds"), dir.File("bad2.json")), core::InputError);
+  EXPECT_EQ(SceneKinds(dir.File("ds")).Of(3), "all");  // no dataset_info.json
+  datasets::WriteJsonFile(dir.File("ds/dataset_info.json"), {{"clutter", 0.5}});
+  EXPECT_EQ(SceneKinds(dir.File("ds")).Of(3), "touching");
+  datasets::WriteJsonFile(dir.File("ds/dataset_info.json"), {{"clutter", 0.0}});
+  EXPECT_EQ(SceneKinds(dir.File("ds")).Of(3), "separated");
 }
 
 TEST(ScoreSegmentation, LabelPngsRoundTripSixteenBits) {
