@@ -12,9 +12,10 @@ namespace stablegrasp::perception {
 /// crease: where its edge pixels part the segment into pieces of min_piece_share of it each (and
 /// min_patches patches), and a crease beside the cut runs the edge's way (within
 /// max_turn_deg). A print on a box rarely parts it, and where it does it does not continue a
-/// crease.
+/// crease. Off by default: on the real scans measured (docs/results.md) it found no object that
+/// depth missed and cut a few that depth had whole.
 struct ImageCutParams {
-  bool enabled{true};
+  bool enabled{false};
   double canny_low{60}, canny_high{160};  ///< Grey levels of the gradient (3 x 3 Sobel, L2).
   double min_piece_share{0.2};
   double max_turn_deg{25};

@@ -459,9 +459,9 @@ int main(int argc, char** argv) {
   };
   auto add_segmenter_option = [&](CLI::App* cmd, sg::perception::SegmentationParams& seg) {
     cmd->add_flag_callback(
-        "--no-image-cuts", [&seg] { seg.convex.image_cuts.enabled = false; },
-        "Do not cut segments along the grey image's edges where they continue a crease (for "
-        "comparison)");
+        "--image-cuts", [&seg] { seg.convex.image_cuts.enabled = true; },
+        "Also cut segments along the grey image's edges where they continue a depth crease (two "
+        "boxes face to face; off by default)");
     cmd->add_option("--segmenter", seg.method,
                     "What cuts the points above the support plane into objects: convex (surface "
                     "patches joined across convex boundaries, cut at concave ones), lccp (PCL's "

@@ -281,26 +281,28 @@ TEST(ConvexSegments, AGreyEdgeContinuingACreaseCutsBoxesThatDepthCannotPart) {
   const FaceToFace s(0.015);
   const Segmentation depth_only = SegmentScene(s.view.depth, s.camera, s.X_CK);
   EXPECT_LT(BestIoU(s.view, s.view.depth, depth_only, 1), 0.6) << "depth alone parts them";
-  const Segmentation seg = SegmentScene(s.view.depth, s.camera, s.X_CK, {}, &s.gray);
+  SegmentationParams cuts;
+  cuts.convex.image_cuts.enabled = true;
+  const Segmentation seg = SegmentScene(s.view.depth, s.camera, s.X_CK, cuts, &s.gray);
   for (int box = 1; box <= 2; ++box) {
     EXPECT_GE(BestIoU(s.view, s.view.depth, seg, box), 0.8) << "box " << box;
     const int k = SegmentOf(s.view, seg, box);
     ASSERT_GE(k, 0);
     EXPECT_TRUE(seg.segments[static_cast<size_t>(k)].image_cut) << "box " << box;
   }
-  SegmentationParams no_cuts;
-  no_cuts.convex.image_cuts.enabled = false;
-  const Segmentation off = SegmentScene(s.view.depth, s.camera, s.X_CK, no_cuts, &s.gray);
-  EXPECT_LT(BestIoU(s.view, s.view.depth, off, 1), 0.6) << "cuts off";
+  const Segmentation off = SegmentScene(s.view.depth, s.camera, s.X_CK, {}, &s.gray);
+  EXPECT_LT(BestIoU(s.view, s.view.depth, off, 1), 0.6) << "cuts off (the default)";
   // A grey image of another size is not used (no cut, no failure).
   const core::GrayImage small(320, 240, 0);
-  const Segmentation other = SegmentScene(s.view.depth, s.camera, s.X_CK, {}, &small);
+  const Segmentation other = SegmentScene(s.view.depth, s.camera, s.X_CK, cuts, &small);
   EXPECT_EQ(other.segments.size(), depth_only.segments.size());
 }
 
 TEST(ConvexSegments, AGreyEdgeWithNoCreaseToContinueCutsNothing) {
   const FaceToFace s(0.0);
-  const Segmentation seg = SegmentScene(s.view.depth, s.camera, s.X_CK, {}, &s.gray);
+  SegmentationParams cuts;
+  cuts.convex.image_cuts.enabled = true;
+  const Segmentation seg = SegmentScene(s.view.depth, s.camera, s.X_CK, cuts, &s.gray);
   EXPECT_LT(BestIoU(s.view, s.view.depth, seg, 1), 0.6);
   for (const Segment& g : seg.segments) EXPECT_FALSE(g.image_cut);
 }
