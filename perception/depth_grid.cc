@@ -1,5 +1,6 @@
 #include "perception/depth_grid.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -48,6 +49,9 @@ Continuity::Continuity(const DepthGrid& g, const SensorProfile& sensor, double m
 int LabelUnreached(const DepthGrid& g, const Continuity& continuous,
                    const std::vector<uint8_t>& member, std::vector<int>& label, int next) {
   auto unreached = [&](size_t i) { return member[i] && label[i] < 0; };
+  size_t first = 0;
+  while (first < g.size() && !unreached(first)) ++first;
+  if (first == g.size()) return next;
   UnionFind uf(static_cast<int>(g.size()));
   UniteContinuous(g, continuous, uf, unreached);
   std::vector<int> id(g.size(), -1);
@@ -60,32 +64,39 @@ int LabelUnreached(const DepthGrid& g, const Continuity& continuous,
   return next;
 }
 
-std::vector<float> SmoothedDepth(const DepthGrid& g, const Continuity& continuous) {
+namespace {
+
+/// One pass of SmoothedDepth: the mean of the continuous valid pixels among the 5 taps `step`
+/// apart (1: along the rows, width: along the columns) around each valid pixel of `src`.
+void SmoothPass(const DepthGrid& g, const Continuity& continuous, const std::vector<float>& src,
+                bool rows, std::vector<float>& dst) {
   const int W = g.width, H = g.height;
-  std::vector<float> zs = g.z, tmp(g.size(), 0.0f);
-  for (int pass = 0; pass < 2; ++pass) {
-    const int step = pass == 0 ? 1 : W;
-    const std::vector<float>& src = pass == 0 ? g.z : tmp;
-    std::vector<float>& dst = pass == 0 ? tmp : zs;
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        const size_t i = g.Index(x, y);
-        if (!g.valid[i]) {
-          dst[i] = 0;
-          continue;
-        }
-        double s = 0;
-        int c = 0;
-        for (int o = -2; o <= 2; ++o) {
-          const int xx = pass == 0 ? x + o : x, yy = pass == 0 ? y : y + o;
-          if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
-          const size_t j = i + static_cast<std::ptrdiff_t>(o) * step;
-          if (!g.valid[j] || !continuous(i, j, std::abs(o))) continue;
-          s += src[j], ++c;
-        }
-        dst[i] = static_cast<float>(s / c);
+  const std::ptrdiff_t step = rows ? 1 : W;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t i = g.Index(x, y);
+      if (!g.valid[i]) {
+        dst[i] = 0;
+        continue;
       }
-  }
+      const int at = rows ? x : y, n = rows ? W : H;
+      float s = src[i];
+      int c = 1;
+      for (int o = std::max(-2, -at); o <= std::min(2, n - 1 - at); ++o) {
+        const size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + o * step);
+        if (o == 0 || !g.valid[j] || !continuous(i, j, std::abs(o))) continue;
+        s += src[j], ++c;
+      }
+      dst[i] = s / static_cast<float>(c);
+    }
+}
+
+}  // namespace
+
+std::vector<float> SmoothedDepth(const DepthGrid& g, const Continuity& continuous) {
+  std::vector<float> tmp(g.size(), 0.0f), zs(g.size(), 0.0f);
+  SmoothPass(g, continuous, g.z, true, tmp);
+  SmoothPass(g, continuous, tmp, false, zs);
   return zs;
 }
 
