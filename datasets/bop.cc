@@ -45,6 +45,10 @@ core::Pose PoseFromBop(const json& R, const json& t) {
 
 void WriteJson(const fs::path& path, const json& j) { WriteJsonFile(path.string(), j); }
 json ReadJson(const fs::path& path) { return ReadJsonFile(path.string()); }
+/// A scene file read for each of the scene's images: parsed once (ReadJsonFileCached).
+std::shared_ptr<const json> ReadSceneJson(const fs::path& path) {
+  return ReadJsonFileCached(path.string());
+}
 void WritePng(const fs::path& path, const cv::Mat& m) {
   fs::create_directories(path.parent_path());
   if (!cv::imwrite(path.string(), m))
@@ -168,11 +172,14 @@ std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
   const std::string key = std::to_string(im_id);
   std::vector<GroundTruth> out;
   if (!fs::exists(root / "scene_gt.json")) return out;
-  const json gts = ReadJson(root / "scene_gt.json");
-  const json infos = fs::exists(root / "scene_gt_info.json") ? ReadJson(root / "scene_gt_info.json")
-                                                             : json::object();
-  const json cell =
-      fs::exists(root / "scene_cell.json") ? ReadJson(root / "scene_cell.json") : json::object();
+  const auto empty = std::make_shared<const json>(json::object());
+  const auto gts_file = ReadSceneJson(root / "scene_gt.json");
+  const auto infos_file = fs::exists(root / "scene_gt_info.json")
+                              ? ReadSceneJson(root / "scene_gt_info.json")
+                              : empty;
+  const auto cell_file =
+      fs::exists(root / "scene_cell.json") ? ReadSceneJson(root / "scene_cell.json") : empty;
+  const json &gts = *gts_file, &infos = *infos_file, &cell = *cell_file;
   try {
     if (!gts.is_object())
       throw core::InputError("malformed ground truth in '" + (root / "scene_gt.json").string() +
@@ -330,8 +337,9 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
                               "scene folder name '" + folder + "' is not a scene id (digits)");
   view.scene_id = *scene_id;
   const std::string key = std::to_string(im_id);
-  const json cams = ReadJson(root / "scene_camera.json");
-  if (!cams.contains(key))
+  const auto cams_file = ReadSceneJson(root / "scene_camera.json");
+  const json& cams = *cams_file;
+  if (!cams.is_object() || !cams.contains(key))
     throw core::InputError("scene_camera.json in '" + dir + "' has no image " + key);
   const json& cam = cams.at(key);
   try {
@@ -351,6 +359,9 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
                            "': " + e.what());
   }
   const std::string name = Id6(im_id) + ".png";
+  if (!fs::exists(root / "depth" / name))
+    throw core::InputError("missing or unreadable 16-bit depth image '" +
+                           (root / "depth" / name).string() + "'");
   CheckImageSize((root / "depth" / name).string());  // before decoding: a header may lie
   const cv::Mat depth = cv::imread((root / "depth" / name).string(), cv::IMREAD_ANYDEPTH);
   if (depth.empty() || depth.type() != CV_16UC1)

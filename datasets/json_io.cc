@@ -1,8 +1,11 @@
 #include "datasets/json_io.h"
 
 #include <cstdio>
+#include <deque>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 
 #include "core/error.h"
 
@@ -18,6 +21,41 @@ json ReadJsonFile(const std::string& path) {
   } catch (const json::exception& e) {
     throw core::InputError("corrupt JSON '" + path + "': " + e.what());
   }
+}
+
+namespace {
+
+/// A parsed file and what it was parsed from.
+struct CachedFile {
+  std::string path;
+  std::uintmax_t size{0};
+  std::filesystem::file_time_type modified;
+  std::shared_ptr<const json> parsed;
+};
+
+constexpr size_t kCachedFiles = 8;
+
+}  // namespace
+
+std::shared_ptr<const json> ReadJsonFileCached(const std::string& path) {
+  static std::mutex mutex;
+  static std::deque<CachedFile> cache;  // most recent first
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) throw core::InputError("missing file '" + path + "'");
+  const auto modified = std::filesystem::last_write_time(path, ec);
+  if (ec) throw core::InputError("missing file '" + path + "'");
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    for (const CachedFile& c : cache)
+      if (c.path == path && c.size == size && c.modified == modified) return c.parsed;
+  }
+  auto parsed = std::make_shared<const json>(ReadJsonFile(path));
+  const std::lock_guard<std::mutex> lock(mutex);
+  std::erase_if(cache, [&](const CachedFile& c) { return c.path == path; });
+  cache.push_front({path, size, modified, parsed});
+  if (cache.size() > kCachedFiles) cache.pop_back();
+  return parsed;
 }
 
 void WriteJsonFile(const std::string& path, const json& j) {

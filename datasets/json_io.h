@@ -2,6 +2,7 @@
 /// @file JSON files and the JSON forms of poses and tag boards, shared by every reader and writer.
 
 #include <nlohmann/json.hpp>
+#include <memory>
 #include <string>
 
 #include "core/types.h"
@@ -11,6 +12,10 @@ namespace stablegrasp::datasets {
 
 /// @throws core::InputError for a missing file or invalid JSON, naming the file.
 nlohmann::json ReadJsonFile(const std::string& path);
+/// ReadJsonFile, parsed once while the file keeps its size and modification time: the last few
+/// files read stay parsed (a scene's scene_camera.json and scene_gt.json are read for each of
+/// its images). Safe from several threads. @throws as ReadJsonFile.
+std::shared_ptr<const nlohmann::json> ReadJsonFileCached(const std::string& path);
 /// Pretty-printed; "-" writes to standard output. Written beside and renamed (WriteTextFile).
 /// @throws core::InputError if it cannot write.
 void WriteJsonFile(const std::string& path, const nlohmann::json& j);

@@ -551,6 +551,24 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
                              const std::string& split) {
   const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
   PoseEvaluation ev;
+  // Each model's error points and their diameter, computed once (a scene may list many images).
+  struct ErrorGeometry {
+    core::Points3 points;
+    double diameter{0};
+  };
+  std::map<int, ErrorGeometry> geometry_of;
+  auto error_geometry = [&geometry_of](int obj_id,
+                                       const core::TriangleMesh& mesh) -> const ErrorGeometry& {
+    auto [it, added] = geometry_of.try_emplace(obj_id);
+    if (added) {
+      it->second.points = PoseErrorPoints(mesh);
+      const core::Points3& pts = it->second.points;
+      for (Eigen::Index i = 0; i < pts.cols(); ++i)
+        it->second.diameter =
+            std::max(it->second.diameter, (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
+    }
+    return it->second;
+  };
   std::vector<double> rot, trans, add, adds, mssd;
   json per_object = json::array();
   json failures = json::array();
@@ -580,16 +598,14 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
     // One estimate per true object and one true object per estimate: the pairs within half the
     // true object's diameter, nearest first (two true objects never share an estimate).
     std::vector<double> diameters(truth.size(), 0);
-    std::vector<core::Points3> error_points(truth.size());
+    std::vector<const core::Points3*> error_points(truth.size(), nullptr);
     std::vector<std::tuple<double, size_t, size_t>> pairs;
     for (size_t g = 0; g < truth.size(); ++g) {
       const auto it = models.find(truth[g].obj_id);
       if (it == models.end()) continue;
-      error_points[g] = PoseErrorPoints(it->second.mesh);
-      const core::Points3& pts = error_points[g];
-      for (Eigen::Index i = 0; i < pts.cols(); ++i)
-        diameters[g] =
-            std::max(diameters[g], (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
+      const ErrorGeometry& geometry = error_geometry(truth[g].obj_id, it->second.mesh);
+      error_points[g] = &geometry.points;
+      diameters[g] = geometry.diameter;
       for (size_t e = 0; e < estimates.size(); ++e) {
         const double d = (estimates[e].second.translation() - truth[g].X_KO.translation()).norm();
         if (d < 0.5 * diameters[g]) pairs.emplace_back(d, g, e);
@@ -602,7 +618,7 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       ev.objects++;
       const auto it = models.find(gt.obj_id);
       if (it == models.end()) continue;
-      const core::Points3& pts = error_points[g];
+      const core::Points3& pts = *error_points[g];
       const double diameter = diameters[g];
       const int best = match[g];
       json record = {{"image", image.name()},

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "datasets/json_io.h"
 #include "tests/test_util.h"
 
 namespace stablegrasp::datasets {
@@ -188,6 +189,46 @@ TEST(Bop, AMissingDepthFailsOnlyItsImageAndAFolderThatIsNoIdIsReported) {
   }
   dir.Write("ds/test/000002/scene_gt.json", R"({"0": [{"obj_id": 5}]})");
   EXPECT_THROW(ReadBopGroundTruth(dir.File("ds/test/000002"), 0), core::InputError);
+}
+
+// A scene that lists many images of which one is present: each missing one fails on its own,
+// and the scene's JSON files are parsed once for all of them (the same parse comes back while
+// the file is unchanged, a new one once it is rewritten).
+TEST(Bop, AManyImageSceneIsParsedOnceAndItsMissingImagesFailEachOnItsOwn) {
+  testing::TempDir dir;
+  WritePublicScene(dir, "ds/test/000003", {0});
+  std::string cams = "{", gts = "{";
+  for (int i = 0; i < 2000; ++i) {
+    const std::string key = "\"" + std::to_string(i) + "\"";
+    cams += (i ? "," : "") + key +
+            R"(: {"cam_K": [572.4, 0, 325.3, 0, 573.6, 242.0, 0, 0, 1], "depth_scale": 1.0})";
+    gts += (i ? "," : "") + key +
+           R"(: [{"cam_R_m2c": [1,0,0,0,1,0,0,0,1], "cam_t_m2c": [10, -20, 800], "obj_id": 5}])";
+  }
+  const std::string cam_file = dir.Write("ds/test/000003/scene_camera.json", cams + "}");
+  dir.Write("ds/test/000003/scene_gt.json", gts + "}");
+  const BopImageList list = ListBopImages(dir.File("ds"));
+  ASSERT_EQ(list.images.size(), 2000u);
+  int read = 0, failed = 0;
+  for (const BopImage& image : list.images) {
+    try {
+      ReadBopScene(image.scene_dir, image.im_id);
+      ++read;
+    } catch (const core::InputError& e) {
+      ++failed;
+      EXPECT_NE(std::string(e.what()).find("depth image"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(ReadBopGroundTruth(image.scene_dir, image.im_id).size(), 1u);
+  }
+  EXPECT_EQ(read, 1);
+  EXPECT_EQ(failed, 1999);
+  const auto first = ReadJsonFileCached(cam_file);
+  EXPECT_EQ(ReadJsonFileCached(cam_file).get(), first.get());
+  dir.Write("ds/test/000003/scene_camera.json", R"({"0": {"cam_K": [1, 0, 1, 0, 1, 1, 0, 0, 1]}})");
+  const auto rewritten = ReadJsonFileCached(cam_file);
+  EXPECT_NE(rewritten.get(), first.get());
+  EXPECT_EQ(rewritten->size(), 1u);
+  EXPECT_EQ(first->size(), 2000u);  // a parse handed out stays valid
 }
 
 TEST(Bop, AContinuousSymmetryAboutAnotherAxisIsNamedNotSilentlyDropped) {
