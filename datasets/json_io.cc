@@ -34,6 +34,9 @@ struct CachedFile {
 };
 
 constexpr size_t kCachedFiles = 8;
+/// Smaller files are parsed again each time: that is cheap, and a file rewritten within the
+/// file system's timestamp granularity with the same size (a fuzzer's inputs) is never stale.
+constexpr std::uintmax_t kMinCachedBytes = 64 * 1024;
 
 }  // namespace
 
@@ -43,6 +46,7 @@ std::shared_ptr<const json> ReadJsonFileCached(const std::string& path) {
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (ec) throw core::InputError("missing file '" + path + "'");
+  if (size < kMinCachedBytes) return std::make_shared<const json>(ReadJsonFile(path));
   const auto modified = std::filesystem::last_write_time(path, ec);
   if (ec) throw core::InputError("missing file '" + path + "'");
   {

@@ -13,8 +13,8 @@ namespace stablegrasp::datasets {
 /// @throws core::InputError for a missing file or invalid JSON, naming the file.
 nlohmann::json ReadJsonFile(const std::string& path);
 /// ReadJsonFile, parsed once while the file keeps its size and modification time: the last few
-/// files read stay parsed (a scene's scene_camera.json and scene_gt.json are read for each of
-/// its images). Safe from several threads. @throws as ReadJsonFile.
+/// files of 64 KiB or more read stay parsed (a scene's scene_camera.json and scene_gt.json are
+/// read for each of its images). Safe from several threads. @throws as ReadJsonFile.
 std::shared_ptr<const nlohmann::json> ReadJsonFileCached(const std::string& path);
 /// Pretty-printed; "-" writes to standard output. Written beside and renamed (WriteTextFile).
 /// @throws core::InputError if it cannot write.

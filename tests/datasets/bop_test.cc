@@ -224,10 +224,12 @@ TEST(Bop, AManyImageSceneIsParsedOnceAndItsMissingImagesFailEachOnItsOwn) {
   EXPECT_EQ(failed, 1999);
   const auto first = ReadJsonFileCached(cam_file);
   EXPECT_EQ(ReadJsonFileCached(cam_file).get(), first.get());
+  ASSERT_GE(std::filesystem::file_size(cam_file), 64u * 1024);  // large enough to be kept
   dir.Write("ds/test/000003/scene_camera.json", R"({"0": {"cam_K": [1, 0, 1, 0, 1, 1, 0, 0, 1]}})");
   const auto rewritten = ReadJsonFileCached(cam_file);
   EXPECT_NE(rewritten.get(), first.get());
   EXPECT_EQ(rewritten->size(), 1u);
+  EXPECT_NE(ReadJsonFileCached(cam_file).get(), rewritten.get());  // small files: parsed each time
   EXPECT_EQ(first->size(), 2000u);  // a parse handed out stays valid
 }
 
