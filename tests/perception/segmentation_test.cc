@@ -10,6 +10,7 @@
 #include "datasets/raycaster.h"
 #include "datasets/scene.h"
 #include "datasets/sensor_noise.h"
+#include "perception/depth_grid.h"
 
 namespace stablegrasp::perception {
 namespace {
@@ -94,6 +95,23 @@ TEST_P(SegmentGenerated, OneCleanClusterPerSeparatedProductAndTheBeltAtZero) {
   EXPECT_GE(exact, scenes - 1) << "scenes with exactly one cluster per visible product";
 }
 INSTANTIATE_TEST_SUITE_P(Noise, SegmentGenerated, ::testing::Values(false, true));
+
+// Pixels of the points above the plane that no surface reached keep a label of their own, one per
+// continuous piece (a lone pixel whose depth jumps from its neighbours is a piece); labelled and
+// non-member pixels are left as they are.
+TEST(LabelUnreached, EachContinuousPieceLeftUnlabelledGetsALabelOfItsOwn) {
+  core::CameraIntrinsics camera = core::CameraIntrinsics::Preset("640x480");
+  camera.width = 8, camera.height = 1;
+  core::DepthImage depth(8, 1, 0.5f);
+  depth.at(5, 0) = 0.8f;  // a jump: no neighbour is continuous with it
+  const detail::DepthGrid g = detail::MakeDepthGrid(depth, camera);
+  const detail::Continuity continuous(g, SensorProfile{}, 78);
+  const std::vector<uint8_t> member{1, 1, 1, 1, 1, 1, 1, 0};
+  std::vector<int> label{0, 0, -1, -1, -1, -1, -1, -1};
+  EXPECT_EQ(detail::LabelUnreached(g, continuous, member, label, 1), 4);
+  EXPECT_EQ(label, (std::vector<int>{0, 0, 1, 1, 1, 2, 3, -1}));
+  EXPECT_EQ(detail::LabelUnreached(g, continuous, member, label, 4), 4);  // nothing left
+}
 
 TEST(Segmentation, EmptyDepthAndNoBeltAreReported) {
   const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("640x480");
