@@ -233,17 +233,11 @@ std::vector<int> ConnectedPatches(const DepthGrid& g, const Continuity& continuo
     if (r < 0) r = static_cast<int>(size.size()), size.push_back(0);
     label[i] = r, ++size[static_cast<size_t>(r)], queue.push_back(i);
   }
-  for (size_t q = 0; q < queue.size(); ++q) {
-    const size_t i = queue[q];
-    const int x = static_cast<int>(i % static_cast<size_t>(g.width)),
-              y = static_cast<int>(i / static_cast<size_t>(g.width));
-    for (const auto& [xx, yy] : {std::pair{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}}) {
-      if (xx < 0 || yy < 0 || xx >= g.width || yy >= g.height) continue;
-      const size_t j = g.Index(xx, yy);
-      if (!above[j] || label[j] >= 0 || !continuous(i, j, 1)) continue;
-      label[j] = label[i], ++size[static_cast<size_t>(label[i])], queue.push_back(j);
-    }
-  }
+  SpreadBreadthFirst(g, queue, [&](size_t i, size_t j) {
+    if (!above[j] || label[j] >= 0 || !continuous(i, j, 1)) return false;
+    label[j] = label[i], ++size[static_cast<size_t>(label[i])];
+    return true;
+  });
   const size_t reached = size.size();
   size.resize(static_cast<size_t>(
       LabelUnreached(g, continuous, above, label, static_cast<int>(reached))));
@@ -269,17 +263,11 @@ void GrowCreaseLines(const DepthGrid& g, const std::vector<uint8_t>& crease,
   std::vector<size_t> queue;
   for (size_t i = 0; i < g.size(); ++i)
     if (line[i] != kNoCrease) queue.push_back(i);
-  for (size_t q = 0; q < queue.size(); ++q) {
-    const size_t i = queue[q];
-    const int x = static_cast<int>(i % static_cast<size_t>(g.width)),
-              y = static_cast<int>(i / static_cast<size_t>(g.width));
-    for (const auto& [xx, yy] : {std::pair{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}}) {
-      if (xx < 0 || yy < 0 || xx >= g.width || yy >= g.height) continue;
-      const size_t j = g.Index(xx, yy);
-      if (!crease[j] || line[j] != kNoCrease) continue;
-      line[j] = line[i], queue.push_back(j);
-    }
-  }
+  SpreadBreadthFirst(g, queue, [&](size_t i, size_t j) {
+    if (!crease[j] || line[j] != kNoCrease) return false;
+    line[j] = line[i];
+    return true;
+  });
 }
 
 /// Each patch's centre in the image (mean pixel).

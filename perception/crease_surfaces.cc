@@ -90,7 +90,6 @@ std::pair<double, double> MeasuredCreaseNoise(const CreaseTest& test, const Supp
 std::vector<int> LabelSurfaces(const DepthGrid& g, const Continuity& continuous,
                                const Support& support, const std::vector<uint8_t>& crease,
                                int* count) {
-  const int W = g.width, H = g.height;
   std::vector<int> label(g.size(), -1);
   UnionFind uf(static_cast<int>(g.size()));
   UniteContinuous(g, continuous, uf, [&](size_t i) { return support.above[i] && !crease[i]; });
@@ -98,18 +97,11 @@ std::vector<int> LabelSurfaces(const DepthGrid& g, const Continuity& continuous,
   queue.reserve(static_cast<size_t>(support.candidates));
   for (size_t i = 0; i < g.size(); ++i)
     if (support.above[i] && !crease[i]) label[i] = uf.Find(static_cast<int>(i)), queue.push_back(i);
-  for (size_t q = 0; q < queue.size(); ++q) {
-    const size_t i = queue[q];
-    const int x = static_cast<int>(i) % W, y = static_cast<int>(i) / W;
-    const std::pair<int, int> nb[4] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
-    for (const auto& [xx, yy] : nb) {
-      if (xx < 0 || yy < 0 || xx >= W || yy >= H) continue;
-      const size_t j = g.Index(xx, yy);
-      if (!support.above[j] || label[j] >= 0 || !continuous(i, j, 1)) continue;
-      label[j] = label[i];
-      queue.push_back(j);
-    }
-  }
+  SpreadBreadthFirst(g, queue, [&](size_t i, size_t j) {
+    if (!support.above[j] || label[j] >= 0 || !continuous(i, j, 1)) return false;
+    label[j] = label[i];
+    return true;
+  });
   int S = 0;
   std::vector<int> ids(g.size(), -1);
   for (size_t i = 0; i < g.size(); ++i) {

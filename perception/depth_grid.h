@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/camera.h"
@@ -93,6 +94,23 @@ void UniteContinuous(const DepthGrid& g, const Continuity& continuous, UnionFind
       if (y + 1 < g.height && member(i + W) && continuous(i, i + W, 1))
         uf.Unite(static_cast<int>(i), static_cast<int>(i + W));
     }
+}
+
+/// Breadth first over 4-neighbours from the pixels in `queue`: each in-image neighbour j of a
+/// queued pixel i that `take(i, j)` claims (returning true) is queued in turn. `queue` ends
+/// holding every pixel reached, in the order reached.
+template <typename Take>
+void SpreadBreadthFirst(const DepthGrid& g, std::vector<size_t>& queue, Take&& take) {
+  for (size_t q = 0; q < queue.size(); ++q) {
+    const size_t i = queue[q];
+    const int x = static_cast<int>(i % static_cast<size_t>(g.width)),
+              y = static_cast<int>(i / static_cast<size_t>(g.width));
+    for (const auto& [xx, yy] : {std::pair{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}}) {
+      if (xx < 0 || yy < 0 || xx >= g.width || yy >= g.height) continue;
+      const size_t j = g.Index(xx, yy);
+      if (take(i, j)) queue.push_back(j);
+    }
+  }
 }
 
 /// Gives the pixels of `member` still unlabelled (label -1: crease pixels no surface reached, a

@@ -49,21 +49,14 @@ std::vector<int> Pieces(const DepthGrid& g, const Continuity& continuous, const 
   for (size_t start : pixels) {
     if (edges.edge[start] || piece[start] >= 0) continue;
     const int id = static_cast<int>(size.size());
-    size.push_back(0);
     std::vector<size_t> queue{start};
     piece[start] = id;
-    for (size_t q = 0; q < queue.size(); ++q) {
-      const size_t i = queue[q];
-      ++size.back();
-      const int x = static_cast<int>(i % static_cast<size_t>(g.width)),
-                y = static_cast<int>(i / static_cast<size_t>(g.width));
-      for (const auto& [xx, yy] : {std::pair{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}}) {
-        if (xx < 0 || yy < 0 || xx >= g.width || yy >= g.height) continue;
-        const size_t j = g.Index(xx, yy);
-        if (!member[j] || edges.edge[j] || piece[j] >= 0 || !continuous(i, j, 1)) continue;
-        piece[j] = id, queue.push_back(j);
-      }
-    }
+    SpreadBreadthFirst(g, queue, [&](size_t i, size_t j) {
+      if (!member[j] || edges.edge[j] || piece[j] >= 0 || !continuous(i, j, 1)) return false;
+      piece[j] = id;
+      return true;
+    });
+    size.push_back(static_cast<int>(queue.size()));
   }
   return size;
 }

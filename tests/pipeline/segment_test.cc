@@ -64,6 +64,13 @@ TEST(ScoreSegmentation, PerfectMergedSplitShiftedAndEmpty) {
   EXPECT_THROW(ScoreSegmentation(truth, core::Image<int32_t>(10, 10, 0)), core::InputError);
 }
 
+/// The score's weighted overlap and over- and under-segmentation rates, each as worked by hand.
+void ExpectRates(const SegmentationScore& s, double weighted_overlap, double over, double under) {
+  EXPECT_DOUBLE_EQ(s.weighted_overlap(), weighted_overlap);
+  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), over);
+  EXPECT_DOUBLE_EQ(s.under_segmentation_rate(), under);
+}
+
 // The pixel rates against the same cases worked by hand: a perfect labelling, one label over both
 // halves (each truth segment's best IoU 0.5; every pixel of the other half extra), and the left
 // half split in two (a quarter of the truth pixels outside their best segment).
@@ -71,20 +78,12 @@ TEST(ScoreSegmentation, WeightedOverlapAndTheOverAndUnderSegmentationRates) {
   const core::Image<int32_t> truth = Halves();
   SegmentationScore s = ScoreSegmentation(truth, truth);
   EXPECT_DOUBLE_EQ(s.truth_pixels, 200);
-  EXPECT_DOUBLE_EQ(s.weighted_overlap(), 1.0);
-  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 0.0);
-  EXPECT_DOUBLE_EQ(s.under_segmentation_rate(), 0.0);
-  s = ScoreSegmentation(truth, core::Image<int32_t>(20, 10, 1));
-  EXPECT_DOUBLE_EQ(s.weighted_overlap(), 0.5);
-  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 0.0);
-  EXPECT_DOUBLE_EQ(s.under_segmentation_rate(), 1.0);
+  ExpectRates(s, 1.0, 0.0, 0.0);
+  ExpectRates(ScoreSegmentation(truth, core::Image<int32_t>(20, 10, 1)), 0.5, 0.0, 1.0);
   core::Image<int32_t> split = truth;
   for (int y = 0; y < 10; ++y)
     for (int x = 5; x < 10; ++x) split.at(x, y) = 9;
-  s = ScoreSegmentation(truth, split);
-  EXPECT_DOUBLE_EQ(s.weighted_overlap(), 0.75);
-  EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 0.25);
-  EXPECT_DOUBLE_EQ(s.under_segmentation_rate(), 0.0);
+  ExpectRates(ScoreSegmentation(truth, split), 0.75, 0.25, 0.0);
   // Nothing predicted: every truth pixel missed.
   s = ScoreSegmentation(truth, core::Image<int32_t>(20, 10, 0));
   EXPECT_DOUBLE_EQ(s.over_segmentation_rate(), 1.0);
