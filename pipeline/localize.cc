@@ -597,18 +597,15 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
     }
     // One estimate per true object and one true object per estimate: the pairs within half the
     // true object's diameter, nearest first (two true objects never share an estimate).
-    std::vector<double> diameters(truth.size(), 0);
-    std::vector<const core::Points3*> error_points(truth.size(), nullptr);
+    std::vector<const ErrorGeometry*> geometry(truth.size(), nullptr);
     std::vector<std::tuple<double, size_t, size_t>> pairs;
     for (size_t g = 0; g < truth.size(); ++g) {
       const auto it = models.find(truth[g].obj_id);
       if (it == models.end()) continue;
-      const ErrorGeometry& geometry = error_geometry(truth[g].obj_id, it->second.mesh);
-      error_points[g] = &geometry.points;
-      diameters[g] = geometry.diameter;
+      geometry[g] = &error_geometry(truth[g].obj_id, it->second.mesh);
       for (size_t e = 0; e < estimates.size(); ++e) {
         const double d = (estimates[e].second.translation() - truth[g].X_KO.translation()).norm();
-        if (d < 0.5 * diameters[g]) pairs.emplace_back(d, g, e);
+        if (d < 0.5 * geometry[g]->diameter) pairs.emplace_back(d, g, e);
       }
     }
     const std::vector<int> match =
@@ -618,8 +615,8 @@ PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& 
       ev.objects++;
       const auto it = models.find(gt.obj_id);
       if (it == models.end()) continue;
-      const core::Points3& pts = *error_points[g];
-      const double diameter = diameters[g];
+      const core::Points3& pts = geometry[g]->points;
+      const double diameter = geometry[g]->diameter;
       const int best = match[g];
       json record = {{"image", image.name()},
                      {"obj_id", gt.obj_id},
