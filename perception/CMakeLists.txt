@@ -7,3 +7,6 @@ stablegrasp_library(perception
                pcl_common pcl_search pcl_kdtree pcl_sample_consensus pcl_segmentation pcl_features pcl_octree)
 # PCL's headers are noisy under our warnings; they are third-party.
 target_include_directories(perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+# The depth smoothing's branch-free loops vectorise only when comparisons may not trap (no
+# change to any result: nothing here traps on floating-point exceptions).
+set_source_files_properties(depth_grid.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

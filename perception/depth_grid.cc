@@ -66,29 +66,61 @@ int LabelUnreached(const DepthGrid& g, const Continuity& continuous,
 
 namespace {
 
-/// One pass of SmoothedDepth: the mean of the continuous valid pixels among the 5 taps `step`
-/// apart (1: along the rows, width: along the columns) around each valid pixel of `src`.
+/// One pass of SmoothedDepth: the mean of the continuous valid pixels among the 5 taps around
+/// each valid pixel of `src`, along the rows or the columns. Row by row, one tap offset at a time
+/// (in the order -2, -1, 1, 2, as a pixel's own loop would add them), so the loops vectorise.
+/// Adds to `sum` and `count` (n pixels of a row) the taps where they are continuous: `a` holds
+/// the pixels' and `b` the taps' depth, value, slope step and noise allowance.
+/// Branch-free, so that it vectorises (the file is built without trapping maths); an invalid
+/// pixel has depth 0 and is never taken.
+struct TapRow {
+  const float *z, *value, *slope, *noise;
+};
+void AddTap(const TapRow& a, const TapRow& b, float d, int n, float* __restrict sum,
+            float* __restrict count) {
+  const float* __restrict za = a.z;
+  const float* __restrict zb = b.z;
+  const float* __restrict vb = b.value;
+  const float* __restrict sa = a.slope;
+  const float* __restrict sb = b.slope;
+  const float* __restrict na = a.noise;
+  const float* __restrict nb = b.noise;
+  for (int x = 0; x < n; ++x) {
+    const float ta = d * sa[x] + na[x], tb = d * sb[x] + nb[x];
+    const float tolerance = za[x] < zb[x] ? ta : tb;
+    const float take =
+        (za[x] > 0) & (zb[x] > 0) & (std::abs(za[x] - zb[x]) <= tolerance) ? 1.0f : 0.0f;
+    sum[x] += take * vb[x];  // the values are finite: 0 x value adds nothing
+    count[x] += take;
+  }
+}
+
+/// One pass of SmoothedDepth: the mean of the continuous valid pixels among the 5 taps around
+/// each valid pixel of `src`, along the rows or the columns; row by row, one tap offset at a time
+/// in the order -2, -1, 1, 2 (as each pixel's own loop would add them).
 void SmoothPass(const DepthGrid& g, const Continuity& continuous, const std::vector<float>& src,
                 bool rows, std::vector<float>& dst) {
   const int W = g.width, H = g.height;
-  const std::ptrdiff_t step = rows ? 1 : W;
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      const size_t i = g.Index(x, y);
-      if (!g.valid[i]) {
-        dst[i] = 0;
-        continue;
-      }
-      const int at = rows ? x : y, n = rows ? W : H;
-      float s = src[i];
-      int c = 1;
-      for (int o = std::max(-2, -at); o <= std::min(2, n - 1 - at); ++o) {
-        const size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + o * step);
-        if (o == 0 || !g.valid[j] || !continuous(i, j, std::abs(o))) continue;
-        s += src[j], ++c;
-      }
-      dst[i] = s / static_cast<float>(c);
+  std::vector<float> sum(static_cast<size_t>(W)), count(static_cast<size_t>(W));
+  auto at = [&](std::ptrdiff_t i) {
+    return TapRow{g.z.data() + i, src.data() + i, continuous.slope_step().data() + i,
+                  continuous.noise_tolerance().data() + i};
+  };
+  for (int y = 0; y < H; ++y) {
+    const std::ptrdiff_t row = static_cast<std::ptrdiff_t>(g.Index(0, y));
+    for (int x = 0; x < W; ++x) sum[x] = src[row + x], count[x] = 1;
+    for (const int o : {-2, -1, 1, 2}) {
+      if (!rows && (y + o < 0 || y + o >= H)) continue;
+      const std::ptrdiff_t step = rows ? o : static_cast<std::ptrdiff_t>(o) * W;
+      const int x0 = rows ? std::max(0, -o) : 0, x1 = rows ? std::min(W, W - o) : W;
+      AddTap(at(row + x0), at(row + x0 + step), static_cast<float>(std::abs(o)), x1 - x0,
+             sum.data() + x0, count.data() + x0);
     }
+    for (int x = 0; x < W; ++x) {
+      const float mean = sum[x] / count[x];
+      dst[row + x] = g.z[row + x] > 0 ? mean : 0.0f;
+    }
+  }
 }
 
 }  // namespace

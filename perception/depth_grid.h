@@ -73,6 +73,9 @@ class Continuity {
     const size_t m = za < zb ? a : b;
     return std::abs(za - zb) <= static_cast<float>(d) * slope_step_[m] + noise_tol_[m];
   }
+  /// Per pixel: the depth step per pixel of the slope limit and the noise allowance (m).
+  const std::vector<float>& slope_step() const { return slope_step_; }
+  const std::vector<float>& noise_tolerance() const { return noise_tol_; }
 
  private:
   const DepthGrid* grid_;

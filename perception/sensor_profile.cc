@@ -7,16 +7,6 @@
 
 namespace stablegrasp::perception {
 
-double SensorProfile::Step(double z, double focal_px) const {
-  return baseline_subpixel > 0 ? z * z / (focal_px * baseline_subpixel) : 0.0;
-}
-
-double SensorProfile::Sigma(double z, double focal_px) const {
-  const double axial = sigma_0 + sigma_2 * (z - 0.4) * (z - 0.4);
-  const double q = Step(z, focal_px);
-  return std::sqrt(axial * axial + q * q / 12);
-}
-
 double SensorProfile::LateralCentreWeight() const {
   if (lateral_sigma_px <= 0) return 1;
   return std::erf(0.5 / (lateral_sigma_px * std::sqrt(2.0)));  // P(|jitter| < 0.5 px)

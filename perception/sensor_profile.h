@@ -2,6 +2,7 @@
 /// @file The depth noise a consumer of real scans allows for, as a named profile: what
 /// segmentation's thresholds and registration's likelihood assume about the sensor.
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -17,10 +18,17 @@ struct SensorProfile {
   double baseline_subpixel{0.6};  ///< m, b x s (0: no quantisation).
   double lateral_sigma_px{0.5};   ///< Pixel jitter of where a sample is taken (edges).
 
-  /// The quantisation step at depth z (m), 0 without quantisation.
-  double Step(double z, double focal_px) const;
+  /// The quantisation step at depth z (m), 0 without quantisation. (Inline: it is evaluated per
+  /// pixel.)
+  double Step(double z, double focal_px) const {
+    return baseline_subpixel > 0 ? z * z / (focal_px * baseline_subpixel) : 0.0;
+  }
   /// Standard deviation of a sample at depth z: axial noise and quantisation (step / sqrt 12).
-  double Sigma(double z, double focal_px) const;
+  double Sigma(double z, double focal_px) const {
+    const double axial = sigma_0 + sigma_2 * (z - 0.4) * (z - 0.4);
+    const double q = Step(z, focal_px);
+    return std::sqrt(axial * axial + q * q / 12);
+  }
 
   /// Probability that a sample comes from its own pixel along one image axis (the lateral jitter,
   /// rounded, is 0); a neighbour on either side takes half of the rest.

@@ -90,16 +90,86 @@ std::vector<Eigen::Vector2d> PlaneRegion(const DepthGrid& g, const Continuity& c
   return hull;
 }
 
-bool InRegion(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector3d& q,
-              const SegmentationParams& p) {
-  if (!p.bound_by_plane_region || hull.size() < 3) return true;
-  for (size_t e = 0; e < hull.size(); ++e) {
-    const Eigen::Vector2d a = hull[e], b = hull[(e + 1) % hull.size()], d = b - a;
-    const Eigen::Vector2d r = q.head<2>() - a;
-    if (d.x() * r.y() - d.y() * r.x() < -p.region_margin * d.norm()) return false;
+/// The plane region's hull as its edges: each edge's start, direction and the margin times the
+/// direction's length, so that a point's test needs no square root.
+struct RegionEdges {
+  std::vector<Eigen::Vector2d> start, direction;
+  std::vector<double> margin;
+};
+
+RegionEdges EdgesOf(const std::vector<Eigen::Vector2d>& hull, double margin) {
+  RegionEdges e;
+  for (size_t k = 0; k < hull.size(); ++k) {
+    const Eigen::Vector2d d = hull[(k + 1) % hull.size()] - hull[k];
+    e.start.push_back(hull[k]), e.direction.push_back(d), e.margin.push_back(margin * d.norm());
+  }
+  return e;
+}
+
+bool PassesEdges(const RegionEdges& region, const Eigen::Vector2d& q, double slack = 0) {
+  for (size_t e = 0; e < region.start.size(); ++e) {
+    const Eigen::Vector2d& d = region.direction[e];
+    const Eigen::Vector2d r = q - region.start[e];
+    if (d.x() * r.y() - d.y() * r.x() < -region.margin[e] + slack) return false;
   }
   return true;
 }
+
+/// The region on a coarse grid of cells, so that most points are answered by their cell: a cell
+/// whose four corners pass every edge (with a little slack) lies inside (the region is convex), a
+/// cell whose four corners all fail one edge lies outside; points in the other cells, or off the
+/// grid, are tested edge by edge.
+class RegionGrid {
+ public:
+  RegionGrid(const std::vector<Eigen::Vector2d>& hull, const SegmentationParams& p)
+      : edges_(EdgesOf(hull, p.region_margin)), bounded_(p.bound_by_plane_region && hull.size() >= 3) {
+    if (!bounded_) return;
+    Eigen::Vector2d lo = hull[0], hi = hull[0];
+    for (const auto& v : hull) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+    origin_ = lo.array() - 2 * p.region_margin;
+    cell_ = ((hi - lo).array() + 4 * p.region_margin) / kCells;
+    if (cell_.minCoeff() <= 0) return;
+    cells_.assign(kCells * kCells, kTest);
+    for (int cy = 0; cy < kCells; ++cy)
+      for (int cx = 0; cx < kCells; ++cx) cells_[cy * kCells + cx] = Classify(cx, cy);
+  }
+  bool Contains(const Eigen::Vector3d& q) const {
+    if (!bounded_) return true;
+    const Eigen::Vector2d c = (q.head<2>() - origin_).array() / cell_.array();
+    if (!cells_.empty() && c.minCoeff() >= 0 && c.maxCoeff() < kCells) {
+      const uint8_t k = cells_[static_cast<int>(c.y()) * kCells + static_cast<int>(c.x())];
+      if (k != kTest) return k == kInside;
+    }
+    return PassesEdges(edges_, q.head<2>());
+  }
+
+ private:
+  static constexpr int kCells = 64;
+  static constexpr uint8_t kOutside = 0, kInside = 1, kTest = 2;
+  static constexpr double kSlack = 1e-9;
+  uint8_t Classify(int cx, int cy) const {
+    Eigen::Vector2d corner[4];
+    for (int k = 0; k < 4; ++k)
+      corner[k] = origin_ + Eigen::Vector2d(cx + (k & 1), cy + (k >> 1)).cwiseProduct(cell_);
+    bool inside = true;
+    for (const auto& v : corner) inside = inside && PassesEdges(edges_, v, kSlack);
+    if (inside) return kInside;
+    for (size_t e = 0; e < edges_.start.size(); ++e) {
+      bool all_fail = true;
+      for (const auto& v : corner) {
+        const Eigen::Vector2d& d = edges_.direction[e];
+        const Eigen::Vector2d r = v - edges_.start[e];
+        all_fail = all_fail && d.x() * r.y() - d.y() * r.x() < -edges_.margin[e] - kSlack;
+      }
+      if (all_fail) return kOutside;
+    }
+    return kTest;
+  }
+  RegionEdges edges_;
+  bool bounded_;
+  Eigen::Vector2d origin_{0, 0}, cell_{0, 0};
+  std::vector<uint8_t> cells_;
+};
 
 /// Whether the plane under point i (its foot, height h below it along the normal) cannot be seen:
 /// it falls outside the image, or something in front of it hides it (an object at the image's
@@ -124,18 +194,18 @@ void MarkAbove(const DepthGrid& g, const Continuity& continuous,
   s.above.assign(g.size(), 0);
   for (size_t i = 0; i < g.size(); ++i) {
     const float h = s.height[i];
-    if (!g.valid[i] || h > p.max_height) continue;
-    if (h < std::max(p.min_height, p.min_height_sigmas * p.sensor.Sigma(g.z[i], g.focal)))
-      continue;
+    if (!g.valid[i] || h > p.max_height || h < p.min_height) continue;
+    if (h < p.min_height_sigmas * p.sensor.Sigma(g.z[i], g.focal)) continue;
     const Eigen::Vector3d& q = g.P[i];
     if (std::abs(q.y()) > p.belt_half_width || std::abs(q.x()) > p.belt_half_length) continue;
     s.above[i] = 1;
   }
   std::vector<uint8_t> in_region(g.size(), 0);
+  const RegionGrid region(hull, p);
   bool all_inside = true;
   for (size_t i = 0; i < g.size(); ++i)
     if (s.above[i])
-      all_inside &= (in_region[i] = InRegion(hull, g.P[i], p) || FootHidden(g, s, i)) != 0;
+      all_inside &= (in_region[i] = region.Contains(g.P[i]) || FootHidden(g, s, i)) != 0;
   if (!all_inside) {  // keep the pieces with a point inside
     UnionFind uf(static_cast<int>(g.size()));
     UniteContinuous(g, continuous, uf, [&](size_t i) { return s.above[i] != 0; });
