@@ -12,7 +12,7 @@
 #include "core/error.h"
 #include "datasets/json_io.h"
 #include "datasets/limits.h"
-#include "datasets/mass_properties.h"
+#include "geometry/mass_properties.h"
 #include "datasets/mesh_io.h"
 
 namespace stablegrasp::datasets {
@@ -57,7 +57,7 @@ void WritePng(const fs::path& path, const cv::Mat& m) {
 
 }  // namespace
 
-void WriteBopModels(const std::string& dir, const std::vector<PreparedModel>& models) {
+void WriteBopModels(const std::string& dir, const std::vector<geometry::PreparedModel>& models) {
   const fs::path root = fs::path(dir) / "models";
   fs::create_directories(root);
   json info = json::object();
@@ -75,7 +75,7 @@ void WriteBopModels(const std::string& dir, const std::vector<PreparedModel>& mo
                   {"min_y", 1e3 * lo.y()},         {"min_z", 1e3 * lo.z()},
                   {"size_x", 1e3 * (hi - lo).x()}, {"size_y", 1e3 * (hi - lo).y()},
                   {"size_z", 1e3 * (hi - lo).z()}, {"name", models[i].model.name}};
-    const Symmetry& s = models[i].model.symmetry;
+    const geometry::Symmetry& s = models[i].model.symmetry;
     if (s.continuous_z)
       entry["symmetries_continuous"] = json::array({{{"axis", {0, 0, 1}}, {"offset", {0, 0, 0}}}});
     if (!s.discrete.empty()) {
@@ -154,7 +154,7 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
   WritePng(root / "gray" / "000000.png",
            cv::Mat(k.height, k.width, CV_8UC1, const_cast<uint8_t*>(frame.gray.data.data())));
 
-  const Belt& b = scene.belt;
+  const geometry::Belt& b = scene.belt;
   WriteJson(root / "scene_cell.json", {{"units", "m"},
                                        {"board", BoardToJson(scene.board)},
                                        {"belt",
@@ -418,10 +418,10 @@ std::map<int, std::string> ListBopModels(const std::string& dir) {
   return out;
 }
 
-std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
+std::map<int, geometry::ProductModel> ReadBopModels(const std::string& models_dir,
                                           std::vector<std::string>* skipped,
                                           std::vector<std::string>* warnings) {
-  std::map<int, ProductModel> out;
+  std::map<int, geometry::ProductModel> out;
   std::error_code ec;
   const json info = fs::exists(fs::path(models_dir) / "models_info.json")
                         ? ReadJson(fs::path(models_dir) / "models_info.json")
@@ -436,7 +436,7 @@ std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
       continue;
     }
     const int id = *parsed;
-    ProductModel m;
+    geometry::ProductModel m;
     m.name = "obj_" + Id6(id);
     try {
       m.mesh = LoadMesh(e.path().string(), LengthUnit::kMillimetre);

@@ -9,14 +9,14 @@
 
 #include "core/camera.h"
 #include "core/image.h"
-#include "datasets/products.h"
-#include "datasets/scene.h"
+#include "datasets/scene_data.h"
+#include "geometry/model.h"
 #include "datasets/tag_board.h"
 
 namespace stablegrasp::datasets {
 
 /// Writes models/obj_NNNNNN.ply (mm, ids from 1) and models/models_info.json.
-void WriteBopModels(const std::string& dataset_dir, const std::vector<PreparedModel>& models);
+void WriteBopModels(const std::string& dataset_dir, const std::vector<geometry::PreparedModel>& models);
 
 /// Writes one scene (a single view, im_id 0) under `scene_dir`: scene_camera.json, scene_gt.json,
 /// scene_gt_info.json, depth/000000.png (uint16, depth_scale mm per unit), gray/000000.png,
@@ -37,7 +37,7 @@ struct GroundTruth {
 /// ReadBopGroundTruth).
 struct CellInfo {
   TagBoard board;
-  Belt belt;
+  geometry::Belt belt;
 };
 
 /// One view of a scene as read back: observations only (what a sensor and the cell's
@@ -111,7 +111,7 @@ std::map<int, std::string> ListBopModels(const std::string& dataset_dir);
 /// `skipped` is null; otherwise such a model is left out and "obj_NNNNNN.ply: why" appended there.
 /// Models whose models_info.json entry holds something not used (a continuous symmetry about
 /// another axis) are read, and "obj_NNNNNN.ply: why" appended to `warnings` when given.
-std::map<int, ProductModel> ReadBopModels(const std::string& models_dir,
+std::map<int, geometry::ProductModel> ReadBopModels(const std::string& models_dir,
                                           std::vector<std::string>* skipped = nullptr,
                                           std::vector<std::string>* warnings = nullptr);
 

@@ -85,12 +85,12 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
   }
   // One batch, cut into contiguous chunks cast in parallel (Embree queries are thread-safe; the
   // result does not depend on the number of threads).
-  std::vector<datasets::RayHit> hits(static_cast<size_t>(rays));
+  std::vector<geometry::RayHit> hits(static_cast<size_t>(rays));
   const int threads = static_cast<int>(std::clamp<Eigen::Index>(
       p.threads > 0 ? p.threads : std::max(1u, std::thread::hardware_concurrency()), 1,
       std::max<Eigen::Index>(1, rays / 4096)));
   auto cast = [&](Eigen::Index begin, Eigen::Index end) {
-    std::vector<datasets::RayHit> part;
+    std::vector<geometry::RayHit> part;
     scene.scene->Cast(origins.middleCols(begin, end - begin),
                       directions.middleCols(begin, end - begin), part);
     std::copy(part.begin(), part.end(), hits.begin() + begin);
@@ -113,7 +113,7 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
     bool belt = false, neighbour = false, self = false;
     for (int k = 0; k < per_node; ++k) {
       const size_t ray = c * static_cast<size_t>(per_node) + static_cast<size_t>(k);
-      const datasets::RayHit& h = hits[ray];
+      const geometry::RayHit& h = hits[ray];
       if (h.geometry < 0 || (object_is_proxy && h.geometry == object)) continue;
       const bool outer = k > 2 * p.rim_rays;
       if (outer && h.geometry == object) continue;  // other products only
@@ -160,11 +160,11 @@ std::vector<Access> CastCapsules(const AccessScene& scene, int object,
       d2.col(first + 1 + k) = (std::sqrt(0.5) * (cs.x() * u + cs.y() * v - n)).cast<float>();
     }
   }
-  std::vector<datasets::RayHit> near;
+  std::vector<geometry::RayHit> near;
   scene.scene->Cast(o2, d2, near, 0.0f, static_cast<float>(p.radius + p.neighbour_clearance));
   for (size_t f = 0; f < free.size(); ++f)
     for (int k = 0; k < overlap_rays; ++k) {
-      const datasets::RayHit& h = near[f * static_cast<size_t>(overlap_rays) + static_cast<size_t>(k)];
+      const geometry::RayHit& h = near[f * static_cast<size_t>(overlap_rays) + static_cast<size_t>(k)];
       if (h.geometry < 0 || h.geometry == object) continue;
       const bool belt = std::find(scene.belt_geometries.begin(), scene.belt_geometries.end(),
                                   h.geometry) != scene.belt_geometries.end();

@@ -2,14 +2,14 @@
 /// @file Which surface nodes a fingertip can reach in the scene: the fingertip (a sphere) comes in
 /// along the node's outward normal, so the capsule it sweeps from the contact out to the approach
 /// distance must be free of the belt, the other products and the object itself (Embree ray casts
-/// through datasets::Raycaster; the paper assumed every node reachable).
+/// through geometry::Raycaster; the paper assumed every node reachable).
 
 #include <array>
 #include <string>
 #include <vector>
 
 #include "core/types.h"
-#include "datasets/raycaster.h"
+#include "geometry/raycaster.h"
 
 namespace stablegrasp::grasp {
 
@@ -44,7 +44,7 @@ std::string ToString(Access access);
 
 /// The scene the fingertips move in: the Embree scene (cell frame) and what its geometry ids are.
 struct AccessScene {
-  const datasets::Raycaster* scene{nullptr};
+  const geometry::Raycaster* scene{nullptr};
   std::vector<int> belt_geometries;  ///< Belt surface and rails.
   double belt_height{0};             ///< m, z of the belt surface in the cell.
 };

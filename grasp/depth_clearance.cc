@@ -23,7 +23,7 @@ namespace {
 /// The model scene's depth (z in the camera, 0 for nothing) at pixels, cast on demand and kept.
 class RenderedPixels {
  public:
-  RenderedPixels(const datasets::Raycaster& scene, const core::CameraIntrinsics& camera,
+  RenderedPixels(const geometry::Raycaster& scene, const core::CameraIntrinsics& camera,
                  const core::Pose& X_CK)
       : scene_(scene), camera_(camera), X_CK_(X_CK) {}
   float at(int x, int y) {
@@ -42,18 +42,18 @@ class RenderedPixels {
   int cast() const { return static_cast<int>(cache_.size()); }
 
  private:
-  const datasets::Raycaster& scene_;
+  const geometry::Raycaster& scene_;
   const core::CameraIntrinsics& camera_;
   core::Pose X_CK_;
   std::unordered_map<int, float> cache_;
-  std::vector<datasets::RayHit> hits_;
+  std::vector<geometry::RayHit> hits_;
 };
 
 }  // namespace
 
 DepthClearance CheckDepthClearance(const core::DepthImage& depth,
                                    const core::CameraIntrinsics& camera, const core::Pose& X_CK,
-                                   const datasets::Raycaster& model_scene,
+                                   const geometry::Raycaster& model_scene,
                                    const core::SurfaceNodes& contacts_C,
                                    const core::Points3& free_path,
                                    const FingertipParams& fingertip,

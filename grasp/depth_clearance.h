@@ -11,7 +11,7 @@
 #include "core/camera.h"
 #include "core/image.h"
 #include "core/types.h"
-#include "datasets/raycaster.h"
+#include "geometry/raycaster.h"
 #include "grasp/accessibility.h"
 
 namespace stablegrasp::grasp {
@@ -47,7 +47,7 @@ struct DepthClearance {
 /// unexplained matter, and in front of the modelled surface there, is blocked.
 DepthClearance CheckDepthClearance(const core::DepthImage& depth,
                                    const core::CameraIntrinsics& camera, const core::Pose& X_CK,
-                                   const datasets::Raycaster& model_scene,
+                                   const geometry::Raycaster& model_scene,
                                    const core::SurfaceNodes& contacts_C,
                                    const core::Points3& free_path,
                                    const FingertipParams& fingertip,

@@ -68,7 +68,7 @@ struct SweepHit {
   int inside{-1};  ///< Geometry a ray started inside; -1 for none.
 };
 
-SweepHit Sweep(const datasets::Raycaster& caster, const Eigen::Vector3d& centre,
+SweepHit Sweep(const geometry::Raycaster& caster, const Eigen::Vector3d& centre,
                const Eigen::Vector3d& motion, double radius,
                const std::vector<Eigen::Vector2d>& angles, double travel) {
   const Eigen::Vector3d u = TangentOf(motion), v = motion.cross(u);
@@ -79,11 +79,11 @@ SweepHit Sweep(const datasets::Raycaster& caster, const Eigen::Vector3d& centre,
     origins.col(i) = (centre + radius * Direction(motion, u, v, a.x(), a.y())).cast<float>();
     directions.col(i) = motion.cast<float>();
   }
-  std::vector<datasets::RayHit> hits;
+  std::vector<geometry::RayHit> hits;
   caster.Cast(origins, directions, hits);
   SweepHit best;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const datasets::RayHit& h = hits[static_cast<size_t>(i)];
+    const geometry::RayHit& h = hits[static_cast<size_t>(i)];
     if (h.geometry < 0) continue;
     if (h.normal.dot(directions.col(i)) > 0) {  // leaves a solid: started inside it
       best.inside = h.geometry;
@@ -103,7 +103,7 @@ SweepHit Sweep(const datasets::Raycaster& caster, const Eigen::Vector3d& centre,
 /// from the centre in a cone about the direction to the first touching point. Each ray (all stand
 /// for the same solid angle) is weighted by how deep the surface it meets is inside radius + depth (the
 /// fingertip's compliance pressed in: an edge's two faces count alike, a face's far rim little).
-Eigen::Vector3d PatchNormal(const datasets::Raycaster& caster, int geometry,
+Eigen::Vector3d PatchNormal(const geometry::Raycaster& caster, int geometry,
                             const Eigen::Vector3d& centre, const Eigen::Vector3d& contact,
                             double radius, double depth, int& rays_hit) {
   const Eigen::Vector3d axis = (contact - centre).normalized();
@@ -121,13 +121,13 @@ Eigen::Vector3d PatchNormal(const datasets::Raycaster& caster, int geometry,
     const double cos_theta = 1 - (1 - std::cos(half_angle)) * (i + 0.5) / kRays;
     directions.col(i) = Direction(axis, u, v, std::acos(cos_theta), golden * i).cast<float>();
   }
-  std::vector<datasets::RayHit> hits;
+  std::vector<geometry::RayHit> hits;
   caster.Cast(origins, directions, hits);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   rays_hit = 0;
   const double reach = radius + depth;
   for (size_t i = 0; i < hits.size(); ++i) {
-    const datasets::RayHit& h = hits[i];
+    const geometry::RayHit& h = hits[i];
     if (h.geometry != geometry || h.distance >= reach) continue;
     sum += (reach - h.distance) * h.normal.cast<double>();
     ++rays_hit;
@@ -138,7 +138,7 @@ Eigen::Vector3d PatchNormal(const datasets::Raycaster& caster, int geometry,
 
 /// True when the finger's path from `start` back along `free_path` over `length` (the rim of the
 /// sphere and its back pole) meets nothing; `blocking` gets what it meets.
-bool PathAboveFree(const datasets::Raycaster& caster, const Eigen::Vector3d& start,
+bool PathAboveFree(const geometry::Raycaster& caster, const Eigen::Vector3d& start,
                    const Eigen::Vector3d& free_path, double radius, double length, int& blocking) {
   if (length <= 0) return true;
   const Eigen::Vector3d u = TangentOf(free_path), v = free_path.cross(u);
@@ -149,10 +149,10 @@ bool PathAboveFree(const datasets::Raycaster& caster, const Eigen::Vector3d& sta
   for (int k = 0; k < kRim; ++k)
     origins.col(1 + k) =
         (start + radius * Direction(free_path, u, v, 0.5 * kPi, 2 * kPi * k / kRim)).cast<float>();
-  std::vector<datasets::RayHit> hits;
+  std::vector<geometry::RayHit> hits;
   caster.Cast(origins, directions, hits);
   for (Eigen::Index i = 0; i <= kRim; ++i) {
-    const datasets::RayHit& h = hits[static_cast<size_t>(i)];
+    const geometry::RayHit& h = hits[static_cast<size_t>(i)];
     const bool inside = h.geometry >= 0 && h.normal.dot(directions.col(i)) > 0;
     if (h.geometry >= 0 && (inside || h.distance <= length)) {
       blocking = h.geometry;

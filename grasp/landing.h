@@ -2,7 +2,7 @@
 /// @file Where fingertips really land, and whether the grasp then holds: a planned grasp checked
 /// in a scene it was not planned in (the true scene of generated data, or a perturbed one). Each
 /// fingertip, a sphere, moves in along its planned approach until it touches something (Embree
-/// ray casts through datasets::Raycaster); its contact is the point it touches first, with the
+/// ray casts through geometry::Raycaster); its contact is the point it touches first, with the
 /// surface normal averaged over its contact patch; closure and the Static Stability Margin are
 /// then computed at those contacts with the true centre of mass. Nothing here assumes the
 /// planned contacts lie on the surface: that is what it measures.

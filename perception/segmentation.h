@@ -11,7 +11,7 @@
 #include "core/camera.h"
 #include "core/image.h"
 #include "core/types.h"
-#include "datasets/scene.h"
+#include "geometry/model.h"
 #include "perception/convex_segments.h"
 #include "perception/point_cloud.h"
 #include "perception/sensor_profile.h"
@@ -124,7 +124,7 @@ struct PartSizes {
 SegmentationParams ForParts(const PartSizes& parts, SegmentationParams base = {});
 
 /// `base` limited to the points inside a cell configuration's belt (LimitToBelt).
-inline SegmentationParams ForBelt(const datasets::Belt& belt, SegmentationParams base = {}) {
+inline SegmentationParams ForBelt(const geometry::Belt& belt, SegmentationParams base = {}) {
   base.LimitToBelt(belt.width, belt.length);
   return base;
 }

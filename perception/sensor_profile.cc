@@ -7,11 +7,6 @@
 
 namespace stablegrasp::perception {
 
-double SensorProfile::LateralCentreWeight() const {
-  if (lateral_sigma_px <= 0) return 1;
-  return std::erf(0.5 / (lateral_sigma_px * std::sqrt(2.0)));  // P(|jitter| < 0.5 px)
-}
-
 SensorProfile SensorProfile::Named(const std::string& name) {
   SensorProfile p;
   p.name = name;

@@ -6,7 +6,7 @@
 #include <cstdio>
 
 #include "core/stats.h"
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 #include "perception/cell_calibration.h"
 
 namespace stablegrasp::pipeline {
@@ -31,7 +31,7 @@ std::vector<CalibrationEvalRow> EvaluateCalibration(int scenes, uint64_t seed,
                                                     const std::vector<std::string>& cameras,
                                                     const std::vector<int>& tag_counts,
                                                     const std::vector<double>& noise_levels) {
-  const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("closures");
+  const std::vector<geometry::PreparedModel> models = simulation::PrepareCatalogue("closures");
   const perception::TagDetector detector;
   std::vector<CalibrationEvalRow> rows;
   for (const auto& camera : cameras)
@@ -40,14 +40,14 @@ std::vector<CalibrationEvalRow> EvaluateCalibration(int scenes, uint64_t seed,
       std::vector<std::vector<double>> te(tag_counts.size()), re(tag_counts.size()),
           sig(tag_counts.size()), ms(tag_counts.size());
       for (int s = 0; s < scenes; ++s) {
-        datasets::SceneParams p;
+        simulation::SceneParams p;
         p.camera = camera;
         core::Rng rng(seed * 7919 + static_cast<uint64_t>(s));
-        const datasets::Scene scene = datasets::ComposeScene(models, p, rng);
-        datasets::DepthNoiseParams none;
+        const datasets::Scene scene = simulation::ComposeScene(models, p, rng);
+        simulation::DepthNoiseParams none;
         none.enabled = false;
         const datasets::SceneFrame frame =
-            datasets::RenderScene(scene, models, none, rng, p.gray_blur_px, noise);
+            simulation::RenderScene(scene, models, none, rng, p.gray_blur_px, noise);
         for (size_t t = 0; t < tag_counts.size(); ++t) {
           const auto start = std::chrono::steady_clock::now();
           const perception::TagDetections d = detector.Detect(frame.gray);

@@ -8,9 +8,9 @@
 #include "core/error.h"
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
-#include "datasets/mass_properties.h"
-#include "datasets/mesh_topology.h"
-#include "datasets/products.h"
+#include "geometry/mass_properties.h"
+#include "geometry/mesh_topology.h"
+#include "simulation/products.h"
 
 namespace stablegrasp::pipeline {
 namespace {
@@ -27,25 +27,25 @@ uint64_t SceneSeed(uint64_t seed, uint64_t scene) {
 
 }  // namespace
 
-std::vector<datasets::PreparedModel> LoadProductModels(const std::vector<std::string>& products,
+std::vector<geometry::PreparedModel> LoadProductModels(const std::vector<std::string>& products,
                                                        datasets::LengthUnit unit) {
-  std::vector<datasets::PreparedModel> models;
+  std::vector<geometry::PreparedModel> models;
   core::ThrowInputErrorUnless(!products.empty(), "no products given");
   for (const auto& p : products) {
     if (p == "closures" || p == "random" || p == "all") {
-      for (auto& m : datasets::PrepareCatalogue(p)) models.push_back(std::move(m));
+      for (auto& m : simulation::PrepareCatalogue(p)) models.push_back(std::move(m));
       continue;
     }
     if (!fs::exists(p))
       throw core::InputError("unknown product '" + p +
                              "': use closures, random, all, or an existing CAD file");
-    datasets::ProductModel m;
+    geometry::ProductModel m;
     m.name = fs::path(p).stem().string();
-    m.mesh = datasets::OrientOutward(datasets::LoadMesh(p, unit));
-    const datasets::MeshTopology t = datasets::CheckTopology(m.mesh);
+    m.mesh = geometry::OrientOutward(datasets::LoadMesh(p, unit));
+    const geometry::MeshTopology t = geometry::CheckTopology(m.mesh);
     core::ThrowInputErrorUnless(t.closed(),
                                 "CAD file '" + p + "' is not a closed mesh (" + t.Describe() + ")");
-    models.push_back(datasets::PrepareModel(std::move(m)));
+    models.push_back(geometry::PrepareModel(std::move(m)));
   }
   return models;
 }
@@ -60,11 +60,11 @@ GenerateResult GenerateDataset(const GenerateParams& p,
   if (fs::exists(out) && !fs::is_empty(out, ec))
     throw core::InputError("'" + p.out_dir +
                            "' exists and is not empty: remove it or choose another --out");
-  const std::vector<datasets::PreparedModel> models = LoadProductModels(p.products, p.unit);
+  const std::vector<geometry::PreparedModel> models = LoadProductModels(p.products, p.unit);
   // Validate the scene parameters before writing anything.
   {
     core::Rng probe(SceneSeed(p.seed, 0));
-    datasets::ComposeScene(models, p.scene, probe);
+    simulation::ComposeScene(models, p.scene, probe);
   }
 
   const fs::path tmp = out.parent_path() / (out.filename().string() + ".partial");
@@ -89,8 +89,8 @@ GenerateResult GenerateDataset(const GenerateParams& p,
     datasets::WriteJsonFile((tmp / "dataset_info.json").string(), info);
     for (int s = 0; s < p.scenes; ++s) {
       core::Rng rng(SceneSeed(p.seed, static_cast<uint64_t>(s)));
-      const datasets::Scene scene = datasets::ComposeScene(models, p.scene, rng);
-      const datasets::SceneFrame frame = datasets::RenderScene(
+      const datasets::Scene scene = simulation::ComposeScene(models, p.scene, rng);
+      const datasets::SceneFrame frame = simulation::RenderScene(
           scene, models, p.noise, rng, p.scene.gray_blur_px, p.scene.gray_noise);
       char name[16];
       std::snprintf(name, sizeof(name), "%06d", s);

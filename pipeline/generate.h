@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "datasets/mesh_io.h"
-#include "datasets/scene.h"
-#include "datasets/sensor_noise.h"
+#include "simulation/scene.h"
+#include "simulation/sensor_noise.h"
 
 namespace stablegrasp::pipeline {
 
@@ -19,8 +19,8 @@ struct GenerateParams {
   /// "closures", "random", "all" or CAD files (read in `unit`), in any mix.
   std::vector<std::string> products{"all"};
   datasets::LengthUnit unit{datasets::LengthUnit::kMillimetre};
-  datasets::SceneParams scene;
-  datasets::DepthNoiseParams noise;  ///< noise.enabled = false is the "none" mode.
+  simulation::SceneParams scene;
+  simulation::DepthNoiseParams noise;  ///< noise.enabled = false is the "none" mode.
   std::string split{"test"};
 };
 
@@ -39,7 +39,7 @@ GenerateResult GenerateDataset(const GenerateParams& params,
                                const std::function<void(int done, int total)>& progress = {});
 
 /// The models GenerateDataset would use, prepared (resting poses computed).
-std::vector<datasets::PreparedModel> LoadProductModels(const std::vector<std::string>& products,
+std::vector<geometry::PreparedModel> LoadProductModels(const std::vector<std::string>& products,
                                                        datasets::LengthUnit unit);
 
 }  // namespace stablegrasp::pipeline

@@ -8,12 +8,13 @@
 #include <numbers>
 #include <set>
 
+#include "geometry/primitives.h"
 #include "core/error.h"
 #include "core/stats.h"
 #include "datasets/json_io.h"
-#include "datasets/mass_properties.h"
-#include "datasets/products.h"
-#include "datasets/scene.h"
+#include "geometry/mass_properties.h"
+#include "simulation/products.h"
+#include "simulation/scene.h"
 
 namespace stablegrasp::pipeline {
 namespace {
@@ -29,9 +30,9 @@ Eigen::Vector3d VecFromJson(const json& j) {
 
 TrueGraspScene::TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
                                const std::map<int, TrueModel>& models,
-                               const std::optional<datasets::Belt>& belt, double table_height,
+                               const std::optional<geometry::Belt>& belt, double table_height,
                                const core::Pose& X_CK, const std::vector<int>& picked)
-    : caster_(std::make_unique<datasets::Raycaster>()) {
+    : caster_(std::make_unique<geometry::Raycaster>()) {
   scene_.access.scene = caster_.get();
   auto add_support = [&](const core::TriangleMesh& mesh, const core::Pose& X) {
     scene_.access.belt_geometries.push_back(caster_->Add(mesh, X));
@@ -39,13 +40,13 @@ TrueGraspScene::TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
     truth_of_geometry_.push_back(-1);
   };
   if (belt) {
-    for (const core::TriangleMesh& m : datasets::BeltMeshes(*belt))
+    for (const core::TriangleMesh& m : geometry::BeltMeshes(*belt))
       add_support(m, core::Pose::Identity());
     scene_.access.belt_height = 0;
   } else {
     core::Pose X = core::Pose::Identity();
     X.translation().z() = table_height - 0.005;
-    add_support(datasets::MakeBox({6.0, 6.0, 0.01}), X);
+    add_support(geometry::MakeBox({6.0, 6.0, 0.01}), X);
     scene_.access.belt_height = table_height;
   }
   for (size_t i = 0; i < truth.size(); ++i) {
@@ -304,7 +305,7 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
   const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
   std::map<int, TrueModel> true_models;
   for (const auto& [id, m] : models)
-    true_models[id] = {&m.mesh, datasets::ComputeMassProperties(m.mesh).center_of_mass};
+    true_models[id] = {&m.mesh, geometry::ComputeMassProperties(m.mesh).center_of_mass};
   json per_object = json::array(), failures = json::array();
   for (const datasets::BopImage& image : datasets::ListBopImages(dataset_dir, split).images) {
     const fs::path result = fs::path(results_dir) / "scenes" / (image.name() + ".json");
@@ -340,7 +341,7 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
       std::vector<int> picked;
       for (int pass = 0; pass < passes; ++pass) {
         const TrueGraspScene scene(truth, true_models,
-                                   cell ? std::optional<datasets::Belt>(cell->belt) : std::nullopt,
+                                   cell ? std::optional<geometry::Belt>(cell->belt) : std::nullopt,
                                    table, X_CK, picked);
         if (pass == 0) ev.tally.without_model += scene.missing_models();
         std::vector<GraspAtTruth> evaluated;

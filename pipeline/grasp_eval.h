@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "datasets/bop.h"
-#include "datasets/raycaster.h"
+#include "geometry/raycaster.h"
 #include "grasp/landing.h"
 
 namespace stablegrasp::pipeline {
@@ -33,7 +33,7 @@ class TrueGraspScene {
   /// truth indices in `picked` (taken off the belt by earlier grasps in the pick order), which
   /// count neither as missing nor as objects().
   TrueGraspScene(const std::vector<datasets::GroundTruth>& truth,
-                 const std::map<int, TrueModel>& models, const std::optional<datasets::Belt>& belt,
+                 const std::map<int, TrueModel>& models, const std::optional<geometry::Belt>& belt,
                  double table_height, const core::Pose& X_CK, const std::vector<int>& picked = {});
   const grasp::HoldingScene& scene() const { return scene_; }
   /// The ground-truth index a geometry id stands for; -1 for the belt, rails or table.
@@ -42,7 +42,7 @@ class TrueGraspScene {
   int missing_models() const { return missing_; }
 
  private:
-  std::unique_ptr<datasets::Raycaster> caster_;
+  std::unique_ptr<geometry::Raycaster> caster_;
   grasp::HoldingScene scene_;
   std::vector<int> truth_of_geometry_;
   int objects_{0}, missing_{0};

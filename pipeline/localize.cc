@@ -158,7 +158,7 @@ LoadedModels LoadModels(const std::string& dir) {
   for (const std::string& why : notes) std::fprintf(stderr, "warning: %s\n", why.c_str());
   for (auto& [id, model] : models) {
     try {
-      out.prepared.push_back(datasets::PrepareModel(std::move(model)));
+      out.prepared.push_back(geometry::PrepareModel(std::move(model)));
       out.ids.push_back(id);
     } catch (const core::InputError& e) {
       std::fprintf(stderr, "warning: model %d skipped: %s\n", id, e.what());
@@ -485,7 +485,7 @@ namespace {
 /// discrete ones, and for a continuous symmetry about z a 5-degree grid plus the rotation that
 /// brings R_g closest to R_e (maximising tr(R_e^T R_g Rz(a)) in closed form), so a rotation error
 /// is not rounded to the grid.
-std::vector<Eigen::Matrix4d> SymmetryTransforms(const datasets::Symmetry& s,
+std::vector<Eigen::Matrix4d> SymmetryTransforms(const geometry::Symmetry& s,
                                                 const Eigen::Matrix3d& R_e,
                                                 const Eigen::Matrix3d& R_g) {
   std::vector<Eigen::Matrix4d> out{Eigen::Matrix4d::Identity()};
@@ -513,7 +513,7 @@ using core::Median;
 
 }  // namespace
 
-PoseErrors ComparePoses(const core::Points3& pts, const datasets::Symmetry& symmetry,
+PoseErrors ComparePoses(const core::Points3& pts, const geometry::Symmetry& symmetry,
                         const core::Pose& X_e, const core::Pose& X_g) {
   PoseErrors out;
   const core::Points3 pe = X_e * pts, pg = X_g * pts;

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/bop.h"
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 #include "perception/segmentation.h"
 #include "pipeline/batch.h"
 #include "pipeline/cell_frame.h"
@@ -70,7 +70,7 @@ struct LocalizeSummary {
 /// The models of a BOP models folder, prepared for registration and planning (a model that fails
 /// to load or has no stable resting pose is skipped with a warning on stderr).
 struct LoadedModels {
-  std::vector<datasets::PreparedModel> prepared;
+  std::vector<geometry::PreparedModel> prepared;
   std::vector<int> ids;  ///< BOP obj_id of each.
 };
 /// @throws core::InputError when no model is usable.
@@ -132,7 +132,7 @@ struct PoseErrors {
   /// The symmetry S (object frame) for which X_truth * S is nearest the estimate (by MSSD).
   core::Pose symmetry{core::Pose::Identity()};
 };
-PoseErrors ComparePoses(const core::Points3& points, const datasets::Symmetry& symmetry,
+PoseErrors ComparePoses(const core::Points3& points, const geometry::Symmetry& symmetry,
                         const core::Pose& X_estimate, const core::Pose& X_truth);
 
 /// ChooseCellFrame, then LocalizeScene in that frame; when the frame is a dataset's world

@@ -2,7 +2,7 @@
 
 #include <cstdio>
 
-#include "datasets/products.h"
+#include "simulation/products.h"
 #include "pipeline/plan_job.h"
 
 namespace stablegrasp::pipeline {
@@ -15,7 +15,7 @@ std::vector<PaperTableRow> MakePaperTable(uint64_t seed, double spacing) {
     params.nodes.spacing = spacing;
     params.nodes.seed = seed;
     params.planner.seed = seed;
-    PlanJobResult job = PreparePlanJob(datasets::MakeBuiltinProduct(product), params);
+    PlanJobResult job = PreparePlanJob(simulation::MakeBuiltinProduct(product), params);
     for (int fingers = 3; fingers <= 5; ++fingers) {
       job.problem.fingers = fingers;
       const grasp::PlanResult plan = grasp::PlanGrasp(job.problem, params.planner);

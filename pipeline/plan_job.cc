@@ -1,15 +1,15 @@
 #include "pipeline/plan_job.h"
 
 #include "core/error.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
 
 namespace stablegrasp::pipeline {
 
 PlanJobResult PreparePlanJob(core::TriangleMesh mesh, const PlanJobParams& params) {
   PlanJobResult out;
-  out.topology = datasets::CheckTopology(mesh);
-  out.mesh = datasets::OrientOutward(std::move(mesh));
-  out.mass_properties = datasets::ComputeMassProperties(out.mesh);
+  out.topology = geometry::CheckTopology(mesh);
+  out.mesh = geometry::OrientOutward(std::move(mesh));
+  out.mass_properties = geometry::ComputeMassProperties(out.mesh);
   const bool solid =
       out.topology.closed() && out.topology.oriented() && out.mass_properties.volume > 0;
   if (!solid) {
@@ -18,7 +18,7 @@ PlanJobResult PreparePlanJob(core::TriangleMesh mesh, const PlanJobParams& param
   }
   out.center_of_mass_source = solid ? "volume" : "surface";
   out.problem = params.problem;
-  out.problem.nodes = datasets::SampleSurfaceNodes(out.mesh, params.nodes);
+  out.problem.nodes = geometry::SampleSurfaceNodes(out.mesh, params.nodes);
   out.problem.center_of_mass =
       solid ? out.mass_properties.center_of_mass : out.mass_properties.surface_centroid;
   if (params.mass) {
@@ -39,7 +39,7 @@ PlanJobResult RunPlanJob(const PlanJobParams& params) {
                               "give exactly one of --mesh FILE or --product NAME");
   core::TriangleMesh mesh = params.product.empty()
                                 ? datasets::LoadMesh(params.mesh_path, params.unit)
-                                : datasets::MakeBuiltinProduct(params.product);
+                                : simulation::MakeBuiltinProduct(params.product);
   PlanJobResult out = PreparePlanJob(std::move(mesh), params);
   out.plan = grasp::PlanGrasp(out.problem, params.planner);
   return out;

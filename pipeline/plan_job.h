@@ -5,19 +5,19 @@
 #include <string>
 #include <vector>
 
-#include "datasets/mass_properties.h"
+#include "geometry/mass_properties.h"
 #include "datasets/mesh_io.h"
-#include "datasets/mesh_topology.h"
-#include "datasets/surface_nodes.h"
+#include "geometry/mesh_topology.h"
+#include "geometry/surface_nodes.h"
 #include "grasp/planner.h"
 
 namespace stablegrasp::pipeline {
 
 struct PlanJobParams {
   std::string mesh_path;  ///< A CAD file, or empty when `product` names a built-in product.
-  std::string product;    ///< One of datasets::BuiltinProductNames().
+  std::string product;    ///< One of simulation::BuiltinProductNames().
   datasets::LengthUnit unit{datasets::LengthUnit::kMillimetre};
-  datasets::NodeParams nodes;
+  geometry::NodeParams nodes;
   grasp::GraspProblem problem;  ///< Everything but nodes, centre of mass and mass.
   std::optional<double> mass;   ///< kg; overrides the density.
   double density{1000.0};       ///< kg/m^3, used when no mass is given and the mesh is closed.
@@ -26,8 +26,8 @@ struct PlanJobParams {
 
 struct PlanJobResult {
   core::TriangleMesh mesh;  ///< Metres, mesh-file frame, outward-oriented.
-  datasets::MeshTopology topology;
-  datasets::MassProperties mass_properties;
+  geometry::MeshTopology topology;
+  geometry::MassProperties mass_properties;
   std::string center_of_mass_source;  ///< "volume" (closed mesh) or "surface" (open mesh).
   grasp::GraspProblem problem;        ///< As planned: nodes, centre of mass, mass filled in.
   grasp::PlanResult plan;

@@ -12,13 +12,14 @@
 #include <sstream>
 #include <tuple>
 
+#include "geometry/primitives.h"
 #include "core/error.h"
 #include "core/process.h"
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
-#include "datasets/mass_properties.h"
-#include "datasets/products.h"
-#include "datasets/raycaster.h"
+#include "geometry/mass_properties.h"
+#include "simulation/products.h"
+#include "geometry/raycaster.h"
 #include "grasp/depth_clearance.h"
 #include "grasp/footprint.h"
 #include "grasp/landing.h"
@@ -79,7 +80,7 @@ struct ObjectContext {
   /// The scene the fingertips move in: the belt and the products still on it.
   grasp::AccessScene access;
   /// Every product as registered, picked or not: what explains the measured depth.
-  const datasets::Raycaster* depth_scene{nullptr};
+  const geometry::Raycaster* depth_scene{nullptr};
   /// The belt's meshes (surface and rails) at support_pose, for scenes of one product.
   const std::vector<core::TriangleMesh>* support{nullptr};
   core::Pose support_pose{core::Pose::Identity()};
@@ -152,7 +153,7 @@ LandedClosure ClosureWhereLanded(const std::vector<grasp::FingertipLanding>& lan
 /// The product at one of the registration's alternative poses (PriorRegistration::alternatives)
 /// alone on the belt: where the fingertips would land were it lying that way.
 struct AlternativePose {
-  datasets::Raycaster caster;
+  geometry::Raycaster caster;
   grasp::AccessScene access;
   int geometry{-1};
   Eigen::Vector3d center_of_mass_C{Eigen::Vector3d::Zero()};
@@ -774,7 +775,7 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
   for (size_t i = 0; i < models.prepared.size(); ++i) {
     const auto& mesh = models.prepared[i].model.mesh;
     planning[i].center_of_mass_O = models.prepared[i].center_of_mass;
-    planning[i].mass = p.density * std::abs(datasets::ComputeMassProperties(mesh).volume);
+    planning[i].mass = p.density * std::abs(geometry::ComputeMassProperties(mesh).volume);
     planning[i].error_points = PoseErrorPoints(mesh);
     if (p.footprint)
       planning[i].footprint =
@@ -852,12 +853,12 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
       ctx.access.belt_height = -seg.plane.w() / seg.plane.z();
       // The belt and rails of the cell's configuration; without one, a table (the plane only).
       const std::vector<core::TriangleMesh> support =
-          view.cell ? datasets::BeltMeshes(view.cell->belt)
-                    : std::vector<core::TriangleMesh>{datasets::MakeBox({6.0, 6.0, 0.01})};
+          view.cell ? geometry::BeltMeshes(view.cell->belt)
+                    : std::vector<core::TriangleMesh>{geometry::MakeBox({6.0, 6.0, 0.01})};
       const core::Pose support_pose =
           Translation({0, 0, ctx.access.belt_height - (view.cell ? 0.0 : 0.005)});
       const size_t n_objects = loc.objects.size();
-      auto build_scene = [&](datasets::Raycaster& caster, const std::vector<bool>& picked,
+      auto build_scene = [&](geometry::Raycaster& caster, const std::vector<bool>& picked,
                              std::vector<int>& geometry) {
         ctx.access.belt_geometries.clear();
         for (const auto& mesh : support)
@@ -876,7 +877,7 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
             // The proxy stays just inside the visible points, so their own rays leave it.
             const Eigen::Vector3d size =
                 (hi - lo).cwiseMax(0.002) - Eigen::Vector3d(0.002, 0.002, 0.002);
-            geometry[o] = caster.Add(datasets::MakeBox(size.cwiseMax(0.001)),
+            geometry[o] = caster.Add(geometry::MakeBox(size.cwiseMax(0.001)),
                                      Translation(0.5 * (lo + hi) - Eigen::Vector3d(0, 0, 0.001)));
           }
         }
@@ -884,7 +885,7 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
       };
       ctx.support = &support;
       ctx.support_pose = support_pose;
-      datasets::Raycaster caster;  // pass 0's: every product, also the depth's explanation
+      geometry::Raycaster caster;  // pass 0's: every product, also the depth's explanation
       std::vector<bool> picked(n_objects, false);
       std::vector<int> geometry;
       build_scene(caster, picked, geometry);
@@ -900,8 +901,8 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
       ctx.truth = &truth;
       // The true scene, for the grasps' evaluation at the truth (evaluation only, after inference).
       // Its time is evaluation's, not inference's (left out of the total and the BOP time).
-      const std::optional<datasets::Belt> true_belt =
-          view.cell ? std::optional<datasets::Belt>(view.cell->belt) : std::nullopt;
+      const std::optional<geometry::Belt> true_belt =
+          view.cell ? std::optional<geometry::Belt>(view.cell->belt) : std::nullopt;
       auto truth_start = Clock::now();
       std::optional<TrueGraspScene> true_scene;
       if (!truth.empty()) {
@@ -969,7 +970,7 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
           if (!outcomes[o].grasped && outcomes[o].nodes > 0) again.push_back(o);
         if (!more || again.empty()) break;
         const auto pass_build = Clock::now();
-        datasets::Raycaster pass_caster;
+        geometry::Raycaster pass_caster;
         build_scene(pass_caster, picked, geometry);
         ctx.access.scene = &pass_caster;
         timings["embree_scene"] = timings["embree_scene"].get<double>() + Ms(pass_build);

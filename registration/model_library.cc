@@ -11,7 +11,7 @@
 #include <limits>
 #include <numbers>
 
-#include "datasets/surface_nodes.h"
+#include "geometry/surface_nodes.h"
 
 namespace stablegrasp::registration {
 
@@ -80,15 +80,15 @@ void ComputeRestViews(LibraryModel& m) {
   const core::Points3& P = m.samples.positions;
   m.rest_views.clear();
   std::vector<double> tops;
-  for (const datasets::RestingPose& rest : m.resting_poses)
+  for (const geometry::RestingPose& rest : m.resting_poses)
     tops.push_back((rest.R_CO * P).row(2).maxCoeff() + rest.height);
   // Segmentation keeps at most half the thinnest rest's height off the belt (ForParts).
   const double thinnest = tops.empty() ? std::numeric_limits<double>::infinity()
                                        : *std::min_element(tops.begin(), tops.end());
   const double seen_min_height = std::min(kSeenMinHeight, 0.5 * thinnest);
   for (size_t r = 0; r < m.resting_poses.size(); ++r) {
-    const datasets::RestingPose& rest = m.resting_poses[r];
-    const core::Pose X0 = datasets::PlaceOnPlane(rest, 0, 0, 0);
+    const geometry::RestingPose& rest = m.resting_poses[r];
+    const core::Pose X0 = geometry::PlaceOnPlane(rest, 0, 0, 0);
     RestView v;
     v.top = tops[r];
     Eigen::Matrix2Xd footprint(2, (P.cols() + 2) / 3);
@@ -197,7 +197,7 @@ bool NearestGrid::Read(std::istream& in) {
   return nearest_.size() == static_cast<size_t>(nx_ * ny_ * nz_);
 }
 
-ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing,
+ModelLibrary::ModelLibrary(const std::vector<geometry::PreparedModel>& models, double spacing,
                            const std::vector<int>& obj_ids, const std::string& cache_dir) {
   models_.resize(models.size());
   Hash key;
@@ -213,7 +213,7 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     m.diameter = (mesh.vertices.rowwise().maxCoeff() - mesh.vertices.rowwise().minCoeff()).norm();
     const double scale = std::max(1.0, m.diameter / kFeatureReferenceSize);
     m.feature_params = {features.voxel * scale, features.feature_radius * scale};
-    m.caster = std::make_unique<datasets::Raycaster>();
+    m.caster = std::make_unique<geometry::Raycaster>();
     m.caster->Add(mesh, core::Pose::Identity());
     m.caster->Commit();
     key.Add(mesh.vertices.data(), sizeof(double) * static_cast<size_t>(mesh.vertices.size()));
@@ -244,9 +244,9 @@ ModelLibrary::ModelLibrary(const std::vector<datasets::PreparedModel>& models, d
     }
   }
   for (size_t i = 0; i < models.size(); ++i) {
-    datasets::NodeParams p;
+    geometry::NodeParams p;
     p.spacing = spacing;
-    models_[i].samples = datasets::SampleSurfaceNodes(models[i].model.mesh, p);
+    models_[i].samples = geometry::SampleSurfaceNodes(models[i].model.mesh, p);
     models_[i].grid = NearestGrid(models_[i].samples.positions, kGridDistance);
     models_[i].features = ComputeFeatures(models_[i].samples.positions,
                                           models_[i].samples.normals, models_[i].feature_params);

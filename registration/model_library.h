@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "core/types.h"
-#include "datasets/raycaster.h"
-#include "datasets/scene.h"
+#include "geometry/raycaster.h"
+#include "geometry/model.h"
 #include "perception/segmentation.h"
 #include "registration/feature_registration.h"
 
@@ -73,7 +73,7 @@ struct LibraryModel {
   int obj_id{0};  ///< BOP id (index + 1).
   std::string name;
   core::SurfaceNodes samples;  ///< Object frame, m.
-  std::vector<datasets::RestingPose> resting_poses;
+  std::vector<geometry::RestingPose> resting_poses;
   double diameter{0};  ///< m, bounding-box diagonal (an upper bound of the BOP diameter).
   NearestGrid grid;
   PointFeatures features;  ///< FPFH of the thinned samples (object frame), for the fallback.
@@ -82,7 +82,7 @@ struct LibraryModel {
   /// with the same for each model).
   FeatureParams feature_params;
   std::vector<RestView> rest_views;  ///< One per resting pose.
-  std::unique_ptr<datasets::Raycaster>
+  std::unique_ptr<geometry::Raycaster>
       caster;  ///< The mesh in its own frame, for verification renders.
 };
 
@@ -92,7 +92,7 @@ class ModelLibrary {
   /// `cache_dir`, the samples and voxel tables (the slow part) are read from
   /// cache_dir/library-<key>.bin when it was written for exactly these meshes and parameters, and
   /// written there otherwise (a cache that cannot be written only costs the time).
-  explicit ModelLibrary(const std::vector<datasets::PreparedModel>& models, double spacing = 0.0015,
+  explicit ModelLibrary(const std::vector<geometry::PreparedModel>& models, double spacing = 0.0015,
                         const std::vector<int>& obj_ids = {}, const std::string& cache_dir = {});
   ModelLibrary(const ModelLibrary&) = delete;
   ModelLibrary& operator=(const ModelLibrary&) = delete;

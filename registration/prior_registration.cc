@@ -267,8 +267,8 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
   // The render covers the whole posed model (and a margin of belt around it): a model larger than
   // the product it is placed on is contradicted where the belt is seen around that product.
   const core::Pose pose_OK = X_CO.inverse() * obs.X_CK;  // X_OK: a macro of <unistd.h>
-  const datasets::PixelBox box =
-      datasets::ProjectedBox(obs.camera, pose_OK, m.samples.positions, 3, 4);
+  const geometry::PixelBox box =
+      geometry::ProjectedBox(obs.camera, pose_OK, m.samples.positions, 3, 4);
   // A large part seen close (a 200 mm box at 1,000 px focal length covers 10^5 pixels) is
   // compared on every s-th pixel in x and y: s = 1 up to kFullBoxPixels pixels, so that one
   // comparison stays a few milliseconds. With s > 1 the lateral jitter is left out (it acts on one
@@ -282,9 +282,9 @@ Verification VerifyByRendering(const LibraryModel& m, const core::Pose& X_CO,
   std::vector<uint8_t> covered(area, 0), in_cluster(area, 0);
   // Predicted depth: the model where it is seen, else the belt (z = 0 in the cell).
   std::vector<float> predicted(area, 0.0f), belt(area, 0.0f);
-  datasets::CastPixelBox(
+  geometry::CastPixelBox(
       *m.caster, obs.camera, pose_OK, box,
-      [&](int x, int y, const datasets::RayHit& h) {
+      [&](int x, int y, const geometry::RayHit& h) {
         const size_t k = static_cast<size_t>((y - box.y0) / s * box_w + (x - box.x0) / s);
         covered[k] = 1;
         predicted[k] = static_cast<float>(h.distance);
@@ -685,7 +685,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         cut = true;
         break;
       }
-      const datasets::RestingPose& rest = m.resting_poses[static_cast<size_t>(r)];
+      const geometry::RestingPose& rest = m.resting_poses[static_cast<size_t>(r)];
       const RestView& view0 = m.rest_views[static_cast<size_t>(r)];
       // Height prior: the part's top in this resting pose must match the cluster's top.
       // A cluster may lack its top (occluded, or dark and unseen by the sensor): a cluster
@@ -716,7 +716,7 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
         continue;
       for (double yaw = 0; yaw < 360; yaw += p.yaw_step_deg) {
         const double a = yaw * std::numbers::pi / 180;
-        core::Pose X = datasets::PlaceOnPlane(rest, 0, 0, a);
+        core::Pose X = geometry::PlaceOnPlane(rest, 0, 0, a);
         X.translation().z() += sink;
         // Put the centroid of the samples facing the camera (at yaw 0, the view turned back by
         // the yaw) over the cluster's centroid.

@@ -26,7 +26,7 @@ stablegrasp_test(core_test core/polygon2d_test.cc core/camera_test.cc LIBS stabl
 stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/mass_properties_test.cc datasets/surface_nodes_test.cc
                  datasets/scene_test.cc datasets/bop_test.cc datasets/limits_test.cc datasets/fuzz_regressions_test.cc
                  datasets/polygon_files_test.cc
-                 LIBS stablegrasp::datasets)
+                 LIBS stablegrasp::simulation)
 target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils assimp::assimp)
 stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc
                  perception/convex_segments_test.cc)

@@ -27,8 +27,7 @@ void AddDetectorOptions(CLI::App* calibrate, CalibrateOptions& o) {
   calibrate->add_option("--blur", det.blur, "Detector Gaussian blur sigma, px (< 0 = automatic)")
       ->capture_default_str();
   calibrate->add_option("--threads", det.threads, "Detector threads")->capture_default_str();
-  calibrate
-      ->add_option("--refine-edges", det.refine_edges, "Detector edge refinement (true/false)")
+  calibrate->add_option("--refine-edges", det.refine_edges, "Detector edge refinement (true/false)")
       ->capture_default_str();
   calibrate
       ->add_option("--max-hamming", det.max_hamming, "Reject detections with more corrected bits")
@@ -67,9 +66,10 @@ int RunCalibrate(CalibrateOptions& o) {
     return kExitNoGrasp;
   }
   const Eigen::Vector3d t = c.X_CK.translation();
-  std::printf("camera at (%.4f, %.4f, %.4f) m in the cell, %zu tags, RMS %.3f px, sigma %.2f mm%s\n",
-              t.x(), t.y(), t.z(), c.tags_used.size(), c.rms_px, 1e3 * c.position_sigma.norm(),
-              c.reliable ? "" : " -- UNRELIABLE");
+  std::printf(
+      "camera at (%.4f, %.4f, %.4f) m in the cell, %zu tags, RMS %.3f px, sigma %.2f mm%s\n", t.x(),
+      t.y(), t.z(), c.tags_used.size(), c.rms_px, 1e3 * c.position_sigma.norm(),
+      c.reliable ? "" : " -- UNRELIABLE");
   if (!c.reliable) std::printf("  reason: %s\n", c.reason.c_str());
   std::printf("  wrote %s\n", o.out.c_str());
   return c.reliable ? kExitOk : kExitNoGrasp;

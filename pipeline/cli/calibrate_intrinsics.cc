@@ -41,9 +41,8 @@ int RunIntrinsics(const IntrinsicsOptions& o) {
   j["rms_px"] = r.rms_px;
   j["views_used"] = r.views_used;
   datasets::WriteJsonFile(o.out, j);
-  std::printf("fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px from %d views; wrote %s\n",
-              r.camera.fx, r.camera.fy, r.camera.cx, r.camera.cy, r.rms_px, r.views_used,
-              o.out.c_str());
+  std::printf("fx %.2f fy %.2f cx %.2f cy %.2f, RMS %.3f px from %d views; wrote %s\n", r.camera.fx,
+              r.camera.fy, r.camera.cx, r.camera.cy, r.rms_px, r.views_used, o.out.c_str());
   return kExitOk;
 }
 

@@ -4,7 +4,6 @@
 
 #include <cstdio>
 
-
 namespace stablegrasp::cli {
 
 const char* const kExitCodes =

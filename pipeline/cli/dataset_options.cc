@@ -42,7 +42,8 @@ void AddSegmenterOptions(CLI::App* cmd, perception::SegmentationParams& seg) {
 
 void AddLocalizeOptions(CLI::App* cmd, pipeline::LocalizeParams& params) {
   std::string sensors;
-  for (const auto& n : perception::SensorProfile::Names()) sensors += (sensors.empty() ? "" : "|") + n;
+  for (const auto& n : perception::SensorProfile::Names())
+    sensors += (sensors.empty() ? "" : "|") + n;
   AddSegmenterOptions(cmd, params.segmentation);
   cmd->add_option("--sensor", params.sensor, "Depth sensor profile (" + sensors + ")")
       ->capture_default_str();
@@ -109,8 +110,8 @@ void PrepareBatch(BatchOptions& o, const Invocation& invocation, const std::stri
     o.batch.shard = pipeline::ParseShard(o.shard);
   else if (const auto env = pipeline::ShardFromEnvironment())
     o.batch.shard = *env;
-  o.batch.fingerprint = Fingerprint(invocation) + " dataset " +
-                        pipeline::DatasetId(dataset, split, single_scene);
+  o.batch.fingerprint =
+      Fingerprint(invocation) + " dataset " + pipeline::DatasetId(dataset, split, single_scene);
 }
 
 void PrintFailures(const nlohmann::json& failures) {

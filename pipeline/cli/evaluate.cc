@@ -88,7 +88,8 @@ int RunEvaluate(const EvaluateOptions& o) {
   // Flat metrics (latency percentiles, SSM and epsilon distributions among them) and the
   // gates, into evaluation.json.
   const pipeline::Metrics metrics = pipeline::CollectMetrics(o.results, segmentation);
-  const pipeline::GateReport gates = pipeline::CheckGates(metrics, inputs.thresholds, inputs.baseline);
+  const pipeline::GateReport gates =
+      pipeline::CheckGates(metrics, inputs.thresholds, inputs.baseline);
   const fs::path file = fs::path(o.results) / "evaluation.json";
   nlohmann::json ev =
       fs::exists(file) ? datasets::ReadJsonFile(file.string()) : nlohmann::json::object();

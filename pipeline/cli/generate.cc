@@ -1,11 +1,12 @@
 // `stablegrasp generate`: synthetic conveyor scans in the BOP layout.
 
+#include "pipeline/generate.h"
+
 #include <cstdio>
 
 #include "core/error.h"
 #include "datasets/mesh_io.h"
 #include "pipeline/cli/command.h"
-#include "pipeline/generate.h"
 
 namespace stablegrasp::cli {
 namespace {
@@ -44,8 +45,8 @@ int RunGenerate(GenerateOptions& o) {
   const auto dash = o.objects.find('-');
   try {
     gen.scene.min_objects = std::stoi(o.objects.substr(0, dash));
-    gen.scene.max_objects = dash == std::string::npos ? gen.scene.min_objects
-                                                      : std::stoi(o.objects.substr(dash + 1));
+    gen.scene.max_objects =
+        dash == std::string::npos ? gen.scene.min_objects : std::stoi(o.objects.substr(dash + 1));
   } catch (const std::exception&) {
     throw core::InputError("--objects takes N or MIN-MAX, got '" + o.objects + "'");
   }
@@ -53,8 +54,8 @@ int RunGenerate(GenerateOptions& o) {
   gen.unit = datasets::ParseLengthUnit(o.unit);
   ProgressBar bar("generate");
   const auto r = pipeline::GenerateDataset(gen, std::ref(bar));
-  std::printf("wrote %d scenes of %d models to %s in %.1f s (%.2f scenes/s)\n", r.scenes,
-              r.models, gen.out_dir.c_str(), r.seconds, r.scenes / r.seconds);
+  std::printf("wrote %d scenes of %d models to %s in %.1f s (%.2f scenes/s)\n", r.scenes, r.models,
+              gen.out_dir.c_str(), r.seconds, r.scenes / r.seconds);
   return kExitOk;
 }
 

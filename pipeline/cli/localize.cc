@@ -1,9 +1,10 @@
 // `stablegrasp localize`: find, identify and pose the products in every image of a dataset.
 
+#include "pipeline/localize.h"
+
 #include <cstdio>
 
 #include "pipeline/cli/dataset_options.h"
-#include "pipeline/localize.h"
 
 namespace stablegrasp::cli {
 namespace {

@@ -1,9 +1,10 @@
 // `stablegrasp merge`: the output folders of one dataset command's shards into one.
 
+#include "pipeline/merge.h"
+
 #include <cstdio>
 
 #include "pipeline/cli/command.h"
-#include "pipeline/merge.h"
 
 namespace stablegrasp::cli {
 

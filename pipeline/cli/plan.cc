@@ -6,11 +6,11 @@
 
 #include "core/error.h"
 #include "datasets/json_io.h"
-#include "datasets/products.h"
 #include "pipeline/cli/command.h"
 #include "pipeline/figures.h"
 #include "pipeline/grasp_json.h"
 #include "pipeline/plan_job.h"
+#include "simulation/products.h"
 
 namespace stablegrasp::cli {
 namespace {
@@ -35,7 +35,7 @@ pipeline::PlanJobParams JobParams(const PlanOptions& o) {
   params.unit = datasets::ParseLengthUnit(o.unit);
   const double metres = datasets::MetresPerUnit(params.unit);
   params.nodes.mode =
-      o.nodes == "vertices" ? datasets::NodeMode::kVertices : datasets::NodeMode::kResample;
+      o.nodes == "vertices" ? geometry::NodeMode::kVertices : geometry::NodeMode::kResample;
   // --spacing is in the mesh unit; the default is 1.5 mm whatever the unit.
   params.nodes.spacing = o.spacing ? *o.spacing * metres : 0.0015;
   params.nodes.seed = o.seed;
@@ -68,7 +68,7 @@ nlohmann::json PlanJson(const PlanOptions& o, const pipeline::PlanJobParams& par
                {"volume", job.mass_properties.volume},
                {"center_of_mass_source", job.center_of_mass_source},
                {"node_mode", o.nodes},
-               {"node_spacing", params.nodes.mode == datasets::NodeMode::kResample
+               {"node_spacing", params.nodes.mode == geometry::NodeMode::kResample
                                     ? nlohmann::json(params.nodes.spacing)
                                     : nlohmann::json(nullptr)}};
   j["warnings"] = job.warnings;
@@ -87,17 +87,18 @@ void PrintPlan(const PlanOptions& o, const pipeline::PlanJobResult& job, const n
               o.product.empty() ? o.mesh.c_str() : o.product.c_str(), o.fingers,
               job.problem.nodes.size(), o.method.c_str(), static_cast<unsigned long long>(o.seed));
   std::printf("  SSM %.3f mm (initial random %.3f mm), epsilon %.5f, force closure %s, stable %s\n",
-              1e3 * p.best.ssm, 1e3 * p.initial.ssm, p.hull.epsilon,
-              p.force_closure ? "yes" : "NO", stable ? "yes" : "NO");
+              1e3 * p.best.ssm, 1e3 * p.initial.ssm, p.hull.epsilon, p.force_closure ? "yes" : "NO",
+              stable ? "yes" : "NO");
   if (p.forces.feasible)
     std::printf("  mass %.4f kg, largest finger normal force %.3f N\n", job.problem.mass,
                 p.forces.max_normal_force);
-  std::printf("  %lld evaluations, %d generations, %.1f ms (search %.1f, bound %.1f, hull %.1f)%s\n",
-              static_cast<long long>(p.evaluations), p.generations, p.time_ms, p.times.search,
-              p.times.bound, p.times.hull,
-              p.proven_optimal ? ", proven optimal"
-              : p.fallback_ga  ? ", NOT proven optimal (the bound gave up; the full GA ran too)"
-                               : "");
+  std::printf(
+      "  %lld evaluations, %d generations, %.1f ms (search %.1f, bound %.1f, hull %.1f)%s\n",
+      static_cast<long long>(p.evaluations), p.generations, p.time_ms, p.times.search,
+      p.times.bound, p.times.hull,
+      p.proven_optimal ? ", proven optimal"
+      : p.fallback_ga  ? ", NOT proven optimal (the bound gave up; the full GA ran too)"
+                       : "");
   if (!stable) std::printf("  reason: %s\n", j["reason"].get<std::string>().c_str());
   for (const auto* f : {&o.out, &o.figure, &o.wrench_figure})
     if (!f->empty()) std::printf("  wrote %s\n", f->c_str());
@@ -124,7 +125,7 @@ void AddObjectOptions(CLI::App* plan, PlanOptions& o) {
   auto* mesh_opt =
       plan->add_option("--mesh", o.mesh, "CAD file: STL, OBJ, PLY, OFF (anything Assimp reads)");
   auto* product_opt = plan->add_option("--product", o.product, "Built-in product instead of a file")
-                          ->check(CLI::IsMember(datasets::BuiltinProductNames()));
+                          ->check(CLI::IsMember(simulation::BuiltinProductNames()));
   mesh_opt->excludes(product_opt);
   plan->add_option("--unit", o.unit, "Length unit of the CAD file")
       ->check(CLI::IsMember({"mm", "m"}))

@@ -3,8 +3,8 @@
 #include <iostream>
 
 #include "datasets/mesh_io.h"
-#include "datasets/products.h"
 #include "pipeline/cli/command.h"
+#include "simulation/products.h"
 
 namespace stablegrasp::cli {
 
@@ -16,13 +16,13 @@ Command AddProduct(CLI::App& app) {
   auto* product = app.add_subcommand("product", "Write a built-in product mesh to a file");
   product->add_option("--name", o->name, "Product name")
       ->required()
-      ->check(CLI::IsMember(datasets::BuiltinProductNames()));
+      ->check(CLI::IsMember(simulation::BuiltinProductNames()));
   product->add_option("--out", o->out, "Output mesh (.stl, .ply, .obj, .off)")->required();
   product->add_option("--unit", o->unit, "Length unit to write")
       ->check(CLI::IsMember({"mm", "m"}))
       ->capture_default_str();
   return {product, [o] {
-            datasets::SaveMesh(o->out, datasets::MakeBuiltinProduct(o->name),
+            datasets::SaveMesh(o->out, simulation::MakeBuiltinProduct(o->name),
                                datasets::ParseLengthUnit(o->unit));
             std::cout << "wrote " << o->out << "\n";
             return kExitOk;

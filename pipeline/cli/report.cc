@@ -1,9 +1,10 @@
 // `stablegrasp report`: one self-contained HTML page of a localize or run output.
 
+#include "pipeline/report.h"
+
 #include <cstdio>
 
 #include "pipeline/cli/command.h"
-#include "pipeline/report.h"
 
 namespace stablegrasp::cli {
 

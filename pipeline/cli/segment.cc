@@ -1,12 +1,13 @@
 // `stablegrasp segment`: the support plane and the segments of every image of a dataset.
 
+#include "pipeline/segment.h"
+
 #include <algorithm>
 #include <cstdio>
 
 #include "perception/sensor_profile.h"
 #include "pipeline/calibration_io.h"
 #include "pipeline/cli/dataset_options.h"
-#include "pipeline/segment.h"
 
 namespace stablegrasp::cli {
 namespace {

@@ -18,7 +18,8 @@ Command AddTable1(CLI::App& app) {
   table->add_option("--seed", o->seed, "Random seed")->capture_default_str();
   table->add_option("--spacing", o->spacing, "Node spacing in mm")->capture_default_str();
   return {table, [o] {
-            std::cout << pipeline::FormatPaperTable(pipeline::MakePaperTable(o->seed, 1e-3 * o->spacing));
+            std::cout << pipeline::FormatPaperTable(
+                pipeline::MakePaperTable(o->seed, 1e-3 * o->spacing));
             return kExitOk;
           }};
 }

@@ -2,7 +2,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 #include "perception/cell_calibration.h"
 
 namespace {
@@ -10,16 +10,16 @@ namespace {
 using namespace stablegrasp;
 
 void BM_DetectAndSolve(benchmark::State& state, const std::string& camera) {
-  const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("closures");
+  const std::vector<geometry::PreparedModel> models = simulation::PrepareCatalogue("closures");
   std::vector<std::pair<datasets::Scene, core::GrayImage>> shots;
   for (uint64_t seed = 1; seed <= 8; ++seed) {
-    datasets::SceneParams p;
+    simulation::SceneParams p;
     p.camera = camera;
     core::Rng rng(seed);
-    datasets::Scene s = datasets::ComposeScene(models, p, rng);
-    datasets::DepthNoiseParams none;
+    datasets::Scene s = simulation::ComposeScene(models, p, rng);
+    simulation::DepthNoiseParams none;
     none.enabled = false;
-    core::GrayImage g = datasets::RenderScene(s, models, none, rng).gray;
+    core::GrayImage g = simulation::RenderScene(s, models, none, rng).gray;
     shots.emplace_back(std::move(s), std::move(g));
   }
   const perception::TagDetector detector;  // built once, as the CLI does

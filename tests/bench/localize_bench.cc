@@ -11,7 +11,7 @@
 
 #include <chrono>
 
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 #include "perception/segmentation.h"
 #include "registration/prior_registration.h"
 
@@ -25,8 +25,8 @@ struct Shot {
   datasets::SceneFrame frame;
 };
 
-const std::vector<datasets::PreparedModel>& Models() {
-  static const auto models = datasets::PrepareCatalogue("all");
+const std::vector<geometry::PreparedModel>& Models() {
+  static const auto models = simulation::PrepareCatalogue("all");
   return models;
 }
 
@@ -38,11 +38,11 @@ const registration::ModelLibrary& Library() {
 std::vector<Shot> MakeShots(double clutter, uint64_t first_seed) {
   std::vector<Shot> out;
   for (uint64_t seed = first_seed; seed < first_seed + 10; ++seed) {
-    datasets::SceneParams p;
+    simulation::SceneParams p;
     p.clutter = clutter;
     core::Rng rng(seed);
-    datasets::Scene s = datasets::ComposeScene(Models(), p, rng);
-    datasets::SceneFrame f = datasets::RenderScene(s, Models(), datasets::DepthNoiseParams{}, rng);
+    datasets::Scene s = simulation::ComposeScene(Models(), p, rng);
+    datasets::SceneFrame f = simulation::RenderScene(s, Models(), simulation::DepthNoiseParams{}, rng);
     out.push_back({std::move(s), std::move(f)});
   }
   return out;

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "core/random.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
 #include "grasp/force_closure.h"
 #include "grasp/friction_cone.h"
 #include "grasp/wrench_hull.h"
@@ -26,7 +26,7 @@ const grasp::GraspProblem& Problem(const std::string& product, double spacing) {
   if (!cache.count(key)) {
     pipeline::PlanJobParams params;
     params.nodes.spacing = spacing;
-    cache[key] = pipeline::PreparePlanJob(datasets::MakeBuiltinProduct(product), params).problem;
+    cache[key] = pipeline::PreparePlanJob(simulation::MakeBuiltinProduct(product), params).problem;
   }
   return cache[key];
 }

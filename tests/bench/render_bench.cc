@@ -2,37 +2,38 @@
 
 #include <benchmark/benchmark.h>
 
-#include "datasets/raycaster.h"
-#include "datasets/scene.h"
+#include "geometry/primitives.h"
+#include "geometry/raycaster.h"
+#include "simulation/scene.h"
 
 namespace {
 
 using namespace stablegrasp;
 
-const std::vector<datasets::PreparedModel>& Models() {
-  static const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("all");
+const std::vector<geometry::PreparedModel>& Models() {
+  static const std::vector<geometry::PreparedModel> models = simulation::PrepareCatalogue("all");
   return models;
 }
 
 datasets::Scene SixObjectScene(const std::string& camera) {
-  datasets::SceneParams p;
+  simulation::SceneParams p;
   p.min_objects = p.max_objects = 6;
   p.camera = camera;
   core::Rng rng(3);
-  return datasets::ComposeScene(Models(), p, rng);
+  return simulation::ComposeScene(Models(), p, rng);
 }
 
 // One depth frame (ray casting only, acceleration structure built outside the loop).
 void BM_DepthFrame(benchmark::State& state, const std::string& camera) {
   const datasets::Scene s = SixObjectScene(camera);
-  datasets::Raycaster caster;
-  for (const auto& m : datasets::BeltMeshes(s.belt)) caster.Add(m, core::Pose::Identity());
+  geometry::Raycaster caster;
+  for (const auto& m : geometry::BeltMeshes(s.belt)) caster.Add(m, core::Pose::Identity());
   for (const auto& o : s.objects)
     caster.Add(Models()[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
   caster.Commit();
-  datasets::RenderedView view;  // reused, as a generator would
+  geometry::RenderedView view;  // reused, as a generator would
   for (auto _ : state) {
-    datasets::RenderView(caster, s.camera, s.X_CK, view);
+    geometry::RenderView(caster, s.camera, s.X_CK, view);
     benchmark::DoNotOptimize(view.depth.data.data());
   }
   state.counters["rays_per_s"] =
@@ -45,14 +46,14 @@ BENCHMARK_CAPTURE(BM_DepthFrame, 1280x720, std::string("1280x720"))->Unit(benchm
 // A whole scene: composition, depth, sensor noise, grey image, per-object silhouettes (no file
 // I/O).
 void BM_GenerateScene(benchmark::State& state, const std::string& camera) {
-  datasets::SceneParams p;
+  simulation::SceneParams p;
   p.camera = camera;
   uint64_t seed = 1;
   for (auto _ : state) {
     core::Rng rng(seed++);
-    const datasets::Scene s = datasets::ComposeScene(Models(), p, rng);
+    const datasets::Scene s = simulation::ComposeScene(Models(), p, rng);
     benchmark::DoNotOptimize(
-        datasets::RenderScene(s, Models(), datasets::DepthNoiseParams{}, rng).depth.data.data());
+        simulation::RenderScene(s, Models(), simulation::DepthNoiseParams{}, rng).depth.data.data());
   }
   state.counters["scenes_per_s"] =
       benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);

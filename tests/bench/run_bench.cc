@@ -12,10 +12,11 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "geometry/primitives.h"
 #include "datasets/json_io.h"
-#include "datasets/products.h"
-#include "datasets/scene.h"
-#include "datasets/surface_nodes.h"
+#include "simulation/products.h"
+#include "simulation/scene.h"
+#include "geometry/surface_nodes.h"
 #include "grasp/accessibility.h"
 #include "pipeline/generate.h"
 #include "pipeline/run.h"
@@ -59,14 +60,14 @@ void BM_ScanToGrasps(benchmark::State& state) {
 BENCHMARK(BM_ScanToGrasps)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 void BM_Accessibility5000Nodes(benchmark::State& state) {
-  const auto catalogue = datasets::ProductCatalogue("closures");
+  const auto catalogue = simulation::ProductCatalogue("closures");
   const core::TriangleMesh& mesh = catalogue[2].mesh;  // closure-tall-head-45
-  datasets::NodeParams np;
+  geometry::NodeParams np;
   np.spacing = 0.00105;
-  core::SurfaceNodes nodes = datasets::SampleSurfaceNodes(mesh, np);
-  datasets::Raycaster scene;
+  core::SurfaceNodes nodes = geometry::SampleSurfaceNodes(mesh, np);
+  geometry::Raycaster scene;
   grasp::AccessScene access{&scene, {}, 0.0};
-  for (const auto& m : datasets::BeltMeshes(datasets::Belt{}))
+  for (const auto& m : geometry::BeltMeshes(geometry::Belt{}))
     access.belt_geometries.push_back(scene.Add(m, core::Pose::Identity()));
   const int object = scene.Add(mesh, core::Pose::Identity());
   for (const double x : {-0.05, 0.05}) {  // two neighbours, 5 mm away

@@ -15,7 +15,7 @@
 #include <filesystem>
 
 #include "datasets/bop.h"
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 #include "pipeline/cell_frame.h"
 #include "perception/segmentation.h"
 #include "pipeline/segment.h"
@@ -31,13 +31,13 @@ struct Shot {
 
 const std::vector<Shot>& Shots() {
   static const std::vector<Shot> shots = [] {
-    const auto models = datasets::PrepareCatalogue("all");
+    const auto models = simulation::PrepareCatalogue("all");
     std::vector<Shot> out;
     for (uint64_t seed = 1; seed <= 40; ++seed) {
-      datasets::SceneParams p;
+      simulation::SceneParams p;
       core::Rng rng(seed);
-      datasets::Scene s = datasets::ComposeScene(models, p, rng);
-      datasets::SceneFrame f = datasets::RenderScene(s, models, datasets::DepthNoiseParams{}, rng);
+      datasets::Scene s = simulation::ComposeScene(models, p, rng);
+      datasets::SceneFrame f = simulation::RenderScene(s, models, simulation::DepthNoiseParams{}, rng);
       out.push_back({std::move(s), std::move(f)});
     }
     return out;

@@ -9,8 +9,14 @@
 #include "core/error.h"
 #include "datasets/json_io.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
+#include "simulation/scene.h"
 
 namespace stablegrasp::datasets {
+// Tests of the readers beside the geometry and the simulator that make their inputs.
+using namespace stablegrasp::geometry;    // NOLINT
+using namespace stablegrasp::simulation;  // NOLINT
+
 namespace {
 
 /// Distance from p to triangle (a, b, c) (Ericson, Real-Time Collision Detection 5.1.5).

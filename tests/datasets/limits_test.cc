@@ -15,11 +15,16 @@
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
 #include "datasets/mesh_io.h"
-#include "datasets/products.h"
-#include "datasets/scene.h"
+#include "simulation/products.h"
+#include "simulation/scene.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::datasets {
+// Tests of the readers beside the geometry and the simulator that make their inputs.
+using namespace stablegrasp::geometry;    // NOLINT
+using namespace stablegrasp::simulation;  // NOLINT
+
 namespace {
 
 /// Restores the default limits when a test ends.

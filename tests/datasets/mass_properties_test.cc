@@ -1,14 +1,19 @@
-#include "datasets/mass_properties.h"
+#include "geometry/mass_properties.h"
 
 #include <gtest/gtest.h>
 
 #include <numbers>
 
 #include "core/error.h"
-#include "datasets/mesh_topology.h"
-#include "datasets/products.h"
+#include "geometry/mesh_topology.h"
+#include "simulation/products.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::datasets {
+// Tests of the readers beside the geometry and the simulator that make their inputs.
+using namespace stablegrasp::geometry;    // NOLINT
+using namespace stablegrasp::simulation;  // NOLINT
+
 namespace {
 
 TEST(MassProperties, BoxMatchesAnalyticInertiaUnderRigidMotion) {

@@ -7,12 +7,17 @@
 #include <limits>
 
 #include "core/error.h"
-#include "datasets/mass_properties.h"
-#include "datasets/mesh_topology.h"
-#include "datasets/products.h"
+#include "geometry/mass_properties.h"
+#include "geometry/mesh_topology.h"
+#include "simulation/products.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::datasets {
+// Tests of the readers beside the geometry and the simulator that make their inputs.
+using namespace stablegrasp::geometry;    // NOLINT
+using namespace stablegrasp::simulation;  // NOLINT
+
 namespace {
 
 using testing::TempDir;

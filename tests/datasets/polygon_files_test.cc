@@ -17,10 +17,15 @@
 
 #include "core/error.h"
 #include "datasets/mesh_io.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::datasets {
+// Tests of the readers beside the geometry and the simulator that make their inputs.
+using namespace stablegrasp::geometry;    // NOLINT
+using namespace stablegrasp::simulation;  // NOLINT
+
 namespace {
 
 using Triangle = std::array<float, 9>;

@@ -1,4 +1,4 @@
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
@@ -11,14 +11,19 @@
 #include "core/error.h"
 #include "core/polygon2d.h"
 #include "datasets/bop.h"
-#include "datasets/mass_properties.h"
-#include "datasets/products.h"
-#include "datasets/raycaster.h"
-#include "datasets/resting_poses.h"
-#include "datasets/sensor_noise.h"
+#include "geometry/mass_properties.h"
+#include "simulation/products.h"
+#include "geometry/raycaster.h"
+#include "geometry/resting_poses.h"
+#include "simulation/sensor_noise.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::datasets {
+// Tests of the readers beside the geometry and the simulator that make their inputs.
+using namespace stablegrasp::geometry;    // NOLINT
+using namespace stablegrasp::simulation;  // NOLINT
+
 namespace {
 
 core::Pose LookDown(double height, double tilt = 0) {
@@ -96,9 +101,10 @@ TEST(SensorNoise, AxialSigmaMatchesTheModelAtTwoDepths) {
     for (float d : noisy.data)
       if (d > 0) sum += d - z, sum2 += (d - z) * (d - z), ++n;
     const double sigma = std::sqrt(sum2 / n - (sum / n) * (sum / n));
-    const double step = QuantizationStep(z, k.fx, p);
-    const double expected = std::sqrt(AxialSigma(z) * AxialSigma(z) + step * step / 12);
-    EXPECT_NEAR(DepthSigma(z, k.fx, p), expected, 1e-12);
+    const double step = z * z / (k.fx * 0.075 * 8);  // Kinect v1: 75 mm baseline, 1/8 px
+    const double axial = 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4);
+    const double expected = std::sqrt(axial * axial + step * step / 12);
+    EXPECT_NEAR(p.sensor.Sigma(z, k.fx), expected, 1e-12);
     EXPECT_NEAR(sigma, expected, 0.10 * expected) << "z = " << z;
     EXPECT_NEAR(sum / n, 0, 0.2 * expected);
     EXPECT_GT(n, 0.99 * k.width * k.height);  // no dropouts on a head-on plane
@@ -120,7 +126,7 @@ TEST(SensorNoise, LateralCentreWeightIsTheShareOfUnmovedSamples) {
   const core::DepthImage noisy = ApplyDepthNoise(v, k, p, rng);
   int near = 0, n = 0;
   for (int y = 0; y < k.height; ++y, ++n) near += noisy.at(k.width / 2, y) < 0.85f ? 1 : 0;
-  const double w = LateralCentreWeight(p);
+  const double w = p.sensor.LateralCentreWeight();
   EXPECT_NEAR(w, 0.6827, 1e-3);
   EXPECT_NEAR(static_cast<double>(near) / n, (1 - w) / 2, 0.05);
 }

@@ -1,12 +1,17 @@
-#include "datasets/surface_nodes.h"
+#include "geometry/surface_nodes.h"
 
 #include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/random.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::datasets {
+// Tests of the readers beside the geometry and the simulator that make their inputs.
+using namespace stablegrasp::geometry;    // NOLINT
+using namespace stablegrasp::simulation;  // NOLINT
+
 namespace {
 
 TEST(SurfaceNodes, ResampledNodesArePoissonDiskOnTheSphereWithRadialNormals) {

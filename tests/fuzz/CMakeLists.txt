@@ -5,7 +5,7 @@
 set(STABLEGRASP_FUZZ_MAX_SECONDS 120 CACHE STRING "Most seconds per fuzz target in ctest")
 foreach(target fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene fuzz_results)
   add_executable(${target} ${target}.cc)
-  target_link_libraries(${target} PRIVATE stablegrasp::datasets)
+  target_link_libraries(${target} PRIVATE stablegrasp::simulation)
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   stablegrasp_warnings(${target})

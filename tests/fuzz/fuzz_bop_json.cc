@@ -6,9 +6,10 @@
 
 #include "core/error.h"
 #include "datasets/bop.h"
-#include "datasets/products.h"
-#include "datasets/scene.h"
+#include "simulation/products.h"
+#include "simulation/scene.h"
 #include "tests/fuzz/fuzz_util.h"
+#include "geometry/primitives.h"
 
 namespace {
 
@@ -18,7 +19,7 @@ using namespace stablegrasp;
 const std::filesystem::path& Dataset() {
   static const std::filesystem::path root = [] {
     const auto r = fuzz::Scratch() / "ds";
-    datasets::WriteBopModels(r.string(), {datasets::PrepareModel({"box", datasets::MakeBox({0.02, 0.03, 0.04}), {}})});
+    datasets::WriteBopModels(r.string(), {geometry::PrepareModel({"box", geometry::MakeBox({0.02, 0.03, 0.04}), {}})});
     datasets::Scene s;
     s.camera = core::CameraIntrinsics::Preset("640x480");
     s.camera.width = 64, s.camera.height = 48;

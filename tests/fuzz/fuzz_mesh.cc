@@ -3,9 +3,9 @@
 #include <cstdint>
 
 #include "core/error.h"
-#include "datasets/mass_properties.h"
+#include "geometry/mass_properties.h"
 #include "datasets/mesh_io.h"
-#include "datasets/mesh_topology.h"
+#include "geometry/mesh_topology.h"
 #include "tests/fuzz/fuzz_util.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -16,9 +16,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fuzz::WriteFile(path, data + 1, size - 1);
   try {
     const core::TriangleMesh mesh = datasets::LoadMesh(path.string());
-    datasets::CheckTopology(mesh);
-    const core::TriangleMesh outward = datasets::OrientOutward(mesh);
-    datasets::ComputeMassProperties(outward);
+    geometry::CheckTopology(mesh);
+    const core::TriangleMesh outward = geometry::OrientOutward(mesh);
+    geometry::ComputeMassProperties(outward);
   } catch (const core::InputError&) {  // the defined result for a bad mesh
   }
   return 0;

@@ -8,8 +8,9 @@
 
 #include <iostream>
 
-#include "datasets/products.h"
-#include "datasets/surface_nodes.h"
+#include "simulation/products.h"
+#include "geometry/surface_nodes.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::grasp {
 namespace {
@@ -29,10 +30,10 @@ core::SurfaceNodes Posed(const core::SurfaceNodes& nodes, const core::Pose& X) {
 
 /// The belt (top at z = 0, in access.belt_geometries) and an s-sized cube standing on it at the
 /// origin; returns the cube's geometry id.
-int AddBeltAndCube(datasets::Raycaster& scene, AccessScene& access, double s) {
+int AddBeltAndCube(geometry::Raycaster& scene, AccessScene& access, double s) {
   access.belt_geometries.push_back(
-      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
-  return scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+      scene.Add(geometry::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+  return scene.Add(geometry::MakeBox({s, s, s}), At(0, 0, s / 2));
 }
 
 // The fine sweep of grasp::LandFingertips is the reference: a fingertip that accessibility lets in
@@ -41,16 +42,16 @@ int AddBeltAndCube(datasets::Raycaster& scene, AccessScene& access, double s) {
 // side of the line of contact), a lower box against its -y face.
 TEST(Accessibility, ReachableNodesLandOnTheirObjectFirst) {
   const double s = 0.04;
-  datasets::Raycaster scene;
+  geometry::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
   const int object = AddBeltAndCube(scene, access, s);
-  scene.Add(datasets::MakeCylinder(0.015, 0.05, 96), At(s / 2 + 0.015, 0.004, 0.025));
-  scene.Add(datasets::MakeBox({0.03, 0.02, 0.02}), At(0.01, -s / 2 - 0.01, 0.01));
+  scene.Add(geometry::MakeCylinder(0.015, 0.05, 96), At(s / 2 + 0.015, 0.004, 0.025));
+  scene.Add(geometry::MakeBox({0.03, 0.02, 0.02}), At(0.01, -s / 2 - 0.01, 0.01));
   scene.Commit();
-  datasets::NodeParams np;
+  geometry::NodeParams np;
   np.spacing = 0.002;
   const core::SurfaceNodes nodes =
-      Posed(datasets::SampleSurfaceNodes(datasets::MakeBox({s, s, s}), np), At(0, 0, s / 2));
+      Posed(geometry::SampleSurfaceNodes(geometry::MakeBox({s, s, s}), np), At(0, 0, s / 2));
   const Accessibility a = ComputeAccessibility(access, object, nodes);
   const std::vector<int> reachable = a.ReachableNodes();
   ASSERT_GT(reachable.size(), 500u);
@@ -78,15 +79,15 @@ TEST(Accessibility, ReachableNodesLandOnTheirObjectFirst) {
 // fingertip (8 mm) is wide.
 TEST(Accessibility, BoxOnTheBeltWithANeighbourMatchesTheGeometry) {
   const double s = 0.04, gap = 0.006;
-  datasets::Raycaster scene;
+  geometry::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
   const int object = AddBeltAndCube(scene, access, s);
-  scene.Add(datasets::MakeBox({s, s, s}), At(s + gap, 0, s / 2));
+  scene.Add(geometry::MakeBox({s, s, s}), At(s + gap, 0, s / 2));
   scene.Commit();
-  datasets::NodeParams np;
+  geometry::NodeParams np;
   np.spacing = 0.003;
   const core::SurfaceNodes nodes =
-      Posed(datasets::SampleSurfaceNodes(datasets::MakeBox({s, s, s}), np), At(0, 0, s / 2));
+      Posed(geometry::SampleSurfaceNodes(geometry::MakeBox({s, s, s}), np), At(0, 0, s / 2));
   FingertipParams fp;
   fp.max_tilt_deg = 0;  // straight along the normals: the analytic classes below
   const Accessibility a = ComputeAccessibility(access, object, nodes, fp);
@@ -118,11 +119,11 @@ TEST(Accessibility, BoxOnTheBeltWithANeighbourMatchesTheGeometry) {
 // An L bracket lying flat: nodes on an inside face within a fingertip radius of the inside
 // corner are blocked by the bracket itself; the middle of the top is reachable.
 TEST(Accessibility, InsideCornerOfABracketIsBlockedBySelf) {
-  datasets::Raycaster scene;
+  geometry::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
   access.belt_geometries.push_back(
-      scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
-  const core::TriangleMesh bracket = datasets::MakeBracket(false);  // arms 40 mm, 8 mm thick
+      scene.Add(geometry::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+  const core::TriangleMesh bracket = simulation::MakeBracket(false);  // arms 40 mm, 8 mm thick
   const int object = scene.Add(bracket, core::Pose::Identity());
   scene.Commit();
   core::SurfaceNodes nodes;
@@ -148,11 +149,11 @@ TEST(Accessibility, InsideCornerOfABracketIsBlockedBySelf) {
 // side is beyond the approach distance; the normal of a ray's exit hit faces along the ray.
 TEST(Accessibility, StartingInsideATallNeighbourIsBlocked) {
   const double s = 0.04;
-  datasets::Raycaster scene;
+  geometry::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
-  const int object = scene.Add(datasets::MakeBox({s, s, s}), At(0, 0, s / 2));
+  const int object = scene.Add(geometry::MakeBox({s, s, s}), At(0, 0, s / 2));
   // 2 mm beyond the +x face, 100 mm tall: closer than a fingertip radius to the top's edge.
-  scene.Add(datasets::MakeBox({0.1, s, 0.1}), At(s / 2 + 0.002 + 0.05, 0, 0.05));
+  scene.Add(geometry::MakeBox({0.1, s, 0.1}), At(s / 2 + 0.002 + 0.05, 0, 0.05));
   scene.Commit();
   core::SurfaceNodes nodes;
   nodes.positions.resize(3, 2);
@@ -168,7 +169,7 @@ TEST(Accessibility, StartingInsideATallNeighbourIsBlocked) {
   Eigen::Matrix3Xf o(3, 1), d(3, 1);
   o.col(0) = Eigen::Vector3f(0, 0, 0.02f);
   d.col(0) = Eigen::Vector3f(0, 0, 1);
-  std::vector<datasets::RayHit> hits;
+  std::vector<geometry::RayHit> hits;
   scene.Cast(o, d, hits);
   ASSERT_EQ(hits[0].geometry, object);
   EXPECT_GT(hits[0].normal.dot(d.col(0)), 0.99f);
@@ -178,10 +179,10 @@ TEST(Accessibility, StartingInsideATallNeighbourIsBlocked) {
 // near the top is reached from above (the approach tilted up), one low on the side is not.
 TEST(Accessibility, BlockedNodesAreTriedWithTheApproachTiltedUp) {
   const double s = 0.04;
-  datasets::Raycaster scene;
+  geometry::Raycaster scene;
   AccessScene access{&scene, {}, 0.0};
   const int object = AddBeltAndCube(scene, access, s);
-  scene.Add(datasets::MakeBox({s, s, s}), At(s + 0.012, 0, s / 2));
+  scene.Add(geometry::MakeBox({s, s, s}), At(s + 0.012, 0, s / 2));
   scene.Commit();
   core::SurfaceNodes nodes;
   nodes.positions.resize(3, 2);

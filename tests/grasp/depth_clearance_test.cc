@@ -8,7 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::grasp {
 namespace {
@@ -29,18 +30,18 @@ core::Pose CameraAbove() {
   return X_CK;
 }
 
-void AddCell(datasets::Raycaster& scene, const core::Pose& X_cube) {
-  scene.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005));
-  scene.Add(datasets::MakeBox({kS, kS, kS}), X_cube);
+void AddCell(geometry::Raycaster& scene, const core::Pose& X_cube) {
+  scene.Add(geometry::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005));
+  scene.Add(geometry::MakeBox({kS, kS, kS}), X_cube);
 }
 
 core::DepthImage Measure(bool foreign, const core::CameraIntrinsics& k, const core::Pose& X_CK) {
-  datasets::Raycaster truth;
+  geometry::Raycaster truth;
   AddCell(truth, At(0, 0, kS / 2));
   if (foreign)  // 10 mm wide, 30 mm tall, 6 mm off the +x face
-    truth.Add(datasets::MakeBox({0.01, 0.02, 0.03}), At(kS / 2 + 0.006 + 0.005, 0, 0.015));
+    truth.Add(geometry::MakeBox({0.01, 0.02, 0.03}), At(kS / 2 + 0.006 + 0.005, 0, 0.015));
   truth.Commit();
-  return datasets::RenderView(truth, k, X_CK).depth;
+  return geometry::RenderView(truth, k, X_CK).depth;
 }
 
 core::SurfaceNodes SideContacts() {
@@ -57,7 +58,7 @@ core::SurfaceNodes SideContacts() {
 TEST(DepthClearance, AnUnmodelledObstacleBlocksOnlyThePathThroughIt) {
   const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("640x480");
   const core::Pose X_CK = CameraAbove();
-  datasets::Raycaster model;  // what the planner knows: belt and cube
+  geometry::Raycaster model;  // what the planner knows: belt and cube
   AddCell(model, At(0, 0, kS / 2));
   model.Commit();
   const core::SurfaceNodes contacts = SideContacts();
@@ -72,7 +73,7 @@ TEST(DepthClearance, AnUnmodelledObstacleBlocksOnlyThePathThroughIt) {
                                                      contacts, contacts.normals, tip);
   EXPECT_TRUE(without.clear()) << without.blocked_samples[0] << " " << without.blocked_samples[1];
   // The model 0.5 mm off where the cube was measured: its silhouette's edge is not an obstacle.
-  datasets::Raycaster off;
+  geometry::Raycaster off;
   AddCell(off, At(0.0005, -0.0005, kS / 2));
   off.Commit();
   EXPECT_TRUE(CheckDepthClearance(Measure(false, k, X_CK), k, X_CK, off, contacts,
@@ -82,7 +83,7 @@ TEST(DepthClearance, AnUnmodelledObstacleBlocksOnlyThePathThroughIt) {
 
 TEST(DepthClearance, RejectsADepthImageOfAnotherSize) {
   const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("640x480");
-  datasets::Raycaster model;
+  geometry::Raycaster model;
   AddCell(model, At(0, 0, kS / 2));
   model.Commit();
   const core::SurfaceNodes contacts = SideContacts();

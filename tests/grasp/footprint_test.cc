@@ -12,19 +12,20 @@
 #include <numbers>
 
 #include "core/error.h"
-#include "datasets/products.h"
-#include "datasets/surface_nodes.h"
+#include "simulation/products.h"
+#include "geometry/surface_nodes.h"
 #include "grasp/planner.h"
 #include "tests/grasp/fixtures.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::grasp {
 namespace {
 
 TEST(Footprint, FacesAreFirmAndEdgesAreNot) {
   const double s = 0.03;
-  datasets::NodeParams np;
+  geometry::NodeParams np;
   np.spacing = 0.001;
-  const core::SurfaceNodes nodes = datasets::SampleSurfaceNodes(datasets::MakeBox({s, s, s}), np);
+  const core::SurfaceNodes nodes = geometry::SampleSurfaceNodes(geometry::MakeBox({s, s, s}), np);
   const FootprintParams fp;
   const Footprint f = ComputeFootprint(nodes, fp);
   ASSERT_EQ(f.turn_deg.size(), static_cast<size_t>(nodes.size()));
@@ -61,10 +62,10 @@ TEST(Footprint, FacesAreFirmAndEdgesAreNot) {
 TEST(Footprint, CreasesAreMarkedWhereTheSphereNearlyMeetsTheirSecondFace) {
   FootprintParams off, on;
   on.fingertip_radius = 0.004;
-  datasets::NodeParams np;
+  geometry::NodeParams np;
   np.spacing = 0.001;
   const core::SurfaceNodes box =
-      datasets::SampleSurfaceNodes(datasets::MakeBox({0.03, 0.03, 0.03}), np);
+      geometry::SampleSurfaceNodes(geometry::MakeBox({0.03, 0.03, 0.03}), np);
   EXPECT_EQ(ComputeFootprint(box, on).turn_deg, ComputeFootprint(box, off).turn_deg);
   const std::vector<bool> box_crease = ComputeFootprint(box, on).crease;
   EXPECT_EQ(std::count(box_crease.begin(), box_crease.end(), true), 0);

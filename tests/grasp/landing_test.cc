@@ -12,7 +12,8 @@
 #include <numbers>
 
 #include "core/error.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::grasp {
 namespace {
@@ -32,13 +33,13 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 
 /// A belt (geometry 0, top at z = 0) and a cube standing on it at (x, y) (geometry 1).
 struct CubeScene {
-  datasets::Raycaster caster;
+  geometry::Raycaster caster;
   HoldingScene scene;
   explicit CubeScene(double x = 0, double y = 0, bool commit = true) {
     scene.access.scene = &caster;
     scene.access.belt_geometries.push_back(
-        caster.Add(datasets::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
-    caster.Add(datasets::MakeBox({kS, kS, kS}), At(x, y, kS / 2));
+        caster.Add(geometry::MakeBox({1.0, 1.0, 0.01}), At(0, 0, -0.005)));
+    caster.Add(geometry::MakeBox({kS, kS, kS}), At(x, y, kS / 2));
     scene.center_of_mass = {std::nullopt, Eigen::Vector3d(x, y, kS / 2)};
     if (commit) caster.Commit();
   }
@@ -71,9 +72,9 @@ TEST(Landing, OnAFaceStopsWhereTheSphereMeetsIt) {
 TEST(Landing, OnASphereMatchesTheAnalyticContact) {
   const double R = 0.02;
   const Eigen::Vector3d O(0, 0, 0.03);
-  datasets::Raycaster caster;
+  geometry::Raycaster caster;
   AccessScene access{&caster, {}, 0.0};
-  caster.Add(datasets::MakeIcosphere(R, 5), At(O.x(), O.y(), O.z()));
+  caster.Add(geometry::MakeIcosphere(R, 5), At(O.x(), O.y(), O.z()));
   caster.Commit();
   const LandingParams lp;
   // Lines of approach offset from the centre, straight down and tilted; the planned contact is a
@@ -133,14 +134,14 @@ TEST(Landing, ReportsWhatIsInTheWay) {
   }
   {  // A block above the top face: between start and contact, or around the start.
     CubeScene between(0, 0, false);
-    const int block = between.caster.Add(datasets::MakeBox({0.02, 0.02, 0.01}), At(0, 0, kS + 0.025));
+    const int block = between.caster.Add(geometry::MakeBox({0.02, 0.02, 0.01}), At(0, 0, kS + 0.025));
     between.caster.Commit();
     const auto f = LandFingertips(between.scene.access, One({0, 0, kS}, up), up, lp);
     EXPECT_EQ(ToString(f[0].outcome), "touched");
     EXPECT_EQ(f[0].geometry, block);
     CubeScene around(0, 0, false);
     const int start_block =
-        around.caster.Add(datasets::MakeBox({0.02, 0.02, 0.02}), At(0, 0, kS + 0.044));
+        around.caster.Add(geometry::MakeBox({0.02, 0.02, 0.02}), At(0, 0, kS + 0.044));
     around.caster.Commit();
     const auto g = LandFingertips(around.scene.access, One({0, 0, kS}, up), up, lp);
     EXPECT_EQ(ToString(g[0].outcome), "starts_inside");
@@ -150,7 +151,7 @@ TEST(Landing, ReportsWhatIsInTheWay) {
     CubeScene cell(0, 0, false);
     const double start_z = kS - 0.015 + lp.radius + lp.approach_distance;
     const int block =
-        cell.caster.Add(datasets::MakeBox({0.02, 0.02, 0.01}), At(0, 0, start_z + 0.011));
+        cell.caster.Add(geometry::MakeBox({0.02, 0.02, 0.01}), At(0, 0, start_z + 0.011));
     cell.caster.Commit();
     const auto f = LandFingertips(cell.scene.access, One({0, 0, kS - 0.015}, up), up, lp);
     EXPECT_EQ(ToString(f[0].outcome), "path_blocked");
@@ -218,7 +219,7 @@ TEST(GraspHolds, WhereItWasPlannedAndNotWhereTheFingersMiss) {
   }
   {  // A neighbour standing where the +x finger comes in from.
     CubeScene truth(0, 0, false);
-    truth.caster.Add(datasets::MakeBox({0.02, 0.04, 0.04}), At(kS / 2 + 0.03, 0, 0.02));
+    truth.caster.Add(geometry::MakeBox({0.02, 0.04, 0.04}), At(kS / 2 + 0.03, 0, 0.02));
     truth.scene.center_of_mass.push_back(Eigen::Vector3d(kS / 2 + 0.03, 0, 0.02));
     truth.caster.Commit();
     const HoldCheck h = CheckGraspHolds(truth.scene, planned, planned.normals, at_plan.ssm, hp);

@@ -11,6 +11,7 @@
 
 #include "grasp/planner.h"
 #include "tests/grasp/test_meshes.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::grasp {
 namespace {
@@ -61,14 +62,14 @@ TEST(PlannerOptimum, ExactReachesTheExhaustiveOptimumOnCadLikeParts) {
 // README reports it).
 TEST(PlannerOptimum, FreshPartsExactMatchesExhaustive) {
   std::vector<testing::TestMesh> meshes;
-  meshes.push_back({"gear-13", datasets::MakeExtrusion(testing::GearOutline(13, 0.021, 0.027), 0.015)});
-  meshes.push_back({"blob-5", datasets::MakeSuperquadricBlob(5, 0.05)});
-  meshes.push_back({"blob-31", datasets::MakeSuperquadricBlob(31, 0.06)});
-  meshes.push_back({"prism-7", datasets::MakeIrregularExtrusion(7, 0.055)});
+  meshes.push_back({"gear-13", geometry::MakeExtrusion(testing::GearOutline(13, 0.021, 0.027), 0.015)});
+  meshes.push_back({"blob-5", simulation::MakeSuperquadricBlob(5, 0.05)});
+  meshes.push_back({"blob-31", simulation::MakeSuperquadricBlob(31, 0.06)});
+  meshes.push_back({"prism-7", simulation::MakeIrregularExtrusion(7, 0.055)});
   meshes.push_back({"prism-123-on-side",
-                    testing::TurnedAboutX(datasets::MakeIrregularExtrusion(123, 0.05), 1.2)});
+                    testing::TurnedAboutX(simulation::MakeIrregularExtrusion(123, 0.05), 1.2)});
   meshes.push_back({"blob-64-tilted",
-                    testing::TurnedAboutX(datasets::MakeSuperquadricBlob(64, 0.055), 0.6)});
+                    testing::TurnedAboutX(simulation::MakeSuperquadricBlob(64, 0.055), 0.6)});
   for (const testing::TestMesh& m : meshes)
     for (int fingers = 3; fingers <= 5; ++fingers) {
       const GraspProblem p = testing::VertexProblem(m.mesh, fingers, MaxNodes(fingers));

@@ -9,8 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "datasets/products.h"
+#include "simulation/products.h"
 #include "pipeline/plan_job.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::testing {
 
@@ -39,8 +40,8 @@ inline core::TriangleMesh TurnedAboutX(core::TriangleMesh m, double angle) {
 }
 
 inline std::vector<TestMesh> OptimumTestMeshes() {
-  using datasets::MakeExtrusion;
-  using datasets::MakeRevolved;
+  using geometry::MakeExtrusion;
+  using geometry::MakeRevolved;
   std::vector<TestMesh> out;
   out.push_back({"gear-10", MakeExtrusion(GearOutline(10, 0.022, 0.028), 0.012)});
   out.push_back({"gear-7-thick", MakeExtrusion(GearOutline(7, 0.018, 0.027), 0.03)});
@@ -69,8 +70,8 @@ inline std::vector<TestMesh> OptimumTestMeshes() {
                                             {0.011, 0.004}, {0, 0.004}},
                                            16),
                               std::numbers::pi / 2)});
-  out.push_back({"blob", datasets::MakeSuperquadricBlob(77, 0.055)});
-  out.push_back({"irregular-prism", datasets::MakeIrregularExtrusion(99, 0.055)});
+  out.push_back({"blob", simulation::MakeSuperquadricBlob(77, 0.055)});
+  out.push_back({"irregular-prism", simulation::MakeIrregularExtrusion(99, 0.055)});
   return out;
 }
 
@@ -79,7 +80,7 @@ inline std::vector<TestMesh> OptimumTestMeshes() {
 inline grasp::GraspProblem VertexProblem(const core::TriangleMesh& mesh, int fingers,
                                          int max_nodes) {
   pipeline::PlanJobParams params;
-  params.nodes.mode = datasets::NodeMode::kVertices;
+  params.nodes.mode = geometry::NodeMode::kVertices;
   grasp::GraspProblem p = pipeline::PreparePlanJob(mesh, params).problem;
   const Eigen::Index n = p.nodes.positions.cols();
   if (n > max_nodes) {

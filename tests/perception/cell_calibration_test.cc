@@ -7,15 +7,15 @@
 
 #include "core/error.h"
 #include "core/stats.h"
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 #include "perception/intrinsics_calibration.h"
 #include "perception/tag_detection.h"
 
 namespace stablegrasp::perception {
 namespace {
 
-const std::vector<datasets::PreparedModel>& Closures() {
-  static const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("closures");
+const std::vector<geometry::PreparedModel>& Closures() {
+  static const std::vector<geometry::PreparedModel> models = simulation::PrepareCatalogue("closures");
   return models;
 }
 
@@ -24,12 +24,12 @@ struct Shot {
   core::GrayImage gray;
 };
 
-Shot Render(uint64_t seed, datasets::SceneParams p = {}) {
+Shot Render(uint64_t seed, simulation::SceneParams p = {}) {
   core::Rng rng(seed);
-  Shot s{datasets::ComposeScene(Closures(), p, rng), {}};
-  datasets::DepthNoiseParams none;
+  Shot s{simulation::ComposeScene(Closures(), p, rng), {}};
+  simulation::DepthNoiseParams none;
   none.enabled = false;
-  s.gray = datasets::RenderScene(s.scene, Closures(), none, rng, p.gray_blur_px, p.gray_noise).gray;
+  s.gray = simulation::RenderScene(s.scene, Closures(), none, rng, p.gray_blur_px, p.gray_noise).gray;
   return s;
 }
 
@@ -41,7 +41,7 @@ TEST_P(CalibrationAccuracy, SubMillimetreAndHundredthsOfADegreeWithEightTags) {
   const TagDetector detector;
   std::vector<double> te, re;
   for (uint64_t seed = 1; seed <= 8; ++seed) {
-    datasets::SceneParams p;
+    simulation::SceneParams p;
     p.camera = GetParam();  // noise (2 grey levels) and blur (0.6 px) are on by default
     const Shot shot = Render(seed, p);
     const CellCalibration c =
@@ -60,7 +60,7 @@ TEST_P(CalibrationAccuracy, SubMillimetreAndHundredthsOfADegreeWithEightTags) {
 INSTANTIATE_TEST_SUITE_P(Cameras, CalibrationAccuracy, ::testing::Values("640x480", "1280x720"));
 
 TEST(Calibration, LensDistortionIsRemovedFromTheCorners) {
-  datasets::SceneParams p;
+  simulation::SceneParams p;
   p.distortion = true;
   const Shot shot = Render(21, p);
   const TagDetections d = TagDetector().Detect(shot.gray);
@@ -94,7 +94,7 @@ TEST(Calibration, NoTagsOrForeignTagsAreReportedNotSolved) {
 }
 
 TEST(Calibration, ASingleSmallFarTagIsNeverSilentlyTrusted) {
-  datasets::SceneParams p;
+  simulation::SceneParams p;
   p.tag_size = 0.02;
   p.min_height = p.max_height = 1.0;
   p.max_tilt_deg = 3;
@@ -136,7 +136,7 @@ TEST(Calibration, IntrinsicsFromSeveralViewsRecoverTheCamera) {
   datasets::TagBoard board;
   const TagDetector detector;
   for (uint64_t seed = 1; seed <= 8; ++seed) {
-    datasets::SceneParams p;
+    simulation::SceneParams p;
     p.max_tilt_deg = 35;  // varied views constrain the focal length
     p.min_height = 0.6, p.max_height = 0.8;
     p.min_objects = p.max_objects = 1;

@@ -13,10 +13,11 @@
 #include <numbers>
 
 #include "core/random.h"
-#include "datasets/products.h"
-#include "datasets/raycaster.h"
-#include "datasets/sensor_noise.h"
+#include "simulation/products.h"
+#include "geometry/raycaster.h"
+#include "simulation/sensor_noise.h"
 #include "perception/segmentation.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::perception {
 namespace {
@@ -96,7 +97,7 @@ core::Pose LookAt(const Eigen::Vector3d& eye) {
 }
 
 /// The best IoU of truth label `id` (geometry id, 0 the table) with any segment.
-double BestIoU(const datasets::RenderedView& view, const core::DepthImage& depth,
+double BestIoU(const geometry::RenderedView& view, const core::DepthImage& depth,
                const Segmentation& seg, int id) {
   std::map<int, int> overlap, size;
   int pixels = 0;
@@ -114,7 +115,7 @@ double BestIoU(const datasets::RenderedView& view, const core::DepthImage& depth
 }
 
 /// The truth label (geometry id) most of segment `k`'s pixels show.
-int TruthOf(const datasets::RenderedView& view, const Segmentation& seg, int k) {
+int TruthOf(const geometry::RenderedView& view, const Segmentation& seg, int k) {
   std::map<int, int> votes;
   for (size_t i = 0; i < view.labels.data.size(); ++i)
     if (seg.segment_labels.data[i] == k + 1) ++votes[view.labels.data[i]];
@@ -125,7 +126,7 @@ int TruthOf(const datasets::RenderedView& view, const Segmentation& seg, int k) 
 }
 
 /// The segment (index) holding most of truth label `id`'s pixels, -1 for none.
-int SegmentOf(const datasets::RenderedView& view, const Segmentation& seg, int id) {
+int SegmentOf(const geometry::RenderedView& view, const Segmentation& seg, int id) {
   std::map<int, int> votes;
   for (size_t i = 0; i < view.labels.data.size(); ++i)
     if (view.labels.data[i] == id && seg.segment_labels.data[i] > 0)
@@ -141,15 +142,15 @@ int SegmentOf(const datasets::RenderedView& view, const Segmentation& seg, int i
 struct StackScene {
   core::CameraIntrinsics camera = core::CameraIntrinsics::Preset("640x480");
   core::Pose X_CK = LookAt({0.05, -0.45, 0.75});
-  datasets::RenderedView view;
+  geometry::RenderedView view;
   StackScene() {
-    datasets::Raycaster caster;
-    caster.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
-    caster.Add(datasets::MakeBox({0.16, 0.12, 0.06}), Translation(0, 0, 0.03));       // 1: A
-    caster.Add(datasets::MakeBox({0.08, 0.07, 0.05}), Translation(0.02, 0, 0.085));   // 2: B on A
-    caster.Add(datasets::MakeBox({0.06, 0.10, 0.10}), Translation(0.11, 0.0, 0.05));  // 3: C
+    geometry::Raycaster caster;
+    caster.Add(geometry::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
+    caster.Add(geometry::MakeBox({0.16, 0.12, 0.06}), Translation(0, 0, 0.03));       // 1: A
+    caster.Add(geometry::MakeBox({0.08, 0.07, 0.05}), Translation(0.02, 0, 0.085));   // 2: B on A
+    caster.Add(geometry::MakeBox({0.06, 0.10, 0.10}), Translation(0.11, 0.0, 0.05));  // 3: C
     caster.Commit();
-    view = datasets::RenderView(caster, camera, X_CK);
+    view = geometry::RenderView(caster, camera, X_CK);
   }
 };
 
@@ -161,7 +162,7 @@ TEST_P(EveryMethod, EachBoxOfAStackIsASegmentOfItsOwn) {
   core::DepthImage depth = s.view.depth;
   if (noise) {
     core::Rng rng(5);
-    depth = datasets::ApplyDepthNoise(s.view, s.camera, datasets::DepthNoiseParams{}, rng);
+    depth = simulation::ApplyDepthNoise(s.view, s.camera, simulation::DepthNoiseParams{}, rng);
   }
   SegmentationParams p;
   p.method = method;
@@ -233,17 +234,17 @@ std::pair<core::TriangleMesh, core::TriangleMesh> Bowl(double r, double t) {
 TEST(ConvexSegments, ABowlsSmoothInsideIsOneSegment) {
   const core::CameraIntrinsics camera = core::CameraIntrinsics::Preset("640x480");
   const core::Pose X_CK = LookAt({0.0, -0.35, 0.55});
-  datasets::Raycaster caster;
-  caster.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
+  geometry::Raycaster caster;
+  caster.Add(geometry::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
   const auto [inside, outside] = Bowl(0.07, 0.004);
   caster.Add(inside, Translation(0, 0, 0.07));   // 1
   caster.Add(outside, Translation(0, 0, 0.07));  // 2
-  caster.Add(datasets::MakeBox({0.05, 0.05, 0.05}), Translation(0.11, 0.0, 0.025));  // 3
+  caster.Add(geometry::MakeBox({0.05, 0.05, 0.05}), Translation(0.11, 0.0, 0.025));  // 3
   caster.Commit();
-  const datasets::RenderedView view = datasets::RenderView(caster, camera, X_CK);
+  const geometry::RenderedView view = geometry::RenderView(caster, camera, X_CK);
   core::Rng rng(3);
   const core::DepthImage depth =
-      datasets::ApplyDepthNoise(view, camera, datasets::DepthNoiseParams{}, rng);
+      simulation::ApplyDepthNoise(view, camera, simulation::DepthNoiseParams{}, rng);
   const Segmentation seg = SegmentScene(depth, camera, X_CK);
   const double inner = BestIoU(view, depth, seg, 1);
   EXPECT_GE(inner, 0.65) << "the inside";
@@ -262,15 +263,15 @@ TEST(ConvexSegments, ABowlsSmoothInsideIsOneSegment) {
 struct FaceToFace {
   core::CameraIntrinsics camera = core::CameraIntrinsics::Preset("640x480");
   core::Pose X_CK = LookAt({0.05, -0.4, 0.5});
-  datasets::RenderedView view;
+  geometry::RenderedView view;
   core::GrayImage gray;
   explicit FaceToFace(double set_back) {
-    datasets::Raycaster caster;
-    caster.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
-    caster.Add(datasets::MakeBox({0.08, 0.08, 0.06}), Translation(-0.04, 0, 0.03));          // 1
-    caster.Add(datasets::MakeBox({0.08, 0.08, 0.06}), Translation(0.04, set_back, 0.03));    // 2
+    geometry::Raycaster caster;
+    caster.Add(geometry::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
+    caster.Add(geometry::MakeBox({0.08, 0.08, 0.06}), Translation(-0.04, 0, 0.03));          // 1
+    caster.Add(geometry::MakeBox({0.08, 0.08, 0.06}), Translation(0.04, set_back, 0.03));    // 2
     caster.Commit();
-    view = datasets::RenderView(caster, camera, X_CK);
+    view = geometry::RenderView(caster, camera, X_CK);
     gray = core::GrayImage(camera.width, camera.height, 128);
     for (size_t i = 0; i < gray.data.size(); ++i)
       gray.data[i] = view.labels.data[i] == 1 ? 40 : view.labels.data[i] == 2 ? 220 : 128;
@@ -322,22 +323,22 @@ TEST(ConvexSegments, MostPixelsMissingAPlaneSeenEdgeOnAndNoSupportInView) {
   ASSERT_TRUE(seg.belt_found) << seg.reason;
   for (const Segment& g : seg.segments) EXPECT_GT(g.pixels, 0);
   const core::Pose level = LookAt({0.0, -0.8, 0.002});
-  datasets::Raycaster table;
-  table.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
+  geometry::Raycaster table;
+  table.Add(geometry::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));
   table.Commit();
   const Segmentation edge_on =
-      SegmentScene(datasets::RenderView(table, s.camera, level).depth, s.camera, level);
+      SegmentScene(geometry::RenderView(table, s.camera, level).depth, s.camera, level);
   EXPECT_TRUE(edge_on.segments.empty());  // the plane, and nothing on it
   EXPECT_EQ(edge_on.reason, "nothing on the belt");
   // The wall at y = 0.5, a box 10 cm before it; the camera 0.6 m away, looking along +y.
   core::Pose X_CK = core::Pose::Identity();
   X_CK.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // x right, y down = -z, z forward = +y
   X_CK.translation() = Eigen::Vector3d(0, -0.1, 0);
-  datasets::Raycaster bin;
-  bin.Add(datasets::MakeBox({2.0, 0.02, 2.0}), Translation(0, 0.51, 0));     // 0: the wall
-  bin.Add(datasets::MakeBox({0.08, 0.08, 0.08}), Translation(0, 0.36, 0));  // 1: the box
+  geometry::Raycaster bin;
+  bin.Add(geometry::MakeBox({2.0, 0.02, 2.0}), Translation(0, 0.51, 0));     // 0: the wall
+  bin.Add(geometry::MakeBox({0.08, 0.08, 0.08}), Translation(0, 0.36, 0));  // 1: the box
   bin.Commit();
-  const datasets::RenderedView view = datasets::RenderView(bin, s.camera, X_CK);
+  const geometry::RenderedView view = geometry::RenderView(bin, s.camera, X_CK);
   const Segmentation no_plane = SegmentScene(view.depth, s.camera, X_CK);
   EXPECT_FALSE(no_plane.belt_found);
   EXPECT_NE(no_plane.reason.find("without a support plane"), std::string::npos)

@@ -7,16 +7,17 @@
 #include <vector>
 
 #include "core/error.h"
-#include "datasets/raycaster.h"
-#include "datasets/scene.h"
-#include "datasets/sensor_noise.h"
+#include "geometry/raycaster.h"
+#include "simulation/scene.h"
+#include "simulation/sensor_noise.h"
 #include "perception/depth_grid.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::perception {
 namespace {
 
-const std::vector<datasets::PreparedModel>& Models() {
-  static const std::vector<datasets::PreparedModel> models = datasets::PrepareCatalogue("all");
+const std::vector<geometry::PreparedModel>& Models() {
+  static const std::vector<geometry::PreparedModel> models = simulation::PrepareCatalogue("all");
   return models;
 }
 
@@ -42,14 +43,14 @@ class SegmentGenerated : public ::testing::TestWithParam<bool> {};
 TEST_P(SegmentGenerated, OneCleanClusterPerSeparatedProductAndTheBeltAtZero) {
   int scenes = 0, exact = 0;
   for (uint64_t seed = 1; seed <= 6; ++seed) {
-    datasets::SceneParams sp;
+    simulation::SceneParams sp;
     sp.min_objects = 2, sp.max_objects = 5;
     sp.min_gap = 0.012;  // clearly separated
     core::Rng rng(seed);
-    const datasets::Scene scene = datasets::ComposeScene(Models(), sp, rng);
-    datasets::DepthNoiseParams noise;
+    const datasets::Scene scene = simulation::ComposeScene(Models(), sp, rng);
+    simulation::DepthNoiseParams noise;
     noise.enabled = GetParam();
-    const datasets::SceneFrame frame = datasets::RenderScene(scene, Models(), noise, rng);
+    const datasets::SceneFrame frame = simulation::RenderScene(scene, Models(), noise, rng);
     SegmentationParams with_normals;
     with_normals.compute_normals = true;
     const Segmentation seg =
@@ -137,7 +138,7 @@ TEST(Segmentation, EmptyDepthAndNoBeltAreReported) {
 struct BoxScene {
   core::CameraIntrinsics camera = core::CameraIntrinsics::Preset("640x480");
   core::Pose X_CK;
-  datasets::RenderedView view;
+  geometry::RenderedView view;
 };
 core::Pose Translation(double x, double y, double z) {
   core::Pose X = core::Pose::Identity();
@@ -150,16 +151,16 @@ BoxScene MakeBoxScene(const Eigen::Vector3d& eye) {
   const Eigen::Vector3d x = (Eigen::Vector3d::UnitX() - z.x() * z).normalized();
   s.X_CK.linear() << x, z.cross(x), z;
   s.X_CK.translation() = eye;
-  datasets::Raycaster caster;
-  caster.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));        // 0: table
-  caster.Add(datasets::MakeBox({0.16, 0.12, 0.06}), Translation(0, 0, 0.03));       // 1: A
-  caster.Add(datasets::MakeBox({0.08, 0.07, 0.05}), Translation(0.02, 0, 0.085));   // 2: B on A
-  caster.Add(datasets::MakeBox({0.06, 0.10, 0.10}), Translation(0.11, 0.0, 0.05));  // 3: C by A
+  geometry::Raycaster caster;
+  caster.Add(geometry::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));        // 0: table
+  caster.Add(geometry::MakeBox({0.16, 0.12, 0.06}), Translation(0, 0, 0.03));       // 1: A
+  caster.Add(geometry::MakeBox({0.08, 0.07, 0.05}), Translation(0.02, 0, 0.085));   // 2: B on A
+  caster.Add(geometry::MakeBox({0.06, 0.10, 0.10}), Translation(0.11, 0.0, 0.05));  // 3: C by A
   caster.Commit();
-  s.view = datasets::RenderView(caster, s.camera, s.X_CK);
+  s.view = geometry::RenderView(caster, s.camera, s.X_CK);
   return s;
 }
-core::Image<int32_t> BoxTruth(const datasets::RenderedView& view, const core::DepthImage& depth) {
+core::Image<int32_t> BoxTruth(const geometry::RenderedView& view, const core::DepthImage& depth) {
   core::Image<int32_t> t(view.labels.width, view.labels.height, 0);
   for (size_t i = 0; i < t.data.size(); ++i)
     t.data[i] = view.labels.data[i] >= 1 && depth.data[i] > 0 ? view.labels.data[i] : 0;
@@ -173,7 +174,7 @@ TEST_P(StackedBoxes, CreasesCutTheStackAndTheTouchingBoxWhileTheClusterHoldsThem
   core::DepthImage depth = s.view.depth;
   if (GetParam()) {
     core::Rng rng(5);
-    depth = datasets::ApplyDepthNoise(s.view, s.camera, datasets::DepthNoiseParams{}, rng);
+    depth = simulation::ApplyDepthNoise(s.view, s.camera, simulation::DepthNoiseParams{}, rng);
   }
   SegmentationParams with_normals;
   with_normals.method = "crease";
@@ -277,14 +278,14 @@ TEST(Segmentation, ThresholdsFittedToSmallPartsKeepThem) {
   const Eigen::Vector3d x = (Eigen::Vector3d::UnitX() - z.x() * z).normalized();
   s.X_CK.linear() << x, z.cross(x), z;
   s.X_CK.translation() = eye;
-  datasets::Raycaster caster;
-  caster.Add(datasets::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));          // 0: table
-  caster.Add(datasets::MakeBox({0.012, 0.012, 0.004}), Translation(-0.06, 0, 0.002));  // 1: chip
-  caster.Add(datasets::MakeBox({0.010, 0.03, 0.03}), Translation(0.04, 0, 0.015));    // 2: narrow
-  caster.Add(datasets::MakeBox({0.04, 0.04, 0.07}), Translation(0.0145, 0, 0.035));   // 3, 4: tall
-  caster.Add(datasets::MakeBox({0.04, 0.04, 0.07}), Translation(0.0655, 0, 0.035));
+  geometry::Raycaster caster;
+  caster.Add(geometry::MakeBox({2.0, 2.0, 0.02}), Translation(0, 0, -0.01));          // 0: table
+  caster.Add(geometry::MakeBox({0.012, 0.012, 0.004}), Translation(-0.06, 0, 0.002));  // 1: chip
+  caster.Add(geometry::MakeBox({0.010, 0.03, 0.03}), Translation(0.04, 0, 0.015));    // 2: narrow
+  caster.Add(geometry::MakeBox({0.04, 0.04, 0.07}), Translation(0.0145, 0, 0.035));   // 3, 4: tall
+  caster.Add(geometry::MakeBox({0.04, 0.04, 0.07}), Translation(0.0655, 0, 0.035));
   caster.Commit();
-  s.view = datasets::RenderView(caster, s.camera, s.X_CK);
+  s.view = geometry::RenderView(caster, s.camera, s.X_CK);
   const core::Image<int32_t> truth = BoxTruth(s.view, s.view.depth);
   SegmentationParams defaults;
   defaults.method = "crease";  // the crease arm's fitting; the convex segmenter's patches below
@@ -371,7 +372,7 @@ TEST(PlaneFrame, RecoversTheTableFromTheDepthAlone) {
   const BoxScene s = MakeBoxScene({0.1, -0.5, 0.7});
   core::Rng rng(9);
   const core::DepthImage depth =
-      datasets::ApplyDepthNoise(s.view, s.camera, datasets::DepthNoiseParams{}, rng);
+      simulation::ApplyDepthNoise(s.view, s.camera, simulation::DepthNoiseParams{}, rng);
   const PlaneFrame f = EstimatePlaneFrame(depth, s.camera);
   ASSERT_TRUE(f.found) << f.reason;
   // The table's normal in the camera frame, and the camera's height above it.

@@ -11,8 +11,9 @@
 #include <sstream>
 
 #include "datasets/mesh_io.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp {
 namespace {
@@ -25,7 +26,7 @@ int Lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), 
 
 TEST(Cli, PlanWritesTheDocumentedJsonAndFigures) {
   testing::TempDir dir;
-  datasets::SaveMesh(dir.File("closure.stl"), datasets::MakeBuiltinProduct("closure"));
+  datasets::SaveMesh(dir.File("closure.stl"), simulation::MakeBuiltinProduct("closure"));
   const CliRun r = Cli("plan --mesh " + dir.File("closure.stl") + " --fingers 4 --seed 2 --out " +
                        dir.File("g.json") + " --figure " + dir.File("top.png") +
                        " --wrench-figure " + dir.File("w.png"));
@@ -88,7 +89,7 @@ TEST(Cli, BadParametersAreUsageOrInputErrors) {
 TEST(Cli, NoForceClosureIsAnExplicitResultWithExitCode1) {
   testing::TempDir dir;
   // A 0.2 mm sheet and tiny friction.
-  datasets::SaveMesh(dir.File("sheet.stl"), datasets::MakeBox({0.04, 0.04, 0.0002}));
+  datasets::SaveMesh(dir.File("sheet.stl"), geometry::MakeBox({0.04, 0.04, 0.0002}));
   const CliRun r = Cli("plan --mesh " + dir.File("sheet.stl") + " --mu 0.0001 --spacing 4 --out " +
                        dir.File("g.json"));
   EXPECT_EQ(r.code, 1) << r.out;

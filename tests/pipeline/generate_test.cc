@@ -12,8 +12,9 @@
 #include <sstream>
 
 #include "datasets/mesh_io.h"
-#include "datasets/products.h"
+#include "simulation/products.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp {
 namespace {
@@ -59,9 +60,9 @@ TEST(Generate, SameArgumentsGiveByteIdenticalDatasets) {
 
 TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
   testing::TempDir dir;
-  datasets::SaveMesh(dir.File("huge.stl"), datasets::MakeBox({0.3, 0.3, 0.05}),
+  datasets::SaveMesh(dir.File("huge.stl"), geometry::MakeBox({0.3, 0.3, 0.05}),
                      datasets::LengthUnit::kMetre);
-  datasets::SaveMesh(dir.File("big.stl"), datasets::MakeBox({0.1, 0.1, 0.03}),
+  datasets::SaveMesh(dir.File("big.stl"), geometry::MakeBox({0.1, 0.1, 0.03}),
                      datasets::LengthUnit::kMetre);
   dir.Write("broken.stl", "solid x\n facet normal 0 0 1\n outer loop\n vertex 0 0");
   const std::string cases[] = {

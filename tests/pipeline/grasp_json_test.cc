@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "datasets/products.h"
+#include "simulation/products.h"
 #include "pipeline/plan_job.h"
 #include "tests/grasp/reference.h"
 

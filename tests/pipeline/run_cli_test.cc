@@ -12,11 +12,12 @@
 
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
-#include "datasets/products.h"
-#include "datasets/raycaster.h"
-#include "datasets/scene.h"
+#include "simulation/products.h"
+#include "geometry/raycaster.h"
+#include "simulation/scene.h"
 #include "grasp/landing.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp {
 namespace {
@@ -208,12 +209,12 @@ TEST_F(RunCli, BadScenesAreReportedWhileTheOthersGoOn) {
   fs::remove(d.File("ds/test/000000/depth/000000.png"));
   fs::remove_all(d.File("ds/test/000001/gray"));
   {
-    const auto models = datasets::PrepareCatalogue("all");
-    datasets::SceneParams sp;
+    const auto models = simulation::PrepareCatalogue("all");
+    simulation::SceneParams sp;
     core::Rng rng(5);
-    datasets::Scene scene = datasets::ComposeScene(models, sp, rng);
+    datasets::Scene scene = simulation::ComposeScene(models, sp, rng);
     scene.objects.clear();
-    const auto frame = datasets::RenderScene(scene, models, datasets::DepthNoiseParams{}, rng);
+    const auto frame = simulation::RenderScene(scene, models, simulation::DepthNoiseParams{}, rng);
     datasets::WriteBopScene(d.File("ds/test/000002"), scene, frame);
   }
   const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + d.File("ds") + " --out " +
@@ -282,7 +283,7 @@ void GraspContacts(const json& o, core::SurfaceNodes& contacts, core::Points3& f
 }
 
 /// Fingers of a grasp whose path meets `obstacle` alone (touches it, or starts inside it).
-int FingersMeeting(const datasets::Raycaster& obstacle, const json& o) {
+int FingersMeeting(const geometry::Raycaster& obstacle, const json& o) {
   core::SurfaceNodes contacts;
   core::Points3 free_path;
   GraspContacts(o, contacts, free_path);
@@ -329,15 +330,15 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
                       .toRotationMatrix();
   X_CP.translation() = p + 0.006 * along;
   X_CP.translation().z() = height / 2;
-  datasets::Raycaster post;
-  post.Add(datasets::MakeBox({0.010, 0.014, height}), X_CP);
+  geometry::Raycaster post;
+  post.Add(geometry::MakeBox({0.010, 0.014, height}), X_CP);
   post.Commit();
   ASSERT_GE(FingersMeeting(post, *first), 1) << "the oracle must fail the clean grasp";
   // Into the depth image: nearer of the scan and the post.
   const datasets::SceneView view = datasets::ReadBopScene(scene, 0);
   const auto X_CK = datasets::ReadTrueCameraPose(scene);
   ASSERT_TRUE(X_CK.has_value());
-  const datasets::RenderedView seen = datasets::RenderView(post, view.camera, *X_CK);
+  const geometry::RenderedView seen = geometry::RenderView(post, view.camera, *X_CK);
   const std::string png = scene + "/depth/000000.png";
   cv::Mat depth = cv::imread(png, cv::IMREAD_ANYDEPTH);
   ASSERT_EQ(depth.type(), CV_16U);

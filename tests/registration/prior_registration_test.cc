@@ -9,9 +9,10 @@
 #include <map>
 #include <numbers>
 
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 #include "perception/segmentation.h"
 #include "tests/test_util.h"
+#include "geometry/primitives.h"
 
 namespace stablegrasp::registration {
 namespace {
@@ -59,7 +60,7 @@ TEST(NearestGrid, MatchesBruteForceToWithinTheVoxelDiagonal) {
 // The cache gives the library it was written from; a damaged or foreign cache file is rebuilt.
 TEST(ModelLibrary, CacheRoundTripsAndSurvivesDamage) {
   testing::TempDir dir;
-  auto models = datasets::PrepareCatalogue("closures");
+  auto models = simulation::PrepareCatalogue("closures");
   models.resize(2);
   const ModelLibrary built(models, 0.0015, {}, dir.File("cache"));
   EXPECT_FALSE(built.from_cache());
@@ -88,7 +89,7 @@ TEST(ModelLibrary, CacheRoundTripsAndSurvivesDamage) {
   EXPECT_EQ(rebuilt.model(1).samples.positions, built.model(1).samples.positions);
   // A foreign file under this library's name: another pair of models' cache, as complete and
   // well-formed as this one's, copied over it. It is not used.
-  auto others = datasets::PrepareCatalogue("closures");
+  auto others = simulation::PrepareCatalogue("closures");
   others.erase(others.begin(), others.begin() + 2);
   others.resize(2);
   const ModelLibrary foreign(others, 0.0015, {}, dir.File("cache"));
@@ -103,18 +104,18 @@ TEST(ModelLibrary, CacheRoundTripsAndSurvivesDamage) {
 // Exact depth of one product at a random resting pose: the prior search must find the model and
 // put its centre of mass within 1 mm, for every product of the catalogue (brackets included).
 TEST(PriorRegistration, FindsSingleProductsFromExactDepth) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   int checked = 0, right = 0;
   for (uint64_t seed = 1; seed <= 12; ++seed) {
-    datasets::SceneParams p;
+    simulation::SceneParams p;
     p.min_objects = p.max_objects = 1;
     core::Rng rng(seed);
-    const datasets::Scene scene = datasets::ComposeScene(models, p, rng);
+    const datasets::Scene scene = simulation::ComposeScene(models, p, rng);
     const auto& obj = scene.objects[0];
-    datasets::DepthNoiseParams none;
+    simulation::DepthNoiseParams none;
     none.enabled = false;
-    const auto frame = datasets::RenderScene(scene, models, none, rng);
+    const auto frame = simulation::RenderScene(scene, models, none, rng);
     const auto seg = perception::SegmentScene(frame.depth, scene.camera, scene.X_CK,
                                               perception::ForBelt(scene.belt));
     ASSERT_EQ(seg.clusters.size(), 1u) << seg.reason;
@@ -136,38 +137,38 @@ struct Scan {
   Observation observation() const { return {&frame.depth, scene.camera, scene.X_CK}; }
 };
 /// `back` m: the camera moved that far back along its optical axis.
-Scan MakeScan(const std::vector<datasets::PreparedModel>& models,
+Scan MakeScan(const std::vector<geometry::PreparedModel>& models,
               const std::vector<datasets::SceneObject>& objects, uint64_t seed, double back = 0) {
-  datasets::SceneParams p;
+  simulation::SceneParams p;
   p.min_objects = p.max_objects = 1;
   core::Rng rng(seed);
   Scan s;
-  s.scene = datasets::ComposeScene(models, p, rng);
+  s.scene = simulation::ComposeScene(models, p, rng);
   s.scene.objects = objects;
   s.scene.X_CK.translation() -= back * s.scene.X_CK.linear().col(2);
-  s.frame = datasets::RenderScene(s.scene, models, datasets::DepthNoiseParams{}, rng);
+  s.frame = simulation::RenderScene(s.scene, models, simulation::DepthNoiseParams{}, rng);
   s.clusters = perception::SegmentScene(s.frame.depth, s.scene.camera, s.scene.X_CK,
                                          perception::ForBelt(s.scene.belt)).clusters;
   return s;
 }
 
-int ModelIndex(const std::vector<datasets::PreparedModel>& models, const std::string& name) {
+int ModelIndex(const std::vector<geometry::PreparedModel>& models, const std::string& name) {
   for (size_t i = 0; i < models.size(); ++i)
     if (models[i].model.name == name) return static_cast<int>(i);
   return -1;
 }
 
 /// The resting pose lying on the face with this outward normal (object frame).
-int RestOnFace(const datasets::PreparedModel& m, const Eigen::Vector3d& normal_O) {
+int RestOnFace(const geometry::PreparedModel& m, const Eigen::Vector3d& normal_O) {
   for (size_t r = 0; r < m.resting_poses.size(); ++r)
     if ((m.resting_poses[r].normal_O - normal_O).norm() < 1e-6) return static_cast<int>(r);
   return -1;
 }
 
-datasets::SceneObject Lying(const std::vector<datasets::PreparedModel>& models, int model,
+datasets::SceneObject Lying(const std::vector<geometry::PreparedModel>& models, int model,
                             int rest, double x, double y, double yaw) {
   return {model, rest,
-          datasets::PlaceOnPlane(models[static_cast<size_t>(model)].resting_poses[static_cast<size_t>(rest)],
+          geometry::PlaceOnPlane(models[static_cast<size_t>(model)].resting_poses[static_cast<size_t>(rest)],
                                  x, y, yaw)};
 }
 
@@ -178,7 +179,7 @@ double RotationErrorDeg(const core::Pose& a, const core::Pose& b) {
 // The likelihood is highest at the true pose of a noisy scan, falls as the pose moves off, and is
 // below zero for a model placed over bare belt (it predicts depth the belt contradicts).
 TEST(VerifyByRendering, LikelihoodPeaksAtTheTruePoseAndIsNegativeOverBareBelt) {
-  const auto models = datasets::PrepareCatalogue("random");
+  const auto models = simulation::PrepareCatalogue("random");
   const ModelLibrary library(models);
   const int ex = ModelIndex(models, "extrusion-a");
   const int rest = RestOnFace(models[static_cast<size_t>(ex)], {0, 0, -1});
@@ -222,7 +223,7 @@ TEST(VerifyByRendering, LikelihoodPeaksAtTheTruePoseAndIsNegativeOverBareBelt) {
 // with every other row of the part blanked, the true pose explains as much of the rest as before
 // (these pixels used to count as unexplained: a black drill on YCB-Video explained 0.67, not 0.8).
 TEST(VerifyByRendering, PixelsWithoutAReturnAreLeftOut) {
-  const auto models = datasets::PrepareCatalogue("random");
+  const auto models = simulation::PrepareCatalogue("random");
   const ModelLibrary library(models);
   const int ex = ModelIndex(models, "extrusion-a");
   const int rest = RestOnFace(models[static_cast<size_t>(ex)], {0, 0, -1});
@@ -245,7 +246,7 @@ TEST(VerifyByRendering, PixelsWithoutAReturnAreLeftOut) {
 // a Kinect's sigma there (about 3.5 mm) puts right poses' RMSE over the 3 mm that suits 0.6-1 m
 // (2 of 3 fail with it): the bound follows the sensor's noise at the cluster's distance.
 TEST(PriorRegistration, FindsPartsSeenFromFarAway) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   int right = 0, checked = 0;
   for (const std::string name : {"closure-tall-head-45", "closure-knurled-60", "bracket-t"}) {
@@ -271,7 +272,7 @@ TEST(PriorRegistration, FindsPartsSeenFromFarAway) {
 // From 2 mm and 3 degrees off, the image refinement returns to within half a millimetre and half
 // a degree of the truth (where depth-only ICP leaves a flat top's outline loose).
 TEST(RefineOnImage, ReturnsAPerturbedPoseToTheTruth) {
-  const auto models = datasets::PrepareCatalogue("random");
+  const auto models = simulation::PrepareCatalogue("random");
   const ModelLibrary library(models);
   for (const std::string name : {"extrusion-a", "extrusion-b"}) {
     const int ex = ModelIndex(models, name);
@@ -297,7 +298,7 @@ TEST(RefineOnImage, ReturnsAPerturbedPoseToTheTruth) {
 // outline only by a few millimetres here and there; registration must tell the two apart (the
 // turned-over pose was the commonest miss before the likelihood score) on noisy scans.
 TEST(PriorRegistration, TellsTurnedOverExtrusionsApart) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   int checked = 0, right = 0;
   for (const std::string name : {"extrusion-a", "extrusion-b"})
@@ -332,7 +333,7 @@ TEST(PriorRegistration, TellsTurnedOverExtrusionsApart) {
 // the depth at this resolution tells the two sides apart by less than the sensor's noise (the
 // flipped pose often explains it better than the truth).
 TEST(PriorRegistration, TriesDistinctViewsOfASmoothPart) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   const int b = ModelIndex(models, "blob-b");
   ASSERT_GE(b, 0);
@@ -360,7 +361,7 @@ TEST(PriorRegistration, TriesDistinctViewsOfASmoothPart) {
 
 /// Every object of the scan is among `parts`: found, its model, its position within `tolerance` (m).
 void ExpectEveryObjectFound(const std::vector<PriorRegistration>& parts, const Scan& scan,
-                            const std::vector<datasets::PreparedModel>& models, double tolerance) {
+                            const std::vector<geometry::PreparedModel>& models, double tolerance) {
   for (const auto& obj : scan.scene.objects) {
     bool matched = false;
     for (const auto& r : parts)
@@ -373,7 +374,7 @@ void ExpectEveryObjectFound(const std::vector<PriorRegistration>& parts, const S
 // Two caps pushed together are one cluster; RegisterTouching must return both, each with the
 // right model and its position to a millimetre.
 TEST(RegisterTouching, SplitsTwoTouchingCaps) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   const int a = ModelIndex(models, "closure-round-30"), b = ModelIndex(models, "closure-faceted-36");
   const int rest_a = RestOnFace(models[static_cast<size_t>(a)], {0, 0, -1});
@@ -394,7 +395,7 @@ TEST(RegisterTouching, SplitsTwoTouchingCaps) {
 // tenth of the cluster, which the split once left as "fringe". RegisterTouching must return all
 // three, the blob with its position to 2 mm.
 TEST(RegisterTouching, FindsASmallPartBesideLargeOnes) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   const int a = ModelIndex(models, "closure-knurled-60"), b = ModelIndex(models, "closure-ribbed-52");
   const int blob = ModelIndex(models, "blob-b");
@@ -448,7 +449,7 @@ TEST(RegisterTouching, FindsASmallPartBesideLargeOnes) {
 // "unknown", never report a wrong model. (The bracket, a thin plate, is not found: few features;
 // one rest of it only, the fallback takes seconds a scan.)
 TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   int found = 0;
   for (const std::string name : {"extrusion-b", "closure-tall-head-45", "bracket-t"}) {
@@ -490,7 +491,7 @@ TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
 // (max_tilt_deg 0) the axis stays off by the whole lean. The smooth blob's orientation is barely
 // observable: only its centre of mass is checked.
 TEST(PriorRegistration, TakesALeanOfAFewDegreesOut) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   const std::vector<std::string> names{"extrusion-b", "closure-faceted-36", "bracket-t",
                                        "blob-a",      "closure-round-30",   "extrusion-a"};
@@ -540,7 +541,7 @@ TEST(PriorRegistration, TakesALeanOfAFewDegreesOut) {
 // part's tilt is reported to within 2 degrees, its centre of mass to 2 mm and its axis to 3
 // degrees; with max_tilt_deg 0 its centre of mass is further off.
 TEST(RegisterTouching, FindsAPartProppedOnItsNeighbour) {
-  const auto models = datasets::PrepareCatalogue("all");
+  const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
   struct Case {
     std::string part, neighbour;
@@ -646,7 +647,7 @@ TEST(RegisterTouching, FindsAPartProppedOnItsNeighbour) {
 // A deadline already past: nothing is searched, the result says the budget cut it (the anytime
 // contract localize relies on: a cluster reached late costs nothing).
 TEST(RegisterTouching, APastDeadlineCutsTheSearchAtOnce) {
-  const auto models = datasets::PrepareCatalogue("closures");
+  const auto models = simulation::PrepareCatalogue("closures");
   const ModelLibrary library(models);
   const int mi = ModelIndex(models, "closure-round-30");
   const Scan scan = MakeScan(models, {Lying(models, mi, 0, 0, 0, 0)}, 8);
@@ -669,9 +670,9 @@ TEST(RegisterTouching, APastDeadlineCutsTheSearchAtOnce) {
 // was fitted to: the plane hides its foot, as in the ycbv-629 frame): no pose on the plane fits,
 // the search with the part sunk finds it, centre to 3 mm; max_sink 0 does not find it.
 TEST(RegisterTouching, FindsAPartStandingLowerThanThePlane) {
-  std::vector<datasets::PreparedModel> models;
-  models.push_back(datasets::PrepareModel({"tall-box", datasets::MakeBox({0.07, 0.05, 0.12}), {}}));
-  models.push_back(datasets::PrepareModel({"can", datasets::MakeCylinder(0.03, 0.1), {}}));
+  std::vector<geometry::PreparedModel> models;
+  models.push_back(geometry::PrepareModel({"tall-box", geometry::MakeBox({0.07, 0.05, 0.12}), {}}));
+  models.push_back(geometry::PrepareModel({"can", geometry::MakeCylinder(0.03, 0.1), {}}));
   const ModelLibrary library(models);
   int standing = -1;
   for (size_t r = 0; r < models[0].resting_poses.size(); ++r) {

@@ -11,7 +11,7 @@
 #include "core/image.h"
 #include "core/types.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 /// One ray-cast result. geometry < 0 means no hit.
 struct RayHit {
@@ -86,4 +86,4 @@ RenderedView RenderView(const Raycaster& scene, const core::CameraIntrinsics& ca
 void RenderView(const Raycaster& scene, const core::CameraIntrinsics& camera,
                 const core::Pose& X_CK, RenderedView& view);
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

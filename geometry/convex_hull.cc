@@ -1,4 +1,4 @@
-#include "datasets/convex_hull.h"
+#include "geometry/convex_hull.h"
 
 #include <libqhullcpp/Qhull.h>
 #include <libqhullcpp/QhullError.h>
@@ -7,7 +7,7 @@
 
 #include <sstream>
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 std::vector<HullFacet> ConvexHullFacets(const core::Points3& points) {
   std::vector<HullFacet> out;
@@ -44,4 +44,4 @@ std::vector<HullFacet> ConvexHullFacets(const core::Points3& points) {
   return out;
 }
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -1,6 +1,6 @@
-#include "datasets/mass_properties.h"
+#include "geometry/mass_properties.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 MassProperties ComputeMassProperties(const core::TriangleMesh& mesh) {
   MassProperties mp;
@@ -44,4 +44,4 @@ core::TriangleMesh OrientOutward(core::TriangleMesh mesh) {
   return mesh;
 }
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

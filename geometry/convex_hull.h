@@ -5,7 +5,7 @@
 
 #include "core/types.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 struct HullFacet {
   Eigen::Vector3d normal{0, 0, 1};        ///< Outward unit normal.
@@ -16,4 +16,4 @@ struct HullFacet {
 /// Facets of the convex hull of `points`; empty for degenerate (flat, collinear) input.
 std::vector<HullFacet> ConvexHullFacets(const core::Points3& points);
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -1,4 +1,4 @@
-#include "datasets/surface_nodes.h"
+#include "geometry/surface_nodes.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,7 @@
 #include "core/point_grid.h"
 #include "core/random.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 namespace {
 
 core::SurfaceNodes VertexNodes(const core::TriangleMesh& mesh) {
@@ -101,4 +101,4 @@ core::SurfaceNodes SampleSurfaceNodes(const core::TriangleMesh& mesh, const Node
   return PoissonNodes(mesh, params);
 }
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -1,13 +1,13 @@
-#include "datasets/resting_poses.h"
+#include "geometry/resting_poses.h"
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "core/polygon2d.h"
-#include "datasets/convex_hull.h"
+#include "geometry/convex_hull.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 namespace {
 
 /// Solid angle of triangle (a, b, c) seen from the origin (Van Oosterom and Strackee, 1983).
@@ -63,4 +63,4 @@ core::Pose PlaceOnPlane(const RestingPose& pose, double x, double y, double yaw)
   return X_CO;
 }
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

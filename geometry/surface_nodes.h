@@ -5,7 +5,7 @@
 
 #include "core/types.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 /// How the nodes are placed on the surface.
 enum class NodeMode {
@@ -25,4 +25,4 @@ struct NodeParams {
 core::SurfaceNodes SampleSurfaceNodes(const core::TriangleMesh& mesh,
                                       const NodeParams& params = {});
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -3,7 +3,7 @@
 
 #include "core/types.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 /// Rigid-body properties of a homogeneous solid bounded by a closed mesh.
 struct MassProperties {
@@ -23,4 +23,4 @@ MassProperties ComputeMassProperties(const core::TriangleMesh& mesh);
 /// Returns `mesh` with every face flipped when its signed volume is negative (inside-out files).
 core::TriangleMesh OrientOutward(core::TriangleMesh mesh);
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Parametric products: primitives, bottle closures and irregular "random products".
+/// @file Parametric products: bottle closures and irregular "random products" (the primitives
+/// they are built of are in geometry/primitives.h).
 /// Every generator returns a closed, outward-oriented mesh in metres, centred on the z axis with
 /// its base at z = 0 unless stated.
 
@@ -8,23 +9,9 @@
 #include <vector>
 
 #include "core/types.h"
+#include "geometry/model.h"
 
-namespace stablegrasp::datasets {
-
-/// Axis-aligned box centred at the origin with edge lengths `size` (m).
-core::TriangleMesh MakeBox(const Eigen::Vector3d& size);
-/// Cylinder of `radius` around z, from z = 0 to `height`, `segments` around.
-core::TriangleMesh MakeCylinder(double radius, double height, int segments = 64);
-/// Geodesic sphere centred at the origin (`subdivisions` of an icosahedron).
-core::TriangleMesh MakeIcosphere(double radius, int subdivisions = 3);
-/// Surface of revolution about z of a profile of (r, z) points that starts and ends on the axis
-/// (r = 0), ordered from bottom to top.
-/// @throws core::InputError for a profile that does not start and end on the axis.
-core::TriangleMesh MakeRevolved(const std::vector<Eigen::Vector2d>& profile, int segments);
-/// Prism of a counter-clockwise simple polygon that is star-shaped about `center`, from z = 0 to
-/// `height`.
-core::TriangleMesh MakeExtrusion(const std::vector<Eigen::Vector2d>& polygon, double height,
-                                 const Eigen::Vector2d& center = Eigen::Vector2d::Zero());
+namespace stablegrasp::simulation {
 
 /// A luxury bottle closure: a cap (round, or `facets` flat sides) with a chamfered top edge and a
 /// decorative head on top. Sizes in metres.
@@ -51,23 +38,10 @@ core::TriangleMesh MakeSuperquadricBlob(uint64_t seed, double size = 0.04);
 core::TriangleMesh MakeBracket(bool tee, double arm = 0.04, double thickness = 0.008,
                                double depth = 0.02);
 
-/// A model's symmetries in the BOP sense (models_info.json).
-struct Symmetry {
-  bool continuous_z{false};               ///< Rotation about the z axis through the origin.
-  std::vector<Eigen::Matrix4d> discrete;  ///< Transforms (metres), identity excluded.
-};
-
-/// A named product model (metres, closed, resting frame as built).
-struct ProductModel {
-  std::string name;
-  core::TriangleMesh mesh;
-  Symmetry symmetry;
-};
-
 /// Product sets for scene generation: "closures" (bottle closures of 20-60 mm: round, faceted,
 /// ribbed, knurled, with heads), "random" (irregular extrusions, superquadric blobs, L and T
 /// brackets) or "all". Deterministic. @throws core::InputError for an unknown set.
-std::vector<ProductModel> ProductCatalogue(const std::string& set);
+std::vector<geometry::ProductModel> ProductCatalogue(const std::string& set);
 
 /// Names accepted by MakeBuiltinProduct().
 std::vector<std::string> BuiltinProductNames();
@@ -75,4 +49,4 @@ std::vector<std::string> BuiltinProductNames();
 /// "box", "cylinder", "sphere". @throws core::InputError for an unknown name.
 core::TriangleMesh MakeBuiltinProduct(const std::string& name);
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::simulation

@@ -1,10 +1,10 @@
-#include "datasets/mesh_topology.h"
+#include "geometry/mesh_topology.h"
 
 #include <algorithm>
 #include <cstdint>
 #include <vector>
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 std::string MeshTopology::Describe() const {
   std::string s;
@@ -59,4 +59,4 @@ MeshTopology CheckTopology(const core::TriangleMesh& mesh) {
   return t;
 }
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -5,7 +5,7 @@
 
 #include "core/types.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 /// Edge counts of a triangle mesh. A closed, oriented 2-manifold has every undirected edge in
 /// exactly two faces, traversed once in each direction.
@@ -27,4 +27,4 @@ struct MeshTopology {
 /// Counts edges by incidence. O(F log F).
 MeshTopology CheckTopology(const core::TriangleMesh& mesh);
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -1,4 +1,4 @@
-#include "datasets/raycaster.h"
+#include "geometry/raycaster.h"
 
 #include <embree3/rtcore.h>
 
@@ -9,7 +9,7 @@
 #include <string>
 #include <type_traits>
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 struct Raycaster::Impl {
   RTCDevice device{nullptr};
@@ -201,4 +201,4 @@ void RenderView(const Raycaster& scene, const core::CameraIntrinsics& k, const c
     }
 }
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

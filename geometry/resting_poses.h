@@ -5,7 +5,7 @@
 
 #include "core/types.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::geometry {
 
 /// The part resting on a face of its convex hull on the plane z = 0 of the cell, gravity -z.
 struct RestingPose {
@@ -28,4 +28,4 @@ std::vector<RestingPose> ComputeRestingPoses(const core::TriangleMesh& mesh,
 /// X_CO for `pose` moved to (x, y) on the plane and turned by `yaw` (rad) about the cell's z axis.
 core::Pose PlaceOnPlane(const RestingPose& pose, double x, double y, double yaw);
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -1,4 +1,4 @@
-#include "datasets/scene.h"
+#include "simulation/scene.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,18 +7,31 @@
 
 #include "core/error.h"
 #include "core/polygon2d.h"
-#include "datasets/mass_properties.h"
-#include "datasets/raycaster.h"
+#include "geometry/mass_properties.h"
+#include "geometry/primitives.h"
+#include "geometry/raycaster.h"
 
-namespace stablegrasp::datasets {
+namespace stablegrasp::simulation {
+
+using datasets::Scene;
+using datasets::SceneFrame;
+using datasets::SceneObject;
+using datasets::BoardTexture;
+using datasets::MakeTagGrid;
+using geometry::CastPixelBox;
+using geometry::PixelBox;
+using geometry::PlaceOnPlane;
+using geometry::PreparedModel;
+using geometry::ProjectedBox;
+using geometry::Raycaster;
+using geometry::RayHit;
+using geometry::RenderedView;
+using geometry::RenderView;
+using geometry::RestingPose;
+
 namespace {
 
 constexpr int kBeltGeometries = 4;  // floor, belt, two rails
-
-core::TriangleMesh Translated(core::TriangleMesh m, const Eigen::Vector3d& t) {
-  m.vertices.colwise() += t;
-  return m;
-}
 
 /// Convex footprint (xy) of a posed mesh.
 std::vector<Eigen::Vector2d> Footprint(const core::TriangleMesh& mesh, const core::Pose& X_CO) {
@@ -96,59 +109,12 @@ bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC,
 
 /// Resting poses that a symmetry of the model maps onto each other rest the same way (up to yaw):
 /// keep the first of each class with the class's total probability.
-std::vector<RestingPose> MergeSymmetricRests(const std::vector<RestingPose>& rests,
-                                             const Symmetry& sym) {
-  auto same = [&](const RestingPose& a, const RestingPose& b) {
-    if (std::abs(a.height - b.height) > 1e-6) return false;
-    if (sym.continuous_z) return std::abs(a.normal_O.z() - b.normal_O.z()) < 1e-4;
-    for (const auto& T : sym.discrete)
-      if ((T.topLeftCorner<3, 3>() * a.normal_O - b.normal_O).norm() < 1e-4) return true;
-    return false;
-  };
-  std::vector<RestingPose> out;
-  for (const auto& r : rests) {
-    auto it =
-        std::find_if(out.begin(), out.end(), [&](const RestingPose& q) { return same(q, r); });
-    if (it == out.end())
-      out.push_back(r);
-    else
-      it->probability += r.probability;
-  }
-  std::sort(out.begin(), out.end(),
-            [](const auto& a, const auto& b) { return a.probability > b.probability; });
-  return out;
-}
-
 }  // namespace
-
-PreparedModel PrepareModel(ProductModel model) {
-  PreparedModel p;
-  p.center_of_mass = ComputeMassProperties(model.mesh).center_of_mass;
-  p.resting_poses =
-      MergeSymmetricRests(ComputeRestingPoses(model.mesh, p.center_of_mass), model.symmetry);
-  core::ThrowInputErrorUnless(!p.resting_poses.empty(),
-                              "model '" + model.name + "' has no stable resting pose");
-  p.model = std::move(model);
-  return p;
-}
 
 std::vector<PreparedModel> PrepareCatalogue(const std::string& set) {
   std::vector<PreparedModel> models;
   for (auto& m : ProductCatalogue(set)) models.push_back(PrepareModel(std::move(m)));
   return models;
-}
-
-std::vector<core::TriangleMesh> BeltMeshes(const Belt& b) {
-  std::vector<core::TriangleMesh> out;
-  const double thick = 0.01;
-  out.push_back(Translated(MakeBox({6.0, 6.0, 0.02}), {0, 0, -b.floor_depth - 0.01}));  // floor
-  out.push_back(
-      Translated(MakeBox({b.length, b.width, thick}), {0, 0, -thick / 2}));  // belt top at z = 0
-  for (const double side : {1.0, -1.0})
-    out.push_back(
-        Translated(MakeBox({b.length, b.rail_width, b.rail_height + thick}),
-                   {0, side * (b.width + b.rail_width) / 2, (b.rail_height - thick) / 2}));
-  return out;
 }
 
 Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& p, core::Rng& rng) {
@@ -348,4 +314,4 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
   return frame;
 }
 
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::simulation
