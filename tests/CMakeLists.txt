@@ -38,7 +38,8 @@ stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_te
 stablegrasp_test(pipeline_test pipeline/grasp_json_test.cc pipeline/grasp_eval_test.cc pipeline/cli_test.cc pipeline/generate_test.cc
                  pipeline/calibrate_cli_test.cc pipeline/localize_cli_test.cc pipeline/run_cli_test.cc
                  pipeline/segment_test.cc pipeline/exit_codes_test.cc pipeline/batch_test.cc
-                 pipeline/slurm_test.cc pipeline/report_test.cc regression/regression_test.cc)
+                 pipeline/slurm_test.cc pipeline/report_test.cc pipeline/pose_errors_test.cc
+                 regression/regression_test.cc)
 add_dependencies(pipeline_test stablegrasp)
 target_link_libraries(pipeline_test PRIVATE opencv::core opencv::imgcodecs)  # writes a bad depth PNG
 
