@@ -1,6 +1,9 @@
 // Runs the stablegrasp binary as a user would (path from STABLEGRASP_BIN, set by CMake).
 
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
 #include <sys/wait.h>
 
 #include <array>
@@ -124,7 +127,9 @@ TEST(Cli, AForceClosedGraspWithTheCentreOfMassOutsideItsSupportIsNotStable) {
 }
 
 // table1 prints the paper's nine rows (three products, 3-5 fingers); the GA never ends below the
-// SSM it started from and every row is force-closed.
+// SSM it started from and every row is force-closed. On the closure (a round cap of radius
+// r = 15 mm, the centre of mass on its axis) no n-gon of contacts beats the regular one, whose
+// margin is r cos(pi / n): the GA reaches it within 2 % and never exceeds it.
 TEST(Cli, ExportsProductsAndPrintsTable1) {
   testing::TempDir dir;
   EXPECT_EQ(Cli("product --name irregular-1 --out " + dir.File("p.ply")).code, 0);
@@ -133,7 +138,7 @@ TEST(Cli, ExportsProductsAndPrintsTable1) {
   ASSERT_EQ(t.code, 0) << t.out;
   std::istringstream lines(t.out);
   std::string line;
-  int rows = 0;
+  int rows = 0, closure_rows = 0;
   while (std::getline(lines, line)) {
     std::istringstream in(line);
     std::string product, closure;
@@ -147,8 +152,15 @@ TEST(Cli, ExportsProductsAndPrintsTable1) {
     EXPECT_GE(final_ssm, initial) << line;
     EXPECT_GT(epsilon, 0) << line;
     EXPECT_EQ(closure, "yes") << line;
+    if (product == "closure") {
+      const double optimum = 15.0 * std::cos(std::numbers::pi / fingers);
+      EXPECT_LE(final_ssm, optimum + 0.01) << line;
+      EXPECT_GE(final_ssm, 0.98 * optimum) << line;
+      ++closure_rows;
+    }
   }
   EXPECT_EQ(rows, 9) << t.out;
+  EXPECT_EQ(closure_rows, 3) << t.out;
 }
 
 }  // namespace
