@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
@@ -106,6 +107,36 @@ TEST_F(ReportCli, ASelfContainedPageWithTablesChartsAndFigures) {
   for (size_t at = dom.out.find("<tr", start); at < end; at = dom.out.find("<tr", at + 1)) ++rows;
   const auto summary = testing::ReadJson(dir_->File("a/summary.json"));
   EXPECT_EQ(rows, summary["objects"].get<int>() + 1);  // and the header
+}
+
+// The baseline's differences count what changed: none against itself, exactly one against a
+// copy in which one grasped object is marked not grasped.
+TEST_F(ReportCli, TheBaselineDifferencesCountTheObjectsThatChanged) {
+  namespace fs = std::filesystem;
+  const std::string self = dir_->File("self.html");
+  ASSERT_EQ(testing::RunCli("report --results " + dir_->File("a") + " --baseline " +
+                            dir_->File("a") + " --out " + self)
+                .code,
+            0);
+  EXPECT_NE(Read(self).find("<p>0 objects changed.</p>"), std::string::npos);
+  const std::string copy = dir_->File("a-one-changed");
+  fs::remove_all(copy);
+  fs::copy(dir_->File("a"), copy, fs::copy_options::recursive);
+  bool flipped = false;
+  for (const auto& entry : fs::directory_iterator(fs::path(copy) / "scenes")) {
+    nlohmann::json j = nlohmann::json::parse(Read(entry.path().string()));
+    for (auto& o : j["objects"])
+      if (!flipped && o.value("grasped", false)) o["grasped"] = false, flipped = true;
+    std::ofstream(entry.path()) << j.dump(2);
+    if (flipped) break;
+  }
+  ASSERT_TRUE(flipped) << "no grasped object in the run";
+  const std::string one = dir_->File("one.html");
+  ASSERT_EQ(testing::RunCli("report --results " + dir_->File("a") + " --baseline " + copy +
+                            " --out " + one)
+                .code,
+            0);
+  EXPECT_NE(Read(one).find("<p>1 objects changed.</p>"), std::string::npos);
 }
 
 TEST_F(ReportCli, AFolderThatIsNotAResultsFolderIsAnInputError) {

@@ -190,11 +190,11 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   EXPECT_EQ(header, "scene_id,im_id,obj_id,score,R,t,time");
   EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_overlay.png")));
   EXPECT_TRUE(fs::exists(dir_->File("out/figures/000000_000000_object0_top.png")));
-  // The same seed gives the same grasps.
-  ASSERT_NE(testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") +
+  // The same seed gives the same grasps, and the same exit code (0, as above).
+  ASSERT_EQ(testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") +
                             " --cell " + cell + " --no-figures --out " + dir_->File("again"))
                 .code,
-            3);
+            r.code);
   const json a = Json(dir_->File("out/scenes/000000_000000.json"));
   const json b = Json(dir_->File("again/scenes/000000_000000.json"));
   ASSERT_EQ(a["objects"].size(), b["objects"].size());
