@@ -746,6 +746,43 @@ TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
     EXPECT_EQ(a["objects"][o]["X_CO"], b["objects"][o]["X_CO"]) << o;
 }
 
+// Inference never sees the truth: a copy of the dataset whose ground truth files are moved (every
+// object 40 mm along x in scene_gt.json, the true camera and objects of scene_cell.json 50 mm
+// off) gives the same poses and grasps; only the evaluation at the truth may change.
+TEST_F(RunCli, MovingTheGroundTruthChangesNoGrasp) {
+  testing::TempDir d;
+  fs::copy(dir_->File("ds"), d.File("ds"), fs::copy_options::recursive);
+  const std::string scene = d.File("ds/test/000000");
+  json gt = Json(scene + "/scene_gt.json");
+  for (auto& [im, objects] : gt.items())
+    for (auto& o : objects) o["cam_t_m2c"][0] = o["cam_t_m2c"][0].get<double>() + 40.0;
+  std::ofstream(scene + "/scene_gt.json") << gt.dump();
+  json cell = Json(scene + "/scene_cell.json");
+  cell["X_CK"][0][3] = cell["X_CK"][0][3].get<double>() + 0.05;
+  for (auto& o : cell["objects"]) o["X_CO"][1][3] = o["X_CO"][1][3].get<double>() + 0.05;
+  std::ofstream(scene + "/scene_cell.json") << cell.dump();
+  const auto moved = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
+                                     " --out " + d.File("moved"));
+  const auto plain = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " +
+                                     dir_->File("ds/test/000000") + " --out " + d.File("plain"));
+  ASSERT_EQ(plain.code, 0) << plain.out;
+  ASSERT_EQ(moved.code, plain.code) << moved.out;
+  const json a = Json(d.File("plain/scenes/000000_000000.json"));
+  const json b = Json(d.File("moved/scenes/000000_000000.json"));
+  EXPECT_EQ(a["X_CK"], b["X_CK"]);
+  ASSERT_EQ(a["objects"].size(), b["objects"].size());
+  for (size_t o = 0; o < a["objects"].size(); ++o)
+    for (const char* key : {"X_CO", "best_model", "score", "grasped", "contacts", "ssm"})
+      EXPECT_EQ(a["objects"][o].value(key, json()), b["objects"][o].value(key, json()))
+          << "object " << o << ", " << key;
+  // The evaluation did see the move: the moved truth is far from the estimates.
+  bool evaluation_changed = false;
+  for (size_t o = 0; o < a["objects"].size(); ++o)
+    evaluation_changed |= a["objects"][o].value("pose_error", json()) !=
+                          b["objects"][o].value("pose_error", json());
+  EXPECT_TRUE(evaluation_changed);
+}
+
 // A malformed scene_gt.json costs that image's evaluation, never its grasps, and never the other
 // images' evaluation: in `run` and in `evaluate` alike.
 TEST_F(RunCli, AMalformedGroundTruthCostsOnlyThatImagesEvaluation) {
