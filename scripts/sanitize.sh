@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # AddressSanitizer + UndefinedBehaviorSanitizer build and tests (README "Sanitizers").
-#   scripts/sanitize.sh          the readers of outside input: core_test and datasets_test (meshes,
-#                                BOP JSON, PNG, boards, scenes); what .ci/run runs, a few minutes
+#   scripts/sanitize.sh          the readers of outside input and what makes their inputs:
+#                                core_test, geometry_test, datasets_test and simulation_test
+#                                (meshes, BOP JSON, PNG, boards, scenes); what .ci/run runs
 #   scripts/sanitize.sh full     every test (a cold build is about 16 minutes on 2 cores)
 # Build tree: $ASAN_BUILD_DIR or build-asan. Packages: scripts/setup.sh installs them.
 set -euo pipefail
@@ -23,7 +24,8 @@ if [[ $mode == full ]]; then
   cmake --build . --parallel "$(nproc)"
   ctest --output-on-failure --parallel "$(nproc)" --timeout 1200
 else
-  echo "sanitize: building core_test and datasets_test in $build"
-  cmake --build . --parallel "$(nproc)" --target core_test datasets_test
-  ctest --output-on-failure --parallel "$(nproc)" --timeout 1200 -L 'core_test|datasets_test'
+  tests=(core_test geometry_test datasets_test simulation_test)
+  echo "sanitize: building ${tests[*]} in $build"
+  cmake --build . --parallel "$(nproc)" --target "${tests[@]}"
+  ctest --output-on-failure --parallel "$(nproc)" --timeout 1200 -L '^unit-sanitized$'
 fi

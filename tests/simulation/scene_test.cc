@@ -19,10 +19,9 @@
 #include "tests/test_util.h"
 #include "geometry/primitives.h"
 
-namespace stablegrasp::datasets {
-// Tests of the readers beside the geometry and the simulator that make their inputs.
-using namespace stablegrasp::geometry;    // NOLINT
-using namespace stablegrasp::simulation;  // NOLINT
+namespace stablegrasp::simulation {
+using namespace stablegrasp::datasets;  // NOLINT (the scene data)
+using namespace stablegrasp::geometry;  // NOLINT
 
 namespace {
 
@@ -290,4 +289,4 @@ TEST(Scene, RenderedTagsAreDetectedWithCornersWithinHalfAPixel) {
 }
 
 }  // namespace
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::simulation

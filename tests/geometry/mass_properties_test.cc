@@ -9,10 +9,8 @@
 #include "simulation/products.h"
 #include "geometry/primitives.h"
 
-namespace stablegrasp::datasets {
-// Tests of the readers beside the geometry and the simulator that make their inputs.
-using namespace stablegrasp::geometry;    // NOLINT
-using namespace stablegrasp::simulation;  // NOLINT
+namespace stablegrasp::geometry {
+using namespace stablegrasp::simulation;  // NOLINT (the products measured)
 
 namespace {
 
@@ -90,4 +88,4 @@ TEST(Products, BuiltinsAreClosedSolids) {
 }
 
 }  // namespace
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry

@@ -7,10 +7,8 @@
 #include "simulation/products.h"
 #include "geometry/primitives.h"
 
-namespace stablegrasp::datasets {
-// Tests of the readers beside the geometry and the simulator that make their inputs.
-using namespace stablegrasp::geometry;    // NOLINT
-using namespace stablegrasp::simulation;  // NOLINT
+namespace stablegrasp::geometry {
+using namespace stablegrasp::simulation;  // NOLINT (the products sampled)
 
 namespace {
 
@@ -72,4 +70,4 @@ TEST(SurfaceNodes, RejectsBadSpacing) {
 }
 
 }  // namespace
-}  // namespace stablegrasp::datasets
+}  // namespace stablegrasp::geometry
