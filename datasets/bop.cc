@@ -94,7 +94,7 @@ void WriteBopModels(const std::string& dir, const std::vector<geometry::Prepared
 }
 
 void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame& frame,
-                   double depth_scale) {
+                   double depth_scale, bool world_pose) {
   const fs::path root(dir);
   const core::CameraIntrinsics& k = scene.camera;
   core::ThrowInputErrorUnless(frame.depth.width == k.width && frame.depth.height == k.height &&
@@ -105,10 +105,9 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
   const core::Pose X_KC = scene.X_CK.inverse();
   json cam = {{"cam_K", R9(k.K())},
               {"depth_scale", depth_scale},
-              {"cam_R_w2c", R9(X_KC.linear())},
-              {"cam_t_w2c", T3mm(X_KC.translation())},
               {"width", k.width},
               {"height", k.height}};
+  if (world_pose) cam["cam_R_w2c"] = R9(X_KC.linear()), cam["cam_t_w2c"] = T3mm(X_KC.translation());
   if (k.distorted()) cam["cam_dist"] = k.distortion;
   WriteJson(root / "scene_camera.json", {{"0", cam}});
 
@@ -155,16 +154,18 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
            cv::Mat(k.height, k.width, CV_8UC1, const_cast<uint8_t*>(frame.gray.data.data())));
 
   const geometry::Belt& b = scene.belt;
-  WriteJson(root / "scene_cell.json", {{"units", "m"},
-                                       {"board", BoardToJson(scene.board)},
-                                       {"belt",
-                                        {{"width", b.width},
-                                         {"length", b.length},
-                                         {"rail_height", b.rail_height},
-                                         {"rail_width", b.rail_width},
-                                         {"floor_depth", b.floor_depth}}},
-                                       {"X_CK", PoseToJson(scene.X_CK)},
-                                       {"objects", cell_objects}});
+  json cell = {{"units", "m"},
+               {"board", BoardToJson(scene.board)},
+               {"belt",
+                {{"width", b.width},
+                 {"length", b.length},
+                 {"rail_height", b.rail_height},
+                 {"rail_width", b.rail_width},
+                 {"floor_depth", b.floor_depth}}},
+               {"X_CK", PoseToJson(scene.X_CK)},
+               {"objects", cell_objects}};
+  if (world_pose) cell["world_pose_is_truth"] = true;
+  WriteJson(root / "scene_cell.json", cell);
 }
 
 std::vector<GroundTruth> ReadBopGroundTruth(const std::string& dir, int im_id) {
@@ -326,6 +327,17 @@ std::optional<CellInfo> ReadCellInfo(const std::string& scene_dir) {
   }
 }
 
+namespace {
+
+/// Whether scene_cell.json marks the world pose of scene_camera.json as the generator's truth.
+bool WorldPoseIsTruth(const std::string& scene_dir) {
+  const json c = ReadJson(fs::path(scene_dir) / "scene_cell.json");
+  const auto it = c.find("world_pose_is_truth");
+  return it != c.end() && it->is_boolean() && it->get<bool>();
+}
+
+}  // namespace
+
 SceneView ReadBopScene(const std::string& dir, int im_id) {
   const fs::path root(dir);
   SceneView view;
@@ -392,6 +404,7 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
     break;
   }
   view.cell = ReadCellInfo(dir);
+  if (view.cell && view.X_WK) view.world_is_truth = WorldPoseIsTruth(dir);
   return view;
 }
 

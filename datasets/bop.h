@@ -20,9 +20,11 @@ void WriteBopModels(const std::string& dataset_dir, const std::vector<geometry::
 
 /// Writes one scene (a single view, im_id 0) under `scene_dir`: scene_camera.json, scene_gt.json,
 /// scene_gt_info.json, depth/000000.png (uint16, depth_scale mm per unit), gray/000000.png,
-/// mask_visib/000000_NNNNNN.png and scene_cell.json.
+/// mask_visib/000000_NNNNNN.png and scene_cell.json. With `world_pose`, scene_camera.json also
+/// gives the true camera pose as BOP's cam_R_w2c / cam_t_w2c (the cell is the world), and
+/// scene_cell.json says that this world pose is the truth (SceneView::world_is_truth): an oracle.
 void WriteBopScene(const std::string& scene_dir, const Scene& scene, const SceneFrame& frame,
-                   double depth_scale = 0.1);
+                   double depth_scale = 0.1, bool world_pose = false);
 
 /// One object's ground truth as read back.
 struct GroundTruth {
@@ -54,6 +56,9 @@ struct SceneView {
   /// The camera's pose in the dataset's world, when scene_camera.json gives it (cam_R_w2c,
   /// cam_t_w2c): a calibration the dataset publishes.
   std::optional<core::Pose> X_WK;
+  /// The world pose is the generator's true camera pose (scene_cell.json says so): a cell frame
+  /// from it is an oracle.
+  bool world_is_truth{false};
 };
 
 /// The ground truth of view `im_id` (scene_gt.json, scene_gt_info.json, scene_cell.json objects);

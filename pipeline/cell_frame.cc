@@ -74,6 +74,9 @@ CellFrame ChooseCellFrame(const datasets::SceneView& view, const CellFrameParams
                                     std::to_string(view.im_id));
     out.X_CK = *view.X_WK;
     out.report = {{"source", "world"}};
+    // A generated scene's world is its true camera pose (generate --world-pose): an oracle.
+    if (view.world_is_truth)
+      out.report["oracle"] = "the world pose is the generator's true camera pose";
     return out;
   }
   if (source == "plane") return PlaneCellFrame(view, p.plane_distance);

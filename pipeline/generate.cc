@@ -86,6 +86,7 @@ GenerateResult GenerateDataset(const GenerateParams& p,
                            {"noise", p.noise.enabled ? "kinect" : "none"},
                            {"camera", p.scene.camera},
                            {"split", p.split}};
+    if (p.world_pose) info["world_pose"] = "oracle: the true camera pose as cam_R_w2c/cam_t_w2c";
     datasets::WriteJsonFile((tmp / "dataset_info.json").string(), info);
     for (int s = 0; s < p.scenes; ++s) {
       core::Rng rng(SceneSeed(p.seed, static_cast<uint64_t>(s)));
@@ -94,7 +95,7 @@ GenerateResult GenerateDataset(const GenerateParams& p,
           scene, models, p.noise, rng, p.scene.gray_blur_px, p.scene.gray_noise);
       char name[16];
       std::snprintf(name, sizeof(name), "%06d", s);
-      datasets::WriteBopScene((tmp / p.split / name).string(), scene, frame);
+      datasets::WriteBopScene((tmp / p.split / name).string(), scene, frame, 0.1, p.world_pose);
       if (progress) progress(s + 1, p.scenes);
     }
     fs::remove_all(out, ec);  // empty by the check above

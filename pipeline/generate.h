@@ -22,6 +22,9 @@ struct GenerateParams {
   simulation::SceneParams scene;
   simulation::DepthNoiseParams noise;  ///< noise.enabled = false is the "none" mode.
   std::string split{"test"};
+  /// Also write the true camera pose as BOP's cam_R_w2c / cam_t_w2c (an oracle, marked so in
+  /// scene_cell.json): off, so that no cell frame comes from the truth unless asked.
+  bool world_pose{false};
 };
 
 struct GenerateResult {

@@ -38,6 +38,9 @@ void AddSceneOptions(CLI::App* generate, GenerateOptions& o) {
       ->check(CLI::Range(0.0, 80.0))
       ->capture_default_str();
   generate->add_flag("--distortion", gen.scene.distortion, "Add mild lens distortion");
+  generate->add_flag("--world-pose", gen.world_pose,
+                     "Oracle, for tests of the world frame: also write the true camera pose as "
+                     "BOP's cam_R_w2c/cam_t_w2c (marked as the truth in scene_cell.json)");
 }
 
 int RunGenerate(GenerateOptions& o) {

@@ -62,9 +62,16 @@ TEST(Bop, BackProjectedDepthLiesOnTheModelAtTheGroundTruthPose) {
   const std::optional<core::Pose> X_CK = ReadTrueCameraPose(dir.File("ds/test/000000"));
   ASSERT_TRUE(X_CK.has_value());
   EXPECT_TRUE(X_CK->isApprox(scene.X_CK, 1e-9));
-  // BOP's world-to-camera pose is ours cell-to-camera: the view carries it as the dataset's.
-  ASSERT_TRUE(view.X_WK.has_value());
-  EXPECT_TRUE(view.X_WK->isApprox(scene.X_CK, 1e-6));
+  // No truth through the back door: the true camera pose is no world pose by default. Asked for
+  // (generate --world-pose), BOP's world-to-camera pose is ours cell-to-camera, marked as the
+  // truth.
+  EXPECT_FALSE(view.X_WK.has_value());
+  EXPECT_FALSE(view.world_is_truth);
+  WriteBopScene(dir.File("world/test/000000"), scene, frame, 0.1, true);
+  const SceneView world = ReadBopScene(dir.File("world/test/000000"));
+  ASSERT_TRUE(world.X_WK.has_value());
+  EXPECT_TRUE(world.X_WK->isApprox(scene.X_CK, 1e-6));
+  EXPECT_TRUE(world.world_is_truth);
   EXPECT_EQ(view.cell->board.tags.size(), scene.board.tags.size());
   EXPECT_EQ(ListBopModels(dir.File("ds")).size(), models.size());
   std::vector<double> residuals;

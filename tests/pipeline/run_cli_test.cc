@@ -746,6 +746,27 @@ TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
     EXPECT_EQ(a["objects"][o]["X_CO"], b["objects"][o]["X_CO"]) << o;
 }
 
+// A generated scene carries no world pose unless asked; asked (generate --world-pose), the cell
+// frame taken from it is named an oracle in the scene's calibration report.
+TEST_F(RunCli, TheWorldPoseOfAGeneratedSceneIsAnOracleOnlyWhenAskedFor) {
+  testing::TempDir d;
+  ASSERT_EQ(testing::RunCli("generate --out " + d.File("plain") + " --scenes 1 --seed 3").code, 0);
+  EXPECT_EQ(Json(d.File("plain/test/000000/scene_camera.json"))["0"].count("cam_R_w2c"), 0u);
+  const auto refused = testing::RunCli("run --time-budget-ms 0 --no-figures --cell-frame world "
+                                       "--dataset " + d.File("plain") + " --out " + d.File("a"));
+  EXPECT_NE(refused.code, 0);
+  ASSERT_EQ(
+      testing::RunCli("generate --out " + d.File("world") + " --scenes 1 --seed 3 --world-pose")
+          .code,
+      0);
+  const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --cell-frame world "
+                                 "--dataset " + d.File("world") + " --out " + d.File("b"));
+  ASSERT_LE(r.code, 1) << r.out;
+  const json j = Json(d.File("b/scenes/000000_000000.json"));
+  EXPECT_EQ(j["calibration"]["source"], "world");
+  EXPECT_TRUE(j["calibration"].contains("oracle")) << j["calibration"].dump();
+}
+
 // Inference never sees the truth: a copy of the dataset whose ground truth files are moved (every
 // object 40 mm along x in scene_gt.json, the true camera and objects of scene_cell.json 50 mm
 // off) gives the same poses and grasps; only the evaluation at the truth may change.
