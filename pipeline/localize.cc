@@ -140,34 +140,6 @@ void MergeApartSurfaces(perception::Segmentation& seg, std::vector<ClusterResult
 
 }  // namespace
 
-std::string DefaultCacheDir() {
-  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg != nullptr && *xdg != 0)
-    return (fs::path(xdg) / "stablegrasp").string();
-  if (const char* home = std::getenv("HOME"); home != nullptr && *home != 0)
-    return (fs::path(home) / ".cache" / "stablegrasp").string();
-  return {};
-}
-
-LoadedModels LoadModels(const std::string& dir) {
-  LoadedModels out;
-  std::vector<std::string> unreadable, notes;
-  auto models = datasets::ReadBopModels(dir, &unreadable, &notes);
-  for (const std::string& why : unreadable)
-    std::fprintf(stderr, "warning: model skipped (its products will be unknown): %s\n",
-                 why.c_str());
-  for (const std::string& why : notes) std::fprintf(stderr, "warning: %s\n", why.c_str());
-  for (auto& [id, model] : models) {
-    try {
-      out.prepared.push_back(geometry::PrepareModel(std::move(model)));
-      out.ids.push_back(id);
-    } catch (const core::InputError& e) {
-      std::fprintf(stderr, "warning: model %d skipped: %s\n", id, e.what());
-    }
-  }
-  core::ThrowInputErrorUnless(!out.prepared.empty(), "no usable model in '" + dir + "'");
-  return out;
-}
-
 std::string BopRowsFromJson(const json& image) {
   std::string out;
   if (!image.value("ok", false) || !image.contains("objects")) return out;
@@ -329,23 +301,6 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
   return o;
 }
 
-std::vector<std::string> ModelScaleWarnings(const LoadedModels& models) {
-  std::vector<std::string> out;
-  for (size_t i = 0; i < models.prepared.size(); ++i) {
-    const core::TriangleMesh& m = models.prepared[i].model.mesh;
-    const double size = (m.vertices.rowwise().maxCoeff() - m.vertices.rowwise().minCoeff()).norm();
-    if (size < 0.005 || size > 2.0) {
-      char buf[300];
-      std::snprintf(buf, sizeof(buf),
-                    "model %d (%s) is %.4g m across: are its file's units right (BOP models "
-                    "are in mm)?",
-                    models.ids[i], models.prepared[i].model.name.c_str(), size);
-      out.push_back(buf);
-    }
-  }
-  return out;
-}
-
 FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
                                        const CellFrameParams& frame,
                                        const registration::ModelLibrary& library,
@@ -399,11 +354,12 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
   const auto start = Clock::now();
   core::ThrowInputErrorUnless(!p.out_dir.empty(), "--out is required");
   const datasets::BopImageList images = datasets::ListBopImages(p.dataset_dir, p.split, p.targets);
-  const LoadedModels models = LoadModels(
+  const registration::LoadedModels models = registration::LoadModels(
       !p.models_dir.empty()
           ? p.models_dir
           : (fs::path(p.dataset_dir) / (p.models_eval ? "models_eval" : "models")).string());
-  for (const std::string& w : ModelScaleWarnings(models))
+  for (const std::string& w : models.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  for (const std::string& w : registration::ModelScaleWarnings(models))
     std::fprintf(stderr, "warning: %s\n", w.c_str());
   const registration::ModelLibrary library(models.prepared, 0.0015, models.ids, p.cache_dir);
   CellFrameParams frame = p.frame;

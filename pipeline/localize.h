@@ -14,12 +14,10 @@
 #include "perception/segmentation.h"
 #include "pipeline/batch.h"
 #include "pipeline/cell_frame.h"
+#include "registration/model_loader.h"
 #include "registration/prior_registration.h"
 
 namespace stablegrasp::pipeline {
-
-/// $XDG_CACHE_HOME/stablegrasp, else $HOME/.cache/stablegrasp, else "" (no cache).
-std::string DefaultCacheDir();
 
 struct LocalizeParams {
   std::string dataset_dir;
@@ -51,7 +49,7 @@ struct LocalizeParams {
   /// arm's top seen without the wall that joins it to the lower arm). 0: off.
   double merge_gap{0.005};
   /// Where the model library is cached (DefaultCacheDir() unless set); "" disables the cache.
-  std::string cache_dir{DefaultCacheDir()};
+  std::string cache_dir{registration::DefaultCacheDir()};
   perception::SegmentationParams segmentation;
   registration::PriorRegistrationParams registration;
 };
@@ -66,20 +64,6 @@ struct LocalizeSummary {
   double seconds{0};
   nlohmann::json failures = nlohmann::json::array();  ///< [{image, error}]
 };
-
-/// The models of a BOP models folder, prepared for registration and planning (a model that fails
-/// to load or has no stable resting pose is skipped with a warning on stderr).
-struct LoadedModels {
-  std::vector<geometry::PreparedModel> prepared;
-  std::vector<int> ids;  ///< BOP obj_id of each.
-};
-/// @throws core::InputError when no model is usable.
-LoadedModels LoadModels(const std::string& models_dir);
-
-/// Warnings for models whose size is far from what the scans show: a models_info diameter that
-/// is not a positive number, or a mesh under 5 mm or over 2 m across (a file in metres read as
-/// millimetres, or the reverse), each naming the model.
-std::vector<std::string> ModelScaleWarnings(const LoadedModels& models);
 
 /// One product found (or a cluster that matched nothing) in a scan.
 struct LocalizedObject {

@@ -73,7 +73,7 @@ json ContactsInFrame(const core::Pose& X_FC, const core::Points3& positions_C,
 
 struct ObjectContext {
   const datasets::SceneView* view{nullptr};
-  const LoadedModels* models{nullptr};
+  const registration::LoadedModels* models{nullptr};
   const registration::ModelLibrary* library{nullptr};
   const std::vector<PlanningModel>* planning{nullptr};
   const RunParams* params{nullptr};
@@ -768,7 +768,8 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
       models_dir = (fs::path(p.scene_dir).lexically_normal().parent_path().parent_path() / "models")
                        .string();
   }
-  const LoadedModels models = LoadModels(models_dir);
+  const registration::LoadedModels models = registration::LoadModels(models_dir);
+  for (const std::string& w : models.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const registration::ModelLibrary library(models.prepared, 0.0015, models.ids,
                                            p.localize.cache_dir);
   std::vector<PlanningModel> planning(models.prepared.size());
