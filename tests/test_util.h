@@ -75,6 +75,13 @@ inline CliResult RunCli(const std::string& args) {
   return RunShell(std::string(bin != nullptr ? bin : "stablegrasp") + " " + args);
 }
 
+/// Runs `stablegrasp ARGS`; its exit code, and its output in `out` when given.
+inline int CliCode(const std::string& args, std::string* out = nullptr) {
+  const CliResult r = RunCli(args);
+  if (out != nullptr) *out = r.out;
+  return r.code;
+}
+
 /// A results JSON without what depends on the machine or the batch: every key naming a time,
 /// timings_ms, stage_ms, seconds, mean_stage_ms_per_scene, resumed and shard, and `also`.
 inline nlohmann::json StableJson(const nlohmann::json& j,

@@ -14,6 +14,7 @@
 #include "simulation/scene.h"
 #include "perception/segmentation.h"
 #include "registration/prior_registration.h"
+#include "tests/catalogue.h"
 
 namespace {
 
@@ -25,10 +26,7 @@ struct Shot {
   datasets::SceneFrame frame;
 };
 
-const std::vector<geometry::PreparedModel>& Models() {
-  static const auto models = simulation::PrepareCatalogue("all");
-  return models;
-}
+const std::vector<geometry::PreparedModel>& Models() { return testing::Catalogue(); }
 
 const registration::ModelLibrary& Library() {
   static const registration::ModelLibrary library(Models());

@@ -5,15 +5,13 @@
 #include "geometry/primitives.h"
 #include "geometry/raycaster.h"
 #include "simulation/scene.h"
+#include "tests/catalogue.h"
 
 namespace {
 
 using namespace stablegrasp;
 
-const std::vector<geometry::PreparedModel>& Models() {
-  static const std::vector<geometry::PreparedModel> models = simulation::PrepareCatalogue("all");
-  return models;
-}
+const std::vector<geometry::PreparedModel>& Models() { return testing::Catalogue(); }
 
 datasets::Scene SixObjectScene(const std::string& camera) {
   simulation::SceneParams p;

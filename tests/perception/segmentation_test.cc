@@ -12,14 +12,12 @@
 #include "simulation/sensor_noise.h"
 #include "perception/depth_grid.h"
 #include "geometry/primitives.h"
+#include "tests/catalogue.h"
 
 namespace stablegrasp::perception {
 namespace {
 
-const std::vector<geometry::PreparedModel>& Models() {
-  static const std::vector<geometry::PreparedModel> models = simulation::PrepareCatalogue("all");
-  return models;
-}
+const std::vector<geometry::PreparedModel>& Models() { return testing::Catalogue(); }
 
 TEST(PointCloud, BackProjectionInvertsTheProjection) {
   const core::CameraIntrinsics k = core::CameraIntrinsics::Preset("640x480");

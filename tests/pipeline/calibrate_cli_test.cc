@@ -15,28 +15,24 @@
 namespace stablegrasp {
 namespace {
 
-int Cli(const std::string& args, std::string* out = nullptr) {
-  const testing::CliResult r = testing::RunCli(args);
-  if (out != nullptr) *out = r.out;
-  return r.code;
-}
+using testing::CliCode;
 
-nlohmann::json Json(const std::string& path) { return testing::ReadJson(path); }
+using testing::ReadJson;
 
 TEST(CalibrateCli, GeneratedSceneGivesTheTrueCameraPose) {
   testing::TempDir dir;
-  ASSERT_EQ(Cli("generate --out " + dir.File("ds") + " --scenes 1 --seed 3 --camera 1280x720"), 0);
+  ASSERT_EQ(CliCode("generate --out " + dir.File("ds") + " --scenes 1 --seed 3 --camera 1280x720"), 0);
   const std::string scene = dir.File("ds/test/000000");
   dir.Write("cell.json", R"({"X_RC": [[1,0,0,0.5],[0,1,0,0],[0,0,1,-0.1],[0,0,0,1]]})");
   std::string out;
-  ASSERT_EQ(Cli("calibrate --image " + scene + "/gray/000000.png --board " + scene +
+  ASSERT_EQ(CliCode("calibrate --image " + scene + "/gray/000000.png --board " + scene +
                     "/scene_cell.json --intrinsics " + scene + "/scene_camera.json --cell " +
                     dir.File("cell.json") + " --out " + dir.File("calibration.json"),
                 &out),
             0)
       << out;
-  const auto c = Json(dir.File("calibration.json"));
-  const auto truth = Json(scene + "/scene_cell.json");
+  const auto c = ReadJson(dir.File("calibration.json"));
+  const auto truth = ReadJson(scene + "/scene_cell.json");
   double err2 = 0;
   for (int r = 0; r < 3; ++r)
     err2 += std::pow(c["X_CK"][r][3].get<double>() - truth["X_CK"][r][3].get<double>(), 2);
@@ -50,7 +46,7 @@ TEST(CalibrateCli, GeneratedSceneGivesTheTrueCameraPose) {
 
 TEST(CalibrateCli, BadInputsAreClear) {
   testing::TempDir dir;
-  ASSERT_EQ(Cli("board --out " + dir.File("b.png") + " --json " + dir.File("b.json") + " --pdf " +
+  ASSERT_EQ(CliCode("board --out " + dir.File("b.png") + " --json " + dir.File("b.json") + " --pdf " +
                 dir.File("b.pdf") + " --rows 1 --cols 3 --dpi 100"),
             0);
   EXPECT_TRUE(std::filesystem::file_size(dir.File("b.pdf")) > 100);
@@ -58,42 +54,42 @@ TEST(CalibrateCli, BadInputsAreClear) {
             R"({"fx": 570, "fy": 570, "cx": 319.5, "cy": 239.5, "width": 640, "height": 480})");
   dir.Write("corrupt.png", "\x89PNG\r\n garbage");
   std::string out;
-  EXPECT_EQ(Cli("calibrate --image " + dir.File("corrupt.png") + " --board " + dir.File("b.json") +
+  EXPECT_EQ(CliCode("calibrate --image " + dir.File("corrupt.png") + " --board " + dir.File("b.json") +
                     " --intrinsics " + dir.File("cam.json") + " --out " + dir.File("c.json"),
                 &out),
             3)
       << out;
   // The board print itself, seen by a 640x480 camera? Its size differs from the intrinsics:
   // refused.
-  EXPECT_EQ(Cli("calibrate --image " + dir.File("b.png") + " --board " + dir.File("b.json") +
+  EXPECT_EQ(CliCode("calibrate --image " + dir.File("b.png") + " --board " + dir.File("b.json") +
                     " --intrinsics " + dir.File("cam.json") + " --out " + dir.File("c.json"),
                 &out),
             3)
       << out;
   EXPECT_NE(out.find("intrinsics"), std::string::npos) << out;
-  auto board = Json(dir.File("b.json"));
+  auto board = ReadJson(dir.File("b.json"));
   board["tags"][1]["id"] = board["tags"][0]["id"];
   std::ofstream(dir.File("dup.json")) << board.dump();
-  EXPECT_EQ(Cli("calibrate --image " + dir.File("b.png") + " --board " + dir.File("dup.json") +
+  EXPECT_EQ(CliCode("calibrate --image " + dir.File("b.png") + " --board " + dir.File("dup.json") +
                     " --intrinsics " + dir.File("cam.json") + " --out " + dir.File("c.json"),
                 &out),
             3);
   EXPECT_NE(out.find("twice"), std::string::npos) << out;
-  board = Json(dir.File("b.json"));
+  board = ReadJson(dir.File("b.json"));
   board["tag_size"] = -1;
   std::ofstream(dir.File("neg.json")) << board.dump();
-  EXPECT_EQ(Cli("calibrate --image " + dir.File("b.png") + " --board " + dir.File("neg.json") +
+  EXPECT_EQ(CliCode("calibrate --image " + dir.File("b.png") + " --board " + dir.File("neg.json") +
                 " --intrinsics " + dir.File("cam.json") + " --out " + dir.File("c.json")),
             3);
   // A grey image with no tags: a result with the reason, exit code 1.
-  ASSERT_EQ(Cli("generate --out " + dir.File("ds") + " --scenes 1 --seed 2"), 0);
-  EXPECT_EQ(Cli("calibrate --image " + dir.File("ds/test/000000/mask_visib/000000_000000.png") +
+  ASSERT_EQ(CliCode("generate --out " + dir.File("ds") + " --scenes 1 --seed 2"), 0);
+  EXPECT_EQ(CliCode("calibrate --image " + dir.File("ds/test/000000/mask_visib/000000_000000.png") +
                     " --board " + dir.File("b.json") + " --intrinsics " + dir.File("cam.json") +
                     " --out " + dir.File("c.json"),
                 &out),
             1)
       << out;
-  EXPECT_EQ(Json(dir.File("c.json"))["reason"], "no tag in view");
+  EXPECT_EQ(ReadJson(dir.File("c.json"))["reason"], "no tag in view");
 }
 
 }  // namespace

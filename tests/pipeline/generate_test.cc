@@ -21,11 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int Cli(const std::string& args, std::string* out = nullptr) {
-  const testing::CliResult r = testing::RunCli(args);
-  if (out != nullptr) *out = r.out;
-  return r.code;
-}
+using testing::CliCode;
 
 std::string Contents(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
@@ -37,8 +33,8 @@ std::string Contents(const fs::path& p) {
 TEST(Generate, SameArgumentsGiveByteIdenticalDatasets) {
   testing::TempDir dir;
   const std::string args = " --scenes 2 --seed 4 --objects 2-4 --clutter 0.5";
-  ASSERT_EQ(Cli("generate --out " + dir.File("a") + args), 0);
-  ASSERT_EQ(Cli("generate --out " + dir.File("b") + args), 0);
+  ASSERT_EQ(CliCode("generate --out " + dir.File("a") + args), 0);
+  ASSERT_EQ(CliCode("generate --out " + dir.File("b") + args), 0);
   int files = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir.File("a"))) {
     if (!e.is_regular_file()) continue;
@@ -53,7 +49,7 @@ TEST(Generate, SameArgumentsGiveByteIdenticalDatasets) {
                         "test/000000/scene_cell.json", "test/000000/depth/000000.png",
                         "test/000000/gray/000000.png", "test/000001/mask_visib/000000_000000.png"})
     EXPECT_TRUE(fs::exists(dir.File("a") + "/" + f)) << f;
-  ASSERT_EQ(Cli("generate --out " + dir.File("c") + " --scenes 2 --seed 5 --objects 2-4"), 0);
+  ASSERT_EQ(CliCode("generate --out " + dir.File("c") + " --scenes 2 --seed 5 --objects 2-4"), 0);
   EXPECT_NE(Contents(dir.File("a") + "/test/000000/depth/000000.png"),
             Contents(dir.File("c") + "/test/000000/depth/000000.png"));
 }
@@ -75,7 +71,7 @@ TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
   };
   for (const auto& c : cases) {
     std::string out;
-    EXPECT_EQ(Cli("generate --out " + dir.File("ds") + " --scenes 2 " + c, &out), 3)
+    EXPECT_EQ(CliCode("generate --out " + dir.File("ds") + " --scenes 2 " + c, &out), 3)
         << c << ": " << out;
     EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
     EXPECT_EQ(out.rfind("error: ", 0), 0u) << out;
@@ -84,7 +80,7 @@ TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
   }
   fs::create_directories(dir.File("full"));
   dir.Write("full/keep.txt", "x");
-  EXPECT_EQ(Cli("generate --out " + dir.File("full") + " --scenes 1"), 3);
+  EXPECT_EQ(CliCode("generate --out " + dir.File("full") + " --scenes 1"), 3);
   EXPECT_TRUE(fs::exists(dir.File("full/keep.txt")));
 }
 

@@ -17,7 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-nlohmann::json Json(const std::string& path) { return testing::ReadJson(path); }
+using testing::ReadJson;
 
 TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   testing::TempDir dir;
@@ -33,7 +33,7 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   const auto r =
       testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --out " + dir.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;  // some scenes failed
-  const auto s0 = Json(dir.File("out/scenes/000000_000000.json"));
+  const auto s0 = ReadJson(dir.File("out/scenes/000000_000000.json"));
   EXPECT_TRUE(s0["ok"].get<bool>()) << s0.dump();
   // Every cluster is reported with its scores, found or not (quality is measured by
   // registration_test and the README numbers, not here).
@@ -48,7 +48,7 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   for (const char* key : {"timings_ms", "belt", "objects", "cell_frame"})
     EXPECT_TRUE(s0.contains(key)) << key;
   for (const char* scene : {"000001", "000002"}) {
-    const auto j = Json(dir.File(std::string("out/scenes/") + scene + "_000000.json"));
+    const auto j = ReadJson(dir.File(std::string("out/scenes/") + scene + "_000000.json"));
     EXPECT_FALSE(j["ok"].get<bool>());
     EXPECT_FALSE(j["error"].get<std::string>().empty());
   }
@@ -59,7 +59,7 @@ TEST(LocalizeCli, PosesProductsWritesBopCsvAndSurvivesBrokenScenes) {
   const auto ev =
       testing::RunCli("evaluate --dataset " + dir.File("ds") + " --results " + dir.File("out"));
   EXPECT_EQ(ev.code, 0) << ev.out;
-  const auto e = Json(dir.File("out/evaluation.json"));
+  const auto e = ReadJson(dir.File("out/evaluation.json"));
   // Six true objects, four of them in the two broken scenes: scene 0's two are identified and
   // posed (MSSD < 0.1 d), no more.
   EXPECT_EQ(e["objects"].get<int>(), 6);
@@ -80,7 +80,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
   const cv::Mat zero(480, 640, CV_16UC1, cv::Scalar(0));
   ASSERT_TRUE(cv::imwrite(dir.File("ds/test/000001/depth/000000.png"), zero));
   // The model of scene 0's first product: corrupt.
-  const auto gt = Json(dir.File("ds/test/000000/scene_gt.json"));
+  const auto gt = ReadJson(dir.File("ds/test/000000/scene_gt.json"));
   const int broken = gt["0"][0]["obj_id"].get<int>();
   char name[32];
   std::snprintf(name, sizeof(name), "ds/models/obj_%06d.ply", broken);
@@ -89,7 +89,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
       testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --out " + dir.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("obj_"), std::string::npos) << "the broken model is named: " << r.out;
-  const auto s0 = Json(dir.File("out/scenes/000000_000000.json"));
+  const auto s0 = ReadJson(dir.File("out/scenes/000000_000000.json"));
   EXPECT_TRUE(s0["ok"].get<bool>()) << s0.dump();
   bool unknown = false;
   for (const auto& o : s0["objects"]) {
@@ -101,7 +101,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
     }
   }
   EXPECT_TRUE(unknown) << "the product of the broken model should be unknown: " << s0.dump();
-  const auto s1 = Json(dir.File("out/scenes/000001_000000.json"));
+  const auto s1 = ReadJson(dir.File("out/scenes/000001_000000.json"));
   EXPECT_FALSE(s1["ok"].get<bool>());
   EXPECT_NE(s1["error"].get<std::string>().find("no valid depth"), std::string::npos) << s1.dump();
   // Another camera's calibration: every scene refused, with the reason.
@@ -111,7 +111,7 @@ TEST(LocalizeCli, AllZeroDepthBrokenModelAndOtherCamerasCalibration) {
   const auto m = testing::RunCli("localize --time-budget-ms 0 --dataset " + dir.File("ds") + " --calibration " +
                                  other + " --out " + dir.File("out_hd"));
   EXPECT_EQ(m.code, 1) << m.out;
-  const auto h0 = Json(dir.File("out_hd/scenes/000000_000000.json"));
+  const auto h0 = ReadJson(dir.File("out_hd/scenes/000000_000000.json"));
   EXPECT_FALSE(h0["ok"].get<bool>());
   EXPECT_NE(h0["error"].get<std::string>().find("another camera"), std::string::npos) << h0.dump();
 }
@@ -179,7 +179,7 @@ TEST(LocalizeCli, WithoutACellFileInThePlanesFrameAndAModelInMetres) {
                                  dir.File("out") + " --cell-frame plane");
   EXPECT_EQ(r.code, 0) << r.out;
   for (const char* s : {"000000", "000001"}) {
-    const auto j = Json(dir.File(std::string("out/scenes/") + s + "_000000.json"));
+    const auto j = ReadJson(dir.File(std::string("out/scenes/") + s + "_000000.json"));
     ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
     EXPECT_EQ(j["cell_frame"]["source"], "plane");
     const cv::Mat labels = cv::imread(dir.File(std::string("out/labels/") + s + "_000000.png"),
@@ -194,7 +194,7 @@ TEST(LocalizeCli, WithoutACellFileInThePlanesFrameAndAModelInMetres) {
   const auto ev =
       testing::RunCli("evaluate --dataset " + dir.File("ds") + " --results " + dir.File("out"));
   ASSERT_EQ(ev.code, 0) << ev.out;
-  const auto e = Json(dir.File("out/evaluation.json"));
+  const auto e = ReadJson(dir.File("out/evaluation.json"));
   EXPECT_EQ(e["objects"].get<int>(), 4);
   EXPECT_GE(e["recalled_mssd_0.1d"].get<int>(), 3) << e.dump();  // without any cell information
   // A model file in metres (as read, a thousandth of its size): a warning that names it.

@@ -25,7 +25,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-json Json(const std::string& path) { return testing::ReadJson(path); }
+using testing::ReadJson;
 
 core::Pose Pose(const json& j) { return datasets::PoseFromJson(j); }
 
@@ -132,7 +132,7 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   EXPECT_NE(r.out.find("grasped"), std::string::npos) << r.out;
   int grasped = 0, robust = 0, held = 0;
   for (const char* scene : {"000000", "000001"}) {
-    const json j = Json(dir_->File(std::string("out/scenes/") + scene + "_000000.json"));
+    const json j = ReadJson(dir_->File(std::string("out/scenes/") + scene + "_000000.json"));
     ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
     EXPECT_EQ(j["calibration"]["source"], "tags");
     for (const char* stage : {"calibrate", "segment", "register", "accessibility", "plan", "total"})
@@ -180,7 +180,7 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
   EXPECT_GE(grasped, 4);
   EXPECT_GE(robust, 4);
   EXPECT_GE(held, robust);
-  const json summary = Json(dir_->File("out/summary.json"));
+  const json summary = ReadJson(dir_->File("out/summary.json"));
   EXPECT_EQ(summary["at_truth"]["ground_truth_objects"], summary["ground_truth_objects"]);
   EXPECT_EQ(summary["holds_at_truth"], summary["at_truth"]["holds_at_truth"]);
   EXPECT_GE(summary["holds_at_truth"].get<int>(), 4);
@@ -195,8 +195,8 @@ TEST_F(RunCli, GraspsEveryProductInCellRobotAndObjectFramesAndIsDeterministic) {
                             " --cell " + cell + " --no-figures --out " + dir_->File("again"))
                 .code,
             r.code);
-  const json a = Json(dir_->File("out/scenes/000000_000000.json"));
-  const json b = Json(dir_->File("again/scenes/000000_000000.json"));
+  const json a = ReadJson(dir_->File("out/scenes/000000_000000.json"));
+  const json b = ReadJson(dir_->File("again/scenes/000000_000000.json"));
   ASSERT_EQ(a["objects"].size(), b["objects"].size());
   for (size_t i = 0; i < a["objects"].size(); ++i)
     EXPECT_EQ(a["objects"][i].value("contacts", json()), b["objects"][i].value("contacts", json()));
@@ -220,16 +220,16 @@ TEST_F(RunCli, BadScenesAreReportedWhileTheOthersGoOn) {
   const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + d.File("ds") + " --out " +
                                  d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
-  const json s0 = Json(d.File("out/scenes/000000_000000.json"));
+  const json s0 = ReadJson(d.File("out/scenes/000000_000000.json"));
   EXPECT_FALSE(s0["ok"].get<bool>());
   EXPECT_FALSE(s0["error"].get<std::string>().empty());
-  const json s1 = Json(d.File("out/scenes/000001_000000.json"));
+  const json s1 = ReadJson(d.File("out/scenes/000001_000000.json"));
   EXPECT_FALSE(s1["ok"].get<bool>());
   EXPECT_NE(s1["error"].get<std::string>().find("tag image"), std::string::npos) << s1.dump();
-  const json s2 = Json(d.File("out/scenes/000002_000000.json"));
+  const json s2 = ReadJson(d.File("out/scenes/000002_000000.json"));
   EXPECT_TRUE(s2["ok"].get<bool>()) << s2.dump();
   EXPECT_EQ(s2["objects"].size(), 0u);
-  EXPECT_EQ(Json(d.File("out/summary.json"))["scenes_failed"].get<int>(), 2);
+  EXPECT_EQ(ReadJson(d.File("out/summary.json"))["scenes_failed"].get<int>(), 2);
 }
 
 // The evaluation at the truth must be able to fail: a calibration 15 mm off along the belt and
@@ -241,17 +241,17 @@ TEST_F(RunCli, GraspsFromAShiftedCalibrationDoNotHoldAtTheTruth) {
   const auto good = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                     " --out " + d.File("good"));
   ASSERT_EQ(good.code, 0) << good.out;
-  const json g = Json(d.File("good/scenes/000000_000000.json"));
+  const json g = ReadJson(d.File("good/scenes/000000_000000.json"));
   core::Pose X_CK = Pose(g["X_CK"]);
   X_CK.translation() += Eigen::Vector3d(0.015, 0.015, 0);
-  const json cams = Json(scene + "/scene_camera.json");
+  const json cams = ReadJson(scene + "/scene_camera.json");
   const std::string cal =
       d.Write("shifted.json",
               json({{"X_CK", datasets::PoseToJson(X_CK)}, {"intrinsics", cams["0"]}}).dump());
   const auto bad = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                    " --calibration " + cal + " --out " + d.File("bad"));
   ASSERT_EQ(bad.code, DocumentedRunCode(d.File("bad"))) << bad.out;
-  const json sg = Json(d.File("good/summary.json")), sb = Json(d.File("bad/summary.json"));
+  const json sg = ReadJson(d.File("good/summary.json")), sb = ReadJson(d.File("bad/summary.json"));
   EXPECT_GE(sg["holds_at_truth"].get<int>(), 2) << sg.dump();
   EXPECT_LE(sb["holds_at_truth"].get<int>(), 1) << sb.dump();
   EXPECT_GE(sb["grasped"].get<int>(), 2) << sb.dump();  // planned and accepted, yet not holding
@@ -261,8 +261,8 @@ TEST_F(RunCli, GraspsFromAShiftedCalibrationDoNotHoldAtTheTruth) {
         testing::RunCli("evaluate --dataset " + dir_->File("ds") + " --results " + d.File(out));
     ASSERT_EQ(e.code, 0) << e.out;
     EXPECT_NE(e.out.find("at the truth"), std::string::npos) << e.out;
-    const json ev = Json(d.File(std::string(out) + "/evaluation.json"))["grasps"];
-    const json summary = Json(d.File(std::string(out) + "/summary.json"));
+    const json ev = ReadJson(d.File(std::string(out) + "/evaluation.json"))["grasps"];
+    const json summary = ReadJson(d.File(std::string(out) + "/summary.json"));
     EXPECT_EQ(ev["holds_at_truth"], summary["holds_at_truth"]) << out;
     EXPECT_EQ(ev["accessible_at_truth"], summary["accessible_at_truth"]) << out;
     EXPECT_EQ(ev["failures"].size(), 0u);
@@ -309,7 +309,7 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
   const auto clean = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                      " --models " + models + " --out " + d.File("clean"));
   ASSERT_EQ(clean.code, 0) << clean.out;
-  const json c = Json(d.File("clean/scenes/000000_000000.json"));
+  const json c = ReadJson(d.File("clean/scenes/000000_000000.json"));
   const json* first = nullptr;
   for (const json& o : c["objects"])
     if (o.value("grasped", false)) {
@@ -356,7 +356,7 @@ TEST_F(RunCli, NoAcceptedGraspMeetsAnObstacleOnlyTheDepthShows) {
   const auto with = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                     " --models " + models + " --out " + d.File("with"));
   ASSERT_EQ(with.code, DocumentedRunCode(d.File("with"))) << with.out;
-  const json w = Json(d.File("with/scenes/000000_000000.json"));
+  const json w = ReadJson(d.File("with/scenes/000000_000000.json"));
   ASSERT_TRUE(w["ok"].get<bool>()) << w.dump();
   int accepted = 0, depth_rejections = 0;
   for (const json& o : w["objects"]) {
@@ -392,15 +392,15 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
   const auto single = testing::RunCli(run + " --pick-passes 1 --out " + d.File("single"));
   ASSERT_EQ(multi.code, DocumentedRunCode(d.File("multi"))) << multi.out;
   ASSERT_EQ(single.code, DocumentedRunCode(d.File("single"))) << single.out;
-  const json sm = Json(d.File("multi/summary.json"))["at_truth"];
-  const json ss = Json(d.File("single/summary.json"))["at_truth"];
+  const json sm = ReadJson(d.File("multi/summary.json"))["at_truth"];
+  const json ss = ReadJson(d.File("single/summary.json"))["at_truth"];
   EXPECT_EQ(sm["holds_at_truth_first_pass"], ss["holds_at_truth"]);
   EXPECT_EQ(ss["holds_at_truth_first_pass"], ss["holds_at_truth"]);
   int later = 0;
   std::vector<std::pair<std::string, int>> later_objects;
   for (const char* image : {"000000_000000", "000001_000000"}) {
-    const json m = Json(d.File(std::string("multi/scenes/") + image + ".json"));
-    const json s = Json(d.File(std::string("single/scenes/") + image + ".json"));
+    const json m = ReadJson(d.File(std::string("multi/scenes/") + image + ".json"));
+    const json s = ReadJson(d.File(std::string("single/scenes/") + image + ".json"));
     ASSERT_EQ(m["objects"].size(), s["objects"].size());
     for (size_t o = 0; o < m["objects"].size(); ++o) {
       const json& mo = m["objects"][o];
@@ -434,14 +434,14 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
   const auto e =
       testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("multi"));
   ASSERT_EQ(e.code, 0) << e.out;
-  const json ev = Json(d.File("multi/evaluation.json"))["grasps"];
+  const json ev = ReadJson(d.File("multi/evaluation.json"))["grasps"];
   EXPECT_EQ(ev["holds_at_truth"], sm["holds_at_truth"]);
   EXPECT_EQ(ev["holds_at_truth_first_pass"], sm["holds_at_truth_first_pass"]);
   // The same grasps with the first pass's grasps turned down: nothing was picked before them.
   fs::copy(d.File("multi"), d.File("unpicked"), fs::copy_options::recursive);
   for (const auto& [image, o] : later_objects) {
     const std::string file = d.File("unpicked/scenes/" + image + ".json");
-    json r = Json(file);
+    json r = ReadJson(file);
     for (const json& b : r["objects"][static_cast<size_t>(o)]["picked_before"])
       r["objects"][b.get<size_t>()]["grasped"] = false;
     std::ofstream(file) << r.dump();
@@ -450,7 +450,7 @@ TEST(RunPickPasses, ProductsBoxedInAreGraspedOnceTheirNeighboursArePicked) {
       testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("unpicked"));
   ASSERT_EQ(u.code, 0) << u.out;
   size_t evaluated = 0;
-  const json unpicked = Json(d.File("unpicked/evaluation.json"));
+  const json unpicked = ReadJson(d.File("unpicked/evaluation.json"));
   for (const json& rec : unpicked["grasps"]["per_object"])
     for (const auto& [image, o] : later_objects)
       if (rec["image"] == image && rec["object"] == o) {
@@ -490,7 +490,7 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   ASSERT_EQ(all.code, DocumentedRunCode(d.File("all"))) << all.out;
   int unstable = 0;
   for (const std::string out : {"one", "all"}) {
-    const json scene = Json(d.File(out + "/scenes/000014_000000.json"));
+    const json scene = ReadJson(d.File(out + "/scenes/000014_000000.json"));
     for (const json& o : scene["objects"]) {
       if (o.value("grasped", false)) {
         EXPECT_GT(o["ssm"].get<double>(), 0) << o["best_model"];
@@ -499,7 +499,7 @@ TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
     }
   }
   EXPECT_EQ(unstable, 1) << one.out;  // the extrusion, on the first pass only
-  EXPECT_EQ(Json(d.File("one/summary.json"))["at_truth"]["holds_at_truth"], 4) << one.out;
+  EXPECT_EQ(ReadJson(d.File("one/summary.json"))["at_truth"]["holds_at_truth"], 4) << one.out;
   ExpectEveryTrueObjectHeld(d.File("all"), 5, all.out);
 }
 
@@ -515,7 +515,7 @@ TEST(RunSelfClearance, AFingerGrazingItsOwnObjectOnTheWayIsReplanned) {
   ASSERT_EQ(testing::RunCli("generate --out " + d.File("ds") + " --scenes 2 --seed 75").code, 0);
   const auto r = RunScene(d.File("ds/test/000001"), d.File("out"));
   int grazing = 0;
-  const json scene = Json(d.File("out/scenes/000001_000000.json"));
+  const json scene = ReadJson(d.File("out/scenes/000001_000000.json"));
   for (const json& o : scene["objects"]) {
     const json rejected =
         o.value("grasp_verification", json::object()).value("rejected", json::array());
@@ -545,7 +545,7 @@ TEST(RunHalfTurn, ANearlySymmetricPartTurnedHalfRoundIsPosedTheRightWayRound) {
 TEST(RunPieces, APartHoldingANeighboursFringeIsPosedWithoutIt) {
   testing::TempDir d;
   const auto r = RunScene(GenerateTouching(d, 57, 2), d.File("out"));
-  const json scene = Json(d.File("out/scenes/000001_000000.json"));
+  const json scene = ReadJson(d.File("out/scenes/000001_000000.json"));
   int posed = 0;
   for (const json& o : scene["objects"])
     if (o.contains("pose_error") && o["pose_error"].is_object()) {
@@ -568,7 +568,7 @@ TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
   const auto on = RunScene(scene, d.File("on"));
   const auto off = RunScene(scene, d.File("off"), "--merge-gap 0");
   auto scene_of = [&](const std::string& out) {
-    return Json(d.File(out + "/scenes/000003_000000.json"));
+    return ReadJson(d.File(out + "/scenes/000003_000000.json"));
   };
   auto posed = [&](const std::string& out) {  // bracket-l posed within 3 deg
     int n = 0;
@@ -594,7 +594,7 @@ TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
 TEST(RunMerge, AClusterJoinedToOneBeforeItKeepsEveryProductWithItsPoints) {
   testing::TempDir d;
   const auto r = RunScene(GenerateTouching(d, 714, 4), d.File("out"));
-  EXPECT_GE(MostJoinedClusters(Json(d.File("out/scenes/000003_000000.json"))), 2) << r.out;
+  EXPECT_GE(MostJoinedClusters(ReadJson(d.File("out/scenes/000003_000000.json"))), 2) << r.out;
   ExpectEveryTrueObjectHeld(d.File("out"), 5, r.out);
 }
 
@@ -607,7 +607,7 @@ TEST(RunMerge, AClusterJoinedToOneBeforeItKeepsEveryProductWithItsPoints) {
 TEST(RunCrease, NoFingertipIsPlannedInAConcaveCrease) {
   testing::TempDir d;
   const auto r = RunScene(GenerateTouching(d, 302, 6), d.File("out"));
-  const json s = Json(d.File("out/scenes/000005_000000.json"));
+  const json s = ReadJson(d.File("out/scenes/000005_000000.json"));
   int extrusions = 0;
   for (const json& o : s["objects"]) {
     if (o.value("best_model", "") != "extrusion-a" || !o.value("grasped", false)) continue;
@@ -650,9 +650,9 @@ TEST(RunPosePerturbations, MotionsOfZeroSizeChangeNothingAndLargeOnesRefuseGrasp
   ASSERT_EQ(off.code, DocumentedRunCode(d.File("off"))) << off.out;
   ASSERT_EQ(zero.code, DocumentedRunCode(d.File("zero"))) << zero.out;
   ASSERT_EQ(large.code, DocumentedRunCode(d.File("large"))) << large.out;
-  const json o = Json(d.File("off/scenes/000000_000000.json"));
-  const json z = Json(d.File("zero/scenes/000000_000000.json"));
-  const json l = Json(d.File("large/scenes/000000_000000.json"));
+  const json o = ReadJson(d.File("off/scenes/000000_000000.json"));
+  const json z = ReadJson(d.File("zero/scenes/000000_000000.json"));
+  const json l = ReadJson(d.File("large/scenes/000000_000000.json"));
   ASSERT_EQ(o["objects"].size(), z["objects"].size());
   int grasped = 0, refused = 0;
   for (size_t i = 0; i < o["objects"].size(); ++i) {
@@ -690,8 +690,8 @@ TEST(RunPoseAlternatives, GraspsAreLandedOnTheAlternativesAndCanBeTurnedDown) {
   ASSERT_EQ(without.code, DocumentedRunCode(d.File("without"))) << without.out;
   int with_alternatives = 0, checked = 0, turned_down = 0;
   for (const char* image : {"000000_000000", "000001_000000", "000002_000000"}) {
-    const json w = Json(d.File(std::string("with/scenes/") + image + ".json"));
-    const json n = Json(d.File(std::string("without/scenes/") + image + ".json"));
+    const json w = ReadJson(d.File(std::string("with/scenes/") + image + ".json"));
+    const json n = ReadJson(d.File(std::string("without/scenes/") + image + ".json"));
     for (const json& o : n["objects"])
       if (o.contains("grasp_verification") &&
           o["grasp_verification"].contains("pose_alternatives")) {
@@ -736,8 +736,8 @@ TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
   const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --scene " + scene +
                                  " --cell " + cell + " --out " + d.File("cell"));
   ASSERT_EQ(r.code, 0) << r.out;
-  const json a = Json(d.File("plain/scenes/000000_000000.json"));
-  const json b = Json(d.File("cell/scenes/000000_000000.json"));
+  const json a = ReadJson(d.File("plain/scenes/000000_000000.json"));
+  const json b = ReadJson(d.File("cell/scenes/000000_000000.json"));
   EXPECT_EQ(b["calibration"]["source"], "tags");
   EXPECT_LT((Pose(a["X_CK"]).matrix() - Pose(b["X_CK"]).matrix()).norm(), 1e-12);
   EXPECT_LT((Pose(b["X_RC"]).matrix() - X_RC.matrix()).norm(), 1e-12);
@@ -751,7 +751,7 @@ TEST_F(RunCli, ACellFileWithATruthPoseIsReadAsConfigurationOnly) {
 TEST_F(RunCli, TheWorldPoseOfAGeneratedSceneIsAnOracleOnlyWhenAskedFor) {
   testing::TempDir d;
   ASSERT_EQ(testing::RunCli("generate --out " + d.File("plain") + " --scenes 1 --seed 3").code, 0);
-  EXPECT_EQ(Json(d.File("plain/test/000000/scene_camera.json"))["0"].count("cam_R_w2c"), 0u);
+  EXPECT_EQ(ReadJson(d.File("plain/test/000000/scene_camera.json"))["0"].count("cam_R_w2c"), 0u);
   const auto refused = testing::RunCli("run --time-budget-ms 0 --no-figures --cell-frame world "
                                        "--dataset " + d.File("plain") + " --out " + d.File("a"));
   EXPECT_NE(refused.code, 0);
@@ -762,7 +762,7 @@ TEST_F(RunCli, TheWorldPoseOfAGeneratedSceneIsAnOracleOnlyWhenAskedFor) {
   const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --cell-frame world "
                                  "--dataset " + d.File("world") + " --out " + d.File("b"));
   ASSERT_LE(r.code, 1) << r.out;
-  const json j = Json(d.File("b/scenes/000000_000000.json"));
+  const json j = ReadJson(d.File("b/scenes/000000_000000.json"));
   EXPECT_EQ(j["calibration"]["source"], "world");
   EXPECT_TRUE(j["calibration"].contains("oracle")) << j["calibration"].dump();
 }
@@ -774,11 +774,11 @@ TEST_F(RunCli, MovingTheGroundTruthChangesNoGrasp) {
   testing::TempDir d;
   fs::copy(dir_->File("ds"), d.File("ds"), fs::copy_options::recursive);
   const std::string scene = d.File("ds/test/000000");
-  json gt = Json(scene + "/scene_gt.json");
+  json gt = ReadJson(scene + "/scene_gt.json");
   for (auto& [im, objects] : gt.items())
     for (auto& o : objects) o["cam_t_m2c"][0] = o["cam_t_m2c"][0].get<double>() + 40.0;
   std::ofstream(scene + "/scene_gt.json") << gt.dump();
-  json cell = Json(scene + "/scene_cell.json");
+  json cell = ReadJson(scene + "/scene_cell.json");
   cell["X_CK"][0][3] = cell["X_CK"][0][3].get<double>() + 0.05;
   for (auto& o : cell["objects"]) o["X_CO"][1][3] = o["X_CO"][1][3].get<double>() + 0.05;
   std::ofstream(scene + "/scene_cell.json") << cell.dump();
@@ -788,8 +788,8 @@ TEST_F(RunCli, MovingTheGroundTruthChangesNoGrasp) {
                                      dir_->File("ds/test/000000") + " --out " + d.File("plain"));
   ASSERT_EQ(plain.code, 0) << plain.out;
   ASSERT_EQ(moved.code, plain.code) << moved.out;
-  const json a = Json(d.File("plain/scenes/000000_000000.json"));
-  const json b = Json(d.File("moved/scenes/000000_000000.json"));
+  const json a = ReadJson(d.File("plain/scenes/000000_000000.json"));
+  const json b = ReadJson(d.File("moved/scenes/000000_000000.json"));
   EXPECT_EQ(a["X_CK"], b["X_CK"]);
   ASSERT_EQ(a["objects"].size(), b["objects"].size());
   for (size_t o = 0; o < a["objects"].size(); ++o)
@@ -813,7 +813,7 @@ TEST_F(RunCli, AMalformedGroundTruthCostsOnlyThatImagesEvaluation) {
   const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") +
                                  " --out " + d.File("out"));
   ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
-  const json bad = Json(d.File("out/scenes/000001_000000.json"));
+  const json bad = ReadJson(d.File("out/scenes/000001_000000.json"));
   ASSERT_TRUE(bad["ok"].get<bool>()) << bad.dump();
   EXPECT_NE(bad["ground_truth_error"].get<std::string>().find("scene_gt.json"), std::string::npos)
       << bad["ground_truth_error"];
@@ -823,12 +823,12 @@ TEST_F(RunCli, AMalformedGroundTruthCostsOnlyThatImagesEvaluation) {
     EXPECT_FALSE(o.contains("at_truth"));
   }
   EXPECT_GE(grasped, 2);
-  const json good = Json(d.File("out/scenes/000000_000000.json"));
+  const json good = ReadJson(d.File("out/scenes/000000_000000.json"));
   EXPECT_TRUE(good["objects"][0].contains("at_truth"));
   const auto e =
       testing::RunCli("evaluate --dataset " + d.File("ds") + " --results " + d.File("out"));
   ASSERT_EQ(e.code, 0) << e.out;
-  const json ev = Json(d.File("out/evaluation.json"));
+  const json ev = ReadJson(d.File("out/evaluation.json"));
   ASSERT_EQ(ev["failures"].size(), 1u) << ev["failures"].dump();
   EXPECT_EQ(ev["failures"][0]["image"], "000001_000000");
   ASSERT_EQ(ev["grasps"]["failures"].size(), 1u);
@@ -845,14 +845,14 @@ TEST_F(RunCli, AWorldThatIsNotLevelFallsBackToTheMeasuredPlane) {
   fs::copy(dir_->File("ds/test/000000"), d.File("ds/test/000000"), fs::copy_options::recursive);
   fs::copy(dir_->File("ds/models"), d.File("ds/models"), fs::copy_options::recursive);
   fs::remove(d.File("ds/test/000000/scene_cell.json"));
-  json cams = Json(d.File("ds/test/000000/scene_camera.json"));
+  json cams = ReadJson(d.File("ds/test/000000/scene_camera.json"));
   cams["0"]["cam_R_w2c"] = {1, 0, 0, 0, 0, -1, 0, 1, 0};
   cams["0"]["cam_t_w2c"] = {0, 0, 0};
   d.Write("ds/test/000000/scene_camera.json", cams.dump());
   const auto r = testing::RunCli("run --time-budget-ms 0 --no-figures --dataset " + d.File("ds") +
                                  " --out " + d.File("out"));
   ASSERT_EQ(r.code, DocumentedRunCode(d.File("out"))) << r.out;
-  const json j = Json(d.File("out/scenes/000000_000000.json"));
+  const json j = ReadJson(d.File("out/scenes/000000_000000.json"));
   ASSERT_TRUE(j["ok"].get<bool>()) << j.dump();
   EXPECT_EQ(j["calibration"]["source"], "plane") << j["calibration"].dump();
   EXPECT_NE(j["calibration"].value("note", "").find("cam_R_w2c"), std::string::npos);
@@ -869,7 +869,7 @@ TEST_F(RunCli, CalibrationOfAnotherCameraIsRefused) {
   const auto r = testing::RunCli("run --time-budget-ms 0 --dataset " + dir_->File("ds") +
                                  " --calibration " + other + " --out " + d.File("out"));
   EXPECT_EQ(r.code, 1) << r.out;
-  const json s0 = Json(d.File("out/scenes/000000_000000.json"));
+  const json s0 = ReadJson(d.File("out/scenes/000000_000000.json"));
   EXPECT_NE(s0["error"].get<std::string>().find("another camera"), std::string::npos) << s0.dump();
 }
 
@@ -885,7 +885,7 @@ TEST_F(RunCli, EmptyModelsFolderAndUnreachableNodesAreClearErrors) {
       testing::RunCli("run --time-budget-ms 0 --scene " + dir_->File("ds/test/000000") +
                       " --fingertip-radius 0.05 --no-figures --out " + d.File("big"));
   EXPECT_EQ(big.code, 1) << big.out;
-  const json s = Json(d.File("big/scenes/000000_000000.json"));
+  const json s = ReadJson(d.File("big/scenes/000000_000000.json"));
   ASSERT_TRUE(s["ok"].get<bool>()) << s.dump();
   for (const json& o : s["objects"]) {
     EXPECT_FALSE(o.value("grasped", false));
