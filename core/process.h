@@ -20,9 +20,9 @@ inline bool Past(const std::optional<Clock::time_point>& deadline) {
   return deadline && Clock::now() > *deadline;
 }
 
-/// Keeps large buffers (a scan's cloud is 7 MB) in the heap instead of fresh mmap()s, and freed
-/// memory with the process: with glibc's defaults every scan's buffers were returned to the
-/// kernel, and first-touch page faults made depth-to-cloud 20 ms instead of 1.6 ms on this VM.
+/// Keeps large buffers (a scan's cloud is several MB) in the heap instead of fresh mmap()s, and
+/// freed memory with the process: with glibc's defaults every scan's buffers go back to the
+/// kernel and the next scan pays first-touch page faults (docs/results.md, "Code comments").
 /// Call once at the start of a program (the CLI and the benchmarks do).
 inline void KeepLargeBuffersInHeap() {
   mallopt(M_MMAP_THRESHOLD, 256 << 20);

@@ -22,8 +22,8 @@ struct FingertipParams {
   /// are estimates).
   double neighbour_clearance{0.001};
   /// Threads casting the batch (results do not depend on it); 0 = one per core. One by default:
-  /// on this 2-core VM two threads cut 5,000 nodes from 4.0 to 2.8 ms, but starting them made a
-  /// scan's few 1,000-node objects slower (8.0 instead of 5.4 ms per scene).
+  /// starting threads costs more than it saves on a scan's objects of about 1,000 nodes
+  /// (docs/results.md, "Code comments").
   int threads{1};
   /// A node blocked straight along its normal is tried with the approach tilted up (towards +z)
   /// by tilt_step_deg at a time, up to max_tilt_deg (0: straight only).

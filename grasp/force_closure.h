@@ -16,8 +16,9 @@ struct ClosureTest {
 };
 
 /// Is the origin strictly inside the convex hull of the columns of `wrenches` (6 x k)? Solves
-/// max t s.t. W l = 0, sum(l) = 1, l >= t with a small dense two-phase simplex (about 100x faster
-/// than GLPK on these 7-row problems, which matters at ~10^4 calls per plan). A hull that is not
+/// max t s.t. W l = 0, sum(l) = 1, l >= t with a small dense two-phase simplex (much faster than
+/// GLPK on these 7-row problems, which matters at thousands of calls per plan; GLPK is the
+/// oracle in the tests). A hull that is not
 /// full-dimensional (coplanar or collinear contacts) is never force closure.
 ClosureTest TestForceClosure(const Wrenches& wrenches, double tolerance = 1e-9);
 

@@ -49,8 +49,8 @@ WrenchHull AnalyzeWrenchHull(const Wrenches& w, double tolerance, bool merged_on
     return out;
   }
   std::vector<double> coords(w.data(), w.data() + 6 * k);  // column-major = point-major
-  // Without merging facets ("Q0") qhull is 4-5x faster (0.5 vs 2.6 ms for 24 wrenches, 3 vs
-  // 13 ms for 40) and gives the same nearest facet to 1e-12 when it succeeds; on nearly
+  // Without merging facets ("Q0") qhull is several times faster (docs/results.md, "Code
+  // comments") and gives the same nearest facet to 1e-12 when it succeeds; on nearly
   // degenerate sets (about one in ten of random grasps) it stops with a precision error, and
   // those are run again with merged, triangulated facets ("Qt").
   if (merged_only || !RunHull(coords, k, "Q0", out) || !out.full_dimensional) {

@@ -13,8 +13,8 @@ namespace stablegrasp::perception {
 
 struct TagDetectorParams {
   std::string family{"tag36h11"};
-  /// quad_decimate: > 1 is faster; 0 = automatic (2 from 1000 px wide, else 1), which measured
-  /// best for speed at equal accuracy on generated 640x480 and 1280x720 scans.
+  /// quad_decimate: > 1 is faster; 0 = automatic (2 from 1000 px wide, else 1): the fastest at
+  /// equal accuracy on generated 640x480 and 1280x720 scans (docs/results.md).
   double decimate{0};
   /// quad_sigma: Gaussian blur before quad detection (px); < 0 = automatic (0.8 when decimating,
   /// which suppresses sensor-noise quads, else 0).

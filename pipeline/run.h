@@ -45,11 +45,12 @@ struct RunParams {
   /// rigid motions (seeded by `seed` and the object; each a turn of perturbation_deg about a
   /// random axis through the object and a shift of perturbation_mm): the grasp must close in
   /// every one, as it must at the true pose, which the estimate misses by about so much. 0: off
-  /// (the default: no gain measured, README "Grasps at the truth").
+  /// (the default: no gain measured, docs/results.md, the main job in its archive).
   int pose_perturbations{0};
   /// The final verification's landed closure (and each perturbation's) must reach this epsilon,
   /// not only the planner's min_epsilon: a grasp that closes only marginally where its fingertips
-  /// land on the estimate opens under the pose's error (README "Grasps at the truth").
+  /// land on the estimate opens under the pose's error (docs/results.md, the main job in its
+  /// archive).
   double min_landed_epsilon{0.01};
   /// A grasp the verification turns down takes the nodes within a fingertip's width of its
   /// failing contacts out, and the planner goes again, at most this many times.
@@ -57,7 +58,7 @@ struct RunParams {
   /// The final verification lands the fingertips on the product in each of the registration's
   /// alternative poses too (PriorRegistration::alternatives, at most two) and replans unless the
   /// grasp closes in each; the first grasp that passed all else is kept when no replan does.
-  /// Off by default: no gain measured (README "Grasps at the truth").
+  /// Off by default: no gain measured (docs/results.md, the main job in its archive).
   bool check_alternatives{false};
   double perturbation_deg{1.5};
   double perturbation_mm{0.75};

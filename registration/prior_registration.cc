@@ -847,13 +847,13 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   // local search in whichever basin the coarse score liked, and ICP cannot turn a flat top by 180
   // degrees. The best twin (below), on a small grid of yaws and shifts round it (the twin's
   // spikes are a few degrees and millimetres off), is refined like a finalist; it wins when it
-  // explains the depth better by kTwinMinGain (0.0015 better turned extrusion-a over wrongly on
-  // tuned seed 32), and is an alternative when it nearly does.
+  // explains the depth better by kTwinMinGain (a smaller gain turned a part over wrongly on a
+  // tuned seed), and is an alternative when it nearly does.
   // Only for a winner that passes the thresholds itself: the cluster may hold more than one
   // product, which the split below handles, and a twin that passes them there is a product's pose
-  // fitted across two. And without a deadline only: under the default 1 s budget its 81 renders
-  // and refinement per product cut the other clusters' searches and it lost more than it mended
-  // (README).
+  // fitted across two. And without a deadline only: under a time budget its renders and
+  // refinement per product cut the other clusters' searches and it lost more than it mended
+  // (docs/results.md).
   PriorRegistration winner = out;
   Decide(winner, p);
   if (p.half_turn && !p.deadline && winner.found) {

@@ -17,8 +17,8 @@ namespace stablegrasp::registration {
 struct PriorRegistrationParams {
   double yaw_step_deg{12};  ///< Yaw grid of the coarse search (refined to a quarter step).
   /// Most probable resting poses tried per model. All of them by default: a smooth part (a blob)
-  /// has dozens, and the 8 most probable of blob-b cover only half of how it lands (recall on
-  /// seed 41 95.7 -> 98.9 %).
+  /// has dozens, and the few most probable cover only part of how it lands (docs/results.md,
+  /// "Code comments").
   int max_resting_poses{64};
   /// m: a resting pose whose top differs from the cluster's (98th percentile) top by more is not
   /// tried (it cannot be the product; a partly occluded top only lowers the cluster's); 3 sigma
