@@ -311,10 +311,10 @@ BopImageList ListBopImages(const std::string& dataset_dir, const std::string& sp
   return out;
 }
 
-std::optional<CellInfo> ReadCellInfo(const std::string& scene_dir) {
-  const fs::path file = fs::path(scene_dir) / "scene_cell.json";
-  if (!fs::exists(file)) return std::nullopt;
-  const json c = ReadJson(file);
+namespace {
+
+/// The cell's configuration from scene_cell.json's contents (`file` names it in errors).
+CellInfo CellInfoFrom(const json& c, const fs::path& file) {
   try {
     CellInfo cell;
     cell.board = BoardFromJson(c.at("board"), "the board in '" + file.string() + "'");
@@ -327,16 +327,19 @@ std::optional<CellInfo> ReadCellInfo(const std::string& scene_dir) {
   }
 }
 
-namespace {
-
 /// Whether scene_cell.json marks the world pose of scene_camera.json as the generator's truth.
-bool WorldPoseIsTruth(const std::string& scene_dir) {
-  const json c = ReadJson(fs::path(scene_dir) / "scene_cell.json");
+bool WorldPoseIsTruth(const json& c) {
   const auto it = c.find("world_pose_is_truth");
   return it != c.end() && it->is_boolean() && it->get<bool>();
 }
 
 }  // namespace
+
+std::optional<CellInfo> ReadCellInfo(const std::string& scene_dir) {
+  const fs::path file = fs::path(scene_dir) / "scene_cell.json";
+  if (!fs::exists(file)) return std::nullopt;
+  return CellInfoFrom(ReadJson(file), file);
+}
 
 SceneView ReadBopScene(const std::string& dir, int im_id) {
   const fs::path root(dir);
@@ -403,8 +406,12 @@ SceneView ReadBopScene(const std::string& dir, int im_id) {
       std::copy(g.ptr<uint8_t>(y), g.ptr<uint8_t>(y) + g.cols, &view.gray.at(0, y));
     break;
   }
-  view.cell = ReadCellInfo(dir);
-  if (view.cell && view.X_WK) view.world_is_truth = WorldPoseIsTruth(dir);
+  // scene_cell.json, read once: the cell's configuration, and whether the world pose is the truth.
+  if (const fs::path cell_file = root / "scene_cell.json"; fs::exists(cell_file)) {
+    const json c = ReadJson(cell_file);
+    view.cell = CellInfoFrom(c, cell_file);
+    view.world_is_truth = view.X_WK.has_value() && WorldPoseIsTruth(c);
+  }
   return view;
 }
 
