@@ -106,12 +106,17 @@ RegionEdges EdgesOf(const std::vector<Eigen::Vector2d>& hull, double margin) {
   return e;
 }
 
+/// How far `q` lies on the region's side of edge `e` (times the edge's length): below
+/// -margin[e] outside the region grown by the margin.
+double EdgeSide(const RegionEdges& region, size_t e, const Eigen::Vector2d& q) {
+  const Eigen::Vector2d& d = region.direction[e];
+  const Eigen::Vector2d r = q - region.start[e];
+  return d.x() * r.y() - d.y() * r.x();
+}
+
 bool PassesEdges(const RegionEdges& region, const Eigen::Vector2d& q, double slack = 0) {
-  for (size_t e = 0; e < region.start.size(); ++e) {
-    const Eigen::Vector2d& d = region.direction[e];
-    const Eigen::Vector2d r = q - region.start[e];
-    if (d.x() * r.y() - d.y() * r.x() < -region.margin[e] + slack) return false;
-  }
+  for (size_t e = 0; e < region.start.size(); ++e)
+    if (EdgeSide(region, e, q) < -region.margin[e] + slack) return false;
   return true;
 }
 
@@ -156,11 +161,7 @@ class RegionGrid {
     if (inside) return kInside;
     for (size_t e = 0; e < edges_.start.size(); ++e) {
       bool all_fail = true;
-      for (const auto& v : corner) {
-        const Eigen::Vector2d& d = edges_.direction[e];
-        const Eigen::Vector2d r = v - edges_.start[e];
-        all_fail = all_fail && d.x() * r.y() - d.y() * r.x() < -edges_.margin[e] - kSlack;
-      }
+      for (const auto& v : corner) all_fail = all_fail && EdgeSide(edges_, e, v) < -edges_.margin[e] - kSlack;
       if (all_fail) return kOutside;
     }
     return kTest;
