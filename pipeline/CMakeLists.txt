@@ -1,6 +1,6 @@
 stablegrasp_library(pipeline
-  SOURCES plan_job.cc grasp_json.cc figures.cc paper_table.cc generate.cc calibration_io.cc calibration_eval.cc batch.cc cell_frame.cc localize.cc segment.cc grasp_eval.cc run.cc merge.cc gates.cc report.cc
-  PUBLIC_DEPS stablegrasp::datasets stablegrasp::simulation stablegrasp::perception stablegrasp::registration stablegrasp::grasp nlohmann_json::nlohmann_json
+  SOURCES plan_job.cc grasp_json.cc figures.cc paper_table.cc generate.cc calibration_io.cc calibration_eval.cc batch.cc cell_frame.cc localize.cc segment.cc run.cc run_scene.cc object_grasp.cc grasp_verification.cc merge.cc report.cc
+  PUBLIC_DEPS stablegrasp::datasets stablegrasp::simulation stablegrasp::perception stablegrasp::registration stablegrasp::grasp stablegrasp::evaluation nlohmann_json::nlohmann_json
   PRIVATE_DEPS opencv::core opencv::imgproc opencv::imgcodecs ZLIB::ZLIB)
 
 # One file per command (pipeline/cli/*.cc); main.cc wires them.

@@ -11,8 +11,6 @@
 #include <iterator>
 #include <mutex>
 #include <thread>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "core/process.h"
@@ -114,6 +112,103 @@ std::string DatasetId(const std::string& dir, const std::string& split, bool one
   return (one_scene ? "scene-" : "") + std::string(hex);
 }
 
+namespace {
+
+/// Removes what a killed run left half-written (outputs are written beside, as *.partial*, and
+/// renamed).
+void RemovePartials(const std::string& out_dir) {
+  for (const char* sub : {"scenes", "labels", "figures"}) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(fs::path(out_dir) / sub, ec))
+      if (e.path().filename().string().find(".partial") != std::string::npos)
+        fs::remove(e.path(), ec);
+  }
+}
+
+/// Every item by name: a problem of the list, or an image to process (or keep).
+struct Item {
+  std::string name;
+  const datasets::BopImage* image{nullptr};
+  std::string problem;
+};
+std::vector<Item> ItemsOf(const datasets::BopImageList& list) {
+  std::vector<Item> items;
+  for (const auto& [name, why] : list.problems) items.push_back({name, nullptr, why});
+  for (const datasets::BopImage& image : list.images) items.push_back({image.name(), &image, ""});
+  std::stable_sort(items.begin(), items.end(),
+                   [](const Item& a, const Item& b) { return a.name < b.name; });
+  return items;
+}
+
+/// The JSON an earlier run left for the item, when --resume keeps it.
+std::optional<json> Kept(const Item& item, const fs::path& scenes, const BatchParams& params) {
+  if (!params.resume || item.image == nullptr) return std::nullopt;
+  const fs::path file = scenes / (item.name + ".json");
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) return std::nullopt;
+  try {
+    json j = datasets::ReadJsonFile(file.string());
+    if (j.value("ok", false) && j.value("fingerprint", std::string()) == params.fingerprint &&
+        (!params.outputs_complete || params.outputs_complete(item.name)))
+      return j;
+  } catch (const std::exception&) {  // unreadable or truncated: processed again
+  }
+  return std::nullopt;
+}
+
+/// One item's JSON, written to scenes/; an error fails this item only.
+json ProcessItem(const Item& item, const fs::path& scenes,
+                 const std::function<json(const datasets::BopImage&)>& process,
+                 const BatchParams& params) {
+  // Tests of the exit codes make one image fail as a bug would (an exception that is not an
+  // input error): STABLEGRASP_TEST_INTERNAL_ERROR=scene_im, e.g. 000000_000001.
+  const char* fault = std::getenv("STABLEGRASP_TEST_INTERNAL_ERROR");
+  json j;
+  if (item.image == nullptr) {
+    j = {{"ok", false}, {"error", item.problem}};
+  } else {
+    try {
+      if (fault != nullptr && item.name == fault)
+        throw std::logic_error("injected by STABLEGRASP_TEST_INTERNAL_ERROR");
+      j = process(*item.image);
+      if (!j.contains("ok")) j["ok"] = true;
+    } catch (const std::exception& e) {  // input errors, bugs, the system: the batch goes on
+      j = {{"ok", false}};
+      SetImageError(j, e);
+    }
+    j["scene_dir"] = item.image->scene_dir;
+    j["scene_id"] = item.image->scene_id;
+    j["im_id"] = item.image->im_id;
+  }
+  j["image"] = item.name;
+  j["fingerprint"] = params.fingerprint;
+  try {
+    datasets::WriteJsonFile((scenes / (item.name + ".json")).string(), j);
+  } catch (const std::exception& e) {  // the disk: this image failed, the batch goes on
+    j["ok"] = false;
+    j["error"] = std::string("internal error: ") + e.what();
+    j["internal_error"] = true;
+  }
+  return j;
+}
+
+/// Runs `one` on every index of `todo`, on `jobs` threads.
+void RunJobs(const std::vector<size_t>& todo, int jobs, const std::function<void(size_t)>& one) {
+  if (jobs == 1) {
+    for (const size_t k : todo) one(k);
+    return;
+  }
+  std::atomic<size_t> next{0};
+  std::vector<std::thread> workers;
+  for (int t = 0; t < jobs; ++t)
+    workers.emplace_back([&] {
+      for (size_t n = next++; n < todo.size(); n = next++) one(todo[n]);
+    });
+  for (std::thread& w : workers) w.join();
+}
+
+}  // namespace
+
 BatchSummary ForEachImage(const datasets::BopImageList& full_list, const std::string& out_dir,
                           const std::function<json(const datasets::BopImage&)>& process,
                           const BatchParams& params) {
@@ -121,103 +216,31 @@ BatchSummary ForEachImage(const datasets::BopImageList& full_list, const std::st
   const datasets::BopImageList list = TakeShard(full_list, params.shard);
   const fs::path scenes = fs::path(out_dir) / "scenes";
   fs::create_directories(scenes);
-  // What a killed run left half-written (outputs are written beside, as *.partial*, and renamed).
-  for (const char* sub : {"scenes", "labels", "figures"}) {
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator(fs::path(out_dir) / sub, ec))
-      if (e.path().filename().string().find(".partial") != std::string::npos)
-        fs::remove(e.path(), ec);
-  }
-  BatchSummary summary;
-  // Every item by name: a problem of the list, or an image to process (or keep).
-  struct Item {
-    std::string name;
-    const datasets::BopImage* image{nullptr};
-    std::string problem;
-  };
-  std::vector<Item> items;
-  for (const auto& [name, why] : list.problems) items.push_back({name, nullptr, why});
-  for (const datasets::BopImage& image : list.images) items.push_back({image.name(), &image, ""});
-  std::stable_sort(items.begin(), items.end(),
-                   [](const Item& a, const Item& b) { return a.name < b.name; });
+  RemovePartials(out_dir);
+  const std::vector<Item> items = ItemsOf(list);
   const int total = static_cast<int>(items.size());
-  summary.results.assign(items.size(), json());
+  std::vector<json> results(items.size());
+  int resumed = 0;
   std::vector<size_t> todo;
-  for (size_t k = 0; k < items.size(); ++k) {
-    const Item& item = items[k];
-    if (params.resume && item.image != nullptr) {
-      const fs::path file = scenes / (item.name + ".json");
-      std::error_code ec;
-      if (fs::is_regular_file(file, ec)) {
-        try {
-          json j = datasets::ReadJsonFile(file.string());
-          if (j.value("ok", false) && j.value("fingerprint", std::string()) == params.fingerprint &&
-              (!params.outputs_complete || params.outputs_complete(item.name))) {
-            summary.results[k] = std::move(j);
-            ++summary.resumed;
-            continue;
-          }
-        } catch (const std::exception&) {  // unreadable or truncated: processed again
-        }
-      }
-    }
-    todo.push_back(k);
-  }
+  for (size_t k = 0; k < items.size(); ++k)
+    if (std::optional<json> kept = Kept(items[k], scenes, params))
+      results[k] = std::move(*kept), ++resumed;
+    else
+      todo.push_back(k);
   std::mutex progress_mutex;
-  int done = summary.resumed;
+  int done = resumed;
   if (params.progress) params.progress(done, total);  // the images kept, before any work
-  // Tests of the exit codes make one image fail as a bug would (an exception that is not an
-  // input error): STABLEGRASP_TEST_INTERNAL_ERROR=scene_im, e.g. 000000_000001.
-  const char* fault = std::getenv("STABLEGRASP_TEST_INTERNAL_ERROR");
-  auto one = [&](size_t k) {
-    const Item& item = items[k];
-    json j;
-    if (item.image == nullptr) {
-      j = {{"ok", false}, {"error", item.problem}};
-    } else {
-      try {
-        if (fault != nullptr && item.name == fault)
-          throw std::logic_error("injected by STABLEGRASP_TEST_INTERNAL_ERROR");
-        j = process(*item.image);
-        if (!j.contains("ok")) j["ok"] = true;
-      } catch (const std::exception& e) {  // input errors, bugs, the system: the batch goes on
-        j = {{"ok", false}};
-        SetImageError(j, e);
-      }
-      j["scene_dir"] = item.image->scene_dir;
-      j["scene_id"] = item.image->scene_id;
-      j["im_id"] = item.image->im_id;
-    }
-    j["image"] = item.name;
-    j["fingerprint"] = params.fingerprint;
-    try {
-      datasets::WriteJsonFile((scenes / (item.name + ".json")).string(), j);
-    } catch (const std::exception& e) {  // the disk: this image failed, the batch goes on
-      j["ok"] = false;
-      j["error"] = std::string("internal error: ") + e.what();
-      j["internal_error"] = true;
-    }
-    summary.results[k] = std::move(j);
-    const std::lock_guard<std::mutex> lock(progress_mutex);
-    ++done;
-    if (params.progress) params.progress(done, total);
-  };
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int jobs = std::clamp(params.jobs > 0 ? params.jobs : cores, 1,
                               std::max(1, static_cast<int>(todo.size())));
-  if (jobs == 1) {
-    for (const size_t k : todo) one(k);
-  } else {
-    std::atomic<size_t> next{0};
-    std::vector<std::thread> workers;
-    for (int t = 0; t < jobs; ++t)
-      workers.emplace_back([&] {
-        for (size_t n = next++; n < todo.size(); n = next++) one(todo[n]);
-      });
-    for (std::thread& w : workers) w.join();
-  }
-  BatchSummary out = SummarizeResults(std::move(summary.results));
-  out.resumed = summary.resumed;
+  RunJobs(todo, jobs, [&](size_t k) {
+    results[k] = ProcessItem(items[k], scenes, process, params);
+    const std::lock_guard<std::mutex> lock(progress_mutex);
+    ++done;
+    if (params.progress) params.progress(done, total);
+  });
+  BatchSummary out = SummarizeResults(std::move(results));
+  out.resumed = resumed;
   for (const Item& item : items) out.names.push_back(item.name);
   out.seconds = core::MillisecondsSince(start) / 1e3;
   return out;
@@ -244,35 +267,6 @@ BatchSummary SummarizeResults(std::vector<json> results) {
     }
   }
   return summary;
-}
-
-void WriteLabelPng(const std::string& path, const core::Image<int32_t>& labels) {
-  cv::Mat m(labels.height, labels.width, CV_16UC1);
-  for (int y = 0; y < labels.height; ++y)
-    for (int x = 0; x < labels.width; ++x) {
-      const int l = labels.at(x, y);
-      core::ThrowInputErrorUnless(l >= 0 && l <= 65535,
-                                  "label " + std::to_string(l) + " does not fit a 16-bit PNG");
-      m.at<uint16_t>(y, x) = static_cast<uint16_t>(l);
-    }
-  fs::create_directories(fs::path(path).parent_path());
-  const std::string partial = path + ".partial.png";
-  if (!cv::imwrite(partial, m) || std::rename(partial.c_str(), path.c_str()) != 0) {
-    std::remove(partial.c_str());
-    throw core::InputError("cannot write '" + path + "'");
-  }
-}
-
-core::Image<int32_t> ReadLabelPng(const std::string& path) {
-  datasets::CheckImageSize(path);
-  const cv::Mat m = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
-  core::ThrowInputErrorUnless(!m.empty() && (m.type() == CV_16UC1 || m.type() == CV_8UC1),
-                              "missing or unreadable label image '" + path + "'");
-  core::Image<int32_t> out(m.cols, m.rows);
-  for (int y = 0; y < m.rows; ++y)
-    for (int x = 0; x < m.cols; ++x)
-      out.at(x, y) = m.type() == CV_16UC1 ? m.at<uint16_t>(y, x) : m.at<uint8_t>(y, x);
-  return out;
 }
 
 }  // namespace stablegrasp::pipeline

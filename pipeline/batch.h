@@ -95,10 +95,4 @@ BatchSummary ForEachImage(const datasets::BopImageList& list, const std::string&
                           const std::function<nlohmann::json(const datasets::BopImage&)>& process,
                           const BatchParams& params = {});
 
-/// A label image as a 16-bit PNG (0 = none), written beside and renamed.
-/// @throws core::InputError if it cannot be written or a label exceeds 65535.
-void WriteLabelPng(const std::string& path, const core::Image<int32_t>& labels);
-/// @throws core::InputError for a missing or unreadable (or not 8/16-bit single-channel) PNG.
-core::Image<int32_t> ReadLabelPng(const std::string& path);
-
 }  // namespace stablegrasp::pipeline

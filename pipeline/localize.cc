@@ -19,6 +19,7 @@
 #include "core/stats.h"
 #include "datasets/bop.h"
 #include "datasets/json_io.h"
+#include "datasets/label_png.h"
 #include "pipeline/calibration_io.h"
 #include "pipeline/segment.h"
 
@@ -151,14 +152,6 @@ std::string BopRowsFromJson(const json& image) {
                     datasets::PoseFromJson(o.at("X_KO")), seconds) +
              "\n";
   return out;
-}
-
-core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh) {
-  const Eigen::Index step = std::max<Eigen::Index>(1, mesh.vertices.cols() / 1500);
-  core::Points3 pts(3, (mesh.vertices.cols() + step - 1) / step);
-  for (Eigen::Index i = 0, j = 0; i < mesh.vertices.cols(); i += step)
-    pts.col(j++) = mesh.vertices.col(i);
-  return pts;
 }
 
 SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
@@ -402,7 +395,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
         if (!seg.reason.empty()) j["segmentation"] = seg.reason;
         j["small_clusters_dropped"] = seg.small_clusters_dropped;
         j["segments"] = SegmentsToJson(seg);
-        WriteLabelPng((labels_dir / (image.name() + ".png")).string(),
+        datasets::WriteLabelPng((labels_dir / (image.name() + ".png")).string(),
                       perception::ClusterLabels(seg));
         json objects = json::array();
         int cut = 0, skipped = 0;
@@ -433,235 +426,6 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
   summary_json["seconds"] = summary.seconds;
   datasets::WriteJsonFile((fs::path(p.out_dir) / "summary.json").string(), summary_json);
   return summary;
-}
-
-namespace {
-
-/// The model's symmetry transforms to compare an estimate `R_e` against the truth `R_g` with: the
-/// discrete ones, and for a continuous symmetry about z a 5-degree grid plus the rotation that
-/// brings R_g closest to R_e (maximising tr(R_e^T R_g Rz(a)) in closed form), so a rotation error
-/// is not rounded to the grid.
-std::vector<Eigen::Matrix4d> SymmetryTransforms(const geometry::Symmetry& s,
-                                                const Eigen::Matrix3d& R_e,
-                                                const Eigen::Matrix3d& R_g) {
-  std::vector<Eigen::Matrix4d> out{Eigen::Matrix4d::Identity()};
-  if (s.continuous_z) {
-    const Eigen::Matrix3d R = R_e.transpose() * R_g;
-    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(std::atan2(R(0, 1) - R(1, 0), R(0, 0) + R(1, 1)),
-                                                Eigen::Vector3d::UnitZ())
-                                  .toRotationMatrix();
-    out.push_back(T);
-  }
-  if (s.continuous_z)
-    for (int k = 1; k < 72; ++k) {
-      Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-      T.topLeftCorner<3, 3>() =
-          Eigen::AngleAxisd(2 * std::numbers::pi * k / 72, Eigen::Vector3d::UnitZ())
-              .toRotationMatrix();
-      out.push_back(T);
-    }
-  for (const auto& T : s.discrete) out.push_back(T);
-  return out;
-}
-
-using core::Median;
-
-}  // namespace
-
-PoseErrors ComparePoses(const core::Points3& pts, const geometry::Symmetry& symmetry,
-                        const core::Pose& X_e, const core::Pose& X_g) {
-  PoseErrors out;
-  const core::Points3 pe = X_e * pts, pg = X_g * pts;
-  out.add_mm = 1e3 * (pe - pg).colwise().norm().mean();
-  double s = 0;
-  for (Eigen::Index i = 0; i < pe.cols(); ++i)
-    s += (pg.colwise() - pe.col(i)).colwise().norm().minCoeff();
-  out.adds_mm = 1e3 * s / static_cast<double>(pe.cols());
-  double m = std::numeric_limits<double>::infinity(), r = m;
-  for (const auto& T : SymmetryTransforms(symmetry, X_e.linear(), X_g.linear())) {
-    core::Pose S = core::Pose::Identity();
-    S.matrix() = T;
-    const core::Pose X_gs = X_g * S;
-    const double d = (pe - X_gs * pts).colwise().norm().maxCoeff();
-    if (d < m) m = d, out.symmetry = S;
-    r = std::min(r, Eigen::AngleAxisd(X_e.linear().transpose() * X_gs.linear()).angle());
-  }
-  out.mssd_mm = 1e3 * m;
-  out.rotation_deg = r * 180 / std::numbers::pi;
-  out.translation_mm = 1e3 * (X_e.translation() - X_g.translation()).norm();
-  return out;
-}
-
-std::vector<int> PairNearestFirst(std::vector<std::tuple<double, size_t, size_t>> candidates,
-                                  size_t a_count, size_t b_count) {
-  std::sort(candidates.begin(), candidates.end());
-  std::vector<int> match(a_count, -1);
-  std::vector<bool> taken(b_count, false);
-  for (const auto& [d, a, b] : candidates)
-    if (match[a] < 0 && !taken[b]) match[a] = static_cast<int>(b), taken[b] = true;
-  return match;
-}
-
-PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir,
-                             const std::string& split) {
-  const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
-  PoseEvaluation ev;
-  // Each model's error points and their diameter, computed once (a scene may list many images).
-  struct ErrorGeometry {
-    core::Points3 points;
-    double diameter{0};
-  };
-  std::map<int, ErrorGeometry> geometry_of;
-  auto error_geometry = [&geometry_of](int obj_id,
-                                       const core::TriangleMesh& mesh) -> const ErrorGeometry& {
-    auto [it, added] = geometry_of.try_emplace(obj_id);
-    if (added) {
-      it->second.points = PoseErrorPoints(mesh);
-      const core::Points3& pts = it->second.points;
-      for (Eigen::Index i = 0; i < pts.cols(); ++i)
-        it->second.diameter =
-            std::max(it->second.diameter, (pts.colwise() - pts.col(i)).colwise().norm().maxCoeff());
-    }
-    return it->second;
-  };
-  std::vector<double> rot, trans, add, adds, mssd;
-  json per_object = json::array();
-  json failures = json::array();
-  for (const datasets::BopImage& image : datasets::ListBopImages(dataset_dir, split).images) {
-    const std::string& scene_dir = image.scene_dir;
-    std::vector<datasets::GroundTruth> truth;
-    try {
-      truth = datasets::ReadBopGroundTruth(scene_dir, image.im_id);
-    } catch (const core::InputError& e) {  // that image's evaluation only
-      failures.push_back({{"image", image.name()}, {"error", e.what()}});
-      continue;
-    }
-    const fs::path result = fs::path(results_dir) / "scenes" / (image.name() + ".json");
-    std::vector<std::pair<int, core::Pose>> estimates;
-    if (fs::exists(result)) {
-      const json r = datasets::ReadJsonFile(result.string());
-      try {
-        if (r.contains("objects"))
-          for (const auto& o : r.at("objects"))
-            if (o.value("found", false))
-              estimates.emplace_back(datasets::IntOf(o.at("obj_id")),
-                                     datasets::PoseFromJson(o.at("X_KO")));
-      } catch (const json::exception& e) {
-        throw core::InputError("malformed result '" + result.string() + "': " + e.what());
-      }
-    }
-    // One estimate per true object and one true object per estimate: the pairs within half the
-    // true object's diameter, nearest first (two true objects never share an estimate).
-    std::vector<const ErrorGeometry*> geometry(truth.size(), nullptr);
-    std::vector<std::tuple<double, size_t, size_t>> pairs;
-    for (size_t g = 0; g < truth.size(); ++g) {
-      const auto it = models.find(truth[g].obj_id);
-      if (it == models.end()) continue;
-      geometry[g] = &error_geometry(truth[g].obj_id, it->second.mesh);
-      for (size_t e = 0; e < estimates.size(); ++e) {
-        const double d = (estimates[e].second.translation() - truth[g].X_KO.translation()).norm();
-        if (d < 0.5 * geometry[g]->diameter) pairs.emplace_back(d, g, e);
-      }
-    }
-    const std::vector<int> match =
-        PairNearestFirst(std::move(pairs), truth.size(), estimates.size());
-    for (size_t g = 0; g < truth.size(); ++g) {
-      const datasets::GroundTruth& gt = truth[g];
-      ev.objects++;
-      const auto it = models.find(gt.obj_id);
-      if (it == models.end()) continue;
-      const core::Points3& pts = geometry[g]->points;
-      const double diameter = geometry[g]->diameter;
-      const int best = match[g];
-      json record = {{"image", image.name()},
-                     {"obj_id", gt.obj_id},
-                     {"estimated_obj_id",
-                      best < 0 ? json(nullptr) : json(estimates[static_cast<size_t>(best)].first)}};
-      if (best < 0 || estimates[static_cast<size_t>(best)].first != gt.obj_id) {
-        record["identified"] = false;
-        per_object.push_back(record);
-        continue;
-      }
-      ev.identified++;
-      const PoseErrors e = ComparePoses(pts, it->second.symmetry,
-                                        estimates[static_cast<size_t>(best)].second, gt.X_KO);
-      add.push_back(e.add_mm), adds.push_back(e.adds_mm), mssd.push_back(e.mssd_mm);
-      rot.push_back(e.rotation_deg), trans.push_back(e.translation_mm);
-      const double m = 1e-3 * e.mssd_mm;
-      ev.recalled += m < 0.1 * diameter ? 1 : 0;
-      record["identified"] = true;
-      record["rotation_deg"] = rot.back();
-      record["translation_mm"] = trans.back();
-      record["add_mm"] = add.back();
-      record["adds_mm"] = adds.back();
-      record["mssd_mm"] = mssd.back();
-      record["recalled"] = m < 0.1 * diameter;
-      per_object.push_back(record);
-    }
-  }
-  auto mean = [](const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x;
-    return v.empty() ? std::nan("") : s / v.size();
-  };
-  ev.median_rotation_deg = Median(rot);
-  ev.median_translation_mm = Median(trans);
-  ev.mean_add_mm = mean(add), ev.mean_adds_mm = mean(adds), ev.mean_mssd_mm = mean(mssd);
-  char buf[600];
-  std::snprintf(buf, sizeof(buf),
-                "objects %d | identified %d (%.1f %%) | recall MSSD < 0.1 d: %d (%.1f %%)\n"
-                "median error: rotation %.3f deg (symmetry-aware), translation %.3f mm\n"
-                "mean ADD %.2f mm, ADD-S %.2f mm, MSSD %.2f mm (identified objects)\n",
-                ev.objects, ev.identified, 100.0 * ev.identified / std::max(ev.objects, 1),
-                ev.recalled, 100.0 * ev.recalled / std::max(ev.objects, 1), ev.median_rotation_deg,
-                ev.median_translation_mm, ev.mean_add_mm, ev.mean_adds_mm, ev.mean_mssd_mm);
-  ev.table = buf;
-  // Per model: where the misses are.
-  struct Counts {
-    std::string name;
-    int objects{0}, identified{0}, recalled{0};
-  };
-  std::map<int, Counts> per_model;
-  for (const json& r : per_object) {
-    Counts& c = per_model[datasets::IntOf(r.at("obj_id"))];
-    const auto it = models.find(datasets::IntOf(r.at("obj_id")));
-    if (it != models.end()) c.name = it->second.name;
-    c.objects++;
-    c.identified += r.value("identified", false) ? 1 : 0;
-    c.recalled += r.value("recalled", false) ? 1 : 0;
-  }
-  ev.table += "per model (objects / identified / recalled):";
-  json per_model_json = json::object();
-  for (const auto& [id, c] : per_model) {
-    ev.table += " " + (c.name.empty() ? std::to_string(id) : c.name) + " " +
-                std::to_string(c.objects) + "/" + std::to_string(c.identified) + "/" +
-                std::to_string(c.recalled) + ";";
-    per_model_json[std::to_string(id)] = {{"name", c.name},
-                                          {"objects", c.objects},
-                                          {"identified", c.identified},
-                                          {"recalled", c.recalled}};
-  }
-  ev.table += "\n";
-  for (const auto& f : failures)
-    ev.table += "  not evaluated " + f.at("image").get<std::string>() + ": " +
-                f.at("error").get<std::string>() + "\n";
-  datasets::WriteJsonFile(
-      (fs::path(results_dir) / "evaluation.json").string(),
-      {{"objects", ev.objects},
-       {"identified", ev.identified},
-       {"recalled_mssd_0.1d", ev.recalled},
-       {"identification_accuracy", static_cast<double>(ev.identified) / std::max(ev.objects, 1)},
-       {"recall", static_cast<double>(ev.recalled) / std::max(ev.objects, 1)},
-       {"median_rotation_deg", ev.median_rotation_deg},
-       {"median_translation_mm", ev.median_translation_mm},
-       {"mean_add_mm", ev.mean_add_mm},
-       {"mean_adds_mm", ev.mean_adds_mm},
-       {"mean_mssd_mm", ev.mean_mssd_mm},
-       {"per_model", per_model_json},
-       {"failures", failures},
-       {"per_object", per_object}});
-  return ev;
 }
 
 }  // namespace stablegrasp::pipeline

@@ -1,6 +1,5 @@
 #pragma once
-/// @file `stablegrasp localize` and `stablegrasp evaluate` (pose part): products found and posed in
-/// a dataset's scans, BOP19 CSV, and metrics against ground truth.
+/// @file `stablegrasp localize`: products found and posed in a dataset's scans, and the BOP19 CSV.
 
 #include <functional>
 #include <string>
@@ -104,21 +103,6 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
 /// objects with found, obj_id, score, X_KO; timings_ms.total as the time); "" for a failed image.
 std::string BopRowsFromJson(const nlohmann::json& image);
 
-/// About 1,500 of the mesh's vertices (every k-th): the points pose errors are computed over.
-core::Points3 PoseErrorPoints(const core::TriangleMesh& mesh);
-
-/// Pose errors of an estimate against the truth, BOP definitions, over `points` of the model
-/// (object frame, m) with its symmetries.
-struct PoseErrors {
-  double rotation_deg{0};  ///< Symmetry-aware.
-  double translation_mm{0};
-  double add_mm{0}, adds_mm{0}, mssd_mm{0};
-  /// The symmetry S (object frame) for which X_truth * S is nearest the estimate (by MSSD).
-  core::Pose symmetry{core::Pose::Identity()};
-};
-PoseErrors ComparePoses(const core::Points3& points, const geometry::Symmetry& symmetry,
-                        const core::Pose& X_estimate, const core::Pose& X_truth);
-
 /// ChooseCellFrame, then LocalizeScene in that frame; when the frame is a dataset's world
 /// (cam_R_w2c, chosen by "auto") and no support plane shows in it (a world that is not level
 /// with the table), the measured plane's frame instead, noted in the frame's report. Shared by
@@ -149,26 +133,5 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& params, const BatchParams&
 /// fingerprint, shard_images, cell_frame, sensor, seconds). Shared by localize and merge.
 LocalizeSummary SummarizeLocalize(const BatchSummary& batch, std::string& csv,
                                   nlohmann::json& summary_json);
-
-struct PoseEvaluation {
-  int objects{0};                 ///< Ground-truth objects.
-  int identified{0};              ///< Matched by an estimate of the right model.
-  int recalled{0};                ///< ... with MSSD < 0.1 diameter.
-  double median_rotation_deg{0};  ///< Symmetry-aware, over identified objects.
-  double median_translation_mm{0};
-  double mean_add_mm{0}, mean_adds_mm{0}, mean_mssd_mm{0};
-  std::string table;  ///< For the screen.
-};
-
-/// One-to-one pairs from `candidates` (distance, a, b), nearest first: per a (of a_count), the b
-/// (of b_count) it is paired with, or -1. How `evaluate` and `run` pair estimates with the truth.
-std::vector<int> PairNearestFirst(std::vector<std::tuple<double, size_t, size_t>> candidates,
-                                  size_t a_count, size_t b_count);
-
-/// Compares out_dir/scenes/*.json with the dataset's ground truth, image by image (BOP
-/// definitions of ADD, ADD-S, MSSD; symmetries from models_info.json) and writes
-/// out_dir/evaluation.json. An image whose ground truth is malformed is listed in "failures".
-PoseEvaluation EvaluatePoses(const std::string& dataset_dir, const std::string& results_dir,
-                             const std::string& split = "test");
 
 }  // namespace stablegrasp::pipeline

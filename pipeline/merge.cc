@@ -35,13 +35,21 @@ void CopyFile(const fs::path& from, const fs::path& to) {
   }
 }
 
+/// 'text', quoted (built by appending: GCC 12 warns falsely of "'" + std::string, PR 105651).
+std::string Quoted(const std::string& text) {
+  std::string q(1, '\'');
+  q += text;
+  q += '\'';
+  return q;
+}
+
 bool IsPartial(const fs::path& p) {
   return p.filename().string().find(".partial") != std::string::npos;
 }
 
-MergeResult MergeShardsOf(const std::vector<std::string>& shard_dirs, const std::string& out_dir) {
-  core::ThrowInputErrorUnless(!shard_dirs.empty(), "merge needs the shards' output folders");
-  core::ThrowInputErrorUnless(!out_dir.empty(), "--out is required");
+/// The shards' summaries, each checked to be a batch summary.
+std::vector<json> ReadSummaries(const std::vector<std::string>& shard_dirs,
+                                const std::string& out_dir) {
   std::error_code ec;
   std::vector<json> summaries;
   for (const std::string& dir : shard_dirs) {
@@ -55,14 +63,17 @@ MergeResult MergeShardsOf(const std::vector<std::string>& shard_dirs, const std:
     json s = datasets::ReadJsonFile(file.string());
     core::ThrowInputErrorUnless(s.contains("command") && s.contains("fingerprint") &&
                                     s.contains("shard") && s.contains("shard_images"),
-                                "'" + file.string() +
-                                    "' is not a summary of localize, segment or run "
+                                Quoted(file.string()) +
+                                    " is not a summary of localize, segment or run "
                                     "(no command, fingerprint, shard or shard_images)");
     summaries.push_back(std::move(s));
   }
-  MergeResult out;
-  out.command = summaries[0].at("command").get<std::string>();
-  const std::string fingerprint = summaries[0].at("fingerprint").get<std::string>();
+  return summaries;
+}
+
+/// The shards are of one command, fingerprint and count, none twice; the missing ones listed.
+void CheckShards(const std::vector<std::string>& shard_dirs, const std::vector<json>& summaries,
+                 const std::string& fingerprint, MergeResult& out) {
   std::map<int, std::string> by_index;
   int count = -1;
   for (size_t i = 0; i < summaries.size(); ++i) {
@@ -85,37 +96,52 @@ MergeResult MergeShardsOf(const std::vector<std::string>& shard_dirs, const std:
   for (int k = 0; k < count; ++k)
     if (by_index.count(k) == 0) out.missing_shards.push_back(Shard{k, count}.ToString());
 
-  // Every shard's scene JSONs (and what else it wrote), each image from one shard only.
-  std::map<std::string, std::string> owner;  // image name -> shard folder
+}
+
+/// Every shard's scene JSONs, each image from one shard only, sorted by image.
+struct ShardResults {
+  std::map<std::string, std::string> owner;  ///< image name -> shard folder
   std::vector<json> results;
-  std::vector<std::string> expected;
+  std::vector<std::string> expected;  ///< The images the shards were given.
+};
+ShardResults CollectResults(const std::vector<std::string>& shard_dirs,
+                            const std::vector<json>& summaries, const std::string& fingerprint,
+                            MergeResult& out) {
+  std::error_code ec;
+  ShardResults r;
   for (size_t i = 0; i < shard_dirs.size(); ++i) {
     const fs::path dir(shard_dirs[i]);
-    for (const json& n : summaries[i]["shard_images"]) expected.push_back(n.get<std::string>());
+    for (const json& n : summaries[i]["shard_images"]) r.expected.push_back(n.get<std::string>());
     for (const auto& e : fs::directory_iterator(dir / "scenes", ec)) {
       if (e.path().extension() != ".json" || IsPartial(e.path())) continue;
       const std::string name = e.path().stem().string();
-      if (owner.count(name) != 0)
-        throw core::InputError("image " + name + " is in two shards, '" + owner[name] + "' and '" +
+      if (r.owner.count(name) != 0)
+        throw core::InputError("image " + name + " is in two shards, '" + r.owner[name] + "' and '" +
                                shard_dirs[i] + "': they overlap");
-      owner[name] = shard_dirs[i];
+      r.owner[name] = shard_dirs[i];
       json j = datasets::ReadJsonFile(e.path().string());
       core::ThrowInputErrorUnless(j.value("fingerprint", std::string()) == fingerprint,
-                                  "'" + e.path().string() +
-                                      "' was made by another run than its "
+                                  Quoted(e.path().string()) +
+                                      " was made by another run than its "
                                       "shard's summary (fingerprint differs)");
-      results.push_back(std::move(j));
+      r.results.push_back(std::move(j));
     }
   }
-  std::sort(expected.begin(), expected.end());
-  for (const std::string& name : expected)
-    if (owner.count(name) == 0) out.missing_images.push_back(name);
-  std::sort(results.begin(), results.end(), [](const json& a, const json& b) {
+  std::sort(r.expected.begin(), r.expected.end());
+  for (const std::string& name : r.expected)
+    if (r.owner.count(name) == 0) out.missing_images.push_back(name);
+  std::sort(r.results.begin(), r.results.end(), [](const json& a, const json& b) {
     return a.value("image", std::string()) < b.value("image", std::string());
   });
+  return r;
+}
 
+/// The scene JSONs, label images and figures into out_dir.
+void CopyOutputs(const std::vector<std::string>& shard_dirs, const ShardResults& r,
+                 const std::string& out_dir) {
+  std::error_code ec;
   fs::create_directories(fs::path(out_dir) / "scenes");
-  for (const auto& [name, dir] : owner) {
+  for (const auto& [name, dir] : r.owner) {
     CopyFile(fs::path(dir) / "scenes" / (name + ".json"),
              fs::path(out_dir) / "scenes" / (name + ".json"));
   }
@@ -125,28 +151,47 @@ MergeResult MergeShardsOf(const std::vector<std::string>& shard_dirs, const std:
         if (e.is_regular_file() && !IsPartial(e.path()))
           CopyFile(e.path(), fs::path(out_dir) / sub / e.path().filename());
 
-  BatchSummary batch = SummarizeResults(std::move(results));
+}
+
+/// The merged summary.json's counts (and BOP CSV) as the command writes them.
+json SummaryOf(const std::string& command, BatchSummary& batch, const json& first,
+               std::string& csv) {
   json summary;
-  std::string csv;
-  if (out.command == "localize") {
+  if (command == "localize") {
     SummarizeLocalize(batch, csv, summary);
-    summary["cell_frame"] = summaries[0].value("cell_frame", json());
-    summary["sensor"] = summaries[0].value("sensor", json());
-  } else if (out.command == "run") {
+    summary["cell_frame"] = first.value("cell_frame", json());
+    summary["sensor"] = first.value("sensor", json());
+  } else if (command == "run") {
     SummarizeRun(batch, csv, summary);
-  } else if (out.command == "segment") {
+  } else if (command == "segment") {
     summary = SegmentSummaryJson(batch);
-    summary["labels"] = summaries[0].value("labels", json());
+    summary["labels"] = first.value("labels", json());
   } else {
-    throw core::InputError("merge: unknown command '" + out.command + "' in the summaries");
+    throw core::InputError("merge: unknown command '" + command + "' in the summaries");
   }
+  return summary;
+}
+
+MergeResult MergeShardsOf(const std::vector<std::string>& shard_dirs, const std::string& out_dir) {
+  core::ThrowInputErrorUnless(!shard_dirs.empty(), "merge needs the shards' output folders");
+  core::ThrowInputErrorUnless(!out_dir.empty(), "--out is required");
+  const std::vector<json> summaries = ReadSummaries(shard_dirs, out_dir);
+  MergeResult out;
+  out.command = summaries[0].at("command").get<std::string>();
+  const std::string fingerprint = summaries[0].at("fingerprint").get<std::string>();
+  CheckShards(shard_dirs, summaries, fingerprint, out);
+  ShardResults r = CollectResults(shard_dirs, summaries, fingerprint, out);
+  CopyOutputs(shard_dirs, r, out_dir);
+  BatchSummary batch = SummarizeResults(std::move(r.results));
+  std::string csv;
+  json summary = SummaryOf(out.command, batch, summaries[0], csv);
   double seconds = 0;
   for (const json& s : summaries) seconds += s.value("seconds", 0.0);
   summary["command"] = out.command;
   summary["fingerprint"] = fingerprint;
   summary["shard"] = "merged";
   summary["merged_from"] = shard_dirs;
-  summary["shard_images"] = expected;
+  summary["shard_images"] = r.expected;
   summary["missing_shards"] = out.missing_shards;
   summary["missing_images"] = out.missing_images;
   summary["seconds"] = seconds;  // of the shards' processes, added up

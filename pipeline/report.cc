@@ -281,18 +281,9 @@ std::map<std::string, double> Headline(const Results& r) {
   return m;
 }
 
-ReportSummary WriteReportOf(const ReportParams& p) {
-  core::ThrowInputErrorUnless(!p.results_dir.empty() && !p.out.empty(),
-                              "report needs --results and --out");
-  const Results r = Load(p.results_dir);
-  std::optional<Results> base;
-  if (!p.baseline_dir.empty()) base = Load(p.baseline_dir);
-  ReportSummary out;
-  out.images = static_cast<int>(r.scenes.size());
-  out.objects = static_cast<int>(r.rows.size());
-  const bool run = r.command == "run";
-
-  std::ostringstream h;
+/// The page's head, its style and the line that says what it reports.
+void WriteHead(const ReportParams& p, const Results& r, bool base,
+               const ReportSummary& out, std::ostringstream& h) {
   h << "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>stablegrasp report: "
     << Escape(p.results_dir) << "</title><style>"
     << "body{font-family:sans-serif;margin:24px;color:#222;background:#fff}"
@@ -309,7 +300,10 @@ ReportSummary WriteReportOf(const ReportParams& p) {
     << out.images << " images, " << out.objects << " objects. <small>"
     << Escape(r.summary.value("fingerprint", std::string())) << "</small></p>";
 
-  // Summary.
+}
+
+/// The headline metrics, beside the baseline's.
+void WriteSummary(const Results& r, const std::optional<Results>& base, std::ostringstream& h) {
   const auto now = Headline(r);
   h << "<h2>Summary</h2><table id=\"summary\"><tr><th class=\"l\">metric</th><th>value</th>"
     << (base ? "<th>baseline</th><th>change</th>" : "") << "</tr>";
@@ -329,6 +323,9 @@ ReportSummary WriteReportOf(const ReportParams& p) {
     h << "</tr>";
   }
   h << "</table>";
+}
+
+void WriteFailedImages(const Results& r, std::ostringstream& h) {
   if (r.summary.contains("scene_errors") || r.summary.contains("failures")) {
     const json& f =
         r.summary.contains("failures") ? r.summary.at("failures") : r.summary.at("scene_errors");
@@ -344,7 +341,10 @@ ReportSummary WriteReportOf(const ReportParams& p) {
     }
   }
 
-  // Per model.
+}
+
+/// Per model as identified (and, with an evaluation, per true model).
+void WritePerModel(const Results& r, bool run, std::ostringstream& h) {
   struct ModelStats {
     int objects{0}, found{0}, grasped{0}, held{0}, evaluated{0};
     std::vector<double> ssm;
@@ -381,7 +381,10 @@ ReportSummary WriteReportOf(const ReportParams& p) {
     h << "</table>";
   }
 
-  // Charts.
+}
+
+/// Latency per stage, the pose errors' CDFs, and for run the accepted grasps' quality.
+void WriteCharts(const Results& r, bool run, std::ostringstream& h) {
   h << "<h2>Latency per stage (ms per image)</h2>";
   std::map<std::string, std::vector<double>> stages;
   for (const json& s : r.scenes)
@@ -418,7 +421,11 @@ ReportSummary WriteReportOf(const ReportParams& p) {
       << Histogram(eps, "epsilon", "");
   }
 
-  // Worst cases first, with their figures.
+}
+
+/// Worst cases first, with their figures.
+void WriteWorstCases(const ReportParams& p, const Results& r, ReportSummary& out,
+                     std::ostringstream& h) {
   std::vector<const Row*> order;
   for (const Row& row : r.rows) order.push_back(&row);
   std::stable_sort(order.begin(), order.end(), [](const Row* a, const Row* b) {
@@ -464,7 +471,10 @@ ReportSummary WriteReportOf(const ReportParams& p) {
   }
   h << "</section>";
 
-  // Table I style: every object.
+}
+
+/// Table I style: every object.
+void WriteObjects(const Results& r, bool run, std::ostringstream& h) {
   h << "<h2>Every object (Table I style)</h2><table id=\"objects\"><tr><th class=\"l\">image</th>"
        "<th>obj</th><th class=\"l\">model</th>"
     << (run ? "<th>nodes</th><th>reachable</th><th>SSM [mm]</th><th>epsilon</th><th>pass</th>"
@@ -488,32 +498,54 @@ ReportSummary WriteReportOf(const ReportParams& p) {
   }
   h << "</table>";
 
-  // Differences to the baseline, object by object.
-  if (base) {
-    std::map<std::pair<std::string, int>, const Row*> before;
-    for (const Row& row : base->rows) before[{row.image, row.index}] = &row;
-    h << "<h2>Changed against the baseline</h2><table id=\"baseline\"><tr><th "
-         "class=\"l\">image</th>"
-         "<th>obj</th><th class=\"l\">model</th><th class=\"l\">baseline</th><th "
-         "class=\"l\">now</th></tr>";
-    auto state = [&](const Row& x) {
-      return run ? std::string(x.grasped
-                                   ? (x.held ? (*x.held ? "held" : "grasped, not held") : "grasped")
-                                   : "no grasp")
-                 : std::string(x.found ? "found " + x.model : "not found");
-    };
-    int changed = 0;
-    for (const Row& row : r.rows) {
-      const auto it = before.find({row.image, row.index});
-      const std::string was = it == before.end() ? "-" : state(*it->second), is = state(row);
-      if (was == is) continue;
-      ++changed;
-      h << "<tr><td class=\"l\">" << Escape(row.image) << "</td><td>" << row.index
-        << "</td><td class=\"l\">" << Escape(row.model) << "</td><td class=\"l\">" << Escape(was)
-        << "</td><td class=\"l\">" << Escape(is) << "</td></tr>";
-    }
-    h << "</table><p>" << changed << " objects changed.</p>";
+}
+
+/// Differences to the baseline, object by object.
+void WriteChanges(const Results& r, const Results& base, bool run, std::ostringstream& h) {
+  std::map<std::pair<std::string, int>, const Row*> before;
+  for (const Row& row : base.rows) before[{row.image, row.index}] = &row;
+  h << "<h2>Changed against the baseline</h2><table id=\"baseline\"><tr><th "
+       "class=\"l\">image</th>"
+       "<th>obj</th><th class=\"l\">model</th><th class=\"l\">baseline</th><th "
+       "class=\"l\">now</th></tr>";
+  auto state = [&](const Row& x) {
+    return run ? std::string(x.grasped
+                                 ? (x.held ? (*x.held ? "held" : "grasped, not held") : "grasped")
+                                 : "no grasp")
+               : std::string(x.found ? "found " + x.model : "not found");
+  };
+  int changed = 0;
+  for (const Row& row : r.rows) {
+    const auto it = before.find({row.image, row.index});
+    const std::string was = it == before.end() ? "-" : state(*it->second), is = state(row);
+    if (was == is) continue;
+    ++changed;
+    h << "<tr><td class=\"l\">" << Escape(row.image) << "</td><td>" << row.index
+      << "</td><td class=\"l\">" << Escape(row.model) << "</td><td class=\"l\">" << Escape(was)
+      << "</td><td class=\"l\">" << Escape(is) << "</td></tr>";
   }
+  h << "</table><p>" << changed << " objects changed.</p>";
+}
+
+ReportSummary WriteReportOf(const ReportParams& p) {
+  core::ThrowInputErrorUnless(!p.results_dir.empty() && !p.out.empty(),
+                              "report needs --results and --out");
+  const Results r = Load(p.results_dir);
+  std::optional<Results> base;
+  if (!p.baseline_dir.empty()) base = Load(p.baseline_dir);
+  ReportSummary out;
+  out.images = static_cast<int>(r.scenes.size());
+  out.objects = static_cast<int>(r.rows.size());
+  const bool run = r.command == "run";
+  std::ostringstream h;
+  WriteHead(p, r, base.has_value(), out, h);
+  WriteSummary(r, base, h);
+  WriteFailedImages(r, h);
+  WritePerModel(r, run, h);
+  WriteCharts(r, run, h);
+  WriteWorstCases(p, r, out, h);
+  WriteObjects(r, run, h);
+  if (base) WriteChanges(r, *base, run, h);
   h << "<p><small>Written by stablegrasp report; self-contained (no "
        "network).</small></p></body></html>\n";
   const std::string html = h.str();

@@ -11,7 +11,7 @@
 #include "grasp/accessibility.h"
 #include "grasp/planner.h"
 #include "perception/tag_detection.h"
-#include "pipeline/grasp_eval.h"
+#include "evaluation/grasps.h"
 #include "pipeline/localize.h"
 
 namespace stablegrasp::pipeline {
@@ -93,7 +93,7 @@ struct ObjectOutcome {
   int pick_pass{0};  ///< The pass that planned it last (RunParams::pick_passes).
   std::optional<double> rotation_error_deg, translation_error_mm;  ///< Against ground truth.
   /// Where its fingertips land on the true scene (data with ground truth, a planned grasp).
-  std::optional<GraspAtTruth> at_truth;
+  std::optional<evaluation::GraspAtTruth> at_truth;
   std::string reason;  ///< Why there is no grasp.
 };
 
@@ -106,7 +106,7 @@ struct RunSummary {
   int grasped{0};
   /// Accepted grasps at the truth, per ground-truth object (at_truth.ground_truth_objects: the
   /// objects in the ground truth of the images that got through).
-  GraspTruthTally at_truth;
+  evaluation::GraspTruthTally at_truth;
   double seconds{0};
   std::vector<ObjectOutcome> outcomes;
   std::vector<std::string> scene_errors;  ///< "scene: reason" for failed scenes.

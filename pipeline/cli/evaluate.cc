@@ -10,10 +10,11 @@
 #include "datasets/json_io.h"
 #include "pipeline/batch.h"
 #include "pipeline/cli/command.h"
-#include "pipeline/gates.h"
-#include "pipeline/grasp_eval.h"
+#include "evaluation/gates.h"
+#include "evaluation/grasps.h"
+#include "evaluation/poses.h"
+#include "evaluation/segmentation.h"
 #include "pipeline/localize.h"
-#include "pipeline/segment.h"
 
 namespace stablegrasp::cli {
 namespace {
@@ -41,19 +42,19 @@ void CheckSameDataset(const EvaluateOptions& o) {
 /// The gates' inputs, read first: a bad thresholds or baseline file fails before the work.
 struct GateInputs {
   nlohmann::json thresholds;
-  std::optional<pipeline::Metrics> baseline;
+  std::optional<evaluation::Metrics> baseline;
 };
 GateInputs ReadGateInputs(const EvaluateOptions& o) {
   GateInputs g;
   try {
     if (!o.thresholds.empty()) g.thresholds = datasets::ReadJsonFile(o.thresholds);
-    pipeline::CheckGates({}, g.thresholds, std::nullopt);  // names and rules valid
+    evaluation::CheckGates({}, g.thresholds, std::nullopt);  // names and rules valid
   } catch (const core::InputError& e) {
     throw core::InputError(std::string("--thresholds: ") + e.what());
   }
   try {
     if (!o.baseline.empty())
-      g.baseline = pipeline::MetricsFromEvaluation(datasets::ReadJsonFile(o.baseline));
+      g.baseline = evaluation::MetricsFromEvaluation(datasets::ReadJsonFile(o.baseline));
   } catch (const core::InputError& e) {
     throw core::InputError(std::string("--baseline: ") + e.what());
   }
@@ -65,13 +66,13 @@ GateInputs ReadGateInputs(const EvaluateOptions& o) {
 bool PrintScores(const EvaluateOptions& o) {
   bool any = false, segmentation = false;
   if (fs::is_directory(fs::path(o.dataset) / "models")) {
-    std::cout << pipeline::EvaluatePoses(o.dataset, o.results, o.split).table;
+    std::cout << evaluation::EvaluatePoses(o.dataset, o.results, o.split).table;
     // The grasps of a `run` folder, where its fingertips land on the true scene.
-    std::cout << pipeline::EvaluateGrasps(o.dataset, o.results, o.split).table;
+    std::cout << evaluation::EvaluateGrasps(o.dataset, o.results, o.split).table;
     any = true;
   }
   if (fs::is_directory(fs::path(o.results) / "labels")) {
-    const auto s = pipeline::EvaluateSegmentation(o.dataset, o.results, o.split, o.scene_kinds);
+    const auto s = evaluation::EvaluateSegmentation(o.dataset, o.results, o.split, o.scene_kinds);
     if (s.images > 0 || s.missing > 0) std::cout << s.table, any = segmentation = true;
   }
   if (!any)
@@ -87,9 +88,9 @@ int RunEvaluate(const EvaluateOptions& o) {
   const bool segmentation = PrintScores(o);
   // Flat metrics (latency percentiles, SSM and epsilon distributions among them) and the
   // gates, into evaluation.json.
-  const pipeline::Metrics metrics = pipeline::CollectMetrics(o.results, segmentation);
-  const pipeline::GateReport gates =
-      pipeline::CheckGates(metrics, inputs.thresholds, inputs.baseline);
+  const evaluation::Metrics metrics = evaluation::CollectMetrics(o.results, segmentation);
+  const evaluation::GateReport gates =
+      evaluation::CheckGates(metrics, inputs.thresholds, inputs.baseline);
   const fs::path file = fs::path(o.results) / "evaluation.json";
   nlohmann::json ev =
       fs::exists(file) ? datasets::ReadJsonFile(file.string()) : nlohmann::json::object();

@@ -18,6 +18,7 @@
 #include "simulation/scene.h"
 #include "pipeline/cell_frame.h"
 #include "perception/segmentation.h"
+#include "evaluation/segmentation.h"
 #include "pipeline/segment.h"
 
 namespace {
@@ -98,7 +99,7 @@ const std::vector<RealShot>& RealShots(const std::string& set) {
   if (!std::filesystem::exists(dir / "test")) return out;
   for (const auto& image : datasets::ListBopImages(dir.string()).images) {
     RealShot s{datasets::ReadBopScene(image.scene_dir, image.im_id), {},
-               pipeline::ReadTruthSegments(image.scene_dir, image.im_id)};
+               evaluation::ReadTruthSegments(image.scene_dir, image.im_id)};
     s.X_CK = pipeline::PlaneCellFrame(s.view).X_CK;
     out.push_back(std::move(s));
   }
@@ -126,9 +127,9 @@ void BM_SegmentReal(benchmark::State& state) {
     benchmark::DoNotOptimize(perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK, p,
                                                       &s.view.gray));
   }
-  pipeline::SegmentationScore score;
+  evaluation::SegmentationScore score;
   for (const RealShot& s : shots)
-    score += pipeline::ScoreSegmentation(
+    score += evaluation::ScoreSegmentation(
         s.truth,
         perception::SegmentScene(s.view.depth, s.view.camera, s.X_CK, p, &s.view.gray)
             .segment_labels);

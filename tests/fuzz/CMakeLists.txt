@@ -14,9 +14,8 @@ foreach(target fuzz_mesh fuzz_bop_json fuzz_png fuzz_scene fuzz_results)
                    $<TARGET_FILE:${target}>)
   set_tests_properties(${target} PROPERTIES LABELS fuzz TIMEOUT 600)
 endforeach()
-# The set-up and results readers live in pipeline/, whose library pulls in PCL; the target
-# compiles just their two sources, so the fuzz build stays free of PCL.
-target_sources(fuzz_results PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/calibration_io.cc
-                                    ${PROJECT_SOURCE_DIR}/pipeline/grasp_eval.cc)
-target_link_libraries(fuzz_results PRIVATE stablegrasp::grasp opencv::core opencv::imgcodecs
+# The set-up readers live in pipeline/, whose library pulls in PCL; the target compiles just
+# their source, so the fuzz build stays free of PCL. The results' readers are evaluation's.
+target_sources(fuzz_results PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/calibration_io.cc)
+target_link_libraries(fuzz_results PRIVATE stablegrasp::evaluation opencv::core opencv::imgcodecs
                                            ZLIB::ZLIB)

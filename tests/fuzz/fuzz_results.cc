@@ -9,7 +9,7 @@
 #include "core/error.h"
 #include "datasets/json_io.h"
 #include "pipeline/calibration_io.h"
-#include "pipeline/grasp_eval.h"
+#include "evaluation/grasps.h"
 #include "tests/fuzz/fuzz_util.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -37,9 +37,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         if (!scene.is_object() || !scene.contains("objects") || !scene.at("objects").is_array())
           break;
         for (const nlohmann::json& o : scene.at("objects")) {
-          pipeline::PlannedGraspFromJson(o);
+          evaluation::PlannedGraspFromJson(o);
           if (o.is_object() && o.contains("at_truth"))
-            pipeline::GraspAtTruthFromJson(o.at("at_truth"));
+            evaluation::GraspAtTruthFromJson(o.at("at_truth"));
         }
       }
     }

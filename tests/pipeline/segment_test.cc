@@ -2,6 +2,8 @@
 // Kinect scans of ../shared/real/osd-learn (the target: >= 90 % of the labelled segments
 // matched at IoU >= 0.5).
 
+#include "datasets/label_png.h"
+#include "evaluation/segmentation.h"
 #include "pipeline/segment.h"
 
 #include <gtest/gtest.h>
@@ -16,6 +18,13 @@ namespace stablegrasp::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
+using datasets::ReadLabelPng;
+using datasets::WriteLabelPng;
+using evaluation::EvaluateSegmentation;
+using evaluation::SceneKinds;
+using evaluation::ScoreSegmentation;
+using evaluation::SegmentationEvaluation;
+using evaluation::SegmentationScore;
 
 /// A 20 x 10 image: truth segment 1 is x < 10, segment 2 is x >= 10 (rows 0..9).
 core::Image<int32_t> Halves() {

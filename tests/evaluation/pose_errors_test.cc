@@ -6,9 +6,9 @@
 #include <Eigen/Geometry>
 #include <numbers>
 
-#include "pipeline/localize.h"
+#include "evaluation/pose_errors.h"
 
-namespace stablegrasp::pipeline {
+namespace stablegrasp::evaluation {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
@@ -98,4 +98,4 @@ TEST(ComparePoses, ContinuousSymmetryLeavesOnlyTheTilt) {
 }
 
 }  // namespace
-}  // namespace stablegrasp::pipeline
+}  // namespace stablegrasp::evaluation

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace stablegrasp::pipeline {
+namespace stablegrasp::evaluation {
 
 using Metrics = std::map<std::string, double>;
 
@@ -57,4 +57,4 @@ GateReport CheckGates(const Metrics& metrics, const nlohmann::json& thresholds,
 /// @throws core::InputError when it has none.
 Metrics MetricsFromEvaluation(const nlohmann::json& evaluation);
 
-}  // namespace stablegrasp::pipeline
+}  // namespace stablegrasp::evaluation

@@ -1,4 +1,4 @@
-#include "pipeline/grasp_eval.h"
+#include "evaluation/grasps.h"
 
 #include <algorithm>
 #include <cctype>
@@ -13,10 +13,8 @@
 #include "core/stats.h"
 #include "datasets/json_io.h"
 #include "geometry/mass_properties.h"
-#include "simulation/products.h"
-#include "simulation/scene.h"
 
-namespace stablegrasp::pipeline {
+namespace stablegrasp::evaluation {
 namespace {
 
 using nlohmann::json;
@@ -298,14 +296,106 @@ std::string GraspTruthTally::Line() const {
   return out;
 }
 
+namespace {
+
+/// The table height a result JSON's support plane gives (0 without one).
+double TableHeight(const json& r) {
+  if (!r.contains("belt") || !r.at("belt").contains("plane")) return 0;
+  const json& pl = r.at("belt").at("plane");
+  core::ThrowInputErrorUnless(std::abs(pl.at(2).get<double>()) > 1e-6,
+                              "the result's support plane is vertical");
+  return -pl.at(3).get<double>() / pl.at(2).get<double>();
+}
+
+int MissingModels(const std::vector<datasets::GroundTruth>& truth,
+                  const std::map<int, TrueModel>& models) {
+  int missing = 0;
+  for (const datasets::GroundTruth& g : truth) {
+    const auto it = models.find(g.obj_id);
+    missing += it == models.end() || it->second.mesh == nullptr ? 1 : 0;
+  }
+  return missing;
+}
+
+/// The planned grasps of a result JSON with three contacts or more.
+std::vector<ObjectAtTruth> PlannedGrasps(const json& r) {
+  std::vector<ObjectAtTruth> out;
+  if (!r.contains("objects")) return out;
+  for (size_t o = 0; o < r.at("objects").size(); ++o)
+    if (auto g = PlannedGraspFromJson(r.at("objects")[o]); g && g->contacts_C.size() >= 3)
+      out.push_back({o, std::move(*g), std::nullopt, ""});
+  return out;
+}
+
+}  // namespace
+
+ImageAtTruth EvaluateImageGrasps(const json& r, const std::vector<datasets::GroundTruth>& truth,
+                                 const std::map<int, TrueModel>& models,
+                                 const std::optional<geometry::Belt>& belt, double min_ssm_share) {
+  ImageAtTruth out;
+  out.grasps = PlannedGrasps(r);
+  out.missing_models = MissingModels(truth, models);
+  if (out.grasps.empty()) return out;
+  const double table = TableHeight(r);
+  const core::Pose X_CK =
+      r.contains("X_CK") ? datasets::PoseFromJson(r.at("X_CK")) : core::Pose::Identity();
+  int passes = 0;
+  for (const ObjectAtTruth& g : out.grasps) passes = std::max(passes, g.planned.pick_pass + 1);
+  std::vector<int> picked;
+  for (int pass = 0; pass < passes; ++pass) {
+    const TrueGraspScene scene(truth, models, belt, table, X_CK, picked);
+    std::vector<GraspAtTruth> evaluated;
+    std::vector<bool> grasped;
+    for (ObjectAtTruth& g : out.grasps) {
+      if (g.planned.pick_pass != pass) continue;
+      try {
+        g.at_truth = EvaluateGraspAtTruth(scene, g.planned, min_ssm_share);
+      } catch (const core::InputError& e) {  // this grasp only
+        g.error = e.what();
+        continue;
+      }
+      if (g.planned.grasped) out.accepted.push_back(*g.at_truth);
+      evaluated.push_back(*g.at_truth);
+      grasped.push_back(g.planned.grasped);
+    }
+    AddPicked(evaluated, grasped, picked);
+  }
+  return out;
+}
+
+namespace {
+
+/// Every object's record for evaluation.json's "per_object", and its failures.
+void AddRecords(const std::string& image, const ImageAtTruth& at, json& per_object,
+                json& failures) {
+  for (const ObjectAtTruth& g : at.grasps) {
+    if (!g.at_truth) {
+      failures.push_back({{"image", image}, {"object", g.object}, {"error", g.error}});
+      continue;
+    }
+    json record = GraspAtTruthToJson(*g.at_truth, g.planned);
+    record["image"] = image;
+    record["object"] = g.object;
+    record["grasped"] = g.planned.grasped;
+    per_object.push_back(record);
+  }
+}
+
+std::map<int, TrueModel> TrueModelsOf(const std::map<int, geometry::ProductModel>& models) {
+  std::map<int, TrueModel> out;
+  for (const auto& [id, m] : models)
+    out[id] = {&m.mesh, geometry::ComputeMassProperties(m.mesh).center_of_mass};
+  return out;
+}
+
+}  // namespace
+
 GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string& results_dir,
                                const std::string& split, double min_ssm_share) {
   namespace fs = std::filesystem;
   GraspEvaluation ev;
   const auto models = datasets::ReadBopModels((fs::path(dataset_dir) / "models").string());
-  std::map<int, TrueModel> true_models;
-  for (const auto& [id, m] : models)
-    true_models[id] = {&m.mesh, geometry::ComputeMassProperties(m.mesh).center_of_mass};
+  const std::map<int, TrueModel> true_models = TrueModelsOf(models);
   json per_object = json::array(), failures = json::array();
   for (const datasets::BopImage& image : datasets::ListBopImages(dataset_dir, split).images) {
     const fs::path result = fs::path(results_dir) / "scenes" / (image.name() + ".json");
@@ -313,54 +403,16 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
     try {
       const json r = datasets::ReadJsonFile(result.string());
       if (!r.contains("objects")) continue;
-      std::vector<std::pair<size_t, PlannedGrasp>> planned;
-      for (size_t o = 0; o < r.at("objects").size(); ++o)
-        if (auto g = PlannedGraspFromJson(r.at("objects")[o]); g && g->contacts_C.size() >= 3)
-          planned.emplace_back(o, std::move(*g));
       const std::vector<datasets::GroundTruth> truth =
           datasets::ReadBopGroundTruth(image.scene_dir, image.im_id);
-      if (planned.empty()) {  // its true objects count all the same, as in `run`
-        ev.tally.AddImage(static_cast<int>(truth.size()), {});
-        continue;
-      }
       const std::optional<datasets::CellInfo> cell = datasets::ReadCellInfo(image.scene_dir);
-      double table = 0;
-      if (r.contains("belt") && r.at("belt").contains("plane")) {
-        const json& pl = r.at("belt").at("plane");
-        core::ThrowInputErrorUnless(std::abs(pl.at(2).get<double>()) > 1e-6,
-                                    "the result's support plane is vertical");
-        table = -pl.at(3).get<double>() / pl.at(2).get<double>();
-      }
-      const core::Pose X_CK =
-          r.contains("X_CK") ? datasets::PoseFromJson(r.at("X_CK")) : core::Pose::Identity();
-      // Pass by pass in the pick order: each pass's true scene without what the accepted grasps
-      // of the passes before it hold.
-      int passes = 0;
-      for (const auto& entry : planned) passes = std::max(passes, entry.second.pick_pass + 1);
-      std::vector<GraspAtTruth> accepted;
-      std::vector<int> picked;
-      for (int pass = 0; pass < passes; ++pass) {
-        const TrueGraspScene scene(truth, true_models,
-                                   cell ? std::optional<geometry::Belt>(cell->belt) : std::nullopt,
-                                   table, X_CK, picked);
-        if (pass == 0) ev.tally.without_model += scene.missing_models();
-        std::vector<GraspAtTruth> evaluated;
-        std::vector<bool> grasped;
-        for (const auto& [o, g] : planned) {
-          if (g.pick_pass != pass) continue;
-          const GraspAtTruth at = EvaluateGraspAtTruth(scene, g, min_ssm_share);
-          json record = GraspAtTruthToJson(at, g);
-          record["image"] = image.name();
-          record["object"] = o;
-          record["grasped"] = g.grasped;
-          per_object.push_back(record);
-          if (g.grasped) accepted.push_back(at);
-          evaluated.push_back(at);
-          grasped.push_back(g.grasped);
-        }
-        AddPicked(evaluated, grasped, picked);
-      }
-      ev.tally.AddImage(static_cast<int>(truth.size()), accepted);
+      const ImageAtTruth at = EvaluateImageGrasps(
+          r, truth, true_models, cell ? std::optional<geometry::Belt>(cell->belt) : std::nullopt,
+          min_ssm_share);
+      ev.tally.AddImage(static_cast<int>(truth.size()), at.accepted);
+      ev.tally.without_model += at.missing_models;
+      if (at.grasps.empty()) continue;  // its true objects count all the same, as in `run`
+      AddRecords(image.name(), at, per_object, failures);
       ++ev.images;
     } catch (const core::InputError& e) {  // that image's evaluation only
       failures.push_back({{"image", image.name()}, {"error", e.what()}});
@@ -385,4 +437,4 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
   return ev;
 }
 
-}  // namespace stablegrasp::pipeline
+}  // namespace stablegrasp::evaluation

@@ -15,7 +15,7 @@
 #include "geometry/raycaster.h"
 #include "grasp/landing.h"
 
-namespace stablegrasp::pipeline {
+namespace stablegrasp::evaluation {
 
 /// What the true scene needs of a model: its mesh (object frame, m) and centre of mass.
 struct TrueModel {
@@ -118,6 +118,30 @@ struct GraspEvaluation {
 void AddPicked(const std::vector<GraspAtTruth>& evaluated, const std::vector<bool>& accepted,
                std::vector<int>& picked);
 
+/// One planned grasp of an image at the truth: the object it belongs to in the image's JSON,
+/// and its evaluation, or why there is none (a true scene that cannot be built for it).
+struct ObjectAtTruth {
+  size_t object{0};
+  PlannedGrasp planned;
+  std::optional<GraspAtTruth> at_truth;
+  std::string error;
+};
+struct ImageAtTruth {
+  std::vector<ObjectAtTruth> grasps;  ///< Every planned grasp of the image, in object order.
+  std::vector<GraspAtTruth> accepted;  ///< Of those run accepted, for the tally.
+  int missing_models{0};  ///< Ground-truth objects without a model (left out of the scenes).
+};
+
+/// The planned grasps of one `run` image JSON (its objects, "X_CK", "belt"."plane") at `truth`,
+/// pass by pass in its pick order (a pass's true scene without the objects held by accepted
+/// grasps of the passes before), on `belt` when the cell has one, else on the table plane the
+/// run found. `models` by obj_id.
+/// @throws core::InputError for a malformed JSON.
+ImageAtTruth EvaluateImageGrasps(const nlohmann::json& result,
+                                 const std::vector<datasets::GroundTruth>& truth,
+                                 const std::map<int, TrueModel>& models,
+                                 const std::optional<geometry::Belt>& belt, double min_ssm_share);
+
 /// The grasps of a `run` output folder (out_dir/scenes/*.json) at the dataset's truth, image by
 /// image as in `run`, pass by pass in its pick order (a pass's true scene without the objects
 /// held by accepted grasps of the passes before): the belt from scene_cell.json (configuration), else the table plane the run
@@ -127,4 +151,4 @@ void AddPicked(const std::vector<GraspAtTruth>& evaluated, const std::vector<boo
 GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string& results_dir,
                                const std::string& split = "test", double min_ssm_share = 0.8);
 
-}  // namespace stablegrasp::pipeline
+}  // namespace stablegrasp::evaluation

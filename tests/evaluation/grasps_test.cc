@@ -1,8 +1,8 @@
-#include "pipeline/grasp_eval.h"
+#include "evaluation/grasps.h"
 
 #include <gtest/gtest.h>
 
-namespace stablegrasp::pipeline {
+namespace stablegrasp::evaluation {
 namespace {
 
 GraspAtTruth Accepted(int truth_index, bool holds, const std::string& reason = "") {
@@ -50,4 +50,4 @@ TEST(GraspTruthTally, CountsWhyEachObjectIsNotHeld) {
 }
 
 }  // namespace
-}  // namespace stablegrasp::pipeline
+}  // namespace stablegrasp::evaluation

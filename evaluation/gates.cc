@@ -1,4 +1,4 @@
-#include "pipeline/gates.h"
+#include "evaluation/gates.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "core/error.h"
 #include "datasets/json_io.h"
 
-namespace stablegrasp::pipeline {
+namespace stablegrasp::evaluation {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -267,4 +267,4 @@ Metrics MetricsFromEvaluation(const json& evaluation) {
   return m;
 }
 
-}  // namespace stablegrasp::pipeline
+}  // namespace stablegrasp::evaluation
