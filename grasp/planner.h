@@ -15,7 +15,7 @@ enum class Method {
   kGenetic,     ///< The paper's GA.
   kRandom,      ///< Pure random search at the same evaluation budget.
   kExhaustive,  ///< Every combination of nodes: the true optimum for small node sets.
-  /// A short GA, then branch and bound from its result to the proven optimum (see planner.cc).
+  /// A short GA, then branch and bound from its result to the proven optimum (see exact_search.h).
   kExact,
   /// kExact with a short proof budget (auto_max_steps) and no node limit: proven where that is
   /// quick, else the full GA's result as well (the better of the two).
@@ -81,7 +81,7 @@ struct PlanResult {
   FingerForces forces;        ///< Computed when the problem's mass is > 0.
   double torque_scale{0};     ///< 1/m, as used in the wrench space.
   int64_t evaluations{0};     ///< Fitness evaluations (SSM of a configuration).
-  int64_t closure_tests{0};   ///< Closure tests actually run (lazily, see planner.cc).
+  int64_t closure_tests{0};   ///< Closure tests actually run (lazily, see evaluator.h).
   int64_t margin_tests{0};    ///< Leaders checked for the final margin (ClosedWithMargin).
   int generations{0};
   bool complete{true};                   ///< False when exhaustive search stopped at the budget.
