@@ -1,5 +1,5 @@
 stablegrasp_library(pipeline
-  SOURCES plan_job.cc grasp_json.cc figures.cc paper_table.cc generate.cc calibration_io.cc calibration_eval.cc batch.cc cell_frame.cc localize.cc segment.cc run.cc run_scene.cc object_grasp.cc grasp_verification.cc merge.cc report.cc
+  SOURCES plan_job.cc grasp_json.cc figures.cc paper_table.cc generate.cc calibration_io.cc calibration_eval.cc batch.cc cell_frame.cc localization.cc localize.cc segment.cc run.cc run_scene.cc object_grasp.cc grasp_verification.cc merge.cc report.cc
   PUBLIC_DEPS stablegrasp::datasets stablegrasp::simulation stablegrasp::perception stablegrasp::registration stablegrasp::grasp stablegrasp::evaluation nlohmann_json::nlohmann_json
   PRIVATE_DEPS opencv::core opencv::imgproc opencv::imgcodecs ZLIB::ZLIB)
 

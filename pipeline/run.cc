@@ -14,6 +14,7 @@
 #include "geometry/mass_properties.h"
 #include "pipeline/batch.h"
 #include "pipeline/calibration_io.h"
+#include "pipeline/localize.h"
 #include "pipeline/run_stages.h"
 
 namespace stablegrasp::pipeline {

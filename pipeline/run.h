@@ -12,7 +12,8 @@
 #include "grasp/planner.h"
 #include "perception/tag_detection.h"
 #include "evaluation/grasps.h"
-#include "pipeline/localize.h"
+#include "pipeline/batch.h"
+#include "pipeline/localization.h"
 
 namespace stablegrasp::pipeline {
 

@@ -1,0 +1,278 @@
+#include "pipeline/localization.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <set>
+
+#include "core/error.h"
+#include "core/process.h"
+#include "datasets/json_io.h"
+
+namespace stablegrasp::pipeline {
+namespace {
+
+using core::Clock;
+using nlohmann::json;
+constexpr auto Ms = core::MillisecondsSince;
+
+double TopViewGap(const perception::Cloud& a, const perception::Cloud& b, double within) {
+  if (a.size() == 0 || b.size() == 0) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector2d a_lo = a.points.topRows<2>().rowwise().minCoeff();
+  const Eigen::Vector2d a_hi = a.points.topRows<2>().rowwise().maxCoeff();
+  const Eigen::Vector2d b_lo = b.points.topRows<2>().rowwise().minCoeff();
+  const Eigen::Vector2d b_hi = b.points.topRows<2>().rowwise().maxCoeff();
+  if (((b_lo - a_hi).array() > within).any() || ((a_lo - b_hi).array() > within).any())
+    return std::numeric_limits<double>::infinity();
+  constexpr int kMaxGapPoints = 400;
+  const int sa = std::max(1, a.size() / kMaxGapPoints), sb = std::max(1, b.size() / kMaxGapPoints);
+  double best2 = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < a.size(); i += sa)
+    for (int j = 0; j < b.size(); j += sb)
+      best2 =
+          std::min(best2, (a.points.col(i).head<2>() - b.points.col(j).head<2>()).squaredNorm());
+  return std::sqrt(best2);
+}
+
+int CountFound(const std::vector<registration::PriorRegistration>& results) {
+  return static_cast<int>(std::count_if(results.begin(), results.end(),
+                                        [](const auto& r) { return r.found; }));
+}
+// Registered and not explained (skipped and budget-cut clusters are not counted).
+int CountUnexplained(const std::vector<registration::PriorRegistration>& results) {
+  return static_cast<int>(std::count_if(results.begin(), results.end(), [](const auto& r) {
+    return !r.found && !r.skipped && !r.budget_cut;
+  }));
+}
+
+// One segmentation cluster's registration: its products, the ms they took and how many of the
+// segmentation's clusters it was made of (LocalizeParams::merge_gap).
+struct ClusterResults {
+  std::vector<registration::PriorRegistration> results;
+  double ms{0};
+  int joined{1};
+};
+
+// LocalizeParams::merge_gap: a cluster with unexplained points and a cluster within `gap` of it
+// (top view) are registered together; when the union finds at least as many products and leaves
+// fewer unexplained, the two clusters become one (in the segmentation too). Pairs are tried once.
+void MergeApartSurfaces(perception::Segmentation& seg, std::vector<ClusterResults>& per_cluster,
+                        const registration::ModelLibrary& library,
+                        const registration::Observation& obs,
+                        const registration::PriorRegistrationParams& rp, double gap) {
+  auto skipped = [](const std::vector<registration::PriorRegistration>& results) {
+    return std::any_of(results.begin(), results.end(),
+                       [](const auto& r) { return r.skipped || r.budget_cut; });
+  };
+  // A cluster is known by its first pixel and its size (a union keeps its first cluster's pixel);
+  // a pair by its two clusters in either order.
+  using Identity = std::pair<int, int>;
+  auto identity = [&](int c) {
+    const perception::Cloud& cloud = seg.clusters[static_cast<size_t>(c)];
+    return Identity(cloud.pixels.empty() ? -1 : cloud.pixels.front(), cloud.size());
+  };
+  std::set<std::pair<Identity, Identity>> tried;
+  for (bool again = true; again;) {
+    again = false;
+    const int n = static_cast<int>(seg.clusters.size());
+    for (int a = 0; a < n && !again; ++a) {
+      const auto& ra = per_cluster[static_cast<size_t>(a)].results;
+      if (CountUnexplained(ra) == 0 || skipped(ra)) continue;
+      for (int b = 0; b < n && !again; ++b) {
+        const auto& rb = per_cluster[static_cast<size_t>(b)].results;
+        if (b == a || skipped(rb) || core::Past(rp.deadline)) continue;
+        if (!tried.insert(std::minmax(identity(a), identity(b))).second) continue;
+        const perception::Cloud& ca = seg.clusters[static_cast<size_t>(a)];
+        const perception::Cloud& cb = seg.clusters[static_cast<size_t>(b)];
+        if (TopViewGap(ca, cb, gap) > gap) continue;
+        const auto t0 = Clock::now();
+        ClusterResults both;
+        both.results =
+            registration::RegisterTouching(perception::Concatenate(ca, cb), library, obs, rp);
+        const double ms = Ms(t0);
+        const bool better =
+            CountFound(both.results) >= CountFound(ra) + CountFound(rb) &&
+            CountUnexplained(both.results) < CountUnexplained(ra) + CountUnexplained(rb);
+        ClusterResults& first = per_cluster[static_cast<size_t>(a)];
+        if (!better) {
+          first.ms += ms;
+          continue;
+        }
+        const ClusterResults& second = per_cluster[static_cast<size_t>(b)];
+        both.ms = first.ms + second.ms + ms;
+        both.joined = first.joined + second.joined;
+        const int keep = perception::MergeClusters(seg, a, b);
+        per_cluster.erase(per_cluster.begin() + b);
+        per_cluster[static_cast<size_t>(keep)] = std::move(both);
+        again = true;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
+                                const registration::ModelLibrary& library, const LocalizeParams& p,
+                                double spent_ms) {
+  SceneLocalization out;
+  const auto seg_start = Clock::now();
+  const bool fit = p.sensor == "fit";
+  out.sensor = perception::SensorProfile::Named(p.sensor);
+  const perception::PartSizes sizes = registration::SizesOf(library);
+  perception::SegmentationParams sp = perception::ForParts(sizes, p.segmentation);
+  sp.sensor = out.sensor;
+  if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
+  out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp, &view.gray);
+  out.segment_ms = Ms(seg_start);
+  if (fit && out.segmentation.belt_found) {
+    // The plane's residuals at its distance from the camera give the axial noise there.
+    const Eigen::Vector4d& q = out.segmentation.plane;
+    const double distance = std::abs(q.head<3>().dot(X_CK.translation()) + q.w());
+    out.sensor = perception::SensorProfile::Fit(out.sensor, distance, out.segmentation.plane_rms,
+                                                0.5 * (view.camera.fx + view.camera.fy));
+  }
+  registration::PriorRegistrationParams rp = p.registration;
+  rp.sensor = out.sensor;
+  const registration::Observation obs{&view.depth, view.camera, X_CK,
+                                      &out.segmentation.segment_labels};
+  const auto reg_start = Clock::now();
+  const auto& clusters = out.segmentation.clusters;
+  // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
+  // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
+  const double smallest_face = sizes.smallest_face;
+  std::vector<double> area(clusters.size(), 0.0);
+  for (const perception::Segment& s : out.segmentation.segments)
+    area[static_cast<size_t>(s.cluster)] += s.area;
+  // The budget is the image's: what reading it and segmentation took is spent. Registration aims
+  // kDeadlineSlack early: what runs after a deadline is seen (the last render, the pose's
+  // evaluation, writing the results) takes a few milliseconds.
+  constexpr double kDeadlineSlack = 0.95;
+  const double budget = kDeadlineSlack * p.time_budget_ms - spent_ms - out.segment_ms;
+  if (p.time_budget_ms > 0)
+    rp.max_product_ms = kDeadlineSlack * p.max_product_share * p.time_budget_ms;
+
+  std::vector<ClusterResults> per_cluster(clusters.size());
+  for (size_t c = 0; c < clusters.size(); ++c) {
+    const auto t0 = Clock::now();
+    std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
+    if (area[c] < p.min_cluster_share * smallest_face) {
+      registration::PriorRegistration small;
+      char buf[200];
+      std::snprintf(buf, sizeof(buf),
+                    "skipped: %.0f mm^2 seen, too small to be any model (under %.0f %% of the "
+                    "smallest model face, %.0f mm^2)",
+                    1e6 * area[c], 100 * p.min_cluster_share, 1e6 * smallest_face);
+      small.reason = buf;
+      small.skipped = true;
+      results.push_back(small);
+    } else if (p.time_budget_ms > 0 && Ms(reg_start) >= budget) {
+      registration::PriorRegistration cut;
+      cut.reason = "not registered: the image's time budget (--time-budget-ms " +
+                   std::to_string(static_cast<int>(p.time_budget_ms)) + ") ran out";
+      cut.budget_cut = true;
+      results.push_back(cut);
+    } else {
+      if (p.time_budget_ms > 0) {
+        // This cluster may use its share of what is left by its points among the clusters still
+        // to come (a touching cluster of four products needs more than a single one), and at
+        // least a tenth of the budget.
+        double points_left = 0;
+        for (size_t d = c; d < clusters.size(); ++d)
+          points_left += area[d] >= p.min_cluster_share * smallest_face ? clusters[d].size() : 0;
+        const double left = budget - Ms(reg_start);
+        const double share = left * clusters[c].size() / std::max(1.0, points_left);
+        const double ms = std::max(share, std::min(left, 0.1 * p.time_budget_ms));
+        rp.deadline = t0 + std::chrono::microseconds(static_cast<int64_t>(1e3 * ms));
+      }
+      results = registration::RegisterTouching(clusters[c], library, obs, rp);
+    }
+    per_cluster[c].ms = Ms(t0);
+  }
+  if (p.merge_gap > 0) {
+    registration::PriorRegistrationParams mp = rp;
+    mp.deadline.reset();
+    if (p.time_budget_ms > 0)
+      mp.deadline = reg_start + std::chrono::microseconds(static_cast<int64_t>(1e3 * budget));
+    MergeApartSurfaces(out.segmentation, per_cluster, library, obs, mp, p.merge_gap);
+  }
+  for (size_t c = 0; c < clusters.size(); ++c) {  // the segmentation's, merged by now
+    const std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
+    const double ms = per_cluster[c].ms / static_cast<double>(std::max<size_t>(1, results.size()));
+    for (size_t part = 0; part < results.size(); ++part)
+      out.objects.push_back({static_cast<int>(c), static_cast<int>(part),
+                             static_cast<int>(results.size()), clusters[c].size(), results[part],
+                             ms, per_cluster[c].joined});
+  }
+  out.register_ms = Ms(reg_start);
+  return out;
+}
+
+nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
+                                     const registration::ModelLibrary& library,
+                                     const core::Pose& X_CK) {
+  const registration::PriorRegistration& r = object.registration;
+  json o = {{"cluster", object.cluster},
+            {"part", object.part},
+            {"parts", object.parts},
+            {"points", object.points},
+            {"found", r.found},
+            {"fitness", r.fitness},
+            {"inlier_rmse", r.rmse},
+            {"verification",
+             {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed}}},
+            {"score", r.score},
+            {"runner_up_score", r.runner_up_score},
+            {"alignment", r.by_features ? "features" : "resting_pose"},
+            {"time_ms", object.time_ms},
+            {"stage_ms",
+             {{"search", r.times.search},
+              {"icp", r.times.icp},
+              {"verify", r.times.verify},
+              {"features", r.times.features}}}};
+  if (!r.by_features && r.resting_pose >= 0) {
+    o["resting_pose"] = r.resting_pose;
+    o["tilt_deg"] = r.tilt_deg;
+  }
+  if (r.model >= 0) {
+    const registration::LibraryModel& m = library.model(r.model);
+    o["obj_id"] = r.found ? json(m.obj_id) : json(nullptr);
+    o["best_model"] = m.name;
+    o["X_CO"] = datasets::PoseToJson(r.X_CO);
+    o["X_KO"] = datasets::PoseToJson(X_CK.inverse() * r.X_CO);
+    // Other poses that explain the depth about as well (PriorRegistration::alternatives).
+    json alternatives = json::array();
+    for (const core::Pose& X : r.alternatives) alternatives.push_back(datasets::PoseToJson(X));
+    o["alternative_X_CO"] = alternatives;
+  }
+  if (!r.found) o["reason"] = r.reason.empty() ? "unknown" : r.reason;
+  if (r.budget_cut) o["budget_cut"] = true;
+  if (r.skipped) o["skipped"] = true;
+  if (object.joined_clusters > 1) o["joined_clusters"] = object.joined_clusters;
+  return o;
+}
+
+FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
+                                       const CellFrameParams& frame,
+                                       const registration::ModelLibrary& library,
+                                       const LocalizeParams& params, double spent_ms) {
+  FramedLocalization out;
+  const auto start = Clock::now();
+  out.cell = ChooseCellFrame(view, frame);
+  out.frame_ms = Ms(start);
+  out.localization = LocalizeScene(view, out.cell.X_CK, library, params, spent_ms + Ms(start));
+  if (!out.localization.segmentation.belt_found && frame.source == "auto" &&
+      out.cell.source == "world") {
+    // The dataset's world is not level with the table: measure the plane instead.
+    const auto plane_start = Clock::now();
+    CellFrame plane = PlaneCellFrame(view, frame.plane_distance);
+    plane.report["note"] = "the world frame (cam_R_w2c) shows no horizontal plane";
+    out.cell = plane;
+    out.frame_ms += Ms(plane_start);
+    out.localization = LocalizeScene(view, out.cell.X_CK, library, params, spent_ms + Ms(start));
+  }
+  return out;
+}
+
+}  // namespace stablegrasp::pipeline
