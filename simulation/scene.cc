@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
@@ -13,11 +14,11 @@
 
 namespace stablegrasp::simulation {
 
+using datasets::BoardTexture;
+using datasets::MakeTagGrid;
 using datasets::Scene;
 using datasets::SceneFrame;
 using datasets::SceneObject;
-using datasets::BoardTexture;
-using datasets::MakeTagGrid;
 using geometry::CastPixelBox;
 using geometry::PixelBox;
 using geometry::PlaceOnPlane;
@@ -107,17 +108,9 @@ bool SeesPoint(const core::CameraIntrinsics& k, const core::Pose& X_KC,
   return uv.x() >= 0 && uv.y() >= 0 && uv.x() <= k.width - 1 && uv.y() <= k.height - 1;
 }
 
-/// Resting poses that a symmetry of the model maps onto each other rest the same way (up to yaw):
-/// keep the first of each class with the class's total probability.
-}  // namespace
+using Polygon = std::vector<Eigen::Vector2d>;
 
-std::vector<PreparedModel> PrepareCatalogue(const std::string& set) {
-  std::vector<PreparedModel> models;
-  for (auto& m : ProductCatalogue(set)) models.push_back(PrepareModel(std::move(m)));
-  return models;
-}
-
-Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& p, core::Rng& rng) {
+void ValidateSceneParams(const std::vector<PreparedModel>& models, const SceneParams& p) {
   core::ThrowInputErrorUnless(!models.empty(), "no product models to place");
   core::ThrowInputErrorUnless(
       p.min_objects >= 1 && p.max_objects >= p.min_objects && p.max_objects <= 20,
@@ -125,79 +118,112 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
   core::ThrowInputErrorUnless(p.clutter >= 0 && p.clutter <= 1, "clutter must be in 0..1");
   core::ThrowInputErrorUnless(p.min_height > 0.2 && p.max_height >= p.min_height,
                               "camera heights must be > 0.2 m");
-  Scene scene;
-  scene.belt = p.belt;
-  scene.camera = core::CameraIntrinsics::Preset(p.camera);
-  if (p.distortion) scene.camera.distortion = {-0.05, 0.01, 0.0005, -0.0005, 0.0};
-  const double row = p.belt.width / 2 - 0.75 * p.tag_size;
-  scene.board = MakeTagGrid(2, 4, p.tag_size, 0.14, 2 * row);
+}
 
-  // Products: inside the band between the tag rows, within the central part of the belt.
-  const double y_max = row - 0.75 * p.tag_size, x_max = 0.16;
+/// m, the half extents of the region (cell frame, centred) the products' footprints stay in.
+struct ProductBand {
+  double x_max{0};
+  double y_max{0};
+};
+
+/// Resting pose by its quasi-static probability.
+int DrawRestingPose(const PreparedModel& m, core::Rng& rng) {
+  double u = rng.Uniform(), acc = 0;
+  int pose = static_cast<int>(m.resting_poses.size()) - 1;
+  for (size_t r = 0; r < m.resting_poses.size(); ++r)
+    if ((acc += m.resting_poses[r].probability) >= u) {
+      pose = static_cast<int>(r);
+      break;
+    }
+  return pose;
+}
+
+/// Footprint `fp` (centred on `mid`) moved to centre on `c`.
+Polygon Shifted(const Polygon& fp, const Eigen::Vector2d& mid, const Eigen::Vector2d& c) {
+  Polygon s = fp;
+  for (auto& q : s) q += c - mid;
+  return s;
+}
+
+/// The smallest Gap of `s` to the placed footprints (infinite when there are none).
+double MinGap(const Polygon& s, const std::vector<Polygon>& footprints) {
+  double g = std::numeric_limits<double>::infinity();
+  for (const auto& f : footprints) g = std::min(g, Gap(s, f));
+  return g;
+}
+
+/// Slide from `at` towards a random placed product until the footprints (nearly) touch; nothing
+/// when the footprint overlaps one at `at` already.
+std::optional<Eigen::Vector2d> SlideToTouch(const Polygon& fp, const Eigen::Vector2d& mid,
+                                            Eigen::Vector2d at,
+                                            const std::vector<Polygon>& footprints,
+                                            core::Rng& rng) {
+  const auto& target =
+      footprints[static_cast<size_t>(rng.Index(static_cast<int>(footprints.size())))];
+  Eigen::Vector2d goal = Eigen::Vector2d::Zero();
+  for (const auto& q : target) goal += q / static_cast<double>(target.size());
+  if (MinGap(Shifted(fp, mid, at), footprints) <= 0) return std::nullopt;
+  double lo_t = 0, hi_t = 1;  // fraction of the way from `at` to `goal`
+  for (int it = 0; it < 30; ++it) {
+    const double mid_t = 0.5 * (lo_t + hi_t);
+    (MinGap(Shifted(fp, mid, at + mid_t * (goal - at)), footprints) > 0.0002 ? lo_t : hi_t) = mid_t;
+  }
+  at += lo_t * (goal - at);
+  return at;
+}
+
+/// One attempt to place a random product in a random resting pose and yaw at a random place of
+/// `band` (pushed against a placed one with probability p.clutter); on success it joins
+/// `objects` and its footprint `footprints`.
+bool TryPlaceProduct(const std::vector<PreparedModel>& models, const SceneParams& p,
+                     const ProductBand& band, std::vector<Polygon>& footprints,
+                     std::vector<SceneObject>& objects, core::Rng& rng) {
+  const double x_max = band.x_max, y_max = band.y_max;
+  SceneObject obj;
+  obj.model = rng.Index(static_cast<int>(models.size()));
+  const PreparedModel& m = models[static_cast<size_t>(obj.model)];
+  obj.resting_pose = DrawRestingPose(m, rng);
+  const RestingPose& rest = m.resting_poses[static_cast<size_t>(obj.resting_pose)];
+  const double yaw = rng.Uniform(-std::numbers::pi, std::numbers::pi);
+  obj.X_CO = PlaceOnPlane(rest, 0, 0, yaw);
+  // Centre the footprint on the sampled position.
+  std::vector<Eigen::Vector2d> fp = Footprint(m.model.mesh, obj.X_CO);
+  Eigen::Vector2d lo = fp.front(), hi = fp.front();
+  for (const auto& q : fp) lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+  const Eigen::Vector2d half = 0.5 * (hi - lo), mid = 0.5 * (hi + lo);
+  if (half.x() > x_max || half.y() > y_max) return false;
+  Eigen::Vector2d at(rng.Uniform(-x_max + half.x(), x_max - half.x()),
+                     rng.Uniform(-y_max + half.y(), y_max - half.y()));
+  const bool touch = !footprints.empty() && rng.Uniform() < p.clutter;
+  if (touch) {
+    const std::optional<Eigen::Vector2d> slid = SlideToTouch(fp, mid, at, footprints, rng);
+    if (!slid) return false;
+    at = *slid;
+  }
+  const auto s = Shifted(fp, mid, at);
+  const double gap = MinGap(s, footprints);
+  if (gap <= (touch ? 0.0 : p.min_gap)) return false;
+  bool inside = true;
+  for (const auto& q : s) inside = inside && std::abs(q.x()) <= x_max && std::abs(q.y()) <= y_max;
+  if (!inside) return false;
+  obj.X_CO.translation().head<2>() += at - mid;
+  footprints.push_back(s);
+  objects.push_back(obj);
+  return true;
+}
+
+/// A random number of products (min_objects .. max_objects), each placed in at most max_tries
+/// attempts. @throws core::InputError when one cannot be placed.
+std::vector<SceneObject> PlaceProducts(const std::vector<PreparedModel>& models,
+                                       const SceneParams& p, const ProductBand& band,
+                                       core::Rng& rng) {
   const int count = p.min_objects + rng.Index(p.max_objects - p.min_objects + 1);
-  std::vector<std::vector<Eigen::Vector2d>> footprints;
+  std::vector<SceneObject> objects;
+  std::vector<Polygon> footprints;
   for (int n = 0; n < count; ++n) {
     bool placed = false;
-    for (int attempt = 0; attempt < p.max_tries && !placed; ++attempt) {
-      SceneObject obj;
-      obj.model = rng.Index(static_cast<int>(models.size()));
-      const PreparedModel& m = models[static_cast<size_t>(obj.model)];
-      // Resting pose by its quasi-static probability.
-      double u = rng.Uniform(), acc = 0;
-      obj.resting_pose = static_cast<int>(m.resting_poses.size()) - 1;
-      for (size_t r = 0; r < m.resting_poses.size(); ++r)
-        if ((acc += m.resting_poses[r].probability) >= u) {
-          obj.resting_pose = static_cast<int>(r);
-          break;
-        }
-      const RestingPose& rest = m.resting_poses[static_cast<size_t>(obj.resting_pose)];
-      const double yaw = rng.Uniform(-std::numbers::pi, std::numbers::pi);
-      obj.X_CO = PlaceOnPlane(rest, 0, 0, yaw);
-      // Centre the footprint on the sampled position.
-      std::vector<Eigen::Vector2d> fp = Footprint(m.model.mesh, obj.X_CO);
-      Eigen::Vector2d lo = fp.front(), hi = fp.front();
-      for (const auto& q : fp) lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
-      const Eigen::Vector2d half = 0.5 * (hi - lo), mid = 0.5 * (hi + lo);
-      if (half.x() > x_max || half.y() > y_max) continue;
-      Eigen::Vector2d at(rng.Uniform(-x_max + half.x(), x_max - half.x()),
-                         rng.Uniform(-y_max + half.y(), y_max - half.y()));
-      const bool touch = !footprints.empty() && rng.Uniform() < p.clutter;
-      auto shifted = [&](const Eigen::Vector2d& c) {
-        std::vector<Eigen::Vector2d> s = fp;
-        for (auto& q : s) q += c - mid;
-        return s;
-      };
-      auto min_gap = [&](const std::vector<Eigen::Vector2d>& s) {
-        double g = std::numeric_limits<double>::infinity();
-        for (const auto& f : footprints) g = std::min(g, Gap(s, f));
-        return g;
-      };
-      if (touch) {
-        // Slide from `at` towards a random placed product until the footprints (nearly) touch.
-        const auto& target =
-            footprints[static_cast<size_t>(rng.Index(static_cast<int>(footprints.size())))];
-        Eigen::Vector2d goal = Eigen::Vector2d::Zero();
-        for (const auto& q : target) goal += q / static_cast<double>(target.size());
-        if (min_gap(shifted(at)) <= 0) continue;
-        double lo_t = 0, hi_t = 1;  // fraction of the way from `at` to `goal`
-        for (int it = 0; it < 30; ++it) {
-          const double mid_t = 0.5 * (lo_t + hi_t);
-          (min_gap(shifted(at + mid_t * (goal - at))) > 0.0002 ? lo_t : hi_t) = mid_t;
-        }
-        at += lo_t * (goal - at);
-      }
-      const auto s = shifted(at);
-      const double gap = min_gap(s);
-      if (gap <= (touch ? 0.0 : p.min_gap)) continue;
-      bool inside = true;
-      for (const auto& q : s)
-        inside = inside && std::abs(q.x()) <= x_max && std::abs(q.y()) <= y_max;
-      if (!inside) continue;
-      obj.X_CO.translation().head<2>() += at - mid;
-      footprints.push_back(s);
-      scene.objects.push_back(obj);
-      placed = true;
-    }
+    for (int attempt = 0; attempt < p.max_tries && !placed; ++attempt)
+      placed = TryPlaceProduct(models, p, band, footprints, objects, rng);
     if (!placed) {
       std::ostringstream msg;
       msg << "cannot place product " << n + 1 << " of " << count << " on the belt after "
@@ -205,8 +231,13 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
       throw core::InputError(msg.str());
     }
   }
+  return objects;
+}
 
-  // Camera: height, tilt and azimuth from the ranges; it must see the product band and the belt.
+/// Camera: height, tilt and azimuth from the ranges; it must see the product band and the belt
+/// (the tag rows at +-`row`). @throws core::InputError when 50 draws never do.
+core::Pose DrawCamera(const core::CameraIntrinsics& camera, const SceneParams& p, double x_max,
+                      double row, core::Rng& rng) {
   for (int attempt = 0; attempt < 50; ++attempt) {
     const double h = rng.Uniform(p.min_height, p.max_height);
     const double tilt = rng.Uniform(0, p.max_tilt_deg) * std::numbers::pi / 180;
@@ -219,37 +250,19 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
     bool sees = true;
     for (const double sx : {-1.0, 1.0})
       for (const double sy : {-1.0, 1.0})
-        sees = sees && SeesPoint(scene.camera, X_KC, {sx * x_max, sy * (row + p.tag_size / 2), 0});
+        sees = sees && SeesPoint(camera, X_KC, {sx * x_max, sy * (row + p.tag_size / 2), 0});
     if (!sees) continue;
-    scene.X_CK = X_CK;
-    return scene;
+    return X_CK;
   }
   throw core::InputError(
       "no camera pose in the given height/tilt ranges sees the belt and the tag rows: lower the "
       "camera tilt or raise its height");
 }
 
-SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& models,
-                       const DepthNoiseParams& noise, core::Rng& rng, double gray_blur_px,
-                       double gray_noise) {
+/// Objects alone: full-silhouette pixel counts and boxes (for visible fractions).
+void MeasureSilhouettes(const Scene& scene, const std::vector<PreparedModel>& models,
+                        SceneFrame& frame) {
   const core::CameraIntrinsics& k = scene.camera;
-  Raycaster caster;
-  const std::vector<core::TriangleMesh> belt = BeltMeshes(scene.belt);
-  for (const auto& m : belt) caster.Add(m, core::Pose::Identity());
-  for (const auto& o : scene.objects)
-    caster.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
-  caster.Commit();
-
-  SceneFrame frame;
-  const RenderedView view = RenderView(caster, k, scene.X_CK);
-  frame.depth_true = view.depth;
-  frame.labels = core::LabelImage(k.width, k.height, -1);
-  for (size_t i = 0; i < view.labels.data.size(); ++i)
-    if (view.labels.data[i] >= kBeltGeometries)
-      frame.labels.data[i] = view.labels.data[i] - kBeltGeometries;
-  frame.depth = ApplyDepthNoise(view, k, noise, rng);
-
-  // Objects alone: full-silhouette pixel counts and boxes (for visible fractions).
   for (const auto& o : scene.objects) {
     Raycaster alone;
     alone.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
@@ -266,8 +279,12 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
     frame.bbox_obj.push_back(count > 0 ? std::array<int, 4>{x0, y0, x1 - x0 + 1, y1 - y0 + 1}
                                        : std::array<int, 4>{-1, -1, 0, 0});
   }
+}
 
-  // Grey image: 2 x 2 supersampling, Lambertian shading, the tag board on the belt.
+/// Grey image: 2 x 2 supersampling, Lambertian shading, the tag board on the belt; the light's
+/// gradient drawn from `rng`. Radiance on the 0..255 scale.
+core::Image<float> RenderRadiance(const Raycaster& caster, const Scene& scene, core::Rng& rng) {
+  const core::CameraIntrinsics& k = scene.camera;
   const BoardTexture texture(scene.board);
   const Eigen::Vector3f light = Eigen::Vector3f(0.3f, 0.2f, 1.0f).normalized();
   const Eigen::Matrix3f R = scene.X_CK.linear().cast<float>();
@@ -306,11 +323,68 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
       radiance.at(x, y) = static_cast<float>(255.0 * illumination * sum / 4);
     }
   }
+  return radiance;
+}
+
+/// The grey image from the radiance: optical blur (sigma gray_blur_px, none when 0), sensor
+/// noise (sigma gray_noise) drawn from `rng`, rounded and clamped to 0..255.
+core::GrayImage ToGray(core::Image<float> radiance, double gray_blur_px, double gray_noise,
+                       core::Rng& rng) {
   if (gray_blur_px > 0) radiance = GaussianBlur(radiance, gray_blur_px);
-  frame.gray = core::GrayImage(k.width, k.height);
+  core::GrayImage gray(radiance.width, radiance.height);
   for (size_t i = 0; i < radiance.data.size(); ++i)
-    frame.gray.data[i] = static_cast<uint8_t>(
+    gray.data[i] = static_cast<uint8_t>(
         std::clamp(std::lround(radiance.data[i] + gray_noise * rng.Normal()), 0L, 255L));
+  return gray;
+}
+
+/// Resting poses that a symmetry of the model maps onto each other rest the same way (up to yaw):
+/// keep the first of each class with the class's total probability.
+}  // namespace
+
+std::vector<PreparedModel> PrepareCatalogue(const std::string& set) {
+  std::vector<PreparedModel> models;
+  for (auto& m : ProductCatalogue(set)) models.push_back(PrepareModel(std::move(m)));
+  return models;
+}
+
+Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& p, core::Rng& rng) {
+  ValidateSceneParams(models, p);
+  Scene scene;
+  scene.belt = p.belt;
+  scene.camera = core::CameraIntrinsics::Preset(p.camera);
+  if (p.distortion) scene.camera.distortion = {-0.05, 0.01, 0.0005, -0.0005, 0.0};
+  const double row = p.belt.width / 2 - 0.75 * p.tag_size;
+  scene.board = MakeTagGrid(2, 4, p.tag_size, 0.14, 2 * row);
+
+  // Products: inside the band between the tag rows, within the central part of the belt.
+  const double y_max = row - 0.75 * p.tag_size, x_max = 0.16;
+  scene.objects = PlaceProducts(models, p, ProductBand{x_max, y_max}, rng);
+  scene.X_CK = DrawCamera(scene.camera, p, x_max, row, rng);
+  return scene;
+}
+
+SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& models,
+                       const DepthNoiseParams& noise, core::Rng& rng, double gray_blur_px,
+                       double gray_noise) {
+  const core::CameraIntrinsics& k = scene.camera;
+  Raycaster caster;
+  const std::vector<core::TriangleMesh> belt = BeltMeshes(scene.belt);
+  for (const auto& m : belt) caster.Add(m, core::Pose::Identity());
+  for (const auto& o : scene.objects)
+    caster.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
+  caster.Commit();
+
+  SceneFrame frame;
+  const RenderedView view = RenderView(caster, k, scene.X_CK);
+  frame.depth_true = view.depth;
+  frame.labels = core::LabelImage(k.width, k.height, -1);
+  for (size_t i = 0; i < view.labels.data.size(); ++i)
+    if (view.labels.data[i] >= kBeltGeometries)
+      frame.labels.data[i] = view.labels.data[i] - kBeltGeometries;
+  frame.depth = ApplyDepthNoise(view, k, noise, rng);
+  MeasureSilhouettes(scene, models, frame);
+  frame.gray = ToGray(RenderRadiance(caster, scene, rng), gray_blur_px, gray_noise, rng);
   return frame;
 }
 
