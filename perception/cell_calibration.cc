@@ -1,10 +1,14 @@
 #include "perception/cell_calibration.h"
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "core/error.h"
 
@@ -26,28 +30,24 @@ core::Pose FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
   return X;
 }
 
-}  // namespace
+/// The detected board tags' corners: in the cell (object) and in the image, undistorted, four per
+/// used tag in the order of tags_used.
+struct Correspondences {
+  std::vector<cv::Point3d> object;
+  std::vector<cv::Point2d> image;
+  std::vector<int> tags_used;
+  std::vector<int> tags_ignored;  ///< Detected but not on the board (or seen twice).
+};
 
-CellCalibration CalibrateCell(const TagDetections& detections, const datasets::TagBoard& board,
-                              const core::CameraIntrinsics& camera,
-                              const CellCalibrationParams& params) {
-  datasets::ValidateBoard(board);
-  camera.Validate();
-  CellCalibration out;
-  out.camera = camera;
-  if (detections.tags.empty()) {
-    out.reason = "no tag in view";
-    return out;
-  }
+Correspondences MatchBoardTags(const TagDetections& detections, const datasets::TagBoard& board,
+                               const core::CameraIntrinsics& camera, const cv::Mat& K) {
   std::map<int, const datasets::BoardTag*> on_board;
   for (const auto& t : board.tags) on_board[t.id] = &t;
   std::map<int, int> seen;
   for (const auto& d : detections.tags) ++seen[d.id];
 
-  std::vector<cv::Point3d> object;
-  std::vector<cv::Point2d> image;
+  Correspondences out;
   const auto corners_T = datasets::TagCorners_T(board.tag_size);
-  const cv::Mat K = CameraMatrix(camera);
   cv::Mat dist(1, 5, CV_64F);
   for (int i = 0; i < 5; ++i) dist.at<double>(i) = camera.distortion[static_cast<size_t>(i)];
   for (const auto& d : detections.tags) {
@@ -62,87 +62,108 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
       cv::undistortPoints(std::vector<cv::Point2d>(px), px, K, dist, cv::noArray(), K);
     for (int c = 0; c < 4; ++c) {
       const Eigen::Vector3d p = it->second->X_CT * corners_T[static_cast<size_t>(c)];
-      object.emplace_back(p.x(), p.y(), p.z());
-      image.push_back(px[static_cast<size_t>(c)]);
+      out.object.emplace_back(p.x(), p.y(), p.z());
+      out.image.push_back(px[static_cast<size_t>(c)]);
     }
     out.tags_used.push_back(d.id);
   }
-  if (out.tags_used.empty()) {
-    std::ostringstream msg;
-    msg << "none of the " << detections.tags.size() << " detected tags is on the board (ids";
-    for (int id : out.tags_ignored) msg << " " << id;
-    msg << ")";
-    out.reason = msg.str();
-    return out;
-  }
+  return out;
+}
 
-  // IPPE gives both solutions of the planar problem; their error ratio measures the ambiguity.
-  std::vector<cv::Mat> rvecs, tvecs;
+std::string NoBoardTagReason(size_t detected, const std::vector<int>& ignored) {
+  std::ostringstream msg;
+  msg << "none of the " << detected << " detected tags is on the board (ids";
+  for (int id : ignored) msg << " " << id;
+  msg << ")";
+  return msg.str();
+}
+
+/// A pose of the board in the camera (X_KC) as OpenCV holds it.
+struct RvecTvec {
+  cv::Mat rvec;
+  cv::Mat tvec;
+};
+
+/// IPPE gives both solutions of the planar problem; their error ratio measures the ambiguity.
+int SolvePlanar(const Correspondences& c, const cv::Mat& K, std::vector<cv::Mat>& rvecs,
+                std::vector<cv::Mat>& tvecs) {
   cv::Mat errors;
-  const int solutions =
-      cv::solvePnPGeneric(object, image, K, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE,
-                          cv::noArray(), cv::noArray(), errors);
-  if (solutions < 1) {
-    out.reason = "PnP found no pose";
-    return out;
-  }
-  cv::Mat rvec = rvecs[0].clone(), tvec = tvecs[0].clone();
-  cv::solvePnPRefineLM(object, image, K, cv::noArray(), rvec, tvec);
-  out.solved = true;
-  out.X_CK = FromRvecTvec(rvec, tvec).inverse();
-  // The second planar solution is a real alternative only if, refined in its turn, it stays a
-  // different pose (IPPE's first-order pair often converges to one pose on a wide board).
-  auto rms_of = [&](const cv::Mat& rv, const cv::Mat& tv) {
-    std::vector<cv::Point2d> proj;
-    cv::projectPoints(object, rv, tv, K, cv::noArray(), proj);
-    double e = 0;
-    for (size_t i = 0; i < proj.size(); ++i) e += (proj[i] - image[i]).dot(proj[i] - image[i]);
-    return std::sqrt(e / static_cast<double>(proj.size()));
-  };
-  out.ambiguity = std::numeric_limits<double>::infinity();
-  if (solutions > 1) {
-    cv::Mat rv = rvecs[1].clone(), tv = tvecs[1].clone();
-    cv::solvePnPRefineLM(object, image, K, cv::noArray(), rv, tv);
-    const core::Pose other = FromRvecTvec(rv, tv).inverse();
-    const double angle = Eigen::AngleAxisd(other.linear() * out.X_CK.linear().transpose()).angle();
-    const double shift = (other.translation() - out.X_CK.translation()).norm();
-    if (angle > params.distinct_angle || shift > params.distinct_shift) {
-      out.ambiguity = rms_of(rv, tv) / std::max(rms_of(rvec, tvec), 1e-12);
-      if (out.ambiguity < 1) {  // the refined alternative is the better pose
-        std::swap(rv, rvec), std::swap(tv, tvec);
-        out.X_CK = FromRvecTvec(rvec, tvec).inverse();
-        out.ambiguity = 1 / out.ambiguity;
-      }
-      if (out.ambiguity < params.ambiguity_ratio)
-        out.alternative_X_CK = FromRvecTvec(rv, tv).inverse();
-    }
-  }
+  return cv::solvePnPGeneric(c.object, c.image, K, cv::noArray(), rvecs, tvecs, false,
+                             cv::SOLVEPNP_IPPE, cv::noArray(), cv::noArray(), errors);
+}
 
-  // Residuals, per tag and overall, and the Jacobian of the projection for the covariance.
+/// A copy of (rvec, tvec) refined by Levenberg-Marquardt.
+RvecTvec Refined(const Correspondences& c, const cv::Mat& K, const cv::Mat& rvec,
+                 const cv::Mat& tvec) {
+  RvecTvec out{rvec.clone(), tvec.clone()};
+  cv::solvePnPRefineLM(c.object, c.image, K, cv::noArray(), out.rvec, out.tvec);
+  return out;
+}
+
+/// px, the RMS reprojection error of the corners for a pose.
+double ReprojectionRms(const Correspondences& c, const cv::Mat& K, const RvecTvec& pose) {
+  std::vector<cv::Point2d> proj;
+  cv::projectPoints(c.object, pose.rvec, pose.tvec, K, cv::noArray(), proj);
+  double e = 0;
+  for (size_t i = 0; i < proj.size(); ++i) e += (proj[i] - c.image[i]).dot(proj[i] - c.image[i]);
+  return std::sqrt(e / static_cast<double>(proj.size()));
+}
+
+/// The second planar solution is a real alternative only if, refined in its turn, it stays a
+/// different pose (IPPE's first-order pair often converges to one pose on a wide board). Sets
+/// out.ambiguity and, when ambiguous, out.alternative_X_CK; when the alternative fits better it
+/// becomes `best` and out.X_CK.
+void ResolveAmbiguity(const Correspondences& c, const cv::Mat& K, const cv::Mat& rvec1,
+                      const cv::Mat& tvec1, const CellCalibrationParams& params, RvecTvec& best,
+                      CellCalibration& out) {
+  RvecTvec alt = Refined(c, K, rvec1, tvec1);
+  const core::Pose other = FromRvecTvec(alt.rvec, alt.tvec).inverse();
+  const double angle = Eigen::AngleAxisd(other.linear() * out.X_CK.linear().transpose()).angle();
+  const double shift = (other.translation() - out.X_CK.translation()).norm();
+  if (angle > params.distinct_angle || shift > params.distinct_shift) {
+    out.ambiguity = ReprojectionRms(c, K, alt) / std::max(ReprojectionRms(c, K, best), 1e-12);
+    if (out.ambiguity < 1) {  // the refined alternative is the better pose
+      std::swap(alt.rvec, best.rvec), std::swap(alt.tvec, best.tvec);
+      out.X_CK = FromRvecTvec(best.rvec, best.tvec).inverse();
+      out.ambiguity = 1 / out.ambiguity;
+    }
+    if (out.ambiguity < params.ambiguity_ratio)
+      out.alternative_X_CK = FromRvecTvec(alt.rvec, alt.tvec).inverse();
+  }
+}
+
+/// Residuals, per tag and overall, and the Jacobian of the projection for the covariance: sets
+/// out.per_tag, out.rms_px and out.covariance.
+void Residuals(const Correspondences& c, const cv::Mat& K, const RvecTvec& pose,
+               CellCalibration& out) {
   std::vector<cv::Point2d> projected;
   cv::Mat jacobian;
-  cv::projectPoints(object, rvec, tvec, K, cv::noArray(), projected, jacobian);
+  cv::projectPoints(c.object, pose.rvec, pose.tvec, K, cv::noArray(), projected, jacobian);
   double sse = 0;
   for (size_t t = 0; t < out.tags_used.size(); ++t) {
     double tag_sse = 0;
-    for (size_t c = 0; c < 4; ++c) {
-      const cv::Point2d r = projected[4 * t + c] - image[4 * t + c];
+    for (size_t k = 0; k < 4; ++k) {
+      const cv::Point2d r = projected[4 * t + k] - c.image[4 * t + k];
       tag_sse += r.dot(r);
     }
     out.per_tag.push_back({out.tags_used[t], std::sqrt(tag_sse / 4)});
     sse += tag_sse;
   }
-  const int n = static_cast<int>(image.size());
+  const int n = static_cast<int>(c.image.size());
   out.rms_px = std::sqrt(sse / n);
   Eigen::MatrixXd J(2 * n, 6);
   for (int r = 0; r < 2 * n; ++r)
-    for (int c = 0; c < 6; ++c) J(r, c) = jacobian.at<double>(r, c);
+    for (int k = 0; k < 6; ++k) J(r, k) = jacobian.at<double>(r, k);
   const double dof = std::max(2 * n - 6, 1);
   const Eigen::Matrix<double, 6, 6> JtJ = J.transpose() * J;
   out.covariance = (sse / dof) * JtJ.inverse();
-  // Propagate to the camera position c = -R^T t and orientation in the cell by finite differences.
+}
+
+/// Propagate to the camera position c = -R^T t and orientation in the cell by finite differences:
+/// sets out.position_sigma and out.rotation_sigma from out.covariance.
+void PropagateToCamera(const RvecTvec& pose, CellCalibration& out) {
   Eigen::Matrix<double, 6, 1> x0;
-  for (int i = 0; i < 3; ++i) x0[i] = rvec.at<double>(i), x0[3 + i] = tvec.at<double>(i);
+  for (int i = 0; i < 3; ++i) x0[i] = pose.rvec.at<double>(i), x0[3 + i] = pose.tvec.at<double>(i);
   auto camera_state = [](const Eigen::Matrix<double, 6, 1>& x) {
     cv::Mat rv = (cv::Mat_<double>(3, 1) << x[0], x[1], x[2]),
             tv = (cv::Mat_<double>(3, 1) << x[3], x[4], x[5]);
@@ -163,7 +184,10 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
     out.position_sigma[i] = std::sqrt(std::max(cov_C(i, i), 0.0));
     out.rotation_sigma[i] = std::sqrt(std::max(cov_C(3 + i, 3 + i), 0.0));
   }
+}
 
+/// Why a solved calibration is not reliable; empty when it is.
+std::string UnreliableReason(const CellCalibration& out, const CellCalibrationParams& params) {
   std::ostringstream why;
   if (out.alternative_X_CK) {
     why << "ambiguous pose: the two planar solutions fit almost equally well (error ratio "
@@ -176,7 +200,44 @@ CellCalibration CalibrateCell(const TagDetections& detections, const datasets::T
         << " mm (1 sigma) with " << out.tags_used.size()
         << " tag(s): add tags or bring them closer";
   }
-  out.reason = why.str();
+  return why.str();
+}
+
+}  // namespace
+
+CellCalibration CalibrateCell(const TagDetections& detections, const datasets::TagBoard& board,
+                              const core::CameraIntrinsics& camera,
+                              const CellCalibrationParams& params) {
+  datasets::ValidateBoard(board);
+  camera.Validate();
+  CellCalibration out;
+  out.camera = camera;
+  if (detections.tags.empty()) {
+    out.reason = "no tag in view";
+    return out;
+  }
+  const cv::Mat K = CameraMatrix(camera);
+  const Correspondences c = MatchBoardTags(detections, board, camera, K);
+  out.tags_used = c.tags_used;
+  out.tags_ignored = c.tags_ignored;
+  if (out.tags_used.empty()) {
+    out.reason = NoBoardTagReason(detections.tags.size(), out.tags_ignored);
+    return out;
+  }
+  std::vector<cv::Mat> rvecs, tvecs;
+  const int solutions = SolvePlanar(c, K, rvecs, tvecs);
+  if (solutions < 1) {
+    out.reason = "PnP found no pose";
+    return out;
+  }
+  RvecTvec best = Refined(c, K, rvecs[0], tvecs[0]);
+  out.solved = true;
+  out.X_CK = FromRvecTvec(best.rvec, best.tvec).inverse();
+  out.ambiguity = std::numeric_limits<double>::infinity();
+  if (solutions > 1) ResolveAmbiguity(c, K, rvecs[1], tvecs[1], params, best, out);
+  Residuals(c, K, best, out);
+  PropagateToCamera(best, out);
+  out.reason = UnreliableReason(out, params);
   out.reliable = out.reason.empty();
   return out;
 }
