@@ -82,6 +82,7 @@ class GeneticSearch {
   GeneticResult Run() {
     GeneticResult out;
     std::vector<Individual> pop = FirstPopulation(out.initial);
+    if (pop.empty()) return out;  // the evaluation budget was spent before this search began
     int stall = 0;
     int generation = 0;
     while (generation < params_.max_generations && stall < params_.stall_generations &&

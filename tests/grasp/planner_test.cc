@@ -285,5 +285,21 @@ TEST(Planner, AutoIsProvenOrAtLeastTheGa) {
   EXPECT_FALSE(over.proven_optimal);
 }
 
+// An evaluation budget the short GA and the proof spend between them leaves the fallback GA
+// nothing to evaluate: the answer is the best found so far, not a crash on an empty population.
+TEST(Planner, AutoWhoseBudgetIsSpentBeforeTheFallbackKeepsItsBest) {
+  const GraspProblem p = testing::CylinderRings(kR, 60, 5, 0.03, 4);  // 300 nodes, 4 fingers
+  PlannerParams automatic;
+  automatic.method = Method::kAuto;
+  automatic.seed = 3;
+  automatic.auto_max_steps = 20;
+  automatic.max_evaluations = 300;
+  const PlanResult r = PlanGrasp(p, automatic);
+  EXPECT_FALSE(r.proven_optimal);
+  EXPECT_TRUE(r.fallback_ga);
+  EXPECT_EQ(static_cast<int>(r.best.nodes.size()), 4);
+  EXPECT_GT(r.best.ssm, 0);
+}
+
 }  // namespace
 }  // namespace stablegrasp::grasp
