@@ -156,11 +156,15 @@ core::TriangleMesh MakeSuperquadricBlob(uint64_t seed, double size) {
   core::Rng rng(seed);
   core::TriangleMesh m = MakeIcosphere(1.0, 4);
   const double e = rng.Uniform(0.5, 1.4);  // superquadric exponent
-  const Eigen::Vector3d axes(rng.Uniform(0.7, 1.0), rng.Uniform(0.5, 0.8), rng.Uniform(0.35, 0.55));
+  // Drawn last axis first, as GCC evaluated the constructor's arguments when this was one
+  // expression (an order C++ leaves open), so the products stay as they were.
+  const double axis_z = rng.Uniform(0.35, 0.55), axis_y = rng.Uniform(0.5, 0.8);
+  const Eigen::Vector3d axes(rng.Uniform(0.7, 1.0), axis_y, axis_z);
   Eigen::Vector3d bumps[3];
   double phase[3];
   for (int k = 0; k < 3; ++k) {
-    bumps[k] = Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized() * (2 + k);
+    const double bz = rng.Normal(), by = rng.Normal();  // (likewise)
+    bumps[k] = Eigen::Vector3d(rng.Normal(), by, bz).normalized() * (2 + k);
     phase[k] = rng.Uniform(0, 2 * kPi);
   }
   for (Eigen::Index i = 0; i < m.vertices.cols(); ++i) {

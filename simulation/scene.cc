@@ -192,8 +192,10 @@ bool TryPlaceProduct(const std::vector<PreparedModel>& models, const SceneParams
   for (const auto& q : fp) lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
   const Eigen::Vector2d half = 0.5 * (hi - lo), mid = 0.5 * (hi + lo);
   if (half.x() > x_max || half.y() > y_max) return false;
-  Eigen::Vector2d at(rng.Uniform(-x_max + half.x(), x_max - half.x()),
-                     rng.Uniform(-y_max + half.y(), y_max - half.y()));
+  // y before x, as GCC evaluated the constructor's arguments when this was one expression (an
+  // order C++ leaves open), so the scenes stay as they were.
+  const double at_y = rng.Uniform(-y_max + half.y(), y_max - half.y());
+  Eigen::Vector2d at(rng.Uniform(-x_max + half.x(), x_max - half.x()), at_y);
   const bool touch = !footprints.empty() && rng.Uniform() < p.clutter;
   if (touch) {
     const std::optional<Eigen::Vector2d> slid = SlideToTouch(fp, mid, at, footprints, rng);
@@ -242,7 +244,8 @@ core::Pose DrawCamera(const core::CameraIntrinsics& camera, const SceneParams& p
     const double h = rng.Uniform(p.min_height, p.max_height);
     const double tilt = rng.Uniform(0, p.max_tilt_deg) * std::numbers::pi / 180;
     const double azimuth = rng.Uniform(-std::numbers::pi, std::numbers::pi);
-    const Eigen::Vector3d target(rng.Uniform(-0.02, 0.02), rng.Uniform(-0.02, 0.02), 0);
+    const double target_y = rng.Uniform(-0.02, 0.02);  // (likewise)
+    const Eigen::Vector3d target(rng.Uniform(-0.02, 0.02), target_y, 0);
     const Eigen::Vector3d eye = target + h * Eigen::Vector3d(std::tan(tilt) * std::cos(azimuth),
                                                              std::tan(tilt) * std::sin(azimuth), 1);
     const core::Pose X_CK = LookAt(eye, target, rng.Uniform(-0.1, 0.1));
