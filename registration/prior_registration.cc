@@ -12,6 +12,7 @@
 #include "core/process.h"
 #include "perception/segmentation.h"
 #include "registration/feature_registration.h"
+#include "registration/icp.h"
 
 namespace stablegrasp::registration {
 namespace {
@@ -98,11 +99,6 @@ constexpr double kTiltGain = 0.005;
 constexpr double kTiltMinFitnessShare = 0.9;
 constexpr double kTiltMaxContradictedFactor = 3;
 
-/// m, the height of the lowest sample of `m` posed at X_CO (its contact with the belt at z = 0).
-double LowestZ(const LibraryModel& m, const core::Pose& X_CO) {
-  return (X_CO * m.samples.positions).row(2).minCoeff();
-}
-
 /// One point-to-plane step in x and y only (model normals, correspondences within 6 mm, the step
 /// at most 6 mm; both scaled by SizeScale).
 void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO) {
@@ -123,63 +119,6 @@ void ShiftXY(const core::Points3& pts_C, const LibraryModel& m, core::Pose& X_CO
   if (!t.allFinite()) return;
   if (t.norm() > reach) t *= reach / t.norm();
   X_CO.translation().head<2>() += t;
-}
-
-/// Point-to-plane ICP (model normals) with small-angle steps about the cluster's centroid. With
-/// `planar` only x, y and the yaw move (the part keeps its resting pose on the belt); otherwise all
-/// six. Steps are damped, so a symmetry's free rotation (a round cap's yaw) stays put instead of
-/// making the normal equations singular.
-/// With `on_belt` (and not planar) the part tilts freely but its lowest sample keeps its height
-/// (a leaning part still touches the belt), and only model samples facing `camera_C` take
-/// correspondences (a cluster point near an edge otherwise pulls at the hidden side).
-/// Past `deadline` it stops after the current step. With `free_height` a planar ICP also moves z
-/// (a part standing lower than the plane: its height is only estimated from its top).
-core::Pose Icp(const core::Points3& pts_C, const LibraryModel& m, core::Pose X_CO, double tau,
-               int iterations, bool planar, bool on_belt = false,
-               const Eigen::Vector3d& camera_C = Eigen::Vector3d::Zero(),
-               std::optional<core::Clock::time_point> deadline = std::nullopt,
-               bool free_height = false) {
-  const Eigen::Vector3d c = pts_C.rowwise().mean();
-  const double bottom = on_belt ? LowestZ(m, X_CO) : 0;
-  for (int it = 0; it < iterations; ++it) {
-    if (it > 0 && core::Past(deadline)) break;  // the pose so far: each step only improves it
-    const core::Pose X_OC = X_CO.inverse();
-    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
-    int used = 0;
-    for (Eigen::Index i = 0; i < pts_C.cols(); ++i) {
-      double d2 = 0;
-      const int j = m.grid.Nearest(X_OC * pts_C.col(i), tau, &d2);
-      if (j < 0) continue;
-      const Eigen::Vector3d q = X_CO * m.samples.positions.col(j) - c;  // model point, cell
-      const Eigen::Vector3d n = X_CO.linear() * m.samples.normals.col(j);
-      if (on_belt && n.dot(camera_C - c - q) <= 0) continue;
-      // Minimise sum (n . (p - (dR q + dt)))^2 over the small motion (w, dt) of the model.
-      Eigen::Matrix<double, 6, 1> J;
-      J << q.cross(n), n;
-      if (planar) J(0) = J(1) = 0;
-      if (planar && !free_height) J(5) = 0;
-      if (on_belt) J(5) = 0;
-      const double r = n.dot(pts_C.col(i) - c - q);
-      A += J * J.transpose();
-      b += J * r;
-      ++used;
-    }
-    if (used < 6) break;
-    // Levenberg damping relative to the problem's scale; frozen coordinates get a pure ridge.
-    const double lambda = 1e-6 * A.trace() / 6 + 1e-12;
-    A.diagonal().array() += lambda;
-    const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
-    if (!x.allFinite()) break;
-    core::Pose dX = core::Pose::Identity();
-    const double angle = x.head<3>().norm();
-    if (angle > 0) dX.linear() = Eigen::AngleAxisd(angle, x.head<3>() / angle).toRotationMatrix();
-    dX.translation() = c - dX.linear() * c + x.tail<3>();
-    X_CO = dX * X_CO;
-    if (on_belt) X_CO.translation().z() += bottom - LowestZ(m, X_CO);
-    if (x.head<3>().norm() < 1e-6 && x.tail<3>().norm() < 1e-7) break;
-  }
-  return X_CO;
 }
 
 /// Fitness and RMSE over the whole cluster, verification by rendering, and the score of a pose.
@@ -496,8 +435,12 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
         out.budget_cut = true;
         break;
       }
-      const core::Pose X = Icp(cluster.points, m, a.X_TS, p.inlier_distance, p.icp_iterations,
-                               /*planar=*/false, false, Eigen::Vector3d::Zero(), p.deadline);
+      const core::Pose X = Icp(cluster.points, m, a.X_TS,
+                               {.max_distance = p.inlier_distance,
+                                .iterations = p.icp_iterations,
+                                .planar = false,
+                                .deadline = p.deadline})
+                               .X_CO;
       // A free pose must still be physically there: on the belt (lowest point within a few
       // millimetres of it, not through it).
       const double lowest = LowestZ(m, X);
@@ -663,8 +606,13 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
   auto icp = [&](const core::Points3& pts, const LibraryModel& m, const core::Pose& X,
                  bool planar) {
     const auto t0 = core::Clock::now();
-    const core::Pose Y = Icp(pts, m, X, p.inlier_distance, p.icp_iterations, planar, false,
-                             Eigen::Vector3d::Zero(), p.deadline, p.sunk);
+    const core::Pose Y = Icp(pts, m, X,
+                             {.max_distance = p.inlier_distance,
+                              .iterations = p.icp_iterations,
+                              .planar = planar,
+                              .free_height = p.sunk,
+                              .deadline = p.deadline})
+                             .X_CO;
     times.icp += core::MillisecondsSince(t0);
     return Y;
   };
@@ -945,8 +893,14 @@ PriorRegistration RegisterWithRestingPrior(const perception::Cloud& cluster,
     const auto refine_start = core::Clock::now();
     // Point-to-plane ICP on the camera-facing samples tilts it most of the way (kept unless it
     // tilts too far: a lying round part rolls freely about its axis), the image settles it.
-    core::Pose Xi = Icp(polish_points, m, out.X_CO, p.inlier_distance, p.icp_iterations,
-                        /*planar=*/false, /*on_belt=*/true, obs.X_CK.translation(), p.deadline);
+    core::Pose Xi = Icp(polish_points, m, out.X_CO,
+                        {.max_distance = p.inlier_distance,
+                         .iterations = p.icp_iterations,
+                         .planar = false,
+                         .on_belt = true,
+                         .camera_C = obs.X_CK.translation(),
+                         .deadline = p.deadline})
+                        .X_CO;
     if (TiltDeg(Xi, out.X_CO) > p.max_tilt_deg) Xi = out.X_CO;
     const core::Pose X6 =
         RefineOnImage(m, Xi, obs, pixels, centroid_C, p.sensor, p.deadline, p.max_tilt_deg);
