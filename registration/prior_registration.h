@@ -2,6 +2,11 @@
 /// @file Registration of a cluster to the model library with the belt prior: each product rests on
 /// a stable face, so a pose is (resting pose, x, y, yaw), searched exhaustively on a yaw grid and
 /// refined by point-to-plane ICP.
+///
+/// RegisterWithRestingPrior runs these stages (prior_registration.cc holds the sequence, the
+/// finalists and the feature fallback): the coarse search (coarse_search.h), ICP (icp.h), the
+/// verification by rendering (render_verification.h), the image refinement, the winner's twins and
+/// its tilt (image_refinement.h). RegisterTouching's split of a cluster is in touching.cc.
 
 #include <optional>
 #include <string>
