@@ -44,7 +44,7 @@ stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_te
                  grasp/landing_test.cc grasp/footprint_test.cc
                  grasp/depth_clearance_test.cc grasp/optimum_test.cc LEVEL unit)
 stablegrasp_test(evaluation_test evaluation/grasps_test.cc evaluation/pose_errors_test.cc LEVEL unit)
-stablegrasp_test(pipeline_unit_test pipeline/grasp_json_test.cc LEVEL unit)
+stablegrasp_test(pipeline_unit_test pipeline/grasp_json_test.cc pipeline/localization_test.cc LEVEL unit)
 stablegrasp_test(pipeline_test pipeline/cli_test.cc pipeline/generate_test.cc
                  pipeline/calibrate_cli_test.cc pipeline/localize_cli_test.cc pipeline/run_cli_test.cc
                  pipeline/segment_test.cc pipeline/exit_codes_test.cc pipeline/batch_test.cc
