@@ -173,7 +173,7 @@ std::vector<Hypothesis> GridOfModel(const PreparedCluster& c, const LibraryModel
   const int rests = std::min<int>(p.max_resting_poses, static_cast<int>(m.resting_poses.size()));
   for (int r = 0; r < rests; ++r) {
     // Past the deadline the resting poses and models not searched yet stay untried (a large
-    // model's grid alone takes tens of ms); the hypotheses so far go on.
+    // model's grid alone takes long); the hypotheses so far go on.
     if (core::Past(p.deadline)) {
       cut = true;
       break;

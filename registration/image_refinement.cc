@@ -41,7 +41,7 @@ core::Pose RefineOnImage(const LibraryModel& m, core::Pose X, const Observation&
     for (int round = 0; improved && round < 6; ++round) {
       improved = false;
       for (int d = 0; d < directions; ++d) {
-        if (core::Past(deadline)) return X;  // the best so far (a render of a large part is ms)
+        if (core::Past(deadline)) return X;  // the best so far (a large part's render is slow)
         const double sign = d % 2 == 0 ? 1 : -1;
         core::Pose dX = core::Pose::Identity();
         if (d < 2) {
@@ -116,8 +116,8 @@ core::Pose BestTwin(const SearchContext& s, const LibraryModel& m, const core::P
   // The twins: the winner turned half round about the vertical through its centroid, and turned
   // over (half round about a horizontal axis through it, every kTwinAxisStepDeg, its lowest
   // point kept where the winner's is: an extrusion lying on its other face shows its outline
-  // mirrored, and a mirrored outline can nearly repeat the true one; on tuned touching seeds
-  // 310 and 311 the truth was such a twin, 0.03-0.05 above the winner). Each is aligned by ICP
+  // mirrored, and a mirrored outline can nearly repeat the true one; the truth was such a twin
+  // on tuned touching seeds: docs/results.md, "Code comments"). Each is aligned by ICP
   // to the winner's own samples (the part's best match to itself there: the centre an outline
   // nearly repeats about is not its centroid), and the one that explains the depth best goes
   // on to a grid of yaws and shifts about its centroid.

@@ -268,9 +268,9 @@ std::optional<std::pair<core::Points3, core::Points3>> FeaturePoints(
   }
   core::Points3 normals = perception::EstimateNormals(points, obs.X_CK.translation(),
                                                       std::max(0.005, 2.5 * MedianSpacing(points)));
-  // The histograms that follow take about one to two times what the normals took (both
-  // search the same neighbourhoods): started with less time left than twice that, they would
-  // end past the deadline and leave nothing to align with.
+  // The histograms that follow search the same neighbourhoods as the normals and take about as
+  // long or longer (docs/results.md, "Code comments"): started with less time left than twice
+  // what the normals took, they would end past the deadline and leave nothing to align with.
   const double normals_ms = core::MillisecondsSince(start);
   if (p.deadline &&
       core::Clock::now() + std::chrono::microseconds(static_cast<int64_t>(2e3 * normals_ms)) >

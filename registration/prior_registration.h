@@ -81,7 +81,8 @@ struct PriorRegistrationParams {
   /// Hypotheses whose coarse score is below this share of the best one (of any model) skip ICP.
   double refine_score_ratio{0.7};
   /// Kept hypotheses whose grid score is below this share of the best one (of any model) skip the
-  /// local search of yaw and shift (and so ICP). 0.6 to 0.8 gave the same recall on five seeds.
+  /// local search of yaw and shift (and so ICP). Recall is insensitive to it around this value
+  /// (docs/results.md, "Code comments").
   double local_search_ratio{0.7};
   double shift_step{0.004};  ///< m, finest xy shift tried around the centroid placement ...
   /// ... in this many levels from shift_step x 2^(levels-1) down, 3 x 3 each.
@@ -94,8 +95,8 @@ struct PriorRegistrationParams {
   double min_fitness{0.8};       ///< Below this inlier share the cluster is "unknown" ...
   double min_explained{0.7};     ///< ... or the render explains less ...
   double max_contradicted{0.1};  ///< ... or contradicts more ...
-  /// ... or leaves more of the cluster's pixels uncovered (right poses leave at most 0.08 on
-  /// eight datasets; a cap posed on a tilted extrusion left 0.2 and passed at 0.2).
+  /// ... or leaves more of the cluster's pixels uncovered (right poses leave less, and a laxer
+  /// bar passed a cap posed on a tilted extrusion: docs/results.md, "Code comments").
   double max_missed{0.12};
   /// m, likewise for the inlier RMSE (1.5 sigma of the sensor at the cluster's distance when that
   /// is more: a Kinect beyond about 1.05 m).
@@ -196,7 +197,8 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
 /// The fallback for a part that does not rest on the belt in one of its resting poses: every
 /// model's FPFH features (from the library) are aligned to the cluster's by
 /// SampleConsensusPrerejective, refined by 6-DoF ICP and verified like a resting-pose hypothesis;
-/// the best verified one wins. Slower (tens of ms per model), so only for unexplained clusters.
+/// the best verified one wins. Much slower per model (docs/results.md, "Code comments"), so only
+/// for unexplained clusters.
 PriorRegistration RegisterByFeatures(const perception::Cloud& cluster_C,
                                      const ModelLibrary& library, const Observation& observation,
                                      const PriorRegistrationParams& params = {});

@@ -61,7 +61,7 @@ RenderedBox RenderBox(const LibraryModel& m, const core::Pose& X_CO, const Obser
   const geometry::PixelBox& box = r.box;
   // A large part seen close (a 200 mm box at 1,000 px focal length covers 10^5 pixels) is
   // compared on every s-th pixel in x and y: s = 1 up to kFullBoxPixels pixels, so that one
-  // comparison stays a few milliseconds. With s > 1 the lateral jitter is left out (it acts on one
+  // comparison stays cheap. With s > 1 the lateral jitter is left out (it acts on one
   // pixel's rim, which the coarse grid does not resolve).
   const int full_w = box.x1 - box.x0, full_h = box.y1 - box.y0;
   const int s = std::max(

@@ -175,8 +175,8 @@ PriorRegistrationParams SplitParams(PriorRegistrationParams split) {
 }
 
 /// The candidates' search is narrower (fewer resting poses, hypotheses and ICP points): it only
-/// has to tell which part is a product. On seeds 22 and 32 this kept recall and cut the time by
-/// 2.5x.
+/// has to tell which part is a product. It keeps recall at a fraction of the full search's time
+/// (docs/results.md, "Code comments").
 PriorRegistrationParams QuickParams(const PriorRegistrationParams& p) {
   PriorRegistrationParams quick = SplitParams(p);
   quick.image_refine_candidates = 0;
@@ -219,8 +219,9 @@ struct TouchingSearch {
     return r;
   }
   // What neither a resting pose nor a split explains may be a part that does not lie on the belt
-  // (leaning, tilted). Trying this before the split would find such a part whole, but it costs
-  // 2.5x the time on touching products (every touching cluster would pay for it).
+  // (leaning, tilted). Trying this before the split would find such a part whole, but it is much
+  // slower on touching products (every touching cluster would pay for it; docs/results.md,
+  // "Code comments").
   void Fallback(const perception::Cloud& points, PriorRegistration& result) {
     if (!p.feature_fallback) return;
     PriorRegistrationParams q = p;
@@ -411,15 +412,15 @@ std::vector<PriorRegistration> SplitProducts(TouchingSearch& s, perception::Clou
 // What is left: the fringes of the products found and any product the split did not find (a
 // small one beside large ones, or one whose resting pose the candidates' narrower search does
 // not try). Each connected piece of it big enough to be a product gets the full search, and is
-// kept when its likelihood is at least kMinPieceScore (pieces of a product no model knows were
-// fitted by small models at -0.13 to 0.09 in LocalizeCli's broken-model test; a right pose of
-// a piece, a bracket-l on touching seed 76 (tuned on), scored 0.299, and 0.3 lost it). When
+// kept when its likelihood is at least kMinPieceScore (pieces of a product no model knows,
+// fitted by small models, score below it; a right pose of a piece scores above it, and a higher
+// bar lost one: docs/results.md, "Code comments"). When
 // the points no piece explains are a tenth of the cluster or more (less is fringe), they are
 // reported as a product no model explains.
 //
 // A piece whose best pose fails the thresholds yet explains the depth well (likelihood at least
-// kSplitPieceScore; pieces of an unknown product score under 0.1, as above) holds more than one
-// product: a second product touching it (two blob-b side by side, which one pose straddles) or
+// kSplitPieceScore; pieces of an unknown product score well below it, as above) holds more than
+// one product: a second product touching it (two blob-b side by side, which one pose straddles) or
 // a neighbour's fringe. Its parts are tried as products (the points its best pose explains,
 // those its render covers, and its top-view k-means parts, k = 2, 3); the one that explains
 // most (as above) is kept and the piece's other points go on as a piece.
