@@ -224,14 +224,14 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
              {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed}}},
             {"score", r.score},
             {"runner_up_score", r.runner_up_score},
-            {"alignment", r.by_features ? "features" : "resting_pose"},
+            {"alignment", r.by_point_pairs ? "point_pairs" : r.by_features ? "features" : "resting_pose"},
             {"time_ms", object.time_ms},
             {"stage_ms",
              {{"search", r.times.search},
               {"icp", r.times.icp},
               {"verify", r.times.verify},
               {"features", r.times.features}}}};
-  if (!r.by_features && r.resting_pose >= 0) {
+  if (!r.by_features && !r.by_point_pairs && r.resting_pose >= 0) {
     o["resting_pose"] = r.resting_pose;
     o["tilt_deg"] = r.tilt_deg;
   }

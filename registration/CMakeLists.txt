@@ -1,5 +1,5 @@
 stablegrasp_library(registration
-  SOURCES model_library.cc model_loader.cc prior_registration.cc coarse_search.cc icp.cc
+  SOURCES ppf.cc model_library.cc model_loader.cc prior_registration.cc coarse_search.cc icp.cc
           render_verification.cc image_refinement.cc touching.cc feature_registration.cc
   PUBLIC_DEPS stablegrasp::perception stablegrasp::datasets
   PRIVATE_DEPS pcl_common pcl_search pcl_kdtree pcl_filters pcl_features pcl_registration)

@@ -200,6 +200,8 @@ bool NearestGrid::Read(std::istream& in) {
 ModelLibrary::ModelLibrary(const std::vector<geometry::PreparedModel>& models, double spacing,
                            const std::vector<int>& obj_ids, const std::string& cache_dir) {
   models_.resize(models.size());
+  for (size_t i = 0; i < models.size(); ++i)
+    point_pairs_.push_back(std::make_unique<PointPairSlot>());
   Hash key;
   const FeatureParams features;  // the library's features, for the fallback alignment
   key.Add(kCacheVersion), key.Add(spacing), key.Add(kGridDistance);
@@ -279,6 +281,14 @@ ModelLibrary::ModelLibrary(const std::vector<geometry::PreparedModel>& models, d
     std::filesystem::remove(partial, error);
     std::fprintf(stderr, "warning: cannot write the model cache '%s'\n", cache_file_.c_str());
   }
+}
+
+const PpfModel& ModelLibrary::point_pairs(int i) const {
+  PointPairSlot& slot = *point_pairs_.at(static_cast<size_t>(i));
+  std::call_once(slot.trained, [&] {
+    slot.model = std::make_unique<PpfModel>(model(i).samples, model(i).diameter);
+  });
+  return *slot.model;
 }
 
 perception::PartSizes SizesOf(const ModelLibrary& library) {

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "geometry/model.h"
 #include "perception/segmentation.h"
 #include "registration/feature_registration.h"
+#include "registration/ppf.h"
 
 namespace stablegrasp::registration {
 
@@ -101,9 +103,16 @@ class ModelLibrary {
   /// The cache file used ("" without a cache) and whether the library came from it.
   const std::string& cache_file() const { return cache_file_; }
   bool from_cache() const { return from_cache_; }
+  /// Model i's point pair features (PpfModel of its samples), trained on first use.
+  const PpfModel& point_pairs(int i) const;
 
  private:
+  struct PointPairSlot {
+    std::once_flag trained;
+    std::unique_ptr<PpfModel> model;
+  };
   std::vector<LibraryModel> models_;
+  mutable std::vector<std::unique_ptr<PointPairSlot>> point_pairs_;
   std::string cache_file_;
   bool from_cache_{false};
 };

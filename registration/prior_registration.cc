@@ -343,6 +343,71 @@ PriorRegistration BestFeaturePose(const perception::Cloud& cluster, ClusterFeatu
 
 }  // namespace
 
+namespace {
+
+/// Model mi's strongest point pair poses, each refined by 6-DoF ICP and evaluated: the best by
+/// score (not decided yet) into `out`.
+void BestPointPairPose(const perception::Cloud& cluster, const core::SurfaceNodes& scene,
+                       const std::vector<int>& pixels, const ModelLibrary& library, int mi,
+                       const Observation& obs, const PriorRegistrationParams& p,
+                       PriorRegistration& out, double& best) {
+  const LibraryModel& m = library.model(mi);
+  const std::vector<PpfPose> poses = library.point_pairs(mi).Match(scene);
+  for (size_t k = 0; k < poses.size() && static_cast<int>(k) < p.point_pair_hypotheses; ++k) {
+    if (core::Past(p.deadline)) {
+      out.budget_cut = true;
+      return;
+    }
+    IcpParams coarse{.max_distance = 3 * p.inlier_distance,
+                     .iterations = p.icp_iterations,
+                     .planar = false,
+                     .deadline = p.deadline};
+    core::Pose X = Icp(cluster.points, m, poses[k].X_SM, coarse).X_CO;
+    coarse.max_distance = p.inlier_distance;
+    X = Icp(cluster.points, m, X, coarse).X_CO;
+    // Through the belt by more than the fit tolerates (the inlier distance at the cluster's
+    // depth): not there.
+    if (LowestZ(m, X) < -std::max(kBeltContact, p.inlier_distance)) continue;
+    PriorRegistration e = EvaluatePose(cluster, pixels, m, mi, X, obs, p);
+    if (e.score > best) best = e.score, out = std::move(e);
+  }
+}
+
+}  // namespace
+
+PriorRegistration RegisterByPointPairs(const perception::Cloud& cluster,
+                                       const ModelLibrary& library, const Observation& obs,
+                                       const PriorRegistrationParams& params) {
+  const PriorRegistrationParams p = AtClusterDepth(params, cluster, obs);
+  const auto start = core::Clock::now();
+  PriorRegistration out;
+  if (cluster.size() < 10) {
+    out.reason = "cluster too small to register";
+    out.by_point_pairs = true;
+    return out;
+  }
+  // Oriented points at the sensor's resolution (the votes are over thinned points, but each
+  // normal needs its full neighbourhood).
+  const core::SurfaceNodes scene{
+      cluster.points, cluster.normals.cols() == cluster.size()
+                          ? cluster.normals
+                          : perception::EstimateNormals(cluster.points, obs.X_CK.translation())};
+  {
+    const std::vector<int> pixels = ClusterPixels(cluster, obs);
+    const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
+    double best = -std::numeric_limits<double>::infinity();
+    for (int mi = 0; mi < library.size() && !out.budget_cut; ++mi)
+      if (cluster_length <= library.model(mi).diameter + kSizeTolerance)
+        BestPointPairPose(cluster, scene, pixels, library, mi, obs, p, out, best);
+    Decide(out, p);
+    if (out.model < 0) out.reason = "no model's point pairs explain the cluster";
+  }
+  out.by_point_pairs = true;
+  out.times = {};
+  out.times.features = core::MillisecondsSince(start);
+  return out;
+}
+
 PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const ModelLibrary& library,
                                      const Observation& obs,
                                      const PriorRegistrationParams& params) {

@@ -103,6 +103,10 @@ struct PriorRegistrationParams {
   double max_rmse{0.003};
   /// A cluster no resting pose explains is tried with 6-DoF feature alignment (RegisterByFeatures).
   bool feature_fallback{true};
+  /// ... and before that with point pair features (RegisterByPointPairs): each model's strongest
+  /// point_pair_hypotheses pose clusters, refined by 6-DoF ICP and verified.
+  bool point_pair_fallback{true};
+  int point_pair_hypotheses{8};
   /// Its RANSAC (the inlier distance is inlier_distance above). A view shows under half of a part,
   /// so a quarter of the model's feature points within the distance is enough to keep a sample.
   FeatureAlignParams features{.min_inlier_fraction = 0.25};
@@ -155,6 +159,7 @@ struct PriorRegistration {
   double score{0};         ///< The likelihood of the verification (Verification::likelihood).
   double runner_up_score{0};  ///< Best score of any other model (identification margin).
   bool by_features{false};    ///< Found by the 6-DoF feature fallback, not a resting pose.
+  bool by_point_pairs{false};  ///< Found by the point pair fallback (RegisterByPointPairs).
   bool budget_cut{false};     ///< The time budget ended the search early.
   double tilt_deg{0};         ///< The 6-DoF refinement's tilt from the resting pose (0: none).
   bool skipped{false};        ///< Not tried: too small to be any model (localize).
@@ -193,6 +198,15 @@ std::vector<PriorRegistration> RegisterTouching(const perception::Cloud& cluster
                                                 const Observation& observation,
                                                 const PriorRegistrationParams& params = {},
                                                 int max_parts = 6);
+
+/// The first fallback for a part that does not rest on the belt in one of its resting poses:
+/// every model's point pair features (ModelLibrary::point_pairs) vote over the cluster's
+/// oriented points; each model's strongest pose clusters are refined by 6-DoF ICP (coarse, then
+/// at the inlier distance) and verified like a resting-pose hypothesis (a pose through the belt
+/// is refused); the best verified one wins.
+PriorRegistration RegisterByPointPairs(const perception::Cloud& cluster_C,
+                                       const ModelLibrary& library, const Observation& observation,
+                                       const PriorRegistrationParams& params = {});
 
 /// The fallback for a part that does not rest on the belt in one of its resting poses: every
 /// model's FPFH features (from the library) are aligned to the cluster's by

@@ -223,9 +223,18 @@ struct TouchingSearch {
   // slower on touching products (every touching cluster would pay for it; docs/results.md,
   // "Code comments").
   void Fallback(const perception::Cloud& points, PriorRegistration& result) {
-    if (!p.feature_fallback) return;
     PriorRegistrationParams q = p;
     q.deadline = Deadline();
+    if (p.point_pair_fallback) {
+      PriorRegistration f = RegisterByPointPairs(points, library, obs, q);
+      total += f.times;
+      if (f.found) {
+        result = std::move(f);
+        return;
+      }
+      result.budget_cut = result.budget_cut || f.budget_cut;
+    }
+    if (!p.feature_fallback) return;
     PriorRegistration f = RegisterByFeatures(points, library, obs, q);
     total += f.times;
     if (f.found)

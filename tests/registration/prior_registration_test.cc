@@ -490,6 +490,48 @@ TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
 // the symmetry axis of the round and faceted caps) to 3 degrees; without the refinement
 // (max_tilt_deg 0) the axis stays off by the whole lean. The smooth blob's orientation is barely
 // observable: only its centre of mass is checked.
+// The point pair fallback on the same tilted parts (20 degrees off every resting pose): a model
+// reported is the right one, at its pose; most are found. A cluster of a part the library does
+// not hold is not reported as one of the others.
+TEST(RegisterByPointPairs, FindsATiltedPartOrSaysUnknown) {
+  const auto models = simulation::PrepareCatalogue("all");
+  const ModelLibrary library(models);
+  int found = 0, tried = 0;
+  for (const std::string name : {"extrusion-b", "closure-tall-head-45"}) {
+    const int mi = ModelIndex(models, name);
+    const int rests = static_cast<int>(models[static_cast<size_t>(mi)].resting_poses.size());
+    for (int rest = 0; rest < rests; ++rest, ++tried) {
+      core::Pose X = Lying(models, mi, rest, 0.02, -0.01, 0.7).X_CO;
+      core::Pose tilt = core::Pose::Identity();
+      tilt.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()).toRotationMatrix();
+      X = tilt * X;
+      X.translation().z() -= (X * library.model(mi).samples.positions).row(2).minCoeff();
+      const Scan scan = MakeScan(models, {{mi, rest, X}}, 9 + rest);
+      ASSERT_EQ(scan.clusters.size(), 1u) << name << " rest " << rest;
+      const PriorRegistration r =
+          RegisterByPointPairs(scan.clusters[0], library, scan.observation());
+      EXPECT_TRUE(r.by_point_pairs);
+      if (!r.found) continue;
+      EXPECT_EQ(r.model, mi) << name << " rest " << rest << " reported as "
+                             << library.model(r.model).name;
+      const Eigen::Vector3d com = models[static_cast<size_t>(mi)].center_of_mass;
+      EXPECT_LT((r.X_CO * com - X * com).norm(), 2e-3) << name << " rest " << rest;
+      found += r.model == mi ? 1 : 0;
+    }
+  }
+  std::cout << "point pairs found " << found << " of " << tried << " tilted rests\n";
+  EXPECT_GE(found, tried - 2) << found << " of " << tried;
+  // Without the part's model, nothing else is reported in its place.
+  std::vector<geometry::PreparedModel> others;
+  for (const auto& m : simulation::PrepareCatalogue("all"))
+    if (m.model.name != "extrusion-b") others.push_back(m);
+  const ModelLibrary without(others);
+  const int mi = ModelIndex(models, "extrusion-b");
+  core::Pose X = Lying(models, mi, 0, 0.02, -0.01, 0.7).X_CO;
+  const Scan scan = MakeScan(models, {{mi, 0, X}}, 9);
+  EXPECT_FALSE(RegisterByPointPairs(scan.clusters[0], without, scan.observation()).found);
+}
+
 TEST(PriorRegistration, TakesALeanOfAFewDegreesOut) {
   const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
