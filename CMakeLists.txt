@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.22)
 # C is enabled because PCL's CMake files (perception/registration) pull in VTK's MPI checks.
-project(stablegrasp VERSION 0.1.0 LANGUAGES C CXX)
+project(stablegrasp VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -58,6 +58,9 @@ void AddLocalizeOptions(CLI::App* cmd, pipeline::LocalizeParams& params) {
       "--no-half-turn", [&params] { params.registration.half_turn = false; },
       "Do not try each winner's twins, turned half round about the vertical or turned over "
       "(for ablations)");
+  cmd->add_flag_callback(
+      "--no-point-pairs", [&params] { params.registration.point_pair_fallback = false; },
+      "Do not try point pair features on a cluster no resting pose explains (for ablations)");
   cmd->add_option("--merge-gap", params.merge_gap,
                   "A cluster no model explains is registered again with each cluster this close "
                   "(m, top view), kept joined when that explains more (0: off)")
