@@ -6,6 +6,8 @@
 #include <chrono>
 #include <optional>
 
+#include "core/work_clock.h"
+
 namespace stablegrasp::core {
 
 using Clock = std::chrono::steady_clock;
@@ -15,9 +17,10 @@ inline double MillisecondsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-/// Whether an optional deadline is set and has passed.
+/// Whether an optional deadline is set and has passed: by the work clock (WorkClock: the wall
+/// clock outside a work scope), or because the scope's wall-clock cap has.
 inline bool Past(const std::optional<Clock::time_point>& deadline) {
-  return deadline && Clock::now() > *deadline;
+  return deadline && (WorkClock::Now() > *deadline || WorkClock::CapPassed());
 }
 
 /// Keeps large buffers (a scan's cloud is several MB) in the heap instead of fresh mmap()s, and

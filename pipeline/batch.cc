@@ -246,6 +246,12 @@ BatchSummary ForEachImage(const datasets::BopImageList& full_list, const std::st
   return out;
 }
 
+void AddWallClockCap(json& summary, const BatchSummary& batch) {
+  int capped = 0;
+  for (const json& image : batch.results) capped += image.value("wall_clock_cap", false) ? 1 : 0;
+  if (capped > 0) summary["wall_clock_cap_images"] = capped;
+}
+
 void AddBatchKeys(json& summary, const std::string& command, const BatchParams& params,
                   const BatchSummary& batch) {
   summary["command"] = command;

@@ -83,6 +83,10 @@ BatchSummary SummarizeResults(std::vector<nlohmann::json> results);
 /// anything but core::InputError "internal error: ..." and "internal_error": true.
 void SetImageError(nlohmann::json& j, const std::exception& e);
 
+/// summary["wall_clock_cap_images"]: the images whose registration the wall-clock safety net
+/// ended (their JSON's "wall_clock_cap"), only when there are any.
+void AddWallClockCap(nlohmann::json& summary, const BatchSummary& batch);
+
 /// Calls `process` on every image of `list` in params.shard (params.jobs at once) and writes what it returns (ok:
 /// true added, and the image's name, scene, ids and the fingerprint) to
 /// out_dir/scenes/{scene:06d}_{im:06d}.json, written beside and renamed; an image whose `process`

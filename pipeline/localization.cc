@@ -113,88 +113,123 @@ void MergeApartSurfaces(perception::Segmentation& seg, std::vector<ClusterResult
 
 }  // namespace
 
-SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
-                                const registration::ModelLibrary& library, const LocalizeParams& p,
-                                double spent_ms) {
-  SceneLocalization out;
+namespace {
+
+/// What reading an image, its cell frame and its segmentation count against its time budget: a
+/// fixed cost per pixel (their wall time would make the budget depend on the machine's load).
+constexpr double kPreRegistrationUsPerPixel = 0.3;
+/// Registration aims this early within its budget: what runs after a deadline is seen (the last
+/// render, the pose's evaluation, writing the results) still takes work.
+constexpr double kDeadlineSlack = 0.95;
+/// The wall-clock safety net: registration stops at this many times the image's budget of wall
+/// time, whatever work it has counted (a machine far slower than the reference, or overloaded).
+constexpr double kWallCapFactor = 5;
+
+/// Segmentation in the cell frame, and the sensor profile (fitted to the plane with "fit").
+void Segment(const datasets::SceneView& view, const core::Pose& X_CK,
+             const perception::PartSizes& sizes, const LocalizeParams& p, SceneLocalization& out) {
   const auto seg_start = Clock::now();
-  const bool fit = p.sensor == "fit";
   out.sensor = perception::SensorProfile::Named(p.sensor);
-  const perception::PartSizes sizes = registration::SizesOf(library);
   perception::SegmentationParams sp = perception::ForParts(sizes, p.segmentation);
   sp.sensor = out.sensor;
   if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
   out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp, &view.gray);
   out.segment_ms = Ms(seg_start);
-  if (fit && out.segmentation.belt_found) {
+  if (p.sensor == "fit" && out.segmentation.belt_found) {
     // The plane's residuals at its distance from the camera give the axial noise there.
     const Eigen::Vector4d& q = out.segmentation.plane;
     const double distance = std::abs(q.head<3>().dot(X_CK.translation()) + q.w());
     out.sensor = perception::SensorProfile::Fit(out.sensor, distance, out.segmentation.plane_rms,
                                                 0.5 * (view.camera.fx + view.camera.fy));
   }
-  registration::PriorRegistrationParams rp = p.registration;
-  rp.sensor = out.sensor;
-  const registration::Observation obs{&view.depth, view.camera, X_CK,
-                                      &out.segmentation.segment_labels};
-  const auto reg_start = Clock::now();
-  const auto& clusters = out.segmentation.clusters;
-  // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
-  // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
-  const double smallest_face = sizes.smallest_face;
-  std::vector<double> area(clusters.size(), 0.0);
-  for (const perception::Segment& s : out.segmentation.segments)
-    area[static_cast<size_t>(s.cluster)] += s.area;
-  // The budget is the image's: what reading it and segmentation took is spent. Registration aims
-  // kDeadlineSlack early: what runs after a deadline is seen (the last render, the pose's
-  // evaluation, writing the results) takes a few milliseconds.
-  constexpr double kDeadlineSlack = 0.95;
-  const double budget = kDeadlineSlack * p.time_budget_ms - spent_ms - out.segment_ms;
-  if (p.time_budget_ms > 0)
-    rp.max_product_ms = kDeadlineSlack * p.max_product_share * p.time_budget_ms;
+}
 
-  std::vector<ClusterResults> per_cluster(clusters.size());
-  for (size_t c = 0; c < clusters.size(); ++c) {
-    const auto t0 = Clock::now();
-    std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
-    if (area[c] < p.min_cluster_share * smallest_face) {
-      registration::PriorRegistration small;
+core::Clock::time_point After(core::Clock::time_point t, double ms) {
+  return t + std::chrono::microseconds(static_cast<int64_t>(1e3 * ms));
+}
+
+/// The registration of an image's clusters, on the work clock (core::WorkClock): the budget is
+/// counted in work, so it ends at the same step at any load.
+struct ClusterRegistration {
+  const registration::ModelLibrary& library;
+  const registration::Observation& obs;
+  const LocalizeParams& p;
+  registration::PriorRegistrationParams rp;
+  std::vector<double> area;  ///< Seen, per cluster (m^2).
+  double smallest_face{0};
+  double budget_ms{0};  ///< Of work, for all clusters.
+  core::Clock::time_point start{};  ///< On the work clock.
+
+  bool Small(size_t c) const { return area[c] < p.min_cluster_share * smallest_face; }
+  /// This cluster may use its share of what is left by its points among the clusters still to
+  /// come (a touching cluster of four products needs more than a single one), and at least a
+  /// tenth of the budget.
+  double ShareMs(const std::vector<perception::Cloud>& clusters, size_t c) const {
+    double points_left = 0;
+    for (size_t d = c; d < clusters.size(); ++d) points_left += Small(d) ? 0 : clusters[d].size();
+    const double left = budget_ms - core::WorkClock::MillisecondsSince(start);
+    const double share = left * clusters[c].size() / std::max(1.0, points_left);
+    return std::max(share, std::min(left, 0.1 * p.time_budget_ms));
+  }
+  std::vector<registration::PriorRegistration> Register(
+      const std::vector<perception::Cloud>& clusters, size_t c) {
+    registration::PriorRegistration r;
+    if (Small(c)) {
       char buf[200];
       std::snprintf(buf, sizeof(buf),
                     "skipped: %.0f mm^2 seen, too small to be any model (under %.0f %% of the "
                     "smallest model face, %.0f mm^2)",
                     1e6 * area[c], 100 * p.min_cluster_share, 1e6 * smallest_face);
-      small.reason = buf;
-      small.skipped = true;
-      results.push_back(small);
-    } else if (p.time_budget_ms > 0 && Ms(reg_start) >= budget) {
-      registration::PriorRegistration cut;
-      cut.reason = "not registered: the image's time budget (--time-budget-ms " +
-                   std::to_string(static_cast<int>(p.time_budget_ms)) + ") ran out";
-      cut.budget_cut = true;
-      results.push_back(cut);
-    } else {
-      if (p.time_budget_ms > 0) {
-        // This cluster may use its share of what is left by its points among the clusters still
-        // to come (a touching cluster of four products needs more than a single one), and at
-        // least a tenth of the budget.
-        double points_left = 0;
-        for (size_t d = c; d < clusters.size(); ++d)
-          points_left += area[d] >= p.min_cluster_share * smallest_face ? clusters[d].size() : 0;
-        const double left = budget - Ms(reg_start);
-        const double share = left * clusters[c].size() / std::max(1.0, points_left);
-        const double ms = std::max(share, std::min(left, 0.1 * p.time_budget_ms));
-        rp.deadline = t0 + std::chrono::microseconds(static_cast<int64_t>(1e3 * ms));
-      }
-      results = registration::RegisterTouching(clusters[c], library, obs, rp);
+      r.reason = buf;
+      r.skipped = true;
+      return {r};
     }
+    const bool budget = p.time_budget_ms > 0;
+    if (budget && (core::WorkClock::MillisecondsSince(start) >= budget_ms ||
+                   core::WorkClock::CapPassed())) {
+      r.reason = "not registered: the image's time budget (--time-budget-ms " +
+                 std::to_string(static_cast<int>(p.time_budget_ms)) + ") ran out";
+      r.budget_cut = true;
+      return {r};
+    }
+    if (budget) rp.deadline = After(core::WorkClock::Now(), ShareMs(clusters, c));
+    return registration::RegisterTouching(clusters[c], library, obs, rp);
+  }
+};
+
+/// Every cluster registered (touching products split, apart surfaces merged) into `out`.
+void RegisterClusters(const registration::ModelLibrary& library,
+                      const registration::Observation& obs, const perception::PartSizes& sizes,
+                      const datasets::SceneView& view, const LocalizeParams& p,
+                      SceneLocalization& out) {
+  const auto wall_start = Clock::now();
+  const bool budget = p.time_budget_ms > 0;
+  core::WorkClock::Scope work(budget ? std::optional(After(wall_start, kWallCapFactor *
+                                                                           p.time_budget_ms))
+                                     : std::nullopt);
+  const auto& clusters = out.segmentation.clusters;
+  ClusterRegistration reg{library, obs, p, p.registration, {}, 0, 0, {}};
+  reg.rp.sensor = out.sensor;
+  // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
+  // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
+  reg.smallest_face = sizes.smallest_face;
+  reg.area.assign(clusters.size(), 0.0);
+  for (const perception::Segment& s : out.segmentation.segments)
+    reg.area[static_cast<size_t>(s.cluster)] += s.area;
+  const double pixels = static_cast<double>(view.depth.width) * view.depth.height;
+  reg.budget_ms = kDeadlineSlack * p.time_budget_ms - 1e-3 * kPreRegistrationUsPerPixel * pixels;
+  if (budget) reg.rp.max_product_ms = kDeadlineSlack * p.max_product_share * p.time_budget_ms;
+  reg.start = core::WorkClock::Now();
+  std::vector<ClusterResults> per_cluster(clusters.size());
+  for (size_t c = 0; c < clusters.size(); ++c) {
+    const auto t0 = Clock::now();
+    per_cluster[c].results = reg.Register(clusters, c);
     per_cluster[c].ms = Ms(t0);
   }
   if (p.merge_gap > 0) {
-    registration::PriorRegistrationParams mp = rp;
+    registration::PriorRegistrationParams mp = reg.rp;
     mp.deadline.reset();
-    if (p.time_budget_ms > 0)
-      mp.deadline = reg_start + std::chrono::microseconds(static_cast<int64_t>(1e3 * budget));
+    if (budget) mp.deadline = After(reg.start, reg.budget_ms);
     MergeApartSurfaces(out.segmentation, per_cluster, library, obs, mp, p.merge_gap);
   }
   for (size_t c = 0; c < clusters.size(); ++c) {  // the segmentation's, merged by now
@@ -205,7 +240,22 @@ SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pos
                              static_cast<int>(results.size()), clusters[c].size(), results[part],
                              ms, per_cluster[c].joined});
   }
-  out.register_ms = Ms(reg_start);
+  out.register_ms = Ms(wall_start);
+  out.work_ms = 1e-3 * work.spent_us();
+  out.wall_cap_hit = work.cap_hit();
+}
+
+}  // namespace
+
+SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
+                                const registration::ModelLibrary& library,
+                                const LocalizeParams& p) {
+  SceneLocalization out;
+  const perception::PartSizes sizes = registration::SizesOf(library);
+  Segment(view, X_CK, sizes, p, out);
+  const registration::Observation obs{&view.depth, view.camera, X_CK,
+                                      &out.segmentation.segment_labels};
+  RegisterClusters(library, obs, sizes, view, p, out);
   return out;
 }
 
@@ -256,12 +306,12 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
 FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
                                        const CellFrameParams& frame,
                                        const registration::ModelLibrary& library,
-                                       const LocalizeParams& params, double spent_ms) {
+                                       const LocalizeParams& params) {
   FramedLocalization out;
   const auto start = Clock::now();
   out.cell = ChooseCellFrame(view, frame);
   out.frame_ms = Ms(start);
-  out.localization = LocalizeScene(view, out.cell.X_CK, library, params, spent_ms + Ms(start));
+  out.localization = LocalizeScene(view, out.cell.X_CK, library, params);
   if (!out.localization.segmentation.belt_found && frame.source == "auto" &&
       out.cell.source == "world") {
     // The dataset's world is not level with the table: measure the plane instead.
@@ -270,7 +320,7 @@ FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
     plane.report["note"] = "the world frame (cam_R_w2c) shows no horizontal plane";
     out.cell = plane;
     out.frame_ms += Ms(plane_start);
-    out.localization = LocalizeScene(view, out.cell.X_CK, library, params, spent_ms + Ms(start));
+    out.localization = LocalizeScene(view, out.cell.X_CK, library, params);
   }
   return out;
 }

@@ -67,15 +67,22 @@ struct SceneLocalization {
   perception::SensorProfile sensor;
   std::vector<LocalizedObject> objects;
   double segment_ms{0}, register_ms{0};
+  /// The registration's work (core::WorkClock, ms of the reference machine): what the budget
+  /// counts.
+  double work_ms{0};
+  /// The wall-clock safety net ended the registration (the budget in work had not).
+  bool wall_cap_hit{false};
 };
 
 /// Segments one scan (cell frame through X_CK; the belt size from the scene's cell info when it
 /// has one) and registers every cluster, splitting touching products. The sensor profile
-/// (params.sensor, "fit" from the plane's residuals) is recorded in `sensor`. `spent_ms` of the
-/// image's time budget went before (reading it, its cell frame).
+/// (params.sensor, "fit" from the plane's residuals) is recorded in `sensor`. The time budget
+/// (params.time_budget_ms) is counted in work (core::WorkClock), so the same scan gives the same
+/// result at any machine load; reading the image and segmenting it count as a fixed cost per
+/// pixel; a wall-clock cap of a few budgets stays as a safety net (wall_cap_hit).
 SceneLocalization LocalizeScene(const datasets::SceneView& view, const core::Pose& X_CK,
                                 const registration::ModelLibrary& library,
-                                const LocalizeParams& params, double spent_ms = 0);
+                                const LocalizeParams& params);
 
 /// The JSON of one object: cluster, part, points, found, fitness, inlier_rmse, verification,
 /// score, runner_up_score, time_ms, and when a model was tried obj_id (null unless found),
@@ -87,7 +94,7 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
 /// ChooseCellFrame, then LocalizeScene in that frame; when the frame is a dataset's world
 /// (cam_R_w2c, chosen by "auto") and no support plane shows in it (a world that is not level
 /// with the table), the measured plane's frame instead, noted in the frame's report. Shared by
-/// localize and run. `spent_ms` as for LocalizeScene (the frame's own time is added to it).
+/// localize and run.
 struct FramedLocalization {
   CellFrame cell;
   SceneLocalization localization;
@@ -96,6 +103,6 @@ struct FramedLocalization {
 FramedLocalization LocalizeInCellFrame(const datasets::SceneView& view,
                                        const CellFrameParams& frame,
                                        const registration::ModelLibrary& library,
-                                       const LocalizeParams& params, double spent_ms);
+                                       const LocalizeParams& params);
 
 }  // namespace stablegrasp::pipeline

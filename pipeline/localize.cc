@@ -84,6 +84,7 @@ LocalizeSummary SummarizeLocalize(const BatchSummary& batch, std::string& csv, j
                   {"clusters", summary.objects},
                   {"found", summary.objects_found},
                   {"resumed", batch.resumed}};
+  AddWallClockCap(summary_json, batch);
   return summary;
 }
 
@@ -119,7 +120,7 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
         const auto image_start = Clock::now();
         const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
         const double read_ms = Ms(image_start);
-        const FramedLocalization framed = LocalizeInCellFrame(view, frame, library, p, read_ms);
+        const FramedLocalization framed = LocalizeInCellFrame(view, frame, library, p);
         const double load_ms = read_ms + framed.frame_ms;  // reading it and its cell frame
         const CellFrame& cell = framed.cell;
         const SceneLocalization& loc = framed.localization;
@@ -152,9 +153,11 @@ LocalizeSummary LocalizeDataset(const LocalizeParams& p, const BatchParams& batc
         j["objects"] = objects;
         j["budget_cut"] = cut;
         j["skipped_small"] = skipped;
+        if (loc.wall_cap_hit) j["wall_clock_cap"] = true;
         j["timings_ms"] = {{"load", load_ms},
                            {"segment", loc.segment_ms},
                            {"register", loc.register_ms},
+                           {"register_work", loc.work_ms},
                            {"total", 1e3 * seconds}};
         return j;
       },

@@ -210,6 +210,7 @@ RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, json& summa
                   {"robust_share_of_ground_truth", at_truth.at("robust_share")},
                   {"at_truth", at_truth},
                   {"mean_stage_ms_per_scene", mean_stage}};
+  AddWallClockCap(summary_json, batch);
   return summary;
 }
 

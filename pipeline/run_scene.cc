@@ -189,11 +189,13 @@ void RunImage(const datasets::BopImage& image, const RunModels& models, const Ru
   // The cell frame (the tags by default), then localization in it; a dataset's world that shows
   // no level support plane falls back to the measured plane, as in `localize`.
   const FramedLocalization framed =
-      LocalizeInCellFrame(view, frame, models.library, p.localize, Ms(start));
+      LocalizeInCellFrame(view, frame, models.library, p.localize);
   const SceneLocalization& loc = framed.localization;
   timings["calibrate"] = framed.frame_ms;
   timings["segment"] = loc.segment_ms;
   timings["register"] = loc.register_ms;
+  timings["register_work"] = loc.work_ms;
+  if (loc.wall_cap_hit) j["wall_clock_cap"] = true;
   ReportHead(framed, X_RC, (fs::path(p.out_dir) / "labels" / (name + ".png")).string(), j);
   const double belt_height = -loc.segmentation.plane.w() / loc.segmentation.plane.z();
   const Support support = SupportOf(view, belt_height);

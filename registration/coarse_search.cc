@@ -1,5 +1,8 @@
 #include "registration/coarse_search.h"
 
+#include "core/work_clock.h"
+#include "registration/work_costs.h"
+
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
@@ -18,6 +21,7 @@ double Score(const core::Points3& pts_C, const LibraryModel& m, const core::Pose
   for (Eigen::Index start = 0; start < 3; ++start) {
     for (Eigen::Index i = start; i < n; i += 3)
       if (m.grid.Nearest(X_OC * pts_C.col(i), tau, &d2) >= 0) s += 1 - d2 / (tau * tau);
+    core::WorkClock::Charge(kScorePointUs * static_cast<double>((n - start + 2) / 3));
     if (start == 0 && abandon > 0) {
       const double first = s / static_cast<double>((n + 2) / 3);
       if (first < abandon) return first;

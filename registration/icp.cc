@@ -1,5 +1,8 @@
 #include "registration/icp.h"
 
+#include "core/work_clock.h"
+#include "registration/work_costs.h"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
@@ -22,6 +25,7 @@ IcpResult Icp(const core::Points3& pts_C, const LibraryModel& m, const core::Pos
   for (int it = 0; it < params.iterations; ++it) {
     // Past the deadline, the pose so far: each step only improves it.
     if (it > 0 && core::Past(params.deadline)) break;
+    core::WorkClock::Charge(kIcpPointUs * static_cast<double>(pts_C.cols()));
     const core::Pose X_OC = X_CO.inverse();
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();

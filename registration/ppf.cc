@@ -6,6 +6,8 @@
 
 #include "core/error.h"
 #include "core/point_grid.h"
+#include "core/work_clock.h"
+#include "registration/work_costs.h"
 
 namespace stablegrasp::registration {
 namespace {
@@ -131,6 +133,7 @@ std::vector<PpfPose> PpfModel::Match(const core::SurfaceNodes& scene_in) const {
   for (int i = 0; i < scene.size(); ++i) grid.Insert(i, scene.positions.col(i));
   std::vector<float> votes(static_cast<size_t>(model_.size()) * static_cast<size_t>(bins));
   std::vector<PpfPose> poses;
+  double pairs = 0, cast = 0;
   for (int r = 0; r < scene.size(); r += std::max(1, params_.reference_stride)) {
     const Eigen::Vector3d sr = scene.positions.col(r), nr = scene.normals.col(r);
     const core::Pose T_s = AlignToX(sr, nr);
@@ -140,8 +143,10 @@ std::vector<PpfPose> PpfModel::Match(const core::SurfaceNodes& scene_in) const {
       if (i == r || (scene.positions.col(i) - sr).norm() > diameter_ ||
           !FeatureKey(sr, nr, scene.positions.col(i), scene.normals.col(i), step, bins, key))
         return true;
+      ++pairs;
       const auto it = table_.find(key);
       if (it == table_.end()) return true;
+      cast += static_cast<double>(it->second.size());
       const double theta_s = ThetaOf(T_s, scene.positions.col(i));
       for (const Entry& e : it->second) {
         const int a = std::min(bins - 1, static_cast<int>(Wrap(theta_s - e.theta) / (2 * kPi) * bins));
@@ -158,6 +163,8 @@ std::vector<PpfPose> PpfModel::Match(const core::SurfaceNodes& scene_in) const {
     const core::Pose R_x(Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()));
     poses.push_back({T_s.inverse() * R_x * T_m, *best});
   }
+  core::WorkClock::Charge(kPairUs * pairs + kVoteUs * cast +
+                          kVoteUs * static_cast<double>(votes.size()) * (pairs > 0 ? 1 : 0));
   return ClusterPoses(std::move(poses), params_.cluster_angle_deg * kPi / 180,
                       params_.cluster_distance * diameter_, params_.max_poses);
 }

@@ -15,7 +15,9 @@
 #include "core/process.h"
 #include "perception/segmentation.h"
 #include "registration/coarse_search.h"
+#include "core/work_clock.h"
 #include "registration/feature_registration.h"
+#include "registration/work_costs.h"
 #include "registration/icp.h"
 #include "registration/image_refinement.h"
 #include "registration/render_verification.h"
@@ -256,8 +258,7 @@ namespace {
 /// The cluster's points thinned for its features and their normals: the cluster's own or, without
 /// them, estimated. Nothing when the estimate left too little of the time budget for the rest.
 std::optional<std::pair<core::Points3, core::Points3>> FeaturePoints(
-    const perception::Cloud& cluster, const Observation& obs, const PriorRegistrationParams& p,
-    core::Clock::time_point start) {
+    const perception::Cloud& cluster, const Observation& obs, const PriorRegistrationParams& p) {
   // Features are computed on voxels of a few millimetres: a dense cluster (a large part, a long
   // focal length) is thinned to about kFeaturePoints evenly first, normals included.
   const std::vector<Eigen::Index> keep = EvenShare(cluster.size(), kFeaturePoints);
@@ -268,12 +269,13 @@ std::optional<std::pair<core::Points3, core::Points3>> FeaturePoints(
   }
   core::Points3 normals = perception::EstimateNormals(points, obs.X_CK.translation(),
                                                       std::max(0.005, 2.5 * MedianSpacing(points)));
+  const double normals_us = kNormalPointUs * static_cast<double>(points.cols());
+  core::WorkClock::Charge(normals_us);
   // The histograms that follow search the same neighbourhoods as the normals and take about as
   // long or longer (docs/results.md, "Code comments"): started with less time left than twice
   // what the normals took, they would end past the deadline and leave nothing to align with.
-  const double normals_ms = core::MillisecondsSince(start);
   if (p.deadline &&
-      core::Clock::now() + std::chrono::microseconds(static_cast<int64_t>(2e3 * normals_ms)) >
+      core::WorkClock::Now() + std::chrono::microseconds(static_cast<int64_t>(2 * normals_us)) >
           *p.deadline)
     return std::nullopt;
   return std::pair{std::move(points), std::move(normals)};
@@ -289,6 +291,7 @@ class ClusterFeatures {
   const PointFeatures& For(const FeatureParams& fp) {
     for (const auto& [q, f] : targets_)
       if (q.voxel == fp.voxel && q.feature_radius == fp.feature_radius) return f;
+    core::WorkClock::Charge(kFeaturePointUs * static_cast<double>(points_.cols()));
     targets_.emplace_back(fp, ComputeFeatures(points_, normals_, fp));
     return targets_.back().second;
   }
@@ -318,8 +321,9 @@ PriorRegistration BestFeaturePose(const perception::Cloud& cluster, ClusterFeatu
     FeatureAlignParams ap = p.features;
     ap.inlier_distance = p.inlier_distance;
     ap.deadline = p.deadline;
-    for (const FeatureAlignment& a :
-         AlignFeatures(m.features, features.For(m.feature_params), ap)) {
+    const PointFeatures& target = features.For(m.feature_params);
+    core::WorkClock::Charge(kAlignmentUs);
+    for (const FeatureAlignment& a : AlignFeatures(m.features, target, ap)) {
       if (core::Past(p.deadline)) {
         out.budget_cut = true;
         break;
@@ -388,10 +392,12 @@ PriorRegistration RegisterByPointPairs(const perception::Cloud& cluster,
   }
   // Oriented points at the sensor's resolution (the votes are over thinned points, but each
   // normal needs its full neighbourhood).
+  const bool own_normals = cluster.normals.cols() == cluster.size();
   const core::SurfaceNodes scene{
-      cluster.points, cluster.normals.cols() == cluster.size()
+      cluster.points, own_normals
                           ? cluster.normals
                           : perception::EstimateNormals(cluster.points, obs.X_CK.translation())};
+  if (!own_normals) core::WorkClock::Charge(kNormalPointUs * static_cast<double>(cluster.size()));
   {
     const std::vector<int> pixels = ClusterPixels(cluster, obs);
     const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
@@ -419,7 +425,7 @@ PriorRegistration RegisterByFeatures(const perception::Cloud& cluster, const Mod
     out.reason = "cluster too small to register";
     return out;
   }
-  const auto points = FeaturePoints(cluster, obs, p, start);
+  const auto points = FeaturePoints(cluster, obs, p);
   if (!points) {
     out.budget_cut = true;
     out.reason = "feature alignment not tried: too little of the time budget left";

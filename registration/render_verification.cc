@@ -1,5 +1,8 @@
 #include "registration/render_verification.h"
 
+#include "core/work_clock.h"
+#include "registration/work_costs.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -70,6 +73,7 @@ RenderedBox RenderBox(const LibraryModel& m, const core::Pose& X_CO, const Obser
   const int box_w = (full_w + s - 1) / s, box_h = (full_h + s - 1) / s;
   r.s = s, r.w = box_w, r.h = box_h;
   const size_t area = static_cast<size_t>(std::max(0, box_w * box_h));
+  core::WorkClock::Charge(kRenderPixelUs * static_cast<double>(area));
   r.covered.assign(area, 0), r.in_cluster.assign(area, 0);
   r.predicted.assign(area, 0.0f), r.belt.assign(area, 0.0f);
   geometry::CastPixelBox(
@@ -240,6 +244,7 @@ PriorRegistration EvaluatePose(const perception::Cloud& cluster, const std::vect
   for (int i = 0; i < cluster.size(); ++i)
     if (m.grid.Nearest(X_OC * cluster.points.col(i), p.inlier_distance, &d2) >= 0)
       ++inliers, sse += d2;
+  core::WorkClock::Charge(kScorePointUs * static_cast<double>(cluster.size()));
   e.fitness = static_cast<double>(inliers) / cluster.size();
   e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
   const Verification ver = VerifyByRendering(m, X, obs, pixels, p.depth_tolerance, p.sensor);

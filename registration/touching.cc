@@ -205,7 +205,7 @@ struct TouchingSearch {
   // cluster, then its split, then the feature fallback), and then until each next one.
   void OpenWindow() {
     if (p.max_product_ms > 0)
-      window = core::Clock::now() +
+      window = core::WorkClock::Now() +
                std::chrono::microseconds(static_cast<int64_t>(1e3 * p.max_product_ms));
   }
   std::optional<core::Clock::time_point> Deadline() const {

@@ -48,7 +48,8 @@ stablegrasp_test(pipeline_unit_test pipeline/grasp_json_test.cc pipeline/localiz
 stablegrasp_test(pipeline_test pipeline/cli_test.cc pipeline/generate_test.cc
                  pipeline/calibrate_cli_test.cc pipeline/localize_cli_test.cc pipeline/run_cli_test.cc
                  pipeline/segment_test.cc pipeline/exit_codes_test.cc pipeline/batch_test.cc
-                 pipeline/slurm_test.cc pipeline/report_test.cc pipeline/readme_test.cc LEVEL cli)
+                 pipeline/slurm_test.cc pipeline/report_test.cc pipeline/readme_test.cc
+                 pipeline/budget_test.cc LEVEL cli)
 add_dependencies(pipeline_test stablegrasp)
 target_link_libraries(pipeline_test PRIVATE opencv::core opencv::imgcodecs)  # writes a bad depth PNG
 stablegrasp_test(regression_test regression/regression_test.cc LEVEL regression)

@@ -49,7 +49,8 @@ void AddLocalizeOptions(CLI::App* cmd, pipeline::LocalizeParams& params) {
       ->capture_default_str();
   cmd->add_option("--time-budget-ms", params.time_budget_ms,
                   "Per image (reading it and segmentation included), shared among its "
-                  "clusters (0: none)")
+                  "clusters; counted in work, so results do not depend on the machine's load, "
+                  "with a wall-clock cap at 5x (0: none)")
       ->capture_default_str();
   cmd->add_option("--max-tilt-deg", params.registration.max_tilt_deg,
                   "Largest lean from a resting pose the refinement may find (0: none)")
