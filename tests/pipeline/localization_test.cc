@@ -39,7 +39,7 @@ BracketL Localize(const std::string& dataset, int scene, double merge_gap) {
   LocalizeParams p;
   p.time_budget_ms = 0;
   p.merge_gap = merge_gap;
-  const FramedLocalization framed = LocalizeInCellFrame(view, {}, library, p, 0);
+  const FramedLocalization framed = LocalizeInCellFrame(view, {}, library, p);
   // The truth, read here by the test (evaluation), never by the stage.
   const auto truth = datasets::ReadBopGroundTruth(dataset + dir, 0);
   BracketL out;
