@@ -1,8 +1,5 @@
 #include "registration/coarse_search.h"
 
-#include "core/work_clock.h"
-#include "registration/work_costs.h"
-
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
@@ -10,6 +7,8 @@
 #include <optional>
 
 #include "core/process.h"
+#include "core/work_clock.h"
+#include "registration/work_costs.h"
 
 namespace stablegrasp::registration {
 

@@ -1,10 +1,10 @@
 #include "registration/icp.h"
 
-#include "core/work_clock.h"
-#include "registration/work_costs.h"
-
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+
+#include "core/work_clock.h"
+#include "registration/work_costs.h"
 
 namespace stablegrasp::registration {
 

@@ -1,15 +1,14 @@
 #include "registration/render_verification.h"
 
-#include "core/work_clock.h"
-#include "registration/work_costs.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
 #include <utility>
 
+#include "core/work_clock.h"
 #include "geometry/raycaster.h"
+#include "registration/work_costs.h"
 
 namespace stablegrasp::registration {
 
