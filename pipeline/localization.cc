@@ -197,6 +197,29 @@ struct ClusterRegistration {
   }
 };
 
+/// The clusters that neither a resting pose, a split, a merge nor the feature fallback explains
+/// (none of their products found, none skipped or cut by the budget), tried with point pair
+/// features last: a 6-DoF fit explains a fragment more easily than the constrained searches, so
+/// it comes after them (a product seen as two clusters is the merge's, not a free pose's).
+void PointPairPass(const std::vector<perception::Cloud>& clusters,
+                   std::vector<ClusterResults>& per_cluster,
+                   const registration::ModelLibrary& library,
+                   const registration::Observation& obs,
+                   const registration::PriorRegistrationParams& rp) {
+  for (size_t c = 0; c < clusters.size(); ++c) {
+    std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
+    const bool open = !results.empty() && CountFound(results) == 0 &&
+                      std::none_of(results.begin(), results.end(),
+                                   [](const auto& r) { return r.skipped || r.budget_cut; });
+    if (!open || core::Past(rp.deadline)) continue;
+    const auto t0 = Clock::now();
+    registration::PriorRegistration r =
+        registration::RegisterByPointPairs(clusters[c], library, obs, rp);
+    per_cluster[c].ms += Ms(t0);
+    if (r.found) results = {r};
+  }
+}
+
 /// Every cluster registered (touching products split, apart surfaces merged) into `out`.
 void RegisterClusters(const registration::ModelLibrary& library,
                       const registration::Observation& obs, const perception::PartSizes& sizes,
@@ -210,6 +233,7 @@ void RegisterClusters(const registration::ModelLibrary& library,
   const auto& clusters = out.segmentation.clusters;
   ClusterRegistration reg{library, obs, p, p.registration, {}, 0, 0, {}};
   reg.rp.sensor = out.sensor;
+  reg.rp.point_pair_fallback = false;  // after the merge (PointPairPass)
   // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
   // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
   reg.smallest_face = sizes.smallest_face;
@@ -231,6 +255,12 @@ void RegisterClusters(const registration::ModelLibrary& library,
     mp.deadline.reset();
     if (budget) mp.deadline = After(reg.start, reg.budget_ms);
     MergeApartSurfaces(out.segmentation, per_cluster, library, obs, mp, p.merge_gap);
+  }
+  if (p.registration.point_pair_fallback) {
+    registration::PriorRegistrationParams pp = reg.rp;
+    pp.deadline.reset();
+    if (budget) pp.deadline = After(reg.start, reg.budget_ms);
+    PointPairPass(clusters, per_cluster, library, obs, pp);
   }
   for (size_t c = 0; c < clusters.size(); ++c) {  // the segmentation's, merged by now
     const std::vector<registration::PriorRegistration>& results = per_cluster[c].results;

@@ -104,7 +104,8 @@ struct PriorRegistrationParams {
   /// A cluster no resting pose explains is tried with 6-DoF feature alignment (RegisterByFeatures).
   bool feature_fallback{true};
   /// ... and before that with point pair features (RegisterByPointPairs): each model's strongest
-  /// point_pair_hypotheses pose clusters, refined by 6-DoF ICP and verified.
+  /// point_pair_hypotheses pose clusters, refined by 6-DoF ICP and verified. (localize turns it
+  /// off inside RegisterTouching and tries point pairs after merging clusters instead.)
   bool point_pair_fallback{true};
   int point_pair_hypotheses{8};
   /// Its RANSAC (the inlier distance is inlier_distance above). A view shows under half of a part,

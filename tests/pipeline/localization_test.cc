@@ -30,7 +30,7 @@ struct BracketL {
   int posed{0};
   int joined{0};
 };
-BracketL Localize(const std::string& dataset, int scene, double merge_gap) {
+BracketL Localize(const std::string& dataset, int scene, double merge_gap, bool point_pairs) {
   char dir[32];
   std::snprintf(dir, sizeof dir, "/test/%06d", scene);
   const datasets::SceneView view = datasets::ReadBopScene(dataset + dir, 0);
@@ -39,6 +39,7 @@ BracketL Localize(const std::string& dataset, int scene, double merge_gap) {
   LocalizeParams p;
   p.time_budget_ms = 0;
   p.merge_gap = merge_gap;
+  p.registration.point_pair_fallback = point_pairs;
   const FramedLocalization framed = LocalizeInCellFrame(view, {}, library, p);
   // The truth, read here by the test (evaluation), never by the stage.
   const auto truth = datasets::ReadBopGroundTruth(dataset + dir, 0);
@@ -62,15 +63,16 @@ BracketL Localize(const std::string& dataset, int scene, double merge_gap) {
 // A bracket-l lying on its side shows the top of its upright arm apart from its lower arm (the
 // wall between them faces away from the camera): in scene 3 of the touching set of seed 693,
 // segmentation makes them two clusters. Registered together they are one bracket-l at its true
-// pose; without the merge (merge_gap 0) no bracket-l is posed. (RunMerge in run_cli_test is the
-// same through `stablegrasp run`.)
+// pose; without the merge (merge_gap 0, and no point pairs, which would fit the upright arm's
+// fragment a free pose, a wrong one) no bracket-l is posed. With point pairs on, the merge still
+// comes first. (RunMerge in run_cli_test is the same through `stablegrasp run`.)
 TEST(Localization, AProductSeenAsTwoClustersIsRegisteredWhole) {
   testing::TempDir d;
   const std::string dataset = Touching(d, 693, 4);
-  const BracketL off = Localize(dataset, 3, 0);
+  const BracketL off = Localize(dataset, 3, 0, false);
   EXPECT_EQ(off.posed, 0);
   EXPECT_EQ(off.joined, 0);
-  const BracketL on = Localize(dataset, 3, LocalizeParams{}.merge_gap);
+  const BracketL on = Localize(dataset, 3, LocalizeParams{}.merge_gap, true);
   EXPECT_EQ(on.posed, 1);
   EXPECT_GE(on.joined, 2);
 }

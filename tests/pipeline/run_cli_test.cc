@@ -566,7 +566,8 @@ TEST(RunMerge, AProductSeenAsTwoClustersIsRegisteredWhole) {
   testing::TempDir d;
   const std::string scene = GenerateTouching(d, 693, 4);
   const auto on = RunScene(scene, d.File("on"));
-  const auto off = RunScene(scene, d.File("off"), "--merge-gap 0");
+  // (Without point pairs either: they would fit the fragment a free pose, a wrong one.)
+  const auto off = RunScene(scene, d.File("off"), "--merge-gap 0 --no-point-pairs");
   auto scene_of = [&](const std::string& out) {
     return ReadJson(d.File(out + "/scenes/000003_000000.json"));
   };
