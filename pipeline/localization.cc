@@ -198,25 +198,42 @@ struct ClusterRegistration {
 };
 
 /// The clusters that neither a resting pose, a split, a merge nor the feature fallback explains
-/// (none of their products found, none skipped or cut by the budget), tried with point pair
-/// features last: a 6-DoF fit explains a fragment more easily than the constrained searches, so
+/// (none of their products found, none skipped as too small; a search the budget cut short
+/// included), tried with point pair features last: a 6-DoF fit explains a fragment more easily than the constrained searches, so
 /// it comes after them (a product seen as two clusters is the merge's, not a free pose's).
 void PointPairPass(const std::vector<perception::Cloud>& clusters,
                    std::vector<ClusterResults>& per_cluster,
                    const registration::ModelLibrary& library,
                    const registration::Observation& obs,
                    const registration::PriorRegistrationParams& rp) {
+  std::vector<size_t> open;
+  double points_left = 0;
   for (size_t c = 0; c < clusters.size(); ++c) {
-    std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
-    const bool open = !results.empty() && CountFound(results) == 0 &&
-                      std::none_of(results.begin(), results.end(),
-                                   [](const auto& r) { return r.skipped || r.budget_cut; });
-    if (!open || core::Past(rp.deadline)) continue;
+    const std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
+    if (results.empty() || CountFound(results) > 0 ||
+        std::any_of(results.begin(), results.end(), [](const auto& r) { return r.skipped; }))
+      continue;
+    open.push_back(c);
+    points_left += clusters[c].size();
+  }
+  for (const size_t c : open) {
+    if (core::Past(rp.deadline)) break;
+    // With a budget, each cluster its share of what is left by its points.
+    registration::PriorRegistrationParams q = rp;
+    if (rp.deadline) {
+      const double left = std::chrono::duration<double, std::milli>(*rp.deadline -
+                                                                    core::WorkClock::Now())
+                              .count();
+      q.deadline = std::min(*rp.deadline,
+                            After(core::WorkClock::Now(),
+                                  left * clusters[c].size() / std::max(1.0, points_left)));
+    }
+    points_left -= clusters[c].size();
     const auto t0 = Clock::now();
     registration::PriorRegistration r =
-        registration::RegisterByPointPairs(clusters[c], library, obs, rp);
+        registration::RegisterByPointPairs(clusters[c], library, obs, q);
     per_cluster[c].ms += Ms(t0);
-    if (r.found) results = {r};
+    if (r.found) per_cluster[c].results = {r};
   }
 }
 
@@ -241,7 +258,9 @@ void RegisterClusters(const registration::ModelLibrary& library,
   for (const perception::Segment& s : out.segmentation.segments)
     reg.area[static_cast<size_t>(s.cluster)] += s.area;
   const double pixels = static_cast<double>(view.depth.width) * view.depth.height;
-  reg.budget_ms = kDeadlineSlack * p.time_budget_ms - 1e-3 * kPreRegistrationUsPerPixel * pixels;
+  const double image_ms =
+      kDeadlineSlack * p.time_budget_ms - 1e-3 * kPreRegistrationUsPerPixel * pixels;
+  reg.budget_ms = image_ms;
   if (budget) reg.rp.max_product_ms = kDeadlineSlack * p.max_product_share * p.time_budget_ms;
   reg.start = core::WorkClock::Now();
   std::vector<ClusterResults> per_cluster(clusters.size());
@@ -259,7 +278,7 @@ void RegisterClusters(const registration::ModelLibrary& library,
   if (p.registration.point_pair_fallback) {
     registration::PriorRegistrationParams pp = reg.rp;
     pp.deadline.reset();
-    if (budget) pp.deadline = After(reg.start, reg.budget_ms);
+    if (budget) pp.deadline = After(reg.start, image_ms);
     PointPairPass(clusters, per_cluster, library, obs, pp);
   }
   for (size_t c = 0; c < clusters.size(); ++c) {  // the segmentation's, merged by now

@@ -103,6 +103,8 @@ namespace {
 constexpr double kBeltContact = 0.003;
 /// Points a cluster is thinned to before its features are computed.
 constexpr int kFeaturePoints = 4000;
+/// Cluster points the point pair poses are refined on (an even share of a larger cluster).
+constexpr int kPointPairIcpPoints = 3000;
 /// The likelihood score a feature-aligned pose needs (a right resting pose scores about 0.8).
 constexpr double kFeatureMinScore = 0.7;
 
@@ -352,9 +354,9 @@ namespace {
 /// Model mi's strongest point pair poses, each refined by 6-DoF ICP and evaluated: the best by
 /// score (not decided yet) into `out`.
 void BestPointPairPose(const perception::Cloud& cluster, const core::SurfaceNodes& scene,
-                       const std::vector<int>& pixels, const ModelLibrary& library, int mi,
-                       const Observation& obs, const PriorRegistrationParams& p,
-                       PriorRegistration& out, double& best) {
+                       const core::Points3& icp_points, const std::vector<int>& pixels,
+                       const ModelLibrary& library, int mi, const Observation& obs,
+                       const PriorRegistrationParams& p, PriorRegistration& out, double& best) {
   const LibraryModel& m = library.model(mi);
   const std::vector<PpfPose> poses = library.point_pairs(mi).Match(scene);
   for (size_t k = 0; k < poses.size() && static_cast<int>(k) < p.point_pair_hypotheses; ++k) {
@@ -366,9 +368,9 @@ void BestPointPairPose(const perception::Cloud& cluster, const core::SurfaceNode
                      .iterations = p.icp_iterations,
                      .planar = false,
                      .deadline = p.deadline};
-    core::Pose X = Icp(cluster.points, m, poses[k].X_SM, coarse).X_CO;
+    core::Pose X = Icp(icp_points, m, poses[k].X_SM, coarse).X_CO;
     coarse.max_distance = p.inlier_distance;
-    X = Icp(cluster.points, m, X, coarse).X_CO;
+    X = Icp(icp_points, m, X, coarse).X_CO;
     // Through the belt by more than the fit tolerates (the inlier distance at the cluster's
     // depth): not there.
     if (LowestZ(m, X) < -std::max(kBeltContact, p.inlier_distance)) continue;
@@ -399,12 +401,16 @@ PriorRegistration RegisterByPointPairs(const perception::Cloud& cluster,
                           : perception::EstimateNormals(cluster.points, obs.X_CK.translation())};
   if (!own_normals) core::WorkClock::Charge(kNormalPointUs * static_cast<double>(cluster.size()));
   {
+    // ICP on an even share of the points (a large cluster holds 10^4 of them; the pose is as
+    // well determined by a few thousand).
+    const core::Points3 icp_points = cluster.points(Eigen::all, EvenShare(cluster.size(),
+                                                                          kPointPairIcpPoints));
     const std::vector<int> pixels = ClusterPixels(cluster, obs);
     const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
     double best = -std::numeric_limits<double>::infinity();
     for (int mi = 0; mi < library.size() && !out.budget_cut; ++mi)
       if (cluster_length <= library.model(mi).diameter + kSizeTolerance)
-        BestPointPairPose(cluster, scene, pixels, library, mi, obs, p, out, best);
+        BestPointPairPose(cluster, scene, icp_points, pixels, library, mi, obs, p, out, best);
     Decide(out, p);
     if (out.model < 0) out.reason = "no model's point pairs explain the cluster";
   }
