@@ -280,8 +280,9 @@ TEST_F(BatchCli, ResumeAfterKillsLosesNothing) {
       if (!KillAfterProgress(base + " --resume", out, FinishedImages(out), delay)) break;
       ++kills;
       for (const auto& e : fs::recursive_directory_iterator(out)) {
-        if (e.path().extension() == ".json")
+        if (e.path().extension() == ".json") {
           EXPECT_FALSE(testing::ReadJson(e.path().string()).is_discarded()) << e.path();
+        }
       }
     }
     EXPECT_GE(kills, 2) << cmd;
@@ -291,7 +292,9 @@ TEST_F(BatchCli, ResumeAfterKillsLosesNothing) {
     const auto a = Outputs(reference), b = Outputs(out);
     EXPECT_EQ(a.size(), b.size()) << cmd;
     for (const auto& [file, text] : a)
-      if (b.count(file)) EXPECT_EQ(text, b.at(file)) << cmd << " " << file;
+      if (b.count(file)) {
+        EXPECT_EQ(text, b.at(file)) << cmd << " " << file;
+      }
   }
 }
 
