@@ -114,7 +114,9 @@ TEST(ForceClosure, ConesMeetingTheContactPlaneIsNecessaryForThreeContacts) {
                                                        std::vector<double>(mu, mu + 3), 8, 50.0))
                         .force_closure;
     const bool plane = ConesMeetTheContactPlane(pos, nrm, mu);
-    if (!plane) EXPECT_FALSE(lp) << "grasp " << g;
+    if (!plane) {
+      EXPECT_FALSE(lp) << "grasp " << g;
+    }
     rejected += plane ? 0 : 1;
     closed += lp ? 1 : 0;
   }

@@ -66,8 +66,6 @@ class ExitCodes : public ::testing::Test {
 };
 testing::TempDir* ExitCodes::dir_ = nullptr;
 
-std::string Name(const std::string& command) { return command.substr(0, command.find(' ')); }
-
 TEST_F(ExitCodes, EveryCommandExits2ForAnUnknownOption) {
   testing::TempDir out;
   for (const std::string& c : Commands(out.File(""))) {
