@@ -443,6 +443,18 @@ TEST(RegisterTouching, FindsASmallPartBesideLargeOnes) {
                          models, 2e-3);
 }
 
+/// Model mi in resting pose `rest`, then tilted 0.35 rad (20 degrees) about the cell's x out of
+/// it, its lowest sample back on the belt (as if leaning on something).
+core::Pose Tilted(const std::vector<geometry::PreparedModel>& models, const ModelLibrary& library,
+                  int mi, int rest) {
+  core::Pose X = Lying(models, mi, rest, 0.02, -0.01, 0.7).X_CO;
+  core::Pose tilt = core::Pose::Identity();
+  tilt.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  X = tilt * X;
+  X.translation().z() -= (X * library.model(mi).samples.positions).row(2).minCoeff();
+  return X;
+}
+
 // A part tilted out of every resting pose (as if leaning on something), its lowest point on the
 // belt, for every resting pose: the FPFH fallback must find it with the right model and its
 // centre of mass to 2 mm (measured 0.6-1.7 mm on extrusion-b, 0.1-0.2 mm on the tall cap), or say
@@ -458,11 +470,7 @@ TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
                           ? 1
                           : static_cast<int>(models[static_cast<size_t>(mi)].resting_poses.size());
     for (int rest = 0; rest < rests; ++rest) {
-      core::Pose X = Lying(models, mi, rest, 0.02, -0.01, 0.7).X_CO;
-      core::Pose tilt = core::Pose::Identity();
-      tilt.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()).toRotationMatrix();
-      X = tilt * X;
-      X.translation().z() -= (X * library.model(mi).samples.positions).row(2).minCoeff();
+      const core::Pose X = Tilted(models, library, mi, rest);
       const Scan scan = MakeScan(models, {{mi, rest, X}}, 9 + rest);
       ASSERT_EQ(scan.clusters.size(), 1u) << name << " rest " << rest;
       const PriorRegistration r = RegisterByFeatures(scan.clusters[0], library, scan.observation());
@@ -484,12 +492,6 @@ TEST(RegisterByFeatures, FindsATiltedPartOrSaysUnknown) {
   EXPECT_GE(found, 6);  // of 10 rests of extrusion-b and the tall cap
 }
 
-// A part leaning a few degrees (on a neighbour, a seam, a plane fitted with an error), its lowest
-// point on the belt: the resting-pose search finds its rest, the bounded tilt refinement takes
-// the lean out and reports it. Its centre of mass is right to 1.5 mm and its axis (the object's z,
-// the symmetry axis of the round and faceted caps) to 3 degrees; without the refinement
-// (max_tilt_deg 0) the axis stays off by the whole lean. The smooth blob's orientation is barely
-// observable: only its centre of mass is checked.
 // The point pair fallback on the same tilted parts (20 degrees off every resting pose): a model
 // reported is the right one, at its pose; most are found. A cluster of a part the library does
 // not hold is not reported as one of the others.
@@ -501,11 +503,7 @@ TEST(RegisterByPointPairs, FindsATiltedPartOrSaysUnknown) {
     const int mi = ModelIndex(models, name);
     const int rests = static_cast<int>(models[static_cast<size_t>(mi)].resting_poses.size());
     for (int rest = 0; rest < rests; ++rest, ++tried) {
-      core::Pose X = Lying(models, mi, rest, 0.02, -0.01, 0.7).X_CO;
-      core::Pose tilt = core::Pose::Identity();
-      tilt.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()).toRotationMatrix();
-      X = tilt * X;
-      X.translation().z() -= (X * library.model(mi).samples.positions).row(2).minCoeff();
+      const core::Pose X = Tilted(models, library, mi, rest);
       const Scan scan = MakeScan(models, {{mi, rest, X}}, 9 + rest);
       ASSERT_EQ(scan.clusters.size(), 1u) << name << " rest " << rest;
       const PriorRegistration r =
@@ -532,6 +530,12 @@ TEST(RegisterByPointPairs, FindsATiltedPartOrSaysUnknown) {
   EXPECT_FALSE(RegisterByPointPairs(scan.clusters[0], without, scan.observation()).found);
 }
 
+// A part leaning a few degrees (on a neighbour, a seam, a plane fitted with an error), its lowest
+// point on the belt: the resting-pose search finds its rest, the bounded tilt refinement takes
+// the lean out and reports it. Its centre of mass is right to 1.5 mm and its axis (the object's z,
+// the symmetry axis of the round and faceted caps) to 3 degrees; without the refinement
+// (max_tilt_deg 0) the axis stays off by the whole lean. The smooth blob's orientation is barely
+// observable: only its centre of mass is checked.
 TEST(PriorRegistration, TakesALeanOfAFewDegreesOut) {
   const auto models = simulation::PrepareCatalogue("all");
   const ModelLibrary library(models);
