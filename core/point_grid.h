@@ -20,6 +20,9 @@ class PointGrid {
 
   void Insert(int index, const Eigen::Vector3d& p) { cells_[Key(Cell(p), 0, 0, 0)].push_back(index); }
 
+  /// The hash of cell c (i, j, k), as the grid files a point in it.
+  static int64_t CellKey(const Eigen::Array3i& c) { return Key(c, 0, 0, 0); }
+
   /// Calls visit(index) for every point in the 3 x 3 x 3 cells around q (all points within `cell`
   /// of q, and some farther) until visit returns false. Returns false if it was stopped.
   template <typename Visit>

@@ -148,6 +148,11 @@ core::Clock::time_point After(core::Clock::time_point t, double ms) {
   return t + std::chrono::microseconds(static_cast<int64_t>(1e3 * ms));
 }
 
+/// A cluster's share of `left` ms by its points among the points still to come.
+double PointsShare(double left, double points, double points_left) {
+  return left * points / std::max(1.0, points_left);
+}
+
 /// The registration of an image's clusters, on the work clock (core::WorkClock): the budget is
 /// counted in work, so it ends at the same step at any load.
 struct ClusterRegistration {
@@ -168,7 +173,7 @@ struct ClusterRegistration {
     double points_left = 0;
     for (size_t d = c; d < clusters.size(); ++d) points_left += Small(d) ? 0 : clusters[d].size();
     const double left = budget_ms - core::WorkClock::MillisecondsSince(start);
-    const double share = left * clusters[c].size() / std::max(1.0, points_left);
+    const double share = PointsShare(left, clusters[c].size(), points_left);
     return std::max(share, std::min(left, 0.1 * p.time_budget_ms));
   }
   std::vector<registration::PriorRegistration> Register(
@@ -226,7 +231,7 @@ void PointPairPass(const std::vector<perception::Cloud>& clusters,
                               .count();
       q.deadline = std::min(*rp.deadline,
                             After(core::WorkClock::Now(),
-                                  left * clusters[c].size() / std::max(1.0, points_left)));
+                                  PointsShare(left, clusters[c].size(), points_left)));
     }
     points_left -= clusters[c].size();
     const auto t0 = Clock::now();

@@ -99,10 +99,7 @@ core::SurfaceNodes ThinNodes(const core::SurfaceNodes& nodes, double step) {
   std::vector<int> keep;
   for (int i = 0; i < nodes.size(); ++i) {
     const Eigen::Array3i c = (nodes.positions.col(i) / step).array().floor().cast<int>();
-    const int64_t key = (static_cast<int64_t>(c.x()) * 73856093) ^
-                        (static_cast<int64_t>(c.y()) * 19349663) ^
-                        (static_cast<int64_t>(c.z()) * 83492791);
-    if (taken.emplace(key, i).second) keep.push_back(i);
+    if (taken.emplace(core::PointGrid::CellKey(c), i).second) keep.push_back(i);
   }
   return {nodes.positions(Eigen::all, keep), nodes.normals(Eigen::all, keep)};
 }

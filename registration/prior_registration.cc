@@ -400,20 +400,18 @@ PriorRegistration RegisterByPointPairs(const perception::Cloud& cluster,
                           ? cluster.normals
                           : perception::EstimateNormals(cluster.points, obs.X_CK.translation())};
   if (!own_normals) core::WorkClock::Charge(kNormalPointUs * static_cast<double>(cluster.size()));
-  {
-    // ICP on an even share of the points (a large cluster holds 10^4 of them; the pose is as
-    // well determined by a few thousand).
-    const core::Points3 icp_points = cluster.points(Eigen::all, EvenShare(cluster.size(),
-                                                                          kPointPairIcpPoints));
-    const std::vector<int> pixels = ClusterPixels(cluster, obs);
-    const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
-    double best = -std::numeric_limits<double>::infinity();
-    for (int mi = 0; mi < library.size() && !out.budget_cut; ++mi)
-      if (cluster_length <= library.model(mi).diameter + kSizeTolerance)
-        BestPointPairPose(cluster, scene, icp_points, pixels, library, mi, obs, p, out, best);
-    Decide(out, p);
-    if (out.model < 0) out.reason = "no model's point pairs explain the cluster";
-  }
+  // ICP on an even share of the points (a large cluster holds 10^4 of them; the pose is as well
+  // determined by a few thousand).
+  const core::Points3 icp_points =
+      cluster.points(Eigen::all, EvenShare(cluster.size(), kPointPairIcpPoints));
+  const std::vector<int> pixels = ClusterPixels(cluster, obs);
+  const double cluster_length = TopViewSize(cluster.points.topRows<2>(), 0.01).x();
+  double best = -std::numeric_limits<double>::infinity();
+  for (int mi = 0; mi < library.size() && !out.budget_cut; ++mi)
+    if (cluster_length <= library.model(mi).diameter + kSizeTolerance)
+      BestPointPairPose(cluster, scene, icp_points, pixels, library, mi, obs, p, out, best);
+  Decide(out, p);
+  if (out.model < 0) out.reason = "no model's point pairs explain the cluster";
   out.by_point_pairs = true;
   out.times = {};
   out.times.features = core::MillisecondsSince(start);
