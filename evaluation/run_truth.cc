@@ -70,13 +70,12 @@ void AddGraspsAtTruth(json& image, const std::vector<datasets::GroundTruth>& tru
 }  // namespace
 
 void EvaluateRunImage(json& image, const std::string& scene_dir, int im_id,
-                      const TruthModels& models, double min_ssm_share) {
+                      const std::optional<geometry::Belt>& belt, const TruthModels& models,
+                      double min_ssm_share) {
   const auto start = core::Clock::now();
   std::vector<datasets::GroundTruth> truth;
-  std::optional<datasets::CellInfo> cell;
   try {
     truth = datasets::ReadBopGroundTruth(scene_dir, im_id);
-    cell = datasets::ReadCellInfo(scene_dir);
   } catch (const core::InputError& e) {  // the truth is unusable: the results stand
     image["ground_truth_error"] = e.what();
   }
@@ -86,8 +85,7 @@ void EvaluateRunImage(json& image, const std::string& scene_dir, int im_id,
   const core::Pose X_CK =
       image.contains("X_CK") ? datasets::PoseFromJson(image.at("X_CK")) : core::Pose::Identity();
   AddPoseErrors(image["objects"], truth, models, X_CK);
-  AddGraspsAtTruth(image, truth, cell ? std::optional<geometry::Belt>(cell->belt) : std::nullopt,
-                   models, min_ssm_share);
+  AddGraspsAtTruth(image, truth, belt, models, min_ssm_share);
   image["timings_ms"]["evaluate_at_truth"] = core::MillisecondsSince(start);
 }
 

@@ -5,6 +5,7 @@
 
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "evaluation/grasps.h"
@@ -31,10 +32,11 @@ struct TruthModels {
 /// per found object "pose_error" (rotation_deg, translation_mm, mssd_mm) against the true object
 /// it is paired with (same model, within half its diameter, nearest first); per planned grasp
 /// "at_truth" (or "at_truth_error"); "ground_truth_objects", "truth_objects_without_model" and
-/// timings_ms.evaluate_at_truth. The belt from scene_cell.json, else the run's table plane. An
-/// unreadable ground truth is noted as "ground_truth_error" and adds nothing else: the
-/// inference's results stand.
+/// timings_ms.evaluate_at_truth. The true objects stand on `belt` (the cell's configuration the
+/// run planned on), else on the run's table plane. An unreadable ground truth is noted as
+/// "ground_truth_error" and adds nothing else: the inference's results stand.
 void EvaluateRunImage(nlohmann::json& image, const std::string& scene_dir, int im_id,
-                      const TruthModels& models, double min_ssm_share);
+                      const std::optional<geometry::Belt>& belt, const TruthModels& models,
+                      double min_ssm_share);
 
 }  // namespace stablegrasp::evaluation

@@ -130,14 +130,15 @@ RunSummary RunPipeline(const RunParams& p, const BatchParams& batch_params) {
   // calibration, its belt) beside the error.
   auto process = [&](const datasets::BopImage& image) {
     json j = {{"ok", false}};
+    std::optional<geometry::Belt> belt;
     try {
-      RunImage(image, models, p, frame, X_RC, j);
+      belt = RunImage(image, models, p, frame, X_RC, j);
     } catch (const std::exception& e) {  // input errors, bugs, the system: report, go on
       SetImageError(j, e);
       return j;
     }
     try {
-      evaluation::EvaluateRunImage(j, image.scene_dir, image.im_id, models.truth,
+      evaluation::EvaluateRunImage(j, image.scene_dir, image.im_id, belt, models.truth,
                                    p.min_ssm_share);
     } catch (const std::exception& e) {  // the evaluation only: the grasps stand
       j["ground_truth_error"] = e.what();

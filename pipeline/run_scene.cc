@@ -179,8 +179,9 @@ void DrawOverlay(const datasets::SceneView& view, const core::Pose& X_CK, const 
 
 }  // namespace
 
-void RunImage(const datasets::BopImage& image, const RunModels& models, const RunParams& p,
-              const CellFrameParams& frame, const std::optional<core::Pose>& X_RC, json& j) {
+std::optional<geometry::Belt> RunImage(const datasets::BopImage& image, const RunModels& models,
+                                       const RunParams& p, const CellFrameParams& frame,
+                                       const std::optional<core::Pose>& X_RC, json& j) {
   const auto start = Clock::now();
   const std::string name = image.name();
   const datasets::SceneView view = datasets::ReadBopScene(image.scene_dir, image.im_id);
@@ -216,6 +217,7 @@ void RunImage(const datasets::BopImage& image, const RunModels& models, const Ru
   j["objects"] = json(grasps.objects);
   j["timings_ms"] = timings;
   j["ok"] = true;
+  return view.cell ? std::optional<geometry::Belt>(view.cell->belt) : std::nullopt;
 }
 
 }  // namespace stablegrasp::pipeline

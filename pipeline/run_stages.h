@@ -111,9 +111,11 @@ ObjectGrasp PlanObject(const PlanningScene& scene, const LocalizedObject& object
 /// What run writes of one image: the cell frame, the belt, the segments (and the label image),
 /// every product's grasp over the pick passes, the overlay figure. Inference only: the image's
 /// ground truth is never read here.
+/// Returns the belt of the cell's configuration it planned on (none: a table), which the
+/// evaluation at the truth puts the true objects on.
 /// @throws core::InputError when the image cannot be processed (no belt, no cell frame).
-void RunImage(const datasets::BopImage& image, const RunModels& models, const RunParams& params,
-              const CellFrameParams& frame, const std::optional<core::Pose>& X_RC,
-              nlohmann::json& j);
+std::optional<geometry::Belt> RunImage(const datasets::BopImage& image, const RunModels& models,
+                                       const RunParams& params, const CellFrameParams& frame,
+                                       const std::optional<core::Pose>& X_RC, nlohmann::json& j);
 
 }  // namespace stablegrasp::pipeline
