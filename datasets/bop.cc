@@ -164,6 +164,11 @@ void WriteBopScene(const std::string& dir, const Scene& scene, const SceneFrame&
                  {"floor_depth", b.floor_depth}}},
                {"X_CK", PoseToJson(scene.X_CK)},
                {"objects", cell_objects}};
+  if (b.bin)
+    cell["bin"] = {{"width", b.bin->width},
+                   {"depth", b.bin->depth},
+                   {"height", b.bin->height},
+                   {"wall", b.bin->wall}};
   if (world_pose) cell["world_pose_is_truth"] = true;
   WriteJson(root / "scene_cell.json", cell);
 }
@@ -319,8 +324,18 @@ CellInfo CellInfoFrom(const json& c, const fs::path& file) {
     CellInfo cell;
     cell.board = BoardFromJson(c.at("board"), "the board in '" + file.string() + "'");
     const json& b = c.at("belt");
-    cell.belt = {b.at("width"), b.at("length"), b.at("rail_height"), b.at("rail_width"),
-                 b.at("floor_depth")};
+    cell.belt.width = b.at("width"), cell.belt.length = b.at("length");
+    cell.belt.rail_height = b.at("rail_height"), cell.belt.rail_width = b.at("rail_width");
+    cell.belt.floor_depth = b.at("floor_depth");
+    if (c.contains("bin")) {
+      const json& t = c.at("bin");
+      cell.belt.bin = geometry::Bin{t.at("width"), t.at("depth"), t.at("height"), t.at("wall")};
+      const geometry::Bin& bin = *cell.belt.bin;
+      for (const double v : {bin.width, bin.depth, bin.height, bin.wall})
+        core::ThrowInputErrorUnless(std::isfinite(v) && v > 0 && v < 10,
+                                    "corrupt '" + file.string() +
+                                        "': the bin's sizes must be positive metres");
+    }
     return cell;
   } catch (const json::exception& e) {
     throw core::InputError("corrupt '" + file.string() + "': " + e.what());

@@ -39,7 +39,7 @@ struct GroundTruth {
 /// ReadBopGroundTruth).
 struct CellInfo {
   TagBoard board;
-  geometry::Belt belt;
+  geometry::Belt belt;  ///< With its bin (scene_cell.json's "bin") when it has one.
 };
 
 /// One view of a scene as read back: observations only (what a sensor and the cell's

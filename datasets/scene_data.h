@@ -3,6 +3,7 @@
 /// board, the camera and the products' poses; the rendered depth, grey image and masks.
 
 #include <array>
+#include <optional>
 #include <vector>
 
 #include "core/camera.h"
@@ -14,12 +15,12 @@ namespace stablegrasp::datasets {
 
 struct SceneObject {
   int model{0};         ///< Index into the model list.
-  int resting_pose{0};  ///< Index into the model's resting poses.
+  int resting_pose{0};  ///< Index into the model's resting poses; -1 in a pile (no resting pose).
   core::Pose X_CO{core::Pose::Identity()};
 };
 
 struct Scene {
-  geometry::Belt belt;
+  geometry::Belt belt;  ///< With a pile's bin.
   TagBoard board;
   core::CameraIntrinsics camera;
   core::Pose X_CK{core::Pose::Identity()};  ///< Camera in the cell.

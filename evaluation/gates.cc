@@ -28,6 +28,7 @@ bool Number(const json& j, const char* key) { return j.contains(key) && j[key].i
 
 const std::vector<std::string>& FixedNames() {
   static const std::vector<std::string> names = {"pose.recall",
+                                                 "pose.visible_recall",
                                                  "pose.identification",
                                                  "pose.median_rotation_deg",
                                                  "pose.median_translation_mm",
@@ -99,6 +100,7 @@ Metrics CollectMetrics(const std::string& results_dir, bool with_segmentation) {
     const json e = datasets::ReadJsonFile((dir / "evaluation.json").string());
     if (e.value("objects", 0) > 0) {
       if (Number(e, "recall")) m["pose.recall"] = e.at("recall");
+      if (Number(e, "visible_recall")) m["pose.visible_recall"] = e.at("visible_recall");
       if (Number(e, "identification_accuracy"))
         m["pose.identification"] = e.at("identification_accuracy");
       if (Number(e, "median_rotation_deg"))

@@ -88,13 +88,16 @@ void EvaluateImage(const std::string& image, const std::vector<datasets::GroundT
   for (size_t g = 0; g < truth.size(); ++g) {
     const datasets::GroundTruth& gt = truth[g];
     ev.objects++;
+    const bool visible = gt.visib_fract < 0 || gt.visib_fract >= kVisibleShare;
+    ev.visible_objects += visible ? 1 : 0;
     const auto it = models.find(gt.obj_id);
     if (it == models.end()) continue;
     const int best = match[g];
     json record = {{"image", image},
                    {"obj_id", gt.obj_id},
                    {"estimated_obj_id",
-                    best < 0 ? json(nullptr) : json(estimates[static_cast<size_t>(best)].first)}};
+                    best < 0 ? json(nullptr) : json(estimates[static_cast<size_t>(best)].first)},
+                   {"visib_fract", gt.visib_fract}};
     if (best < 0 || estimates[static_cast<size_t>(best)].first != gt.obj_id) {
       record["identified"] = false;
       per_object.push_back(record);
@@ -108,6 +111,7 @@ void EvaluateImage(const std::string& image, const std::vector<datasets::GroundT
     pooled.trans.push_back(e.translation_mm);
     const bool recalled = 1e-3 * e.mssd_mm < 0.1 * geometry[g]->diameter;
     ev.recalled += recalled ? 1 : 0;
+    ev.visible_recalled += recalled && visible ? 1 : 0;
     record["identified"] = true;
     record["rotation_deg"] = e.rotation_deg;
     record["translation_mm"] = e.translation_mm;
@@ -135,10 +139,13 @@ void Summarize(const PooledErrors& pooled, PoseEvaluation& ev) {
   std::snprintf(buf, sizeof(buf),
                 "objects %d | identified %d (%.1f %%) | recall MSSD < 0.1 d: %d (%.1f %%)\n"
                 "median error: rotation %.3f deg (symmetry-aware), translation %.3f mm\n"
-                "mean ADD %.2f mm, ADD-S %.2f mm, MSSD %.2f mm (identified objects)\n",
+                "mean ADD %.2f mm, ADD-S %.2f mm, MSSD %.2f mm (identified objects)\n"
+                "objects at least %.0f %% visible %d | recall: %d (%.1f %%)\n",
                 ev.objects, ev.identified, 100.0 * ev.identified / std::max(ev.objects, 1),
                 ev.recalled, 100.0 * ev.recalled / std::max(ev.objects, 1), ev.median_rotation_deg,
-                ev.median_translation_mm, ev.mean_add_mm, ev.mean_adds_mm, ev.mean_mssd_mm);
+                ev.median_translation_mm, ev.mean_add_mm, ev.mean_adds_mm, ev.mean_mssd_mm,
+                100 * kVisibleShare, ev.visible_objects, ev.visible_recalled,
+                100.0 * ev.visible_recalled / std::max(ev.visible_objects, 1));
   ev.table = buf;
 }
 
@@ -178,6 +185,11 @@ json EvaluationJson(const PoseEvaluation& ev, json per_model, json failures, jso
           {"recalled_mssd_0.1d", ev.recalled},
           {"identification_accuracy", static_cast<double>(ev.identified) / std::max(ev.objects, 1)},
           {"recall", static_cast<double>(ev.recalled) / std::max(ev.objects, 1)},
+          {"visible_share", kVisibleShare},
+          {"visible_objects", ev.visible_objects},
+          {"visible_recalled", ev.visible_recalled},
+          {"visible_recall",
+           static_cast<double>(ev.visible_recalled) / std::max(ev.visible_objects, 1)},
           {"median_rotation_deg", ev.median_rotation_deg},
           {"median_translation_mm", ev.median_translation_mm},
           {"mean_add_mm", ev.mean_add_mm},

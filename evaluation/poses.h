@@ -7,10 +7,16 @@
 
 namespace stablegrasp::evaluation {
 
+/// The visible share from which an object counts in PoseEvaluation's visible_* counts.
+constexpr double kVisibleShare = 0.5;
+
 struct PoseEvaluation {
   int objects{0};                 ///< Ground-truth objects.
   int identified{0};              ///< Matched by an estimate of the right model.
   int recalled{0};                ///< ... with MSSD < 0.1 diameter.
+  /// Objects at least kVisibleShare visible (scene_gt_info's visib_fract; an object without it
+  /// counts), and those recalled: a pile's measure, where the hidden ones cannot be found.
+  int visible_objects{0}, visible_recalled{0};
   double median_rotation_deg{0};  ///< Symmetry-aware, over identified objects.
   double median_translation_mm{0};
   double mean_add_mm{0}, mean_adds_mm{0}, mean_mssd_mm{0};

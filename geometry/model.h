@@ -3,6 +3,7 @@
 /// the model prepared once (centre of mass, resting poses), and the belt of the cell.
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,15 @@ struct ProductModel {
   Symmetry symmetry;
 };
 
+/// A bin (tote) on the belt: four walls standing on the belt around a region centred on the
+/// cell's origin; its floor is the belt, so products in it rest on the cell's z = 0 plane.
+struct Bin {
+  double width{0.24};   ///< m, inside, along the belt (x).
+  double depth{0.18};   ///< m, inside, across the belt (y).
+  double height{0.08};  ///< m, of the walls above the belt.
+  double wall{0.01};    ///< m, wall thickness.
+};
+
 /// The belt lies in the cell's z = 0 plane, centred on the origin, running along x.
 struct Belt {
   double width{0.40};        ///< m, across (y).
@@ -31,6 +41,7 @@ struct Belt {
   double rail_height{0.03};  ///< m, side rails above the belt surface.
   double rail_width{0.02};   ///< m.
   double floor_depth{0.75};  ///< m, floor below the belt surface.
+  std::optional<Bin> bin;    ///< A tote standing on the belt (piles), part of the cell.
 };
 
 /// A product model prepared once: mesh, centre of mass, resting poses (those equivalent under the

@@ -143,6 +143,20 @@ std::vector<core::TriangleMesh> BeltMeshes(const Belt& b) {
     out.push_back(
         Translated(MakeBox({b.length, b.rail_width, b.rail_height + thick}),
                    {0, side * (b.width + b.rail_width) / 2, (b.rail_height - thick) / 2}));
+  if (b.bin)
+    for (auto& wall : BinMeshes(*b.bin)) out.push_back(std::move(wall));
+  return out;
+}
+
+std::vector<core::TriangleMesh> BinMeshes(const Bin& b) {
+  std::vector<core::TriangleMesh> out;
+  const double z = b.height / 2;
+  for (const double side : {-1.0, 1.0})  // the end walls span the outer depth, the sides fit in
+    out.push_back(Translated(MakeBox({b.wall, b.depth + 2 * b.wall, b.height}),
+                             {side * (b.width + b.wall) / 2, 0, z}));
+  for (const double side : {-1.0, 1.0})
+    out.push_back(
+        Translated(MakeBox({b.width, b.wall, b.height}), {0, side * (b.depth + b.wall) / 2, z}));
   return out;
 }
 

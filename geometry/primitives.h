@@ -28,7 +28,10 @@ core::TriangleMesh MakeExtrusion(const std::vector<Eigen::Vector2d>& polygon, do
 /// `mesh` moved by `t` (m).
 core::TriangleMesh Translated(core::TriangleMesh mesh, const Eigen::Vector3d& t);
 
-/// The belt, rails and floor as meshes in the cell frame (geometry ids 0..3 of RenderScene).
+/// The belt, rails and floor as meshes in the cell frame, then the bin's walls when the belt has
+/// one (RenderScene's geometry ids before the products').
 std::vector<core::TriangleMesh> BeltMeshes(const Belt& belt);
+/// A bin's four walls as meshes in the cell frame (-x, +x, -y, +y), standing on z = 0.
+std::vector<core::TriangleMesh> BinMeshes(const Bin& bin);
 
 }  // namespace stablegrasp::geometry

@@ -4,6 +4,7 @@
 /// concave ones and depth edges), and clusters of touching segments, with normals. PCL stays
 /// inside the .cc files.
 
+#include <algorithm>
 #include <limits>
 #include <string>
 #include <vector>
@@ -67,6 +68,13 @@ struct SegmentationParams {
   void LimitToBelt(double width, double length) {
     belt_half_width = width / 2 - 0.005, belt_half_length = length / 2;
     max_plane_offset = 0.05;
+  }
+  /// Also keeps only the points inside a bin's walls (inside width along x, depth along y, m,
+  /// centred on the cell's origin), `wall_clearance` clear of them: the walls are the cell's,
+  /// not products.
+  void LimitToBin(double width, double depth, double wall_clearance = 0.005) {
+    belt_half_length = std::min(belt_half_length, width / 2 - wall_clearance);
+    belt_half_width = std::min(belt_half_width, depth / 2 - wall_clearance);
   }
   /// Keep only points above the plane's own region, the convex hull (top view) of its connected
   /// patches of pixels at least region_min_share of the largest (objects part a table's pixels)

@@ -86,6 +86,13 @@ GenerateResult GenerateDataset(const GenerateParams& p,
                            {"noise", p.noise.enabled ? "kinect" : "none"},
                            {"camera", p.scene.camera},
                            {"split", p.split}};
+    if (p.scene.pile > 0) {
+      const geometry::Bin& b = p.scene.pile_physics.bin;
+      info["pile"] = p.scene.pile;
+      info["bin"] = {{"width", b.width}, {"depth", b.depth}, {"height", b.height}, {"wall", b.wall}};
+      info.erase("objects");
+      info.erase("clutter");
+    }
     if (p.world_pose) info["world_pose"] = "oracle: the true camera pose as cam_R_w2c/cam_t_w2c";
     datasets::WriteJsonFile((tmp / "dataset_info.json").string(), info);
     for (int s = 0; s < p.scenes; ++s) {

@@ -133,6 +133,8 @@ void Segment(const datasets::SceneView& view, const core::Pose& X_CK,
   perception::SegmentationParams sp = perception::ForParts(sizes, p.segmentation);
   sp.sensor = out.sensor;
   if (view.cell) sp.LimitToBelt(view.cell->belt.width, view.cell->belt.length);
+  if (view.cell && view.cell->belt.bin)
+    sp.LimitToBin(view.cell->belt.bin->width, view.cell->belt.bin->depth);
   out.segmentation = perception::SegmentScene(view.depth, view.camera, X_CK, sp, &view.gray);
   out.segment_ms = Ms(seg_start);
   if (p.sensor == "fit" && out.segmentation.belt_found) {
@@ -204,8 +206,9 @@ struct ClusterRegistration {
 
 /// The clusters that neither a resting pose, a split, a merge nor the feature fallback explains
 /// (none of their products found, none skipped as too small; a search the budget cut short
-/// included), tried with point pair features last: a 6-DoF fit explains a fragment more easily than the constrained searches, so
-/// it comes after them (a product seen as two clusters is the merge's, not a free pose's).
+/// included), tried with point pair features last: a 6-DoF fit explains a fragment more easily
+/// than the constrained searches, so it comes after them (a product seen as two clusters is the
+/// merge's, not a free pose's).
 void PointPairPass(const std::vector<perception::Cloud>& clusters,
                    std::vector<ClusterResults>& per_cluster,
                    const registration::ModelLibrary& library,

@@ -10,7 +10,7 @@ packages=(
   libeigen3-dev libassimp-dev libqhull-dev libglpk-dev
   nlohmann-json3-dev libcli11-dev zlib1g-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-calib3d-dev
-  libembree-dev libapriltag-dev libpcl-dev
+  libembree-dev libapriltag-dev libpcl-dev libbullet-dev
   libgtest-dev libbenchmark-dev
   slurmctld slurmd slurm-client munge chromium
   clang libclang-rt-14-dev

@@ -32,7 +32,6 @@ using geometry::RestingPose;
 
 namespace {
 
-constexpr int kBeltGeometries = 4;  // floor, belt, two rails
 
 /// Convex footprint (xy) of a posed mesh.
 std::vector<Eigen::Vector2d> Footprint(const core::TriangleMesh& mesh, const core::Pose& X_CO) {
@@ -118,6 +117,15 @@ void ValidateSceneParams(const std::vector<PreparedModel>& models, const ScenePa
   core::ThrowInputErrorUnless(p.clutter >= 0 && p.clutter <= 1, "clutter must be in 0..1");
   core::ThrowInputErrorUnless(p.min_height > 0.2 && p.max_height >= p.min_height,
                               "camera heights must be > 0.2 m");
+  if (p.pile <= 0) return;
+  const double row = p.belt.width / 2 - 0.75 * p.tag_size;
+  const geometry::Bin& bin = p.pile_physics.bin;
+  std::ostringstream msg;
+  msg << "the bin (" << bin.depth + 2 * bin.wall << " m across the belt with its walls) must "
+      << "fit between the tag rows (" << 2 * (row - p.tag_size / 2) << " m) and on the belt";
+  core::ThrowInputErrorUnless(bin.depth + 2 * bin.wall < 2 * (row - p.tag_size / 2) &&
+                                  bin.width + 2 * bin.wall < p.belt.length,
+                              msg.str());
 }
 
 /// m, the half extents of the region (cell frame, centred) the products' footprints stay in.
@@ -285,8 +293,10 @@ void MeasureSilhouettes(const Scene& scene, const std::vector<PreparedModel>& mo
 }
 
 /// Grey image: 2 x 2 supersampling, Lambertian shading, the tag board on the belt; the light's
-/// gradient drawn from `rng`. Radiance on the 0..255 scale.
-core::Image<float> RenderRadiance(const Raycaster& caster, const Scene& scene, core::Rng& rng) {
+/// gradient drawn from `rng`. Radiance on the 0..255 scale. Geometries below `supports` are the
+/// belt's and the bin's (BeltMeshes).
+core::Image<float> RenderRadiance(const Raycaster& caster, const Scene& scene, int supports,
+                                  core::Rng& rng) {
   const core::CameraIntrinsics& k = scene.camera;
   const BoardTexture texture(scene.board);
   const Eigen::Vector3f light = Eigen::Vector3f(0.3f, 0.2f, 1.0f).normalized();
@@ -310,7 +320,7 @@ core::Image<float> RenderRadiance(const Raycaster& caster, const Scene& scene, c
         if (h.geometry < 0) continue;
         float albedo = h.geometry == 0                ? 0.25f
                        : h.geometry == 1              ? 0.42f
-                       : h.geometry < kBeltGeometries ? 0.6f
+                       : h.geometry < supports ? 0.6f
                                                       : 0.78f;
         if (h.geometry == 1) {
           const Eigen::Vector3f p = eye + h.distance * d.col(4 * x + s);
@@ -341,8 +351,6 @@ core::GrayImage ToGray(core::Image<float> radiance, double gray_blur_px, double 
   return gray;
 }
 
-/// Resting poses that a symmetry of the model maps onto each other rest the same way (up to yaw):
-/// keep the first of each class with the class's total probability.
 }  // namespace
 
 std::vector<PreparedModel> PrepareCatalogue(const std::string& set) {
@@ -360,9 +368,19 @@ Scene ComposeScene(const std::vector<PreparedModel>& models, const SceneParams& 
   const double row = p.belt.width / 2 - 0.75 * p.tag_size;
   scene.board = MakeTagGrid(2, 4, p.tag_size, 0.14, 2 * row);
 
-  // Products: inside the band between the tag rows, within the central part of the belt.
-  const double y_max = row - 0.75 * p.tag_size, x_max = 0.16;
-  scene.objects = PlaceProducts(models, p, ProductBand{x_max, y_max}, rng);
+  // Products: inside the band between the tag rows, within the central part of the belt; or
+  // a pile in a bin there.
+  const double y_max = row - 0.75 * p.tag_size;
+  double x_max = 0.16;
+  if (p.pile > 0) {
+    PileParams pile = p.pile_physics;
+    pile.objects = p.pile;
+    scene.belt.bin = pile.bin;
+    scene.objects = DropPile(models, pile, rng);
+    x_max = std::max(x_max, pile.bin.width / 2 + pile.bin.wall);
+  } else {
+    scene.objects = PlaceProducts(models, p, ProductBand{x_max, y_max}, rng);
+  }
   scene.X_CK = DrawCamera(scene.camera, p, x_max, row, rng);
   return scene;
 }
@@ -372,8 +390,9 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
                        double gray_noise) {
   const core::CameraIntrinsics& k = scene.camera;
   Raycaster caster;
-  const std::vector<core::TriangleMesh> belt = BeltMeshes(scene.belt);
-  for (const auto& m : belt) caster.Add(m, core::Pose::Identity());
+  const std::vector<core::TriangleMesh> support = BeltMeshes(scene.belt);
+  const int supports = static_cast<int>(support.size());
+  for (const auto& m : support) caster.Add(m, core::Pose::Identity());
   for (const auto& o : scene.objects)
     caster.Add(models[static_cast<size_t>(o.model)].model.mesh, o.X_CO);
   caster.Commit();
@@ -383,11 +402,10 @@ SceneFrame RenderScene(const Scene& scene, const std::vector<PreparedModel>& mod
   frame.depth_true = view.depth;
   frame.labels = core::LabelImage(k.width, k.height, -1);
   for (size_t i = 0; i < view.labels.data.size(); ++i)
-    if (view.labels.data[i] >= kBeltGeometries)
-      frame.labels.data[i] = view.labels.data[i] - kBeltGeometries;
+    if (view.labels.data[i] >= supports) frame.labels.data[i] = view.labels.data[i] - supports;
   frame.depth = ApplyDepthNoise(view, k, noise, rng);
   MeasureSilhouettes(scene, models, frame);
-  frame.gray = ToGray(RenderRadiance(caster, scene, rng), gray_blur_px, gray_noise, rng);
+  frame.gray = ToGray(RenderRadiance(caster, scene, supports, rng), gray_blur_px, gray_noise, rng);
   return frame;
 }
 

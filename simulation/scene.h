@@ -10,6 +10,7 @@
 #include "core/random.h"
 #include "datasets/scene_data.h"
 #include "geometry/model.h"
+#include "simulation/pile.h"
 #include "simulation/products.h"
 #include "simulation/sensor_noise.h"
 
@@ -32,10 +33,14 @@ struct SceneParams {
   double tag_size{0.05};
   double gray_blur_px{0.6};  ///< Gaussian optical blur of the grey image (sigma, pixels); 0 = none.
   double gray_noise{2.0};    ///< Grey-level sensor noise (sigma, 0..255 scale).
+  /// > 0: a pile of this many products dropped into a bin (pile.bin) on the belt instead of
+  /// products placed on it (min_objects, max_objects and clutter unused).
+  int pile{0};
+  PileParams pile_physics;  ///< The bin and the physics of a pile (its `objects` is `pile`).
 };
 
 /// Draws a scene. @throws core::InputError when the products cannot be placed after bounded
-/// retries, or when the camera ranges never see the belt.
+/// retries, a pile does not settle (DropPile), or the camera ranges never see the belt.
 datasets::Scene ComposeScene(const std::vector<geometry::PreparedModel>& models, const SceneParams& params,
                    core::Rng& rng);
 

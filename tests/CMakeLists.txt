@@ -33,7 +33,7 @@ stablegrasp_test(datasets_test datasets/mesh_io_test.cc datasets/bop_test.cc dat
                  datasets/fuzz_regressions_test.cc datasets/polygon_files_test.cc
                  LIBS stablegrasp::simulation LEVEL unit-sanitized)
 target_link_libraries(datasets_test PRIVATE apriltag::apriltag apriltag::apriltag-utils assimp::assimp)
-stablegrasp_test(simulation_test simulation/scene_test.cc LIBS stablegrasp::simulation LEVEL unit-sanitized)
+stablegrasp_test(simulation_test simulation/scene_test.cc simulation/pile_test.cc LIBS stablegrasp::simulation LEVEL unit-sanitized)
 target_link_libraries(simulation_test PRIVATE apriltag::apriltag apriltag::apriltag-utils)
 stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc
                  perception/convex_segments_test.cc LEVEL unit)

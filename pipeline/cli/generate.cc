@@ -3,6 +3,7 @@
 #include "pipeline/generate.h"
 
 #include <cstdio>
+#include <sstream>
 
 #include "core/error.h"
 #include "datasets/mesh_io.h"
@@ -14,7 +15,21 @@ namespace {
 struct GenerateOptions {
   pipeline::GenerateParams params;
   std::string noise = "kinect", objects = "1-6", unit = "mm";
+  std::string bin;  ///< W,D,H in m; empty: the default bin.
 };
+
+/// --bin W,D,H (m) into the pile's bin. @throws core::InputError for anything else.
+void ParseBin(const std::string& text, geometry::Bin& bin) {
+  std::istringstream in(text);
+  double v[3];
+  char comma1 = 0, comma2 = 0;
+  in >> v[0] >> comma1 >> v[1] >> comma2 >> v[2];
+  core::ThrowInputErrorUnless(in && comma1 == ',' && comma2 == ',' && (in >> std::ws).eof() &&
+                                  v[0] > 0 && v[1] > 0 && v[2] > 0,
+                              "--bin takes W,D,H in metres (inside sizes, > 0), got '" + text +
+                                  "'");
+  bin.width = v[0], bin.depth = v[1], bin.height = v[2];
+}
 
 void AddSceneOptions(CLI::App* generate, GenerateOptions& o) {
   pipeline::GenerateParams& gen = o.params;
@@ -38,6 +53,19 @@ void AddSceneOptions(CLI::App* generate, GenerateOptions& o) {
       ->check(CLI::Range(0.0, 80.0))
       ->capture_default_str();
   generate->add_flag("--distortion", gen.scene.distortion, "Add mild lens distortion");
+  generate
+      ->add_option("--pile", gen.scene.pile,
+                   "Drop N products into a bin on the belt and let them settle (physics) instead "
+                   "of placing them (--objects and --clutter unused)")
+      ->check(CLI::Range(1, 40));
+  const geometry::Bin& bin = gen.scene.pile_physics.bin;
+  std::ostringstream bin_default;
+  bin_default << bin.width << "," << bin.depth << "," << bin.height;
+  generate
+      ->add_option("--bin", o.bin,
+                   "The pile's bin: inside width (along the belt), depth and wall height, m "
+                   "[" + bin_default.str() + "]")
+      ->needs("--pile");
   generate->add_flag("--world-pose", gen.world_pose,
                      "Oracle, for tests of the world frame: also write the true camera pose as "
                      "BOP's cam_R_w2c/cam_t_w2c (marked as the truth in scene_cell.json)");
@@ -53,6 +81,7 @@ int RunGenerate(GenerateOptions& o) {
   } catch (const std::exception&) {
     throw core::InputError("--objects takes N or MIN-MAX, got '" + o.objects + "'");
   }
+  if (!o.bin.empty()) ParseBin(o.bin, gen.scene.pile_physics.bin);
   gen.noise.enabled = o.noise == "kinect";
   gen.unit = datasets::ParseLengthUnit(o.unit);
   ProgressBar bar("generate");

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "datasets/mesh_io.h"
@@ -68,6 +69,9 @@ TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
       "--objects 12 --products " + dir.File("big.stl") + " --unit m",  // about 6 fit
       "--camera-height 0.25 --camera-height-max 0.25",
       "--objects 3-x",
+      "--pile 3 --bin 0.3,x,0.1",
+      "--pile 4 --bin 0.3,0.5,0.1",    // wider than the belt between the tag rows
+      "--pile 40 --bin 0.07,0.07,0.03",  // cannot hold them
   };
   for (const auto& c : cases) {
     std::string out;
@@ -82,6 +86,28 @@ TEST(Generate, BadRequestsFailWithOneLineAndLeaveNoDataset) {
   dir.Write("full/keep.txt", "x");
   EXPECT_EQ(CliCode("generate --out " + dir.File("full") + " --scenes 1"), 3);
   EXPECT_TRUE(fs::exists(dir.File("full/keep.txt")));
+}
+
+TEST(Generate, APileIsDroppedIntoABinWithItsWallsInTheCellAndObjectsHidingEachOther) {
+  testing::TempDir dir;
+  ASSERT_EQ(CliCode("generate --out " + dir.File("p") + " --scenes 1 --seed 3 --pile 8"), 0);
+  const nlohmann::json cell =
+      nlohmann::json::parse(Contents(dir.File("p") + "/test/000000/scene_cell.json"));
+  ASSERT_TRUE(cell.contains("bin"));
+  EXPECT_GT(cell.at("bin").at("height").get<double>(), 0);
+  EXPECT_EQ(cell.at("objects").size(), 8u);
+  EXPECT_EQ(cell.at("objects").at(0).at("resting_pose"), -1);
+  const nlohmann::json info =
+      nlohmann::json::parse(Contents(dir.File("p") + "/test/000000/scene_gt_info.json"));
+  int hidden = 0;
+  for (const auto& o : info.at("0")) hidden += o.at("visib_fract").get<double>() < 0.9 ? 1 : 0;
+  EXPECT_GE(hidden, 1) << "a pile of 8 where nothing hides anything";
+  const nlohmann::json dataset =
+      nlohmann::json::parse(Contents(dir.File("p") + "/dataset_info.json"));
+  EXPECT_EQ(dataset.at("pile"), 8);
+  std::string out;
+  EXPECT_NE(CliCode("generate --out " + dir.File("q") + " --scenes 1 --bin 0.2,0.2,0.1", &out), 0)
+      << "--bin without --pile: " << out;
 }
 
 }  // namespace
