@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/process.h"
 #include "datasets/json_io.h"
+#include "registration/several_products.h"
 
 namespace stablegrasp::pipeline {
 namespace {
@@ -204,27 +205,67 @@ struct ClusterRegistration {
   }
 };
 
+/// A found product scoring less than this (the verification's likelihood; a right resting pose
+/// scores about 0.8) leaves its cluster in doubt: a resting pose fits a product tilted in a pile
+/// only roughly, and free poses may explain the cluster better.
+constexpr double kConvincingScore = 0.7;
+
+/// What the point pair pass does with a cluster: nothing (explained convincingly, or skipped as
+/// too small), register it (nothing of it found), or try to explain it better (in doubt).
+enum class PointPairTask { kNone, kOpen, kDoubtful };
+
+PointPairTask TaskOf(const std::vector<registration::PriorRegistration>& results) {
+  if (results.empty() ||
+      std::any_of(results.begin(), results.end(), [](const auto& r) { return r.skipped; }))
+    return PointPairTask::kNone;
+  if (CountFound(results) == 0) return PointPairTask::kOpen;
+  const bool doubt = std::any_of(results.begin(), results.end(), [](const auto& r) {
+    return r.found && !r.by_point_pairs && r.score < kConvincingScore;
+  });
+  return doubt ? PointPairTask::kDoubtful : PointPairTask::kNone;
+}
+
+/// One cluster by point pairs: an open one as one product, else as several in any poses; one in
+/// doubt as several, which replace its results when they explain it better (ExplanationScore).
+void PointPairsOf(const perception::Cloud& cluster, PointPairTask task,
+                  const registration::ModelLibrary& library, const registration::Observation& obs,
+                  const registration::PriorRegistrationParams& q,
+                  std::vector<registration::PriorRegistration>& results) {
+  if (task == PointPairTask::kOpen) {
+    registration::PriorRegistration r = registration::RegisterByPointPairs(cluster, library, obs, q);
+    if (r.found) {
+      results = {r};
+      return;
+    }
+  }
+  registration::SeveralProducts several =
+      registration::RegisterSeveralByPointPairs(cluster, library, obs, q);
+  if (several.products.empty()) return;
+  if (task == PointPairTask::kOpen ||
+      registration::ExplanationScore(cluster, library, several.products, obs, q) >
+          registration::ExplanationScore(cluster, library, results, obs, q))
+    results = std::move(several.products);
+}
+
 /// The clusters that neither a resting pose, a split, a merge nor the feature fallback explains
 /// (none of their products found, none skipped as too small; a search the budget cut short
-/// included), tried with point pair features last: a 6-DoF fit explains a fragment more easily
-/// than the constrained searches, so it comes after them (a product seen as two clusters is the
-/// merge's, not a free pose's).
+/// included), or explain only in doubt (TaskOf), tried with point pair features last: a 6-DoF fit
+/// explains a fragment more easily than the constrained searches, so it comes after them (a
+/// product seen as two clusters is the merge's, not a free pose's).
 void PointPairPass(const std::vector<perception::Cloud>& clusters,
                    std::vector<ClusterResults>& per_cluster,
                    const registration::ModelLibrary& library,
                    const registration::Observation& obs,
                    const registration::PriorRegistrationParams& rp) {
-  std::vector<size_t> open;
+  std::vector<std::pair<size_t, PointPairTask>> tasks;
   double points_left = 0;
   for (size_t c = 0; c < clusters.size(); ++c) {
-    const std::vector<registration::PriorRegistration>& results = per_cluster[c].results;
-    if (results.empty() || CountFound(results) > 0 ||
-        std::any_of(results.begin(), results.end(), [](const auto& r) { return r.skipped; }))
-      continue;
-    open.push_back(c);
+    const PointPairTask task = TaskOf(per_cluster[c].results);
+    if (task == PointPairTask::kNone) continue;
+    tasks.emplace_back(c, task);
     points_left += clusters[c].size();
   }
-  for (const size_t c : open) {
+  for (const auto& [c, task] : tasks) {
     if (core::Past(rp.deadline)) break;
     // With a budget, each cluster its share of what is left by its points.
     registration::PriorRegistrationParams q = rp;
@@ -238,10 +279,8 @@ void PointPairPass(const std::vector<perception::Cloud>& clusters,
     }
     points_left -= clusters[c].size();
     const auto t0 = Clock::now();
-    registration::PriorRegistration r =
-        registration::RegisterByPointPairs(clusters[c], library, obs, q);
+    PointPairsOf(clusters[c], task, library, obs, q, per_cluster[c].results);
     per_cluster[c].ms += Ms(t0);
-    if (r.found) per_cluster[c].results = {r};
   }
 }
 
@@ -328,7 +367,8 @@ nlohmann::json LocalizedObjectToJson(const LocalizedObject& object,
             {"fitness", r.fitness},
             {"inlier_rmse", r.rmse},
             {"verification",
-             {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed}}},
+             {{"explained", r.explained}, {"contradicted", r.contradicted}, {"missed", r.missed},
+              {"seen", r.seen}}},
             {"score", r.score},
             {"runner_up_score", r.runner_up_score},
             {"alignment", r.by_point_pairs ? "point_pairs" : r.by_features ? "features" : "resting_pose"},

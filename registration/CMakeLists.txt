@@ -1,6 +1,7 @@
 stablegrasp_library(registration
   SOURCES ppf.cc model_library.cc model_loader.cc prior_registration.cc coarse_search.cc icp.cc
           render_verification.cc image_refinement.cc touching.cc feature_registration.cc
+          several_products.cc
   PUBLIC_DEPS stablegrasp::perception stablegrasp::datasets
   PRIVATE_DEPS pcl_common pcl_search pcl_kdtree pcl_filters pcl_features pcl_registration)
 # PCL's headers are noisy under our warnings; they are third-party. Only feature_registration.cc

@@ -99,12 +99,8 @@ void SearchContext::Record(const PriorRegistration& e) const {
 
 namespace {
 
-/// m: how far a feature-aligned pose's lowest point may be from the belt.
-constexpr double kBeltContact = 0.003;
 /// Points a cluster is thinned to before its features are computed.
 constexpr int kFeaturePoints = 4000;
-/// Cluster points the point pair poses are refined on (an even share of a larger cluster).
-constexpr int kPointPairIcpPoints = 3000;
 /// The likelihood score a feature-aligned pose needs (a right resting pose scores about 0.8).
 constexpr double kFeatureMinScore = 0.7;
 

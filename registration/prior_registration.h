@@ -156,6 +156,9 @@ struct PriorRegistration {
   double explained{0};     ///< Of the verification render (VerifyByRendering).
   double contradicted{0};  ///< Likewise.
   double missed{0};        ///< Likewise.
+  /// Share of the rendered silhouette's interior not hidden by something in front (seen nearer
+  /// and not the cluster's).
+  double seen{1};
   double rmse{0};          ///< m, of those inliers.
   double score{0};         ///< The likelihood of the verification (Verification::likelihood).
   double runner_up_score{0};  ///< Best score of any other model (identification margin).

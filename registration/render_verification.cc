@@ -248,6 +248,8 @@ PriorRegistration EvaluatePose(const perception::Cloud& cluster, const std::vect
   e.rmse = inliers > 0 ? std::sqrt(sse / inliers) : 1.0;
   const Verification ver = VerifyByRendering(m, X, obs, pixels, p.depth_tolerance, p.sensor);
   e.explained = ver.explained, e.contradicted = ver.contradicted, e.missed = ver.missed;
+  if (ver.rendered + ver.occluded > 0)
+    e.seen = static_cast<double>(ver.rendered) / (ver.rendered + ver.occluded);
   e.score = ver.likelihood;
   return e;
 }

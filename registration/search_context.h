@@ -29,6 +29,10 @@ inline core::Pose TurnAbout(const Eigen::Vector3d& c, const Eigen::Vector3d& axi
 
 /// m: how much larger than the part's footprint a cluster may look (rim pixels, lateral noise).
 inline constexpr double kSizeTolerance = 0.006;
+/// m: how far a feature-aligned pose's lowest point may be from the belt.
+inline constexpr double kBeltContact = 0.003;
+/// Cluster points the point pair poses are refined on (an even share of a larger cluster).
+inline constexpr int kPointPairIcpPoints = 3000;
 
 /// m: parts up to this size (bounding-box diagonal; the catalogue's are 40-90 mm) use the search
 /// steps as given; a larger part scales them by its size over this (a 270 mm box: x 2.7), as its

@@ -38,6 +38,7 @@ target_link_libraries(simulation_test PRIVATE apriltag::apriltag apriltag::april
 stablegrasp_test(perception_test perception/cell_calibration_test.cc perception/segmentation_test.cc
                  perception/convex_segments_test.cc LEVEL unit)
 stablegrasp_test(registration_test registration/prior_registration_test.cc registration/icp_test.cc registration/ppf_test.cc
+                 registration/several_products_test.cc
                  LEVEL unit)
 stablegrasp_test(grasp_test grasp/support_polygon_test.cc grasp/force_closure_test.cc grasp/wrench_hull_test.cc
                  grasp/finger_forces_test.cc grasp/planner_test.cc grasp/accessibility_test.cc
