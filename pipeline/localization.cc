@@ -298,6 +298,9 @@ void RegisterClusters(const registration::ModelLibrary& library,
   ClusterRegistration reg{library, obs, p, p.registration, {}, 0, 0, {}};
   reg.rp.sensor = out.sensor;
   reg.rp.point_pair_fallback = false;  // after the merge (PointPairPass)
+  // Point pairs supersede the FPFH fallback (more tilted parts found, in less time): it stays
+  // for a run without them.
+  reg.rp.feature_fallback = p.registration.feature_fallback && !p.registration.point_pair_fallback;
   // A cluster whose seen area is under min_cluster_share of the smallest face of every model's
   // bounding box is too small to be any of them (a speck, a fragment of clutter): skipped.
   reg.smallest_face = sizes.smallest_face;
