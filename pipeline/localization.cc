@@ -225,8 +225,9 @@ PointPairTask TaskOf(const std::vector<registration::PriorRegistration>& results
   return doubt ? PointPairTask::kDoubtful : PointPairTask::kNone;
 }
 
-/// One cluster by point pairs: an open one as one product, else as several in any poses; one in
-/// doubt as several, which replace its results when they explain it better (ExplanationScore).
+/// One cluster by point pairs: an open one as one product, else as several in any poses. One in
+/// doubt keeps its convincing products, and the points they leave are explained as several; the
+/// doubtful products are replaced when that explains the cluster better (ExplanationScore).
 void PointPairsOf(const perception::Cloud& cluster, PointPairTask task,
                   const registration::ModelLibrary& library, const registration::Observation& obs,
                   const registration::PriorRegistrationParams& q,
@@ -238,13 +239,19 @@ void PointPairsOf(const perception::Cloud& cluster, PointPairTask task,
       return;
     }
   }
+  std::vector<registration::PriorRegistration> kept;
+  for (const auto& r : results)
+    if (r.found && (r.by_point_pairs || r.score >= kConvincingScore)) kept.push_back(r);
+  const perception::Cloud rest = perception::Subset(
+      cluster, registration::UnexplainedPoints(cluster, library, kept, obs, q));
   registration::SeveralProducts several =
-      registration::RegisterSeveralByPointPairs(cluster, library, obs, q);
+      registration::RegisterSeveralByPointPairs(rest, library, obs, q);
   if (several.products.empty()) return;
+  for (auto& r : several.products) kept.push_back(std::move(r));
   if (task == PointPairTask::kOpen ||
-      registration::ExplanationScore(cluster, library, several.products, obs, q) >
+      registration::ExplanationScore(cluster, library, kept, obs, q) >
           registration::ExplanationScore(cluster, library, results, obs, q))
-    results = std::move(several.products);
+    results = std::move(kept);
 }
 
 /// The clusters that neither a resting pose, a split, a merge nor the feature fallback explains

@@ -118,6 +118,21 @@ SeveralProducts RegisterSeveralByPointPairs(const perception::Cloud& cluster,
   return out;
 }
 
+std::vector<int> UnexplainedPoints(const perception::Cloud& cluster, const ModelLibrary& library,
+                                   const std::vector<PriorRegistration>& products,
+                                   const Observation& obs, const PriorRegistrationParams& params) {
+  const double distance = AtClusterDepth(params, cluster, obs).inlier_distance;
+  std::vector<uint8_t> explained(static_cast<size_t>(cluster.size()), 0);
+  for (const PriorRegistration& r : products)
+    if (r.found && r.model >= 0)
+      for (const int i : OwnPoints(cluster, library.model(r.model), r.X_CO, distance))
+        explained[static_cast<size_t>(i)] = 1;
+  std::vector<int> rest;
+  for (int i = 0; i < cluster.size(); ++i)
+    if (!explained[static_cast<size_t>(i)]) rest.push_back(i);
+  return rest;
+}
+
 double ExplanationScore(const perception::Cloud& cluster, const ModelLibrary& library,
                         const std::vector<PriorRegistration>& products, const Observation& obs,
                         const PriorRegistrationParams& params) {

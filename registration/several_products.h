@@ -39,6 +39,13 @@ SeveralProducts RegisterSeveralByPointPairs(
     const Observation& observation, const PriorRegistrationParams& params = {},
     const SeveralProductsParams& several = {});
 
+/// Indices of the points of `cluster_C` that none of the found `products` comes within the inlier
+/// distance of (at the cluster's depth).
+std::vector<int> UnexplainedPoints(const perception::Cloud& cluster_C, const ModelLibrary& library,
+                                   const std::vector<PriorRegistration>& products,
+                                   const Observation& observation,
+                                   const PriorRegistrationParams& params);
+
 /// How well `products` (found ones of the library) explain `cluster_C` together: the sum over its
 /// points of the verification score (PriorRegistration::score) of the first product within the
 /// inlier distance (at the cluster's depth), 0 for a point none explains. Two explanations of one

@@ -475,14 +475,16 @@ TEST(RunTouchingSplit, ProductsNoKMeansPartExplainsAreSplitByTheirSurfaces) {
 // scan as it is, the best force-closed contacts its reachable nodes allow leave the centre of mass
 // outside their support polygon (SSM -1.1 mm), a grasp the truth does not hold. It is refused as
 // not stable, and once its neighbours are picked the next pass grasps it with the centre of mass
-// inside. No accepted grasp has SSM <= 0. (Without the registration's twins and the crease
-// check, as the scene was found with. The scene is a found case: when segmentation or
+// inside. No accepted grasp has SSM <= 0. (Without the registration's twins, the point pairs
+// and the crease check, as the scene was found with: with point pairs the extrusion's rough
+// resting pose, score 0.67, is replaced by a free one on which no force closure is found. The scene is a found case: when segmentation or
 // registration changes, the boxed-in product may find a stable first-pass grasp, and another
 // scene of the touching dev pools that shows the refusal takes its place.)
 TEST(RunStableGrasps, AGraspWithTheCentreOfMassOutsideItsSupportIsRefused) {
   testing::TempDir d;
   const std::string run =
-      "run --time-budget-ms 0 --no-figures --no-half-turn --no-crease-check --scene " +
+      "run --time-budget-ms 0 --no-figures --no-half-turn --no-point-pairs --no-crease-check "
+      "--scene " +
       GenerateTouching(d, 801, 15) + " --out ";
   const auto one = testing::RunCli(run + d.File("one") + " --pick-passes 1");
   const auto all = testing::RunCli(run + d.File("all"));
