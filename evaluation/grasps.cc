@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
+#include <optional>
 #include <set>
 
 #include "geometry/primitives.h"
@@ -13,6 +14,7 @@
 #include "core/stats.h"
 #include "datasets/json_io.h"
 #include "geometry/mass_properties.h"
+#include "geometry/raycaster.h"
 
 namespace stablegrasp::evaluation {
 namespace {
@@ -214,7 +216,55 @@ std::string ReasonKind(const std::string& reason) {
 
 }  // namespace
 
-void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted) {
+namespace {
+
+/// The posed model of truth object i, or nothing without a model.
+std::optional<std::pair<const core::TriangleMesh*, core::Pose>> TrueMesh(
+    const std::vector<datasets::GroundTruth>& truth, const std::map<int, TrueModel>& models,
+    const core::Pose& X_CK, size_t i) {
+  const auto it = models.find(truth[i].obj_id);
+  if (it == models.end() || it->second.mesh == nullptr) return std::nullopt;
+  return std::pair{it->second.mesh, truth[i].X_CO ? *truth[i].X_CO : X_CK * truth[i].X_KO};
+}
+
+}  // namespace
+
+std::vector<int> TopLayer(const std::vector<datasets::GroundTruth>& truth,
+                          const std::map<int, TrueModel>& models, const core::Pose& X_CK) {
+  std::vector<int> top;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const auto self = TrueMesh(truth, models, X_CK, i);
+    if (!self) continue;
+    geometry::Raycaster others;
+    for (size_t j = 0; j < truth.size(); ++j)
+      if (const auto other = TrueMesh(truth, models, X_CK, j); other && j != i)
+        others.Add(*other->first, other->second);
+    others.Commit();
+    const core::TriangleMesh& mesh = *self->first;
+    std::vector<Eigen::Vector3f> starts;
+    for (Eigen::Index f = 0; f < mesh.faces.cols(); ++f) {
+      const Eigen::Vector3d a = self->second * mesh.vertices.col(mesh.faces(0, f)),
+                            b = self->second * mesh.vertices.col(mesh.faces(1, f)),
+                            c = self->second * mesh.vertices.col(mesh.faces(2, f));
+      if ((b - a).cross(c - a).normalized().z() > 0.3)
+        starts.push_back(((a + b + c) / 3 + Eigen::Vector3d(0, 0, 1e-4)).cast<float>());
+    }
+    if (starts.empty()) continue;
+    Eigen::Matrix3Xf origins(3, static_cast<Eigen::Index>(starts.size())),
+        up(3, static_cast<Eigen::Index>(starts.size()));
+    for (size_t k = 0; k < starts.size(); ++k) origins.col(static_cast<Eigen::Index>(k)) = starts[k];
+    up.colwise() = Eigen::Vector3f::UnitZ();
+    std::vector<geometry::RayHit> hits;
+    others.Cast(origins, up, hits);
+    const auto covered = std::count_if(hits.begin(), hits.end(),
+                                       [](const geometry::RayHit& h) { return h.geometry >= 0; });
+    if (covered < 0.05 * static_cast<double>(hits.size())) top.push_back(static_cast<int>(i));
+  }
+  return top;
+}
+
+void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted,
+                               const std::vector<int>& top) {
   ground_truth_objects += truth_objects;
   std::set<int> held_set, first_pass_set, accessible_set, robust_set;
   for (const GraspAtTruth& g : accepted) {
@@ -238,6 +288,8 @@ void GraspTruthTally::AddImage(int truth_objects, const std::vector<GraspAtTruth
   off_truth += static_cast<int>(std::count_if(
       accepted.begin(), accepted.end(), [](const GraspAtTruth& g) { return g.truth_index < 0; }));
   held += static_cast<int>(held_set.size());
+  top_layer += static_cast<int>(top.size());
+  for (const int t : top) top_layer_held += held_set.count(t) > 0 ? 1 : 0;
   held_first_pass += static_cast<int>(first_pass_set.size());
   accessible += static_cast<int>(accessible_set.size());
   robust += static_cast<int>(robust_set.size());
@@ -265,7 +317,11 @@ json GraspTruthTally::ToJson() const {
           {"median_epsilon_at_truth", median(epsilon)},
           {"truth_objects_without_model", without_model},
           {"not_held", not_held},
-          {"accepted_grasps_off_truth", off_truth}};
+          {"accepted_grasps_off_truth", off_truth},
+          {"top_layer_objects", top_layer},
+          {"top_layer_held", top_layer_held},
+          {"top_layer_held_share",
+           top_layer > 0 ? json(static_cast<double>(top_layer_held) / top_layer) : json(nullptr)}};
 }
 
 std::string GraspTruthTally::Line() const {
@@ -283,6 +339,9 @@ std::string GraspTruthTally::Line() const {
     out += "  " + std::to_string(held_first_pass) + " of them held by grasps planned on the scan " +
            "as it is, " + std::to_string(held - held_first_pass) +
            " once the products grasped before them are picked\n";
+  if (top_layer > 0 && top_layer < ground_truth_objects)
+    out += "  top layer (nothing rests on them): " + std::to_string(top_layer_held) + " of " +
+           std::to_string(top_layer) + " held\n";
   if (without_model > 0)
     out += "  " + std::to_string(without_model) +
            " ground-truth objects have no model: left out of the true scene (fingers may pass "
@@ -409,7 +468,10 @@ GraspEvaluation EvaluateGrasps(const std::string& dataset_dir, const std::string
       const ImageAtTruth at = EvaluateImageGrasps(
           r, truth, true_models, cell ? std::optional<geometry::Belt>(cell->belt) : std::nullopt,
           min_ssm_share);
-      ev.tally.AddImage(static_cast<int>(truth.size()), at.accepted);
+      const core::Pose X_CK =
+          r.contains("X_CK") ? datasets::PoseFromJson(r.at("X_CK")) : core::Pose::Identity();
+      ev.tally.AddImage(static_cast<int>(truth.size()), at.accepted,
+                        TopLayer(truth, true_models, X_CK));
       ev.tally.without_model += at.missing_models;
       if (at.grasps.empty()) continue;  // its true objects count all the same, as in `run`
       AddRecords(image.name(), at, per_object, failures);

@@ -23,6 +23,13 @@ struct TrueModel {
   Eigen::Vector3d center_of_mass_O{Eigen::Vector3d::Zero()};
 };
 
+/// The ground-truth objects (indices into `truth`) that nothing rests on: fewer than 5 % of the
+/// rays straight up (the cell's z) from their upward-facing surface meet another object. Poses
+/// as TrueGraspScene takes them (X_CO, else X_CK * X_KO); an object without a model is neither
+/// top layer nor covers another. A pile's measure: its top layer can be grasped first.
+std::vector<int> TopLayer(const std::vector<datasets::GroundTruth>& truth,
+                          const std::map<int, TrueModel>& models, const core::Pose& X_CK);
+
 /// The true scene of one image.
 class TrueGraspScene {
  public:
@@ -101,8 +108,12 @@ struct GraspTruthTally {
   /// parenthesised details left out: "finger N met another object first").
   std::map<std::string, int> not_held;
   int off_truth{0};  ///< Accepted grasps on no ground-truth object (a wrong model, a phantom).
-  /// One image: its ground-truth object count and its accepted grasps' evaluations.
-  void AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted);
+  /// Ground-truth objects of the top layer (TopLayer: nothing rests on them), and those held.
+  int top_layer{0}, top_layer_held{0};
+  /// One image: its ground-truth object count, its accepted grasps' evaluations and the truth
+  /// indices of its top layer.
+  void AddImage(int truth_objects, const std::vector<GraspAtTruth>& accepted,
+                const std::vector<int>& top = {});
   nlohmann::json ToJson() const;
   std::string Line() const;  ///< For the screen.
 };

@@ -86,6 +86,7 @@ void EvaluateRunImage(json& image, const std::string& scene_dir, int im_id,
       image.contains("X_CK") ? datasets::PoseFromJson(image.at("X_CK")) : core::Pose::Identity();
   AddPoseErrors(image["objects"], truth, models, X_CK);
   AddGraspsAtTruth(image, truth, belt, models, min_ssm_share);
+  image["top_layer_truth"] = TopLayer(truth, models.scene, X_CK);
   image["timings_ms"]["evaluate_at_truth"] = core::MillisecondsSince(start);
 }
 

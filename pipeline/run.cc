@@ -182,7 +182,11 @@ RunSummary SummarizeRun(const BatchSummary& batch, std::string& csv, json& summa
       if (outcome.grasped && outcome.at_truth) accepted.push_back(*outcome.at_truth);
       summary.outcomes.push_back(std::move(outcome));
     }
-    summary.at_truth.AddImage(image.value("ground_truth_objects", 0), accepted);
+    std::vector<int> top_layer;
+    if (image.contains("top_layer_truth") && image.at("top_layer_truth").is_array())
+      for (const json& t : image.at("top_layer_truth"))
+        if (t.is_number_integer()) top_layer.push_back(t.get<int>());
+    summary.at_truth.AddImage(image.value("ground_truth_objects", 0), accepted, top_layer);
     summary.at_truth.without_model += image.value("truth_objects_without_model", 0);
   }
   summary.resumed = batch.resumed;

@@ -47,6 +47,7 @@ bool BestOfModel(const Round& round, const ModelLibrary& library, int mi, const 
                  const PriorRegistrationParams& p, const SeveralProductsParams& s,
                  std::optional<Candidate>& best) {
   const LibraryModel& m = library.model(mi);
+  if (core::Past(p.deadline)) return false;
   const std::vector<PpfPose> poses = library.point_pairs(mi).Match(round.nodes);
   for (size_t k = 0; k < poses.size() && static_cast<int>(k) < p.point_pair_hypotheses; ++k) {
     if (core::Past(p.deadline)) return false;
@@ -95,7 +96,7 @@ SeveralProducts RegisterSeveralByPointPairs(const perception::Cloud& cluster,
                                             const SeveralProductsParams& several) {
   SeveralProducts out;
   if (cluster.size() < several.min_points) return out;
-  const PriorRegistrationParams p = AtClusterDepth(params, cluster, obs);
+  const PriorRegistrationParams at_depth = AtClusterDepth(params, cluster, obs);
   perception::Cloud cloud = cluster;
   if (cloud.normals.cols() != cloud.size()) {
     cloud.normals = perception::EstimateNormals(cloud.points, obs.X_CK.translation());
@@ -108,9 +109,16 @@ SeveralProducts RegisterSeveralByPointPairs(const perception::Cloud& cluster,
     const perception::Cloud rest = perception::Subset(cloud, left);
     const Round round{rest, {rest.points, rest.normals},
                       rest.points(Eigen::all, EvenShare(rest.size(), kPointPairIcpPoints))};
+    // The round ends at its own cap or the deadline, whichever comes first.
+    PriorRegistrationParams p = at_depth;
+    const auto cap = core::WorkClock::Now() + std::chrono::microseconds(static_cast<int64_t>(
+                                                  1e3 * several.max_round_work_ms));
+    p.deadline = p.deadline ? std::min(*p.deadline, cap) : cap;
     std::optional<Candidate> best;
-    for (int mi = 0; mi < library.size() && !out.budget_cut; ++mi)
-      out.budget_cut = !BestOfModel(round, library, mi, obs, p, several, best);
+    bool in_time = true;
+    for (int mi = 0; mi < library.size() && in_time; ++mi)
+      in_time = BestOfModel(round, library, mi, obs, p, several, best);
+    out.budget_cut = core::Past(at_depth.deadline);
     if (!best) break;
     out.products.push_back(std::move(best->registration));
     left = Without(left, best->own);

@@ -18,6 +18,10 @@ struct SeveralProductsParams {
   /// ... and when at least this share of its rendered silhouette is seen (not hidden by what lies
   /// in front of it): a pose mostly hidden is too weakly determined.
   double min_seen{0.5};
+  /// ms of work (core::WorkClock) one round may take at most, budget or not: a cluster no
+  /// product explains (the belt itself seen in a wrong cell frame) costs a vote per model over
+  /// all its points; a round that finds a product earns the next.
+  double max_round_work_ms{1500};
 };
 
 /// The products of `cluster_C` (cell frame, belt at z = 0), best first: in each round every

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "geometry/primitives.h"
+
 namespace stablegrasp::evaluation {
 namespace {
 
@@ -47,6 +49,30 @@ TEST(GraspTruthTally, CountsWhyEachObjectIsNotHeld) {
   EXPECT_NE(tally.Line().find("not held, 2: finger N touched another product first"),
             std::string::npos)
       << tally.Line();
+}
+
+// A box on another is the top layer, the one under it is not; a box beside them, and one that
+// only leans against the stack's side, are; the top layer's held ones are counted.
+TEST(TopLayer, WhatRestsOnAnObjectTakesItOutOfTheTopLayer) {
+  const core::TriangleMesh box = geometry::MakeBox({0.04, 0.04, 0.02});
+  const std::map<int, TrueModel> models = {{1, {&box, Eigen::Vector3d::Zero()}}};
+  auto at = [](double x, double z) {
+    datasets::GroundTruth g;
+    g.obj_id = 1;
+    core::Pose X = core::Pose::Identity();
+    X.translation() = Eigen::Vector3d(x, 0, z);
+    g.X_CO = X;
+    return g;
+  };
+  // 0 under 1; 2 apart; 3 against the stack's side (x 0.0401), its top below 1's bottom.
+  const std::vector<datasets::GroundTruth> truth = {at(0, 0.01), at(0.01, 0.03), at(0.2, 0.01),
+                                                    at(-0.0401, 0.005)};
+  EXPECT_EQ(TopLayer(truth, models, core::Pose::Identity()), (std::vector<int>{1, 2, 3}));
+  GraspTruthTally tally;
+  tally.AddImage(4, {Accepted(1, true), Accepted(0, true)}, {1, 2, 3});
+  EXPECT_EQ(tally.top_layer, 3);
+  EXPECT_EQ(tally.top_layer_held, 1);
+  EXPECT_EQ(tally.ToJson().at("top_layer_held_share"), 1.0 / 3);
 }
 
 }  // namespace
