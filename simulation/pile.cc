@@ -249,7 +249,7 @@ Eigen::Matrix3d RandomRotation(core::Rng& rng) {
 /// The world: the belt as a plane at z = 0 and the bin's walls, static; the products dropped.
 class PileWorld {
  public:
-  PileWorld(const PileParams& p) : p_(p) {
+  explicit PileWorld(const PileParams& p) : p_(p) {
     dispatcher_ = std::make_unique<btCollisionDispatcher>(&config_);
     world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), &broadphase_, &solver_,
                                                        &config_);

@@ -61,7 +61,8 @@ void AddLocalizeOptions(CLI::App* cmd, pipeline::LocalizeParams& params) {
       "(for ablations)");
   cmd->add_flag_callback(
       "--no-point-pairs", [&params] { params.registration.point_pair_fallback = false; },
-      "Do not try point pair features on a cluster no resting pose explains (for ablations)");
+      "Do not try point pair features on a cluster no resting pose explains, or explains only "
+      "roughly (FPFH features are tried instead; for ablations)");
   cmd->add_option("--merge-gap", params.merge_gap,
                   "A cluster no model explains is registered again with each cluster this close "
                   "(m, top view), kept joined when that explains more (0: off)")
