@@ -148,15 +148,20 @@ std::vector<core::TriangleMesh> BeltMeshes(const Belt& b) {
   return out;
 }
 
+std::vector<WallBox> BinWalls(const Bin& b) {
+  std::vector<WallBox> out;
+  const double h = b.height / 2, w = b.wall;
+  for (const double side : {-1.0, 1.0}) {
+    out.push_back({{w / 2, b.depth / 2 + w, h}, {side * (b.width + w) / 2, 0, h}});
+    out.push_back({{b.width / 2, w / 2, h}, {0, side * (b.depth + w) / 2, h}});
+  }
+  return out;
+}
+
 std::vector<core::TriangleMesh> BinMeshes(const Bin& b) {
   std::vector<core::TriangleMesh> out;
-  const double z = b.height / 2;
-  for (const double side : {-1.0, 1.0})  // the end walls span the outer depth, the sides fit in
-    out.push_back(Translated(MakeBox({b.wall, b.depth + 2 * b.wall, b.height}),
-                             {side * (b.width + b.wall) / 2, 0, z}));
-  for (const double side : {-1.0, 1.0})
-    out.push_back(
-        Translated(MakeBox({b.width, b.wall, b.height}), {0, side * (b.depth + b.wall) / 2, z}));
+  for (const WallBox& wall : BinWalls(b))
+    out.push_back(Translated(MakeBox(2 * wall.half_extents), wall.center));
   return out;
 }
 

@@ -31,7 +31,14 @@ core::TriangleMesh Translated(core::TriangleMesh mesh, const Eigen::Vector3d& t)
 /// The belt, rails and floor as meshes in the cell frame, then the bin's walls when the belt has
 /// one (RenderScene's geometry ids before the products').
 std::vector<core::TriangleMesh> BeltMeshes(const Belt& belt);
-/// A bin's four walls as meshes in the cell frame (-x, +x, -y, +y), standing on z = 0.
+/// A bin's walls as boxes: half extents and centre in the cell frame, standing on z = 0, in the
+/// order -x, -y, +x, +y (the end walls span the outer depth, the side walls fit between them).
+struct WallBox {
+  Eigen::Vector3d half_extents;
+  Eigen::Vector3d center;
+};
+std::vector<WallBox> BinWalls(const Bin& bin);
+/// BinWalls as meshes.
 std::vector<core::TriangleMesh> BinMeshes(const Bin& bin);
 
 }  // namespace stablegrasp::geometry

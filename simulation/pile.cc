@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/point_grid.h"
 #include "geometry/mass_properties.h"
+#include "geometry/primitives.h"
 #include "geometry/raycaster.h"
 
 namespace stablegrasp::simulation {
@@ -258,14 +259,8 @@ class PileWorld {
     world_->getSolverInfo().m_numIterations = kSolverIterations;
     world_->getSolverInfo().m_splitImpulse = true;
     AddStatic(std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), 0), core::Pose::Identity());
-    const geometry::Bin& b = p.bin;
-    const double h = b.height, w = b.wall;
-    for (const double s : {-1.0, 1.0}) {
-      AddStatic(std::make_unique<btBoxShape>(btVector3(w / 2, b.depth / 2 + w, h / 2)),
-                Shifted({s * (b.width + w) / 2, 0, h / 2}));
-      AddStatic(std::make_unique<btBoxShape>(btVector3(b.width / 2, w / 2, h / 2)),
-                Shifted({0, s * (b.depth + w) / 2, h / 2}));
-    }
+    for (const geometry::WallBox& wall : geometry::BinWalls(p.bin))
+      AddStatic(std::make_unique<btBoxShape>(Bt(wall.half_extents)), Shifted(wall.center));
   }
   ~PileWorld() {
     for (auto& b : bodies_) world_->removeRigidBody(b->body.get());

@@ -6,6 +6,7 @@
 #include "geometry/primitives.h"
 #include "geometry/raycaster.h"
 #include "simulation/scene.h"
+#include "tests/test_util.h"
 
 namespace stablegrasp::simulation {
 namespace {
@@ -62,8 +63,11 @@ TEST(DropPile, ProductsSettleInsideTheBinOnTheBeltAndOnEachOther) {
         objects[i].X_CO * Catalogue()[static_cast<size_t>(objects[i].model)].model.mesh.vertices;
     EXPECT_LT(v.row(0).cwiseAbs().maxCoeff(), p.bin.width / 2 + 0.001) << "product " << i;
     EXPECT_LT(v.row(1).cwiseAbs().maxCoeff(), p.bin.depth / 2 + 0.001) << "product " << i;
-    for (size_t j = 0; j < objects.size(); ++j)
-      if (j != i) EXPECT_LT(ShareInside(objects[i], objects[j]), 0.05) << i << " in " << j;
+    for (size_t j = 0; j < objects.size(); ++j) {
+      if (j != i) {
+        EXPECT_LT(ShareInside(objects[i], objects[j]), 0.05) << i << " in " << j;
+      }
+    }
   }
   EXPECT_GE(on_others, 2) << "a pile, not a layer";
 }
@@ -84,23 +88,14 @@ TEST(DropPile, ABinTooSmallOrTooFullIsRefusedNamingTheProduct) {
   PileParams tiny;
   tiny.objects = 1;
   tiny.bin = {0.01, 0.01, 0.05, 0.01};
-  try {
-    Drop(tiny, 1);
-    FAIL() << "a product larger than the bin was dropped";
-  } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("product 1 of 1 ('"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("larger than the bin"), std::string::npos) << e.what();
-  }
+  // Two parts of the message, one drop each (a one-product drop is refused at once).
+  testing::ExpectThrowContaining<core::InputError>([&] { Drop(tiny, 1); }, "product 1 of 1 ('");
+  testing::ExpectThrowContaining<core::InputError>([&] { Drop(tiny, 1); }, "larger than the bin");
   PileParams full;
   full.objects = 10;
   full.max_settle_s = 1.5;
-  full.bin = {0.07, 0.07, 0.02, 0.01};
-  try {
-    Drop(full, 1);
-    FAIL() << "10 products fitted into a 7 cm bin 2 cm deep";
-  } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("pile: product"), std::string::npos) << e.what();
-  }
+  full.bin = {0.07, 0.07, 0.02, 0.01};  // 10 products cannot fit in 7 cm, 2 cm deep
+  testing::ExpectThrowContaining<core::InputError>([&] { Drop(full, 1); }, "pile: product");
   PileParams none;
   none.objects = 0;
   EXPECT_THROW(Drop(none, 1), core::InputError);
